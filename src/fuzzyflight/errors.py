@@ -1,0 +1,39 @@
+"""Exception types. The CLI prints any :class:`FuzzyflightError` in one or two
+lines and exits with status 2; everything else is a bug."""
+
+from __future__ import annotations
+
+
+class FuzzyflightError(Exception):
+    """Base class for errors caused by user input (files, names, parameters)."""
+
+
+class ConfigError(FuzzyflightError, ValueError):
+    """A configuration value (scenario, controller gain, FIS file, ...) is invalid.
+
+    Parameters
+    ----------
+    message
+        What is wrong and what was expected.
+    source
+        The file (or object) the value came from, if any.
+    key
+        The dotted key path of the offending value, if any.
+    """
+
+    def __init__(self, message: str, *, source: str | None = None, key: str | None = None):
+        self.source = source
+        self.key = key
+        where = ": ".join(p for p in (source, key) if p)
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class UnknownNameError(ConfigError, KeyError):
+    """A plant, controller, scenario, reference or signal name is not registered."""
+
+    def __init__(self, kind: str, name: str, known: list[str] | tuple[str, ...], **kw: str | None):
+        self.kind, self.name, self.known = kind, name, tuple(known)
+        super().__init__(f"unknown {kind} {name!r}; known: {', '.join(sorted(known)) or '(none)'}", **kw)
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the message
+        return ConfigError.__str__(self)
