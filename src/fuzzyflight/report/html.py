@@ -1,0 +1,50 @@
+"""Self-contained HTML report (figures embedded as base64 PNG; opens offline)."""
+
+from __future__ import annotations
+
+import base64
+import html
+from pathlib import Path
+
+import pandas as pd
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;
+color:#222;padding:0 1em}
+h1{font-size:1.5em}h2{font-size:1.2em;border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}
+table{border-collapse:collapse;font-size:.9em;margin:.6em 0}th,td{border:1px solid #ccc;padding:.25em .6em;
+text-align:right}th{background:#f4f4f4}td:first-child,th:first-child{text-align:left}
+.bad{color:#b00;font-weight:600}.ok{color:#080}figure{margin:1em 0}figcaption{font-size:.85em;color:#555}
+img{max-width:100%}code{background:#f4f4f4;padding:0 .2em}
+"""
+
+
+def _table(df: pd.DataFrame) -> str:
+    return df.to_html(index=False, border=0, float_format=lambda v: f"{v:.6g}", na_rep="—")
+
+
+def render_report(result, figure_files: dict[str, Path], path: Path) -> None:
+    """Write ``report.html`` for a :class:`~fuzzyflight.experiments.RunResult`."""
+    sc = result.scenario
+    parts = [f"<h1>fuzzyflight — {html.escape(sc.name)}</h1>",
+             f"<p>{html.escape(sc.spec.description)}</p>",
+             f"<p>Seed <code>{result.seed}</code> · scenario hash <code>{sc.digest()[:16]}</code> · "
+             f"plant <code>{html.escape(sc.spec.plant.name)}</code></p>"]
+    rows = []
+    for name, tr in result.trajectories.items():
+        cls = "ok" if tr.completed else "bad"
+        tf = "" if tr.completed else f" at t = {tr.t_fail:.3f} s"
+        rows.append(f"<tr><td>{html.escape(name)}</td><td class='{cls}'>{tr.status.name}{tf}</td></tr>")
+    parts.append("<h2>Runs</h2><table><tr><th>controller</th><th>status</th></tr>" + "".join(rows) + "</table>")
+    parts.append("<h2>Metrics</h2>" + _table(result.metrics_wide()))
+    for title, df in result.tables.items():
+        parts.append(f"<h2>{html.escape(title)}</h2>" + _table(df))
+    if figure_files:
+        parts.append("<h2>Figures</h2>")
+    for name, file in figure_files.items():
+        data = base64.b64encode(Path(file).read_bytes()).decode()
+        parts.append(f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{data}'>"
+                     f"<figcaption>{html.escape(name)}</figcaption></figure>")
+    doc = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>fuzzyflight — {html.escape(sc.name)}</title>"
+           f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>")
+    path.write_text(doc, encoding="utf-8")

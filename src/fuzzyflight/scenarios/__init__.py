@@ -1,0 +1,290 @@
+"""Declarative scenarios: load a TOML file (or a built-in by name), validate it, and build
+the plant, the controllers and the run-time :class:`~fuzzyflight.sim.Setup`.
+
+>>> from fuzzyflight.scenarios import load
+>>> sc = load("oscillator-regulation")
+>>> plant = sc.true_plant(); ctrl = sc.controller("state-feedback")
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import jax.numpy as jnp
+import numpy as np
+from pydantic import ValidationError
+
+from .. import registry
+from ..controller import Controller
+from ..errors import ConfigError, UnknownNameError
+from ..plant import Plant
+from ..reference import Reference, Setpoint, WaveformReference
+from ..signals import names, waveform
+from ..sim import Channels, Events, Setup, Timing
+from ._schema import MetricSpec, ScenarioSpec, format_validation_error
+
+__all__ = ["Scenario", "load", "builtin_names", "from_dict", "MetricSpec", "ScenarioSpec"]
+
+_REL = 1e-9  # tolerance for "multiple of" checks
+
+
+def _builtin_dir():
+    return resources.files(__package__) / "builtin"
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    return sorted(p.name[:-5] for p in _builtin_dir().iterdir() if p.name.endswith(".toml"))
+
+
+def load(name_or_path: str | Path) -> "Scenario":
+    """Load a built-in scenario by name or a TOML file by path, validated.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, the key and what was expected.
+    """
+    s = str(name_or_path)
+    path = Path(s)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ConfigError("scenario file not found", source=s)
+        text, source = path.read_text(), str(path)
+    else:
+        res = _builtin_dir() / f"{s}.toml"
+        if not res.is_file():
+            raise UnknownNameError("scenario", s, builtin_names())
+        text, source = res.read_text(), f"<builtin>/{s}.toml"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"not valid TOML: {e}", source=source) from None
+    return from_dict(data, source=source)
+
+
+def from_dict(data: dict[str, Any], *, source: str = "<dict>") -> "Scenario":
+    """Validate a scenario given as a (TOML-shaped) dictionary."""
+    try:
+        spec = ScenarioSpec.model_validate(data)
+    except ValidationError as e:
+        key, msg = format_validation_error(e)
+        raise ConfigError(msg, source=source, key=key) from None
+    sc = Scenario(spec=spec, source=source)
+    sc.check()
+    return sc
+
+
+def _multiple(a: float, b: float) -> int | None:
+    """``a / b`` when it is (numerically) a positive integer, else ``None``."""
+    n = round(a / b)
+    return n if n >= 1 and abs(n * b - a) <= _REL * max(abs(a), 1e-300) * 10 + 1e-12 * b else None
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (see ``docs/scenarios.md`` for the file format)."""
+
+    spec: ScenarioSpec
+    source: str = "<dict>"
+
+    # -- identity ---------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    def resolved(self) -> dict[str, Any]:
+        """The scenario with every default filled in (JSON-compatible)."""
+        return self.spec.model_dump(mode="json")
+
+    def digest(self) -> str:
+        """SHA-256 of the resolved scenario (stable across key order)."""
+        return hashlib.sha256(json.dumps(self.resolved(), sort_keys=True).encode()).hexdigest()
+
+    # -- checks -----------------------------------------------------------------------
+    def _err(self, msg: str, key: str) -> ConfigError:
+        return ConfigError(msg, source=self.source, key=key)
+
+    def timing(self) -> Timing:
+        ts = self.spec.time
+        Tc = ts.control_period or ts.dt
+        Tl = ts.log_period or Tc
+        n_sub = _multiple(Tc, ts.dt)
+        if n_sub is None:
+            raise self._err(f"control period {Tc} s is not a multiple of the step dt = {ts.dt} s", "time.control_period")
+        if _multiple(Tl, ts.dt) is None:
+            raise self._err(f"log period {Tl} s is not a multiple of the step dt = {ts.dt} s", "time.log_period")
+        n_cpl = _multiple(Tl, Tc)
+        if n_cpl is None:
+            raise self._err(f"log period {Tl} s is not a multiple of the control period {Tc} s", "time.log_period")
+        if ts.duration < ts.dt:
+            raise self._err(f"duration {ts.duration} s is shorter than one step dt = {ts.dt} s", "time.duration")
+        if ts.duration < Tl:
+            raise self._err(f"duration {ts.duration} s is shorter than one log period ({Tl} s)", "time.duration")
+        n_log = int(math.floor(ts.duration / Tl + 1e-9))
+        return Timing(dt=ts.dt, n_sub=n_sub, n_cpl=n_cpl, n_log=n_log, integrator=ts.integrator)
+
+    def plant_class(self) -> type:
+        return registry.plant(self.spec.plant.name, source=self.source, key="plant.name")
+
+    def check(self) -> None:
+        """Semantic validation: names of plant, controllers, signals, parameters; the time grid."""
+        self.timing()
+        cls = self.plant_class()
+        nominal = self.nominal_plant()
+        self.true_plant()
+        states, inputs, outputs = names(cls.state_signals), names(cls.input_signals), names(cls.output_signals)
+        dist = names(cls.disturbance_signals)
+        for k in self.spec.initial_state:
+            if k not in states:
+                raise self._err(f"unknown state {k!r}; states of {cls.name!r}: {', '.join(states)}", f"initial_state.{k}")
+        for k in self.spec.bounds:
+            if k not in states:
+                raise self._err(f"unknown state {k!r}; states of {cls.name!r}: {', '.join(states)}", f"bounds.{k}")
+        for k in self.spec.noise:
+            if k not in outputs:
+                raise self._err(f"unknown output {k!r}; outputs of {cls.name!r}: {', '.join(outputs)}", f"noise.{k}")
+        params = cls.parameters()
+        for i, ev in enumerate(self.spec.events):
+            if ev.param not in params:
+                raise self._err(f"unknown plant parameter {ev.param!r}; known: {', '.join(params)}", f"events.{i}.param")
+        for i, d in enumerate(self.spec.disturbances):
+            group, _, sig = d.channel.partition(".")
+            known = {"dynamics": dist, "input": inputs, "output": outputs}
+            if group not in known:
+                raise self._err("channel must be 'dynamics.<name>', 'input.<name>' or 'output.<name>'",
+                                f"disturbances.{i}.channel")
+            if sig not in known[group]:
+                raise self._err(f"unknown {group} channel {sig!r}; known: {', '.join(known[group]) or '(none)'}",
+                                f"disturbances.{i}.channel")
+        for name in self.spec.controllers:
+            registry.controller(name, source=self.source, key="controllers")
+        for name in self.spec.controller:
+            registry.controller(name, source=self.source, key=f"controller.{name}")
+        for name in self.spec.controllers:
+            self.controller(name, nominal)
+        self.reference()
+
+    # -- builders ---------------------------------------------------------------------
+    def nominal_plant(self) -> Plant:
+        """The plant as the controllers know it (preset + ``params``)."""
+        ps = self.spec.plant
+        return self.plant_class().from_config(ps.preset, source=self.source, key_prefix="plant.params.", **ps.params)
+
+    def true_plant(self) -> Plant:
+        """The simulated plant: nominal, then ``true_params`` and ``true_scale`` applied."""
+        ps = self.spec.plant
+        values = {**ps.params, **ps.true_params}
+        params = self.plant_class().parameters()
+        for k, s in ps.true_scale.items():
+            if k not in params:
+                raise self._err(f"unknown plant parameter {k!r}; known: {', '.join(params)}", f"plant.true_scale.{k}")
+            base = values.get(k, self.plant_class().presets.get(ps.preset or self.plant_class().default_preset or "", {})
+                              .get(k, params[k].default))
+            values[k] = (np.asarray(base, dtype=float) * s).tolist()
+        return self.plant_class().from_config(ps.preset, source=self.source, key_prefix="plant.true_params.", **values)
+
+    def controller(self, name: str, plant: Plant | None = None, **overrides: Any) -> Controller:
+        """Build controller ``name`` from the nominal plant and ``[controller.<name>]`` (+ overrides)."""
+        cls = registry.controller(name, source=self.source, key="controllers")
+        config = {**self.spec.controller.get(name, {}), **overrides}
+        return cls.build(
+            plant if plant is not None else self.nominal_plant(),
+            control_period=self.timing().control_period,
+            source=self.source,
+            key_prefix=f"controller.{name}.",
+            **config,
+        )
+
+    def reference(self) -> Reference:
+        """The reference generator of ``[reference]``."""
+        spec = dict(self.spec.reference)
+        kind = spec.pop("kind", "setpoint")
+        cls = registry.reference(kind, source=self.source, key="reference.kind")
+        order = spec.pop("order", None)
+        if cls is Setpoint:
+            values = spec.pop("values", {})
+            units = spec.pop("units", {})
+            self._no_extra(spec, "reference")
+            kw = dict(names=tuple(values), units=tuple(units.get(k, "-") for k in values),
+                      values=jnp.asarray([float(v) for v in values.values()]))
+        elif cls is WaveformReference:
+            sigs = spec.pop("signals", {})
+            units = spec.pop("units", {})
+            self._no_extra(spec, "reference")
+            from ._schema import TermSpec
+
+            waves = []
+            for n, terms in sigs.items():
+                try:
+                    waves.append(waveform([TermSpec.model_validate(t).as_dict() for t in terms]))
+                except ValidationError as e:
+                    key, msg = format_validation_error(e)
+                    raise self._err(msg, f"reference.signals.{n}.{key}") from None
+            kw = dict(names=tuple(sigs), units=tuple(units.get(k, "-") for k in sigs), waves=tuple(waves))
+        else:
+            from ..params import resolve
+
+            kw = resolve(cls, spec, what=f"reference {kind!r}", source=self.source, key_prefix="reference.")
+        if order is not None:
+            if not (isinstance(order, int) and 0 <= order <= 6):
+                raise self._err("order must be an integer in 0..6", "reference.order")
+            kw["order"] = order
+        return cls(**kw)
+
+    def _no_extra(self, spec: dict, where: str) -> None:
+        if spec:
+            k = next(iter(spec))
+            raise self._err("unknown key", f"{where}.{k}")
+
+    def setup(self, plant: Plant | None = None) -> Setup:
+        """The run-time :class:`~fuzzyflight.sim.Setup` for ``plant`` (default: the true plant)."""
+        plant = plant if plant is not None else self.true_plant()
+        cls = type(plant)
+        states, inputs, outputs = names(cls.state_signals), names(cls.input_signals), names(cls.output_signals)
+        dist = names(cls.disturbance_signals)
+        x0 = np.asarray(plant.initial_state(), dtype=float).copy()
+        for k, v in self.spec.initial_state.items():
+            x0[states.index(k)] = v
+        lower = np.full(len(states), -np.inf)
+        upper = np.full(len(states), np.inf)
+        for k, (lo, hi) in self.spec.bounds.items():
+            lower[states.index(k)], upper[states.index(k)] = lo, hi
+        noise = np.zeros(len(outputs))
+        for k, s in self.spec.noise.items():
+            noise[outputs.index(k)] = s
+        groups: dict[str, tuple[tuple[str, ...], dict[int, list[dict]]]] = {
+            "dynamics": (dist, {}), "input": (inputs, {}), "output": (outputs, {})}
+        for d in self.spec.disturbances:
+            group, _, sig = d.channel.partition(".")
+            sigs, acc = groups[group]
+            acc.setdefault(sigs.index(sig), []).append(d.as_dict())
+
+        def channels(group: str) -> Channels:
+            sigs, acc = groups[group]
+            idx = tuple(sorted(acc))
+            return Channels(size=len(sigs), index=idx, waves=tuple(waveform(acc[i]) for i in idx))
+
+        evs = sorted(self.spec.events, key=lambda e: e.t)
+        events = Events(params=tuple(e.param for e in evs), ops=tuple(e.op for e in evs),
+                        t=jnp.asarray([e.t for e in evs], dtype=float), value=jnp.asarray([e.value for e in evs], dtype=float))
+        return Setup(
+            timing=self.timing(),
+            reference=self.reference(),
+            x0=jnp.asarray(x0),
+            events=events,
+            d_dynamics=channels("dynamics"),
+            d_input=channels("input"),
+            d_output=channels("output"),
+            noise_std=jnp.asarray(noise),
+            lower=jnp.asarray(lower),
+            upper=jnp.asarray(upper),
+            has_noise=bool(np.any(noise > 0)),
+        )
