@@ -1,0 +1,30 @@
+"""fuzzyflight.fuzzy — fuzzy inference as pure JAX functions.
+
+Membership functions, Mamdani and Takagi–Sugeno systems, operating-point blending, fuzzy basis
+functions, MATLAB ``.fis``/TOML I/O and plots.  Systems are immutable pytrees: numeric parameters
+are leaves (``jit``, ``vmap``, ``grad`` work), structure is static.  See ``docs/fuzzy.md``.
+"""
+
+from __future__ import annotations
+
+from ._basis import FuzzyBasis, approximate, basis, fuzzy_basis, fuzzy_basis_grid, xi_sq_norm
+from ._batch import evaluate_batch
+from ._examples import afflc_gamma
+from ._io import (builtin_names, format_rule, from_dict, from_fis, from_toml, load, load_builtin, save, to_dict,
+                  to_fis, to_toml)
+from ._mamdani import MamdaniSystem, aggregate, evaluate, mamdani, rule_firing
+from ._membership import (MF_KINDS, SKFUZZY_ORDER, MembershipFunction, dsigmf, from_skfuzzy, gauss2mf, gaussmf,
+                          gbellmf, membership, pimf, psigmf, sigmf, smf, trapmf, trimf, zmf)
+from ._sugeno import (OperatingPointGrid, SugenoSystem, blend, blend_local_models, normalized_firing,
+                      operating_point_grid, sugeno)
+from ._system import Rule, Variable, parse_rule, variable
+
+__all__ = [
+    "MF_KINDS", "SKFUZZY_ORDER", "FuzzyBasis", "MamdaniSystem", "MembershipFunction", "OperatingPointGrid", "Rule",
+    "SugenoSystem", "Variable", "afflc_gamma", "aggregate", "approximate", "basis", "blend", "blend_local_models",
+    "builtin_names", "dsigmf", "evaluate", "evaluate_batch", "format_rule", "from_dict", "from_fis", "from_skfuzzy",
+    "from_toml", "fuzzy_basis", "fuzzy_basis_grid", "gauss2mf", "gaussmf", "gbellmf", "load", "load_builtin",
+    "mamdani", "membership", "normalized_firing", "operating_point_grid", "parse_rule", "pimf", "psigmf",
+    "rule_firing", "save", "sigmf", "smf", "sugeno", "to_dict", "to_fis", "to_toml", "trapmf", "trimf", "variable",
+    "xi_sq_norm", "zmf",
+]
