@@ -150,78 +150,103 @@ class MetricValue:
     unit: str
 
 
-_TRACKING = {"rmse", "settling_time", "overshoot", "steady_state_error", "estimation_error"}
-_UNIT: dict[str, Callable[[str], str]] = {
-    "rmse": lambda u: u,
-    "estimation_error": lambda u: u,
-    "overshoot": lambda u: u,
-    "steady_state_error": lambda u: u,
-    "settling_time": lambda u: "s",
-    "saturation_time": lambda u: "s",
-    "control_energy": lambda u: f"({u})^2·s",
-    "total_variation": lambda u: u,
-    "ripple": lambda u: u,
-    "peak_to_peak": lambda u: u,
-}
-KINDS = tuple(_UNIT)
+@dataclasses.dataclass(frozen=True)
+class MetricKind:
+    """How a metric kind is computed from a trajectory: ``fn(traj, spec, j) -> float`` for the
+    ``j``-th signal of ``spec``; ``unit(signal unit) -> unit``; whether it needs ``references``."""
+
+    fn: Callable
+    unit: Callable[[str], str]
+    tracking: bool
+
+
+METRIC_KINDS: dict[str, MetricKind] = {}
+
+
+def register_metric(kind: str, *, unit: Callable[[str], str], tracking: bool) -> Callable[[Callable], Callable]:
+    """Register a metric kind usable in scenario ``[[metrics]]`` tables (decorator)."""
+
+    def deco(fn: Callable) -> Callable:
+        METRIC_KINDS[kind] = MetricKind(fn, unit, tracking)
+        return fn
+
+    return deco
+
+
+def _win(s) -> dict:
+    return dict(t_start=s.t_start, t_end=s.t_end)
+
+
+def _bound(b, j):
+    return b[j] if isinstance(b, list) else b
+
+
+def _same(u: str) -> str:
+    return u
+
+
+def _yr(traj, s, j):
+    return traj[s.signals[j]], traj[s.references[j]]
+
+
+register_metric("rmse", unit=_same, tracking=True)(lambda tr, s, j: rmse(tr.t, *_yr(tr, s, j), **_win(s)))
+register_metric("estimation_error", unit=_same, tracking=True)(
+    lambda tr, s, j: estimation_error(tr.t, *_yr(tr, s, j), **_win(s)))
+register_metric("settling_time", unit=lambda u: "s", tracking=True)(
+    lambda tr, s, j: settling_time(tr.t, *_yr(tr, s, j), band=s.band, relative=s.band_relative, **_win(s)))
+register_metric("overshoot", unit=_same, tracking=True)(lambda tr, s, j: overshoot(tr.t, *_yr(tr, s, j), **_win(s)))
+register_metric("steady_state_error", unit=_same, tracking=True)(
+    lambda tr, s, j: steady_state_error(tr.t, *_yr(tr, s, j), window=s.window, t_end=s.t_end))
+register_metric("control_energy", unit=lambda u: f"({u})^2·s", tracking=False)(
+    lambda tr, s, j: control_energy(tr.t, tr[s.signals[j]], **_win(s)))
+register_metric("total_variation", unit=_same, tracking=False)(
+    lambda tr, s, j: total_variation(tr.t, tr[s.signals[j]], **_win(s)))
+register_metric("ripple", unit=_same, tracking=False)(
+    lambda tr, s, j: ripple(tr.t, tr[s.signals[j]], window=s.window, **_win(s)))
+register_metric("peak_to_peak", unit=_same, tracking=False)(
+    lambda tr, s, j: peak_to_peak(tr.t, tr[s.signals[j]], **_win(s)))
+
+
+@register_metric("saturation_time", unit=lambda u: "s", tracking=False)
+def _saturation(tr, s, j):
+    lo, hi = _bound(s.lower, j), _bound(s.upper, j)
+    applied = tr["input." + _short(s.signals[j])] if lo is None and hi is None else None
+    return saturation_time(tr.t, tr[s.signals[j]], lower=lo, upper=hi, u_applied=applied, **_win(s))
 
 
 def _short(name: str) -> str:
     return name.split(".", 1)[-1]
 
 
+def check_specs(specs, *, source: str | None = None) -> None:
+    """Reject unknown metric kinds and tracking metrics without references."""
+    for i, s in enumerate(specs):
+        if s.kind not in METRIC_KINDS:
+            raise ConfigError(f"unknown metric kind {s.kind!r}; known: {', '.join(METRIC_KINDS)}",
+                              source=source, key=f"metrics.{i}.kind")
+        if METRIC_KINDS[s.kind].tracking and s.references is None:
+            raise ConfigError(f"metric {s.kind!r} needs 'references'", source=source, key=f"metrics.{i}.references")
+
+
 def evaluate(traj, specs) -> list[MetricValue]:
     """Compute the metrics of ``specs`` (a list of :class:`~fuzzyflight.scenarios.MetricSpec`) on a
     :class:`~fuzzyflight.trajectory.Trajectory`."""
+    check_specs(specs)
     rows: list[MetricValue] = []
-    t = traj.t
-    for i, s in enumerate(specs):
-        if s.kind not in _UNIT:
-            raise ConfigError(f"unknown metric kind {s.kind!r}; known: {', '.join(KINDS)}", key=f"metrics.{i}.kind")
-        if s.kind in _TRACKING and s.references is None:
-            raise ConfigError(f"metric {s.kind!r} needs 'references'", key=f"metrics.{i}.references")
+    for s in specs:
+        kind = METRIC_KINDS[s.kind]
         name = s.name or s.kind
-        win = dict(t_start=s.t_start, t_end=s.t_end)
-        per: list[float] = []
-        unit = traj.unit(s.signals[0])
-        for j, sig in enumerate(s.signals):
-            y = traj[sig]
-            r = traj[s.references[j]] if s.references else None
-            lower = s.lower[j] if isinstance(s.lower, list) else s.lower
-            upper = s.upper[j] if isinstance(s.upper, list) else s.upper
-            k = s.kind
-            if k in ("rmse", "estimation_error"):
-                v = rmse(t, y, r, **win)
-            elif k == "settling_time":
-                v = settling_time(t, y, r, band=s.band, relative=s.band_relative, **win)
-            elif k == "overshoot":
-                v = overshoot(t, y, r, **win)
-            elif k == "steady_state_error":
-                v = steady_state_error(t, y, r, window=s.window, t_end=s.t_end)
-            elif k == "control_energy":
-                v = control_energy(t, y, **win)
-            elif k == "total_variation":
-                v = total_variation(t, y, **win)
-            elif k == "ripple":
-                v = ripple(t, y, window=s.window, **win)
-            elif k == "peak_to_peak":
-                v = peak_to_peak(t, y, **win)
-            else:  # saturation_time
-                applied = None
-                if lower is None and upper is None:
-                    applied = traj["input." + _short(sig)]
-                v = saturation_time(t, y, lower=lower, upper=upper, u_applied=applied, **win)
-            per.append(float(v))
-            if s.per_signal:
-                rows.append(MetricValue(f"{name}_{_short(sig)}", float(v), _UNIT[k](traj.unit(sig))))
+        per = [float(kind.fn(traj, s, j)) for j in range(len(s.signals))]
+        if s.per_signal:
+            rows += [MetricValue(f"{name}_{_short(sig)}", v, kind.unit(traj.unit(sig))) for sig, v in zip(s.signals, per)]
         if s.aggregate is not None:
             if s.aggregate == "norm" and s.kind in ("rmse", "estimation_error"):
                 Y = np.stack([traj[x] for x in s.signals], axis=-1)
                 R = np.stack([traj[x] for x in s.references], axis=-1)
-                agg = float(rmse(t, Y, R, **win))
+                agg = float(rmse(traj.t, Y, R, **_win(s)))
             elif s.aggregate == "norm":
                 agg = float(np.sqrt(np.sum(np.square(per))))
             else:
                 agg = float({"max": np.max, "sum": np.sum, "mean": np.mean}[s.aggregate](per))
-            rows.append(MetricValue(s.aggregate_name, agg, _UNIT[s.kind](unit)))
+            rows.append(MetricValue(s.aggregate_name, agg, kind.unit(traj.unit(s.signals[0]))))
     return rows

@@ -171,6 +171,9 @@ class Scenario:
         for name in self.spec.controllers:
             self.controller(name, nominal)
         self.reference()
+        from ..metrics import check_specs
+
+        check_specs(self.spec.metrics, source=self.source)
 
     # -- builders ---------------------------------------------------------------------
     def nominal_plant(self) -> Plant:
