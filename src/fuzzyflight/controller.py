@@ -101,7 +101,10 @@ class Controller(abc.ABC):
         if not control_period > 0:
             raise ConfigError(f"control period must be > 0 s, got {control_period}", source=source)
         gains = _params.resolve(cls, config, what=f"controller {cls.name!r}", source=source, key_prefix=key_prefix)
-        return cls.create(plant, float(control_period), **gains)
+        try:
+            return cls.create(plant, float(control_period), **gains)
+        except ConfigError as e:
+            raise e.located(source, key_prefix) from None
 
     def with_gains(self, **gains: Any) -> "Controller":
         """A copy with some gains replaced (validated against the declared ranges)."""

@@ -24,8 +24,17 @@ class ConfigError(FuzzyflightError, ValueError):
     def __init__(self, message: str, *, source: str | None = None, key: str | None = None):
         self.source = source
         self.key = key
+        self.detail = message
         where = ": ".join(p for p in (source, key) if p)
         super().__init__(f"{where}: {message}" if where else message)
+
+
+    def located(self, source: str | None, key_prefix: str = "") -> "ConfigError":
+        """The same error placed in ``source`` under ``key_prefix`` (if it had no source yet)."""
+        if self.source is not None:
+            return self
+        key = f"{key_prefix}{self.key}" if self.key else (key_prefix.rstrip(".") or None)
+        return ConfigError(self.detail, source=source, key=key)
 
 
 class UnknownNameError(ConfigError, KeyError):

@@ -31,15 +31,15 @@ class ParamInfo:
     tune_bounds: tuple[float, float] | None
 
     def check(self, value: Any, *, source: str | None = None, key: str | None = None) -> None:
-        """Raise :class:`ConfigError` if ``value`` is not a finite number inside ``bounds``."""
+        """Raise :class:`ConfigError` if ``value`` is NaN or outside ``bounds`` (±inf only where the bounds allow)."""
         arr = jnp.asarray(value)
         if arr.dtype.kind not in "fiu" and arr.dtype != bool:
             raise ConfigError(f"expected a number for {self.name!r}, got {value!r}", source=source, key=key)
         lo, hi = self.bounds
         flat = [float(v) for v in jnp.ravel(arr)]
         for v in flat:
-            if not math.isfinite(v):
-                raise ConfigError(f"{self.name} must be finite, got {v}", source=source, key=key)
+            if math.isnan(v):
+                raise ConfigError(f"{self.name} must be a number, got NaN", source=source, key=key)
             if not (lo <= v <= hi):
                 raise ConfigError(
                     f"{self.name} = {v} is outside its admissible range [{lo}, {hi}] {self.unit}",

@@ -69,16 +69,20 @@ class Waveform:
     f: jnp.ndarray = None  # (K,) frequency [Hz] (sine)
     phi: jnp.ndarray = None  # (K,) phase [rad] (sine)
 
-    def __call__(self, t: jnp.ndarray) -> jnp.ndarray:
+    def __call__(self, t: jnp.ndarray, t_hold: jnp.ndarray | None = None) -> jnp.ndarray:
+        """Value at ``t``. Discontinuous terms (step, pulse) are evaluated at ``t_hold`` when given:
+        the simulator passes the start of the integration step, so a jump on the step grid
+        acts from that step on and never leaks into the previous step's Runge–Kutta stages."""
+        t_jump = t if t_hold is None else t_hold
         total = jnp.zeros_like(jnp.asarray(t, dtype=jnp.float64))
         for k, kind in enumerate(self.kinds):
             a, t0 = self.a[k], self.t0[k]
             if kind == "constant":
                 v = a * jnp.ones_like(total)
             elif kind == "step":
-                v = jnp.where(t >= t0, a, 0.0)
+                v = jnp.where(t_jump >= t0, a, 0.0)
             elif kind == "pulse":
-                v = jnp.where((t >= t0) & (t < self.t1[k]), a, 0.0)
+                v = jnp.where((t_jump >= t0) & (t_jump < self.t1[k]), a, 0.0)
             elif kind == "ramp":
                 v = a * jnp.maximum(t - t0, 0.0)
             elif kind == "sine":

@@ -123,10 +123,10 @@ class Channels:
     index: tuple[int, ...] = static(())
     waves: tuple[Waveform, ...] = ()
 
-    def __call__(self, t: jnp.ndarray) -> jnp.ndarray:
+    def __call__(self, t: jnp.ndarray, t_hold: jnp.ndarray | None = None) -> jnp.ndarray:
         out = jnp.zeros(self.size)
         for i, w in zip(self.index, self.waves):
-            out = out.at[i].add(w(t))
+            out = out.at[i].add(w(t, t_hold))
         return out
 
 
@@ -155,16 +155,16 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     n_y = setup.noise_std.shape[0]
     uses_key = setup.has_noise or controller.stochastic
 
-    def applied(p: Plant, t, u_cmd):
-        return p.saturate(u_cmd) + setup.d_input(t)
+    def applied(p: Plant, t, u_cmd, t_hold=None):
+        return p.saturate(u_cmd) + setup.d_input(t, t_hold)
 
     def integrate(x, k, u_cmd):
-        def f_at(p):
-            return lambda t, x: p.dynamics(t, x, applied(p, t, u_cmd), setup.d_dynamics(t))
+        def f_at(p, t0):
+            return lambda t, x: p.dynamics(t, x, applied(p, t, u_cmd, t0), setup.d_dynamics(t, t0))
 
         def one(j, x):
             t = k * Tc + j * dt
-            return step(f_at(setup.events.apply(plant, t)), t, x, dt)
+            return step(f_at(setup.events.apply(plant, t), t), t, x, dt)
 
         if T.n_sub <= 16:
             for j in range(T.n_sub):

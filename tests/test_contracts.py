@@ -1,0 +1,90 @@
+"""Contract every registered controller (and plant) obeys: jit, vmap, telemetry names,
+finite commands, unknown gains rejected, no access to the true plant."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from fuzzyflight import registry
+from fuzzyflight.errors import ConfigError
+from fuzzyflight.scenarios import builtin_names, load
+from fuzzyflight.signals import names
+
+
+def _scenario_for(controller_cls):
+    for n in builtin_names():
+        sc = load(n)
+        if controller_cls.name in sc.spec.controllers:
+            return sc
+    for n in builtin_names():
+        sc = load(n)
+        if not controller_cls.plants or sc.spec.plant.name in controller_cls.plants:
+            return sc
+    raise AssertionError(f"no built-in scenario runs controller {controller_cls.name!r}")
+
+
+CONTROLLERS = sorted(registry.controllers())
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_controller_contract(name):
+    cls = registry.controller(name)
+    sc = _scenario_for(cls)
+    plant = sc.nominal_plant()
+    ctrl = sc.controller(name)
+    setup = sc.setup(plant)
+    y0 = plant.output(setup.x0)
+    r0 = setup.reference(0.0)
+    state = ctrl.init(y0, r0)
+    step = jax.jit(ctrl.step)
+    key = jax.random.key(0)
+    state1, u, tel = step(state, jnp.asarray(0.0), y0, r0, key)
+    assert u.shape == (len(plant.input_signals),) and u.dtype == jnp.float64
+    assert np.all(np.isfinite(u))
+    assert tuple(tel) == names(cls.telemetry_signals)
+    assert all(jnp.shape(v) == () and np.isfinite(v) for v in tel.values())
+    assert jax.tree.structure(state1) == jax.tree.structure(state)
+    # vmap over a batch of measurements
+    ys = jnp.stack([y0, y0 * 1.01])
+    _, us, _ = jax.vmap(ctrl.step, in_axes=(None, None, 0, None, None))(state, 0.0, ys, r0, key)
+    assert us.shape == (2, len(plant.input_signals))
+    np.testing.assert_allclose(us[0], u, rtol=1e-12, atol=1e-12)
+    # gains are declared parameters; unknown ones are rejected with the accepted list
+    with pytest.raises(ConfigError, match="unknown parameter 'no_such_gain'.*accepted"):
+        sc.controller(name, no_such_gain=1.0)
+    assert all(p.doc for p in cls.parameters().values())
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_controller_is_built_from_nominal_plant_only(name):
+    """Changing only the true plant leaves the controller's pytree unchanged."""
+    cls = registry.controller(name)
+    sc = _scenario_for(cls)
+    spec = sc.resolved()
+    first = next(iter(type(sc.nominal_plant()).parameters()))
+    spec["plant"]["true_scale"] = {first: 1.3}
+    from fuzzyflight.scenarios import from_dict
+
+    mismatched = from_dict(spec)
+    a = jax.tree.leaves(sc.controller(name))
+    b = jax.tree.leaves(mismatched.controller(name))
+    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert float(getattr(mismatched.true_plant(), first)) != float(getattr(mismatched.nominal_plant(), first))
+
+
+@pytest.mark.parametrize("name", sorted(registry.plants()))
+def test_plant_contract(name):
+    cls = registry.plant(name)
+    p = cls.from_config()
+    x0 = p.initial_state()
+    n_u = len(cls.input_signals)
+    dx = jax.jit(p.dynamics)(0.0, x0, jnp.zeros(n_u), jnp.zeros(len(cls.disturbance_signals)))
+    assert dx.shape == x0.shape == (len(cls.state_signals),)
+    assert p.output(x0).shape == (len(cls.output_signals),)
+    assert p.saturate(jnp.zeros(n_u)).shape == (n_u,)
+    assert all(s.unit for s in cls.state_signals + cls.input_signals + cls.output_signals)
+    for k, info in cls.parameters().items():
+        assert info.doc, f"{name}.{k} undocumented"

@@ -1,0 +1,64 @@
+"""Trajectory: named signals, units, pandas, Parquet round trip, plotting."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fuzzyflight.errors import ConfigError
+from fuzzyflight.sim import simulate
+from fuzzyflight.trajectory import Trajectory, load_parquet, save_parquet
+
+
+@pytest.fixture(scope="module")
+def runs():
+    from fuzzyflight.scenarios import load
+
+    sc = load("oscillator-regulation")
+    plant = sc.true_plant()
+    a = simulate(plant, sc.controller("state-feedback"), sc, 0, name="sf")
+    b = simulate(plant, sc.controller("state-feedback", K=[[5.0, 1.0]]), sc, 1, name="soft")
+    return a, b
+
+
+def test_signals_units_and_names(runs):
+    a, _ = runs
+    assert a.unit("state.q") == "m" and a.unit("cmd.F") == "N" and a.unit("ref.dq") == "m/s" and a.unit("t") == "s"
+    np.testing.assert_array_equal(a["F"] if False else a["cmd.F"], a.signals["cmd.F"])
+    with pytest.raises(ConfigError, match="ambiguous"):
+        a["q"]  # state.q and meas.q
+    assert a["dq"] is a.signals["ref.dq"]
+    with pytest.raises(ConfigError, match="no signal named 'altitude'"):
+        a["altitude"]
+
+
+def test_to_pandas(runs):
+    a, _ = runs
+    df = a.to_pandas(["state.q", "cmd.F"])
+    assert list(df.columns) == ["t", "state.q", "cmd.F"]
+    assert df.attrs["units"] == {"t": "s", "state.q": "m", "cmd.F": "N"}
+    assert len(df) == len(a.t) == 1000
+
+
+def test_parquet_round_trip(runs, tmp_path):
+    a, b = runs
+    a.save(tmp_path / "one.parquet")
+    back = Trajectory.load(tmp_path / "one.parquet")
+    assert back.name == "sf" and back.status == a.status and back.units == a.units
+    for k in a.signals:
+        np.testing.assert_array_equal(back[k], a[k])
+    save_parquet([a, b], tmp_path / "two.parquet")
+    both = load_parquet(tmp_path / "two.parquet")
+    assert list(both) == ["sf", "soft"]
+    np.testing.assert_array_equal(both["soft"]["state.q"], b["state.q"])
+    np.testing.assert_array_equal(both["soft"].x_final, b.x_final)
+
+
+def test_plot_draws_signal_and_reference(runs):
+    a, _ = runs
+    fig = a.plot(["state.q", "cmd.F"])
+    ax_q, ax_f = fig.axes
+    assert len(ax_q.lines) == 2  # signal + dashed reference
+    np.testing.assert_array_equal(ax_q.lines[0].get_ydata(), a["state.q"])
+    assert ax_q.get_ylabel() == "q [m]" and ax_f.get_ylabel() == "F [N]"
+    assert len(ax_f.lines) == 1
