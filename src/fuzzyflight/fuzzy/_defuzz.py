@@ -38,9 +38,11 @@ def empty_value(policy: str, lo, hi):
     return {"midpoint": 0.5 * (lo + hi), "nan": jnp.nan, "zero": 0.0, "lower": lo, "upper": hi}[policy]
 
 
-def _maxima(points, mu, method, tol=1e-12):
+def _maxima(points, mu, method, tol=1e-12, unique=False):
     m = jnp.max(mu)
     at = mu >= m - tol * jnp.maximum(m, 1.0)
+    if unique:  # sorted points with duplicates: count each location once (np.union1d in skfuzzy)
+        at = at & jnp.concatenate([jnp.array([True]), points[1:] != points[:-1]])
     if method == "mom":
         return jnp.sum(jnp.where(at, points, 0.0)) / jnp.sum(at)
     if method == "som":
@@ -150,5 +152,5 @@ def defuzz_piecewise(x: Array, mu: Array, method: str, exact_mom: bool = False) 
         flat = (u0 >= m - tol) & (u1 >= m - tol)
         width = jnp.sum(jnp.where(flat, dx, 0.0))
         mid = _safe_div(jnp.sum(jnp.where(flat, dx * (x0 + x1) / 2, 0.0)), width)
-        return jnp.where(width > 0, mid, _maxima(x.reshape(-1), mu.reshape(-1), method)), total
-    return _maxima(x.reshape(-1), mu.reshape(-1), method), total
+        return jnp.where(width > 0, mid, _maxima(x.reshape(-1), mu.reshape(-1), method, unique=True)), total
+    return _maxima(x.reshape(-1), mu.reshape(-1), method, unique=True), total

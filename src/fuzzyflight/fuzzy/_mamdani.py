@@ -221,6 +221,9 @@ def aggregate(s: MamdaniSystem, x) -> list[tuple[Array, Array]]:
     res = []
     for o, var in enumerate(s.outputs):
         y = var.universe(s.n_points)
+        if all(r.consequent[o] == 0 for r in s.rules):
+            res.append((y, jnp.zeros_like(y)))
+            continue
         levels, rows = _pieces(s, o, w, var.memberships(y).T)
         res.append((y, _agg_discrete(s, levels, rows)))
     return res
@@ -245,6 +248,10 @@ def _evaluate_one(s: MamdaniSystem, x: Array) -> Array:
     w = rule_firing(s, x)
     outs = []
     for o, var in enumerate(s.outputs):
+        lo, hi = var.range[0], var.range[1]
+        if all(r.consequent[o] == 0 for r in s.rules):  # no rule concludes on this output
+            outs.append(jnp.asarray(empty_value(s.empty, lo, hi), dtype=float) + 0.0 * w[0])
+            continue
         y = var.universe(s.n_points)
         levels, rows = _pieces(s, o, w, var.memberships(y).T)
         if s.convention == "discrete":
@@ -252,7 +259,6 @@ def _evaluate_one(s: MamdaniSystem, x: Array) -> Array:
         else:
             px, pmu = piecewise_points(y, rows, levels, s.imp_method, s.agg_method, s.convention)
             val, total = defuzz_piecewise(px, pmu, s.defuzz_method, s.convention == "exact")
-        lo, hi = var.range[0], var.range[1]
         outs.append(jnp.where(total > 0, val, empty_value(s.empty, lo, hi)))
     return jnp.stack(outs)
 
@@ -270,6 +276,15 @@ def _batched(fn, s, x, n_in):
     return out.reshape(lead + out.shape[-1:])
 
 
+@jax.jit
+def _evaluate_jit(s, x):
+    from ._sugeno import SugenoSystem, _evaluate_one_sugeno
+
+    if isinstance(s, SugenoSystem):
+        return _batched(_evaluate_one_sugeno, s, x, len(s.inputs))
+    return _batched(_evaluate_one, s, x, len(s.inputs))
+
+
 def evaluate(s, x) -> Array:
     """Evaluate a Mamdani or Sugeno system.
 
@@ -283,9 +298,15 @@ def evaluate(s, x) -> Array:
     Returns
     -------
     Array of shape (..., n_out).
-    """
-    from ._sugeno import SugenoSystem, _evaluate_one_sugeno
 
-    if isinstance(s, SugenoSystem):
-        return _batched(_evaluate_one_sugeno, s, x, len(s.inputs))
-    return _batched(_evaluate_one, s, x, len(s.inputs))
+    Notes
+    -----
+    Compiled with ``jax.jit`` (cached per system structure and input shape); it can itself be
+    called inside ``jit``/``vmap``/``grad``.
+    """
+    x = jnp.asarray(x, dtype=float)
+    n_in = len(s.inputs)
+    if not (x.shape[-1:] == (n_in,) or (n_in == 1 and (x.ndim == 0 or x.shape[-1] != 1))):
+        raise ConfigError(f"{s.name}: expected inputs with last dimension {n_in} "
+                          f"({', '.join(v.name for v in s.inputs)}), got shape {tuple(x.shape)}")
+    return _evaluate_jit(s, x)

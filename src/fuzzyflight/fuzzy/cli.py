@@ -1,0 +1,149 @@
+"""``fuzzyflight fis show FILE`` and ``fuzzyflight fis eval FILE [--input CSV | --grid]``.
+
+The main CLI calls :func:`add_parser`; ``python -m fuzzyflight.fuzzy.cli`` runs it standalone.
+FILE is a ``.fis``/``.toml`` path or the name of a built-in system (``tipping``, ``afflc_gamma``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fuzzyflight.errors import ConfigError, FuzzyflightError
+
+
+def _load(spec: str):
+    from ._io import builtin_names, load, load_builtin
+
+    if Path(spec).suffix.lower() in (".fis", ".toml") or Path(spec).exists():
+        return load(spec)
+    if spec in builtin_names():
+        return load_builtin(spec)
+    return load(spec)  # raises "no such file"
+
+
+def _summary(fis) -> str:
+    from ._io import format_rule
+    from ._sugeno import SugenoSystem
+
+    sug = isinstance(fis, SugenoSystem)
+    lines = [f"{fis.name}: {'Sugeno' if sug else 'Mamdani'} system, {len(fis.inputs)} input(s), "
+             f"{len(fis.outputs)} output(s), {len(fis.rules)} rule(s)"]
+    if sug:
+        lines.append(f"  and={fis.and_method} or={fis.or_method} defuzz={fis.defuzz_method} empty={fis.empty}")
+    else:
+        lines.append(f"  and={fis.and_method} or={fis.or_method} imp={fis.imp_method} agg={fis.agg_method} "
+                     f"defuzz={fis.defuzz_method} convention={fis.convention} n_points={fis.n_points} empty={fis.empty}")
+    for role, vs in (("input", fis.inputs), ("output", fis.outputs)):
+        for v in vs:
+            lo, hi = (float(r) for r in np.asarray(v.range))
+            terms = ", ".join(f"{t}={m.kind}{[float(p) for p in np.asarray(m.params)]}" for t, m in zip(v.term_names, v.terms))
+            lines.append(f"  {role} {v.name} [{lo:g}, {hi:g}]: {terms}")
+    for r, w in zip(fis.rules, np.asarray(fis.weights)):
+        lines.append(f"  {format_rule(r, fis.inputs, fis.outputs, float(w))}")
+    return "\n".join(lines)
+
+
+def _show(args) -> int:
+    from ._plot import plot_memberships
+
+    fis = _load(args.file)
+    print(_summary(fis))
+    if not args.no_plot:
+        out = Path(args.plot or f"{fis.name}_mf.png")
+        plot_memberships(fis, out)
+        print(f"membership plot: {out}")
+    return 0
+
+
+def _read_csv(path: str, fis):
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError("no such file", source=str(p))
+    with p.open(newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    if not rows:
+        raise ConfigError("empty CSV", source=str(p))
+    names = list(fis.input_names)
+    header = [c.strip() for c in rows[0]]
+    try:
+        [float(c) for c in header]
+        body, cols = rows, list(range(len(names)))
+    except ValueError:
+        missing = [n for n in names if n not in header]
+        if missing:
+            raise ConfigError(f"CSV header lacks input column(s) {missing}; header is {header}", source=str(p))
+        body, cols = rows[1:], [header.index(n) for n in names]
+    try:
+        X = np.array([[float(r[c]) for c in cols] for r in body], dtype=float)
+    except (ValueError, IndexError) as exc:
+        raise ConfigError(f"CSV rows must hold {len(names)} numbers ({', '.join(names)})", source=str(p)) from exc
+    return X
+
+
+def _eval(args) -> int:
+    from ._mamdani import evaluate
+    from ._plot import grid_inputs, plot_control
+
+    fis = _load(args.file)
+    if args.grid:
+        _, X = grid_inputs(fis, args.n)
+    elif args.input:
+        X = _read_csv(args.input, fis)
+    else:
+        raise ConfigError("give --input CSV or --grid")
+    Y = np.asarray(evaluate(fis, X))
+    out = open(args.output, "w", newline="") if args.output else sys.stdout
+    try:
+        w = csv.writer(out)
+        w.writerow(list(fis.input_names) + list(fis.output_names))
+        for x, y in zip(X, Y):
+            w.writerow([repr(float(v)) for v in x] + [repr(float(v)) for v in y])
+    finally:
+        if args.output:
+            out.close()
+    if args.grid and not args.no_plot:
+        p = Path(args.plot or f"{fis.name}_control.png")
+        plot_control(fis, p, args.n)
+        print(f"control {'curve' if len(fis.inputs) == 1 else 'surface'}: {p}", file=sys.stderr)
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    """Add the ``fis`` command (``show``, ``eval``) to an argparse subparsers object."""
+    fis = subparsers.add_parser("fis", help="inspect and evaluate fuzzy inference systems (.fis / .toml)")
+    sub = fis.add_subparsers(dest="fis_command", required=True)
+    show = sub.add_parser("show", help="print a summary and plot the membership functions")
+    show.add_argument("file", help=".fis or .toml file, or a built-in name (tipping, afflc_gamma)")
+    show.add_argument("--plot", help="PNG path for the membership plot (default NAME_mf.png)")
+    show.add_argument("--no-plot", action="store_true", help="summary only")
+    show.set_defaults(func=_show)
+    ev = sub.add_parser("eval", help="evaluate on CSV inputs or on a grid; writes CSV")
+    ev.add_argument("file", help=".fis or .toml file, or a built-in name")
+    g = ev.add_mutually_exclusive_group(required=True)
+    g.add_argument("--input", help="CSV of inputs (header with input names, or bare numeric columns)")
+    g.add_argument("--grid", action="store_true", help="sweep the (first two) inputs and plot the curve/surface")
+    ev.add_argument("--n", type=int, default=41, help="grid points per swept input (default 41)")
+    ev.add_argument("--output", "-o", help="CSV output path (default stdout)")
+    ev.add_argument("--plot", help="PNG path for the control curve/surface (default NAME_control.png)")
+    ev.add_argument("--no-plot", action="store_true", help="no plot with --grid")
+    ev.set_defaults(func=_eval)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="fuzzyflight")
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except FuzzyflightError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
