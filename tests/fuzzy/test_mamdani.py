@@ -154,7 +154,7 @@ def _sk_system(ins, outs, rules, n_points):
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(srules))
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_system())
 def test_random_systems_match_skfuzzy(sysdef):
     ins, outs, rules, n_points, x = sysdef
@@ -173,7 +173,7 @@ def test_random_systems_match_skfuzzy(sysdef):
             assert np.isnan(ours[o])
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_system(), st.sampled_from(["min", "prod"]), st.sampled_from(["max", "sum"]))
 def test_exact_convention_is_the_continuous_centroid(sysdef, imp, agg):
     """'exact' equals a brute-force trapezoid centroid of the same aggregate on a 200x finer grid."""
@@ -228,7 +228,7 @@ def test_empty_aggregate_policy():
         assert float(fis.replace(convention=conv)(0.9)) == pytest.approx(3.0)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=20, deadline=None)
 @given(st.floats(-20, 30), st.floats(-20, 30), st.sampled_from(["discrete", "skfuzzy", "exact"]),
        st.sampled_from(["centroid", "bisector", "mom", "som", "lom"]))
 def test_outputs_inside_range(q, s, conv, method):

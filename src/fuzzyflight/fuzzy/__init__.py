@@ -15,6 +15,7 @@ from ._io import (builtin_names, format_rule, from_dict, from_fis, from_toml, lo
 from ._mamdani import MamdaniSystem, aggregate, evaluate, mamdani, rule_firing
 from ._membership import (MF_KINDS, SKFUZZY_ORDER, MembershipFunction, dsigmf, from_skfuzzy, gauss2mf, gaussmf,
                           gbellmf, membership, pimf, psigmf, sigmf, smf, trapmf, trimf, zmf)
+from ._plot import plot_control, plot_memberships, plot_rule_firing, plot_variable
 from ._sugeno import (OperatingPointGrid, SugenoSystem, blend, blend_local_models, normalized_firing,
                       operating_point_grid, sugeno)
 from ._system import Rule, Variable, parse_rule, variable
@@ -24,7 +25,8 @@ __all__ = [
     "SugenoSystem", "Variable", "afflc_gamma", "aggregate", "approximate", "basis", "blend", "blend_local_models",
     "builtin_names", "dsigmf", "evaluate", "evaluate_batch", "format_rule", "from_dict", "from_fis", "from_skfuzzy",
     "from_toml", "fuzzy_basis", "fuzzy_basis_grid", "gauss2mf", "gaussmf", "gbellmf", "load", "load_builtin",
-    "mamdani", "membership", "normalized_firing", "operating_point_grid", "parse_rule", "pimf", "psigmf",
+    "mamdani", "membership", "normalized_firing", "operating_point_grid", "parse_rule", "pimf", "plot_control", "plot_memberships", "plot_rule_firing",
+    "plot_variable", "psigmf",
     "rule_firing", "save", "sigmf", "smf", "sugeno", "to_dict", "to_fis", "to_toml", "trapmf", "trimf", "variable",
     "xi_sq_norm", "zmf",
 ]
