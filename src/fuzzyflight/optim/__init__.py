@@ -2,6 +2,25 @@
 Q-learning, Late Acceptance Hill Climbing. Vehicle-free, pure JAX functions of
 explicit state (jittable, vmappable). See ``docs/optim.md``."""
 
+from fuzzyflight.optim._mpc import (
+    CondensedMPC,
+    MPCSolution,
+    mpc_build,
+    mpc_prediction_matrices,
+    mpc_qp,
+    mpc_set_weights,
+    mpc_solve,
+    mpc_unconstrained,
+)
+from fuzzyflight.optim._qp import (
+    QP_INFEASIBLE,
+    QP_MAX_ITER,
+    QP_OPTIMAL,
+    QPSolution,
+    QPStructure,
+    qp_prepare,
+    qp_solve,
+)
 from fuzzyflight.optim._lahc import (
     LAHCResult,
     LAHCState,
@@ -12,6 +31,21 @@ from fuzzyflight.optim._lahc import (
 )
 
 __all__ = [
+    "CondensedMPC",
+    "MPCSolution",
+    "QPSolution",
+    "QPStructure",
+    "QP_INFEASIBLE",
+    "QP_MAX_ITER",
+    "QP_OPTIMAL",
+    "mpc_build",
+    "mpc_prediction_matrices",
+    "mpc_qp",
+    "mpc_set_weights",
+    "mpc_solve",
+    "mpc_unconstrained",
+    "qp_prepare",
+    "qp_solve",
     "LAHCResult",
     "LAHCState",
     "lahc_accept",
