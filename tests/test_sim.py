@@ -152,8 +152,12 @@ def test_run_status_detected_and_other_runs_unaffected(make_scenario):
     plants = [cls(a=jnp.asarray(a)) for a in (-1.0, 400.0, 2.0)]
     batch = simulate_batch(stack(plants), sc.controller("state-feedback"), sc, [0, 0, 0], batched_plant=True)
     assert batch.status.tolist() == [RunStatus.completed, RunStatus.non_finite, RunStatus.completed]
-    # the exploding run stops early (exp(400 t) overflows within 1.8 s) and its logs stay finite
-    assert 1.5 < batch.t_fail[1] < 2.0
+    # the exploding run stops early and its logs stay finite: RK4 multiplies s by
+    # g = 1 + ah + (ah)²/2 + (ah)³/6 + (ah)⁴/24 per step (ah = 4), so s overflows float64 at
+    # t = ln(1.8e308) h / ln g; detection is at the end of that log period (0.05 s)
+    g = 1 + 4 + 8 + 64 / 6 + 256 / 24
+    t_overflow = np.log(np.finfo(float).max) * 0.01 / np.log(g)
+    assert t_overflow - 0.05 < batch.t_fail[1] <= t_overflow + 0.05 + 1e-9  # (stages overflow a step early)
     assert np.all(np.isfinite(batch.signals["state.s"]))
     # the stable run equals its own single simulation
     single = simulate(plants[0], sc.controller("state-feedback"), sc)

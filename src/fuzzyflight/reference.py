@@ -87,6 +87,10 @@ class Setpoint(Reference):
     def base(self, t: jnp.ndarray) -> jnp.ndarray:
         return self.values + 0.0 * t
 
+    def derivatives(self, t: jnp.ndarray) -> jnp.ndarray:
+        # constant: skip differentiation (fewer operations inside the simulation loop)
+        return jnp.concatenate([self.values[None], jnp.zeros((self.order, self.values.shape[0]))])
+
 
 @pytree_dataclass
 class WaveformReference(Reference):

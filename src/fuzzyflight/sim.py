@@ -12,16 +12,19 @@ Structure of one run (all inside one ``jit``)::
         log (t_k, x_k, y_k, u_k, sat(u_k), r_k, telemetry_k, event-driven parameters) of the
         first control period
 
-Run status is checked after every control period: a non-finite state, command
-or telemetry sets ``non_finite``; a state outside the scenario's bounds sets
-``out_of_bounds``. From then on the run is frozen at its last valid values, so
-the logs never contain NaN and the other runs of a batch are unaffected.
+Run status is checked once per log sample (at the end of each block of ``n_cpl``
+control periods, to keep the per-step cost low): a non-finite state, controller
+state, command or telemetry sets ``non_finite``; a state outside the scenario's
+bounds sets ``out_of_bounds``; ``t_fail`` is the end of the block in which it
+happened. The run is then frozen at the start of that block, so the logs never
+contain NaN and the other runs of a batch are unaffected.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 from typing import Any
 
 import jax
@@ -173,7 +176,7 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
         return jax.lax.fori_loop(0, T.n_sub, one, x, unroll=8)
 
     def control(carry):
-        x, cstate, k, status, t_fail = carry
+        x, cstate, k = carry
         t = k * Tc
         if uses_key:
             k_noise, k_ctrl = jax.random.split(jax.random.fold_in(key, k))
@@ -184,43 +187,52 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
         if setup.has_noise:
             y = y + setup.noise_std * jax.random.normal(k_noise, (n_y,))
         r = setup.reference(t)
-        cstate_new, u_cmd, tel = controller.step(cstate, t, y, r, k_ctrl)
-        x_new = integrate(x, k, u_cmd)
-        finite = jnp.all(jnp.isfinite(x_new)) & jnp.all(jnp.isfinite(u_cmd))
-        for v in tel.values():
-            finite &= jnp.all(jnp.isfinite(v))
-        inside = jnp.all((x_new >= setup.lower) & (x_new <= setup.upper))
-        fresh = jnp.where(finite, jnp.where(inside, RunStatus.completed, RunStatus.out_of_bounds), RunStatus.non_finite)
-        ok = status == RunStatus.completed
-        status_new = jnp.where(ok, fresh, status)
-        t_fail = jnp.where(ok & (fresh != RunStatus.completed), t + Tc, t_fail)
-        go = status_new == RunStatus.completed
-        x_out = jnp.where(go, x_new, x)
-        cstate_out = jax.tree.map(lambda a, b: jnp.where(go, a, b), cstate_new, cstate)
+        cstate, u_cmd, tel = controller.step(cstate, t, y, r, k_ctrl)
         record = dict(t=t, x=x, y=y, u_cmd=u_cmd, u=applied(p, t, u_cmd), r=r, tel=tel,
                       param={n: getattr(p, n) for n in set(setup.events.params)})
-        return (x_out, cstate_out, k + 1, status_new, t_fail), record
+        return (integrate(x, k, u_cmd), cstate, k + 1), record
+
+    def _sum(tree):
+        return sum(jnp.sum(leaf) for leaf in jax.tree.leaves(tree) if jnp.issubdtype(jnp.result_type(leaf), jnp.floating))
 
     def log_block(carry, _):
-        carry, record = control(carry)
-        if T.n_cpl > 1:
-            carry, _ = jax.lax.scan(lambda c, _: (control(c)[0], None), carry, None, length=T.n_cpl - 1,
-                                    unroll=min(T.unroll, T.n_cpl - 1))
-        return carry, record
+        """n_cpl control periods; the run status is checked once, at the end of the block."""
+        (x, cstate, k), status, t_fail = carry
+        inner, record = control((x, cstate, k))
+        if T.n_cpl - 1 <= T.unroll:  # straight-line code: no loop overhead between control steps
+            for _ in range(T.n_cpl - 1):
+                inner = control(inner)[0]
+        else:
+            inner, _ = jax.lax.scan(lambda c, _: (control(c)[0], None), inner, None, length=T.n_cpl - 1,
+                                    unroll=T.unroll)
+        x_new, cstate_new, k_new = inner
+        # one reduction: a sum is finite iff every term is (NaN/inf propagate)
+        finite = jnp.isfinite(x_new.sum() + _sum(cstate_new) + record["u_cmd"].sum() + _sum(record["tel"]))
+        inside = jnp.all((x_new >= setup.lower) & (x_new <= setup.upper))
+        fresh = jnp.where(finite, jnp.where(inside, RunStatus.completed, RunStatus.out_of_bounds),
+                          RunStatus.non_finite)
+        ok = status == RunStatus.completed
+        status = jnp.where(ok, fresh, status)
+        t_fail = jnp.where(ok & (fresh != RunStatus.completed), k_new * Tc, t_fail)
+        go = status == RunStatus.completed
+        x_out = jnp.where(go, x_new, x)
+        cstate_out = jax.tree.map(lambda a, b: jnp.where(go, a, b), cstate_new, cstate)
+        return ((x_out, cstate_out, k_new), status, t_fail), record
 
     x0 = setup.x0
     p0 = setup.events.apply(plant, 0.0)
     y0 = p0.output(x0) + setup.d_output(0.0)
     cstate0 = controller.init(y0, setup.reference(0.0))
-    carry0 = (x0, cstate0, jnp.asarray(0, dtype=jnp.int64), jnp.asarray(RunStatus.completed, dtype=jnp.int32),
+    carry0 = ((x0, cstate0, jnp.asarray(0, dtype=jnp.int64)), jnp.asarray(RunStatus.completed, dtype=jnp.int32),
               jnp.asarray(jnp.nan))
-    (x_final, _, _, status, t_fail), logs = jax.lax.scan(log_block, carry0, None, length=T.n_log)
+    ((x_final, _, _), status, t_fail), logs = jax.lax.scan(log_block, carry0, None, length=T.n_log)
     return dict(logs=logs, x_final=x_final, status=status, t_fail=t_fail)
 
 
 _run = jax.jit(_closed_loop)
 
 
+@functools.lru_cache(maxsize=None)
 def _batched(plant_axis, controller_axis, setup_axis):
     return jax.jit(jax.vmap(_closed_loop, in_axes=(plant_axis, controller_axis, setup_axis, 0)))
 
