@@ -116,14 +116,17 @@ def _drop_none(d):
 def cmd_run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
-    from .experiments import run_scenario, write_results
+    from .experiments import load_gains, run_scenario, write_results
     from .scenarios import load
 
     sc = load(args.scenario)
     ctrls = [c.strip() for c in args.controllers.split(",") if c.strip()] if args.controllers else None
     if args.seed is not None and args.seed < 0:
         raise FuzzyflightError(f"--seed must be >= 0, got {args.seed}")
-    result = run_scenario(sc, ctrls, seed=args.seed, progress=sys.stderr.isatty())
+    gains = load_gains(args.gains) if args.gains else None
+    if gains and ctrls is None:
+        ctrls = [c for c in sc.spec.controllers if c in gains] or list(gains)
+    result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, progress=sys.stderr.isatty())
     con = _console()
     wide = result.metrics_wide()
     t = Table(title=f"{sc.name} (seed {result.seed})")
@@ -164,6 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--controllers", help="comma-separated controller names (default: the scenario's)")
     s.add_argument("--out", help="results folder (default results/<scenario>)")
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
+    s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
     s.set_defaults(func=cmd_run)
     return p
 

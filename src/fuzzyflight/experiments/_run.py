@@ -74,6 +74,7 @@ def run_scenario(
     controllers: Iterable[str] | None = None,
     *,
     seed: int | None = None,
+    gains: dict[str, dict] | None = None,
     progress: bool = False,
 ) -> RunResult:
     """Simulate ``scenario`` for each controller (default: the scenario's list) and compute its metrics.
@@ -86,6 +87,9 @@ def run_scenario(
         Controller names; each is configured from the scenario's ``[controller.<name>]`` table.
     seed
         Seed of the sensor noise and of stochastic controllers (default: the scenario's ``seed``).
+    gains
+        ``{controller: {gain: value}}`` overriding the scenario's configuration (e.g. tuned gains,
+        see :func:`load_gains`).
     progress
         Show a progress bar (rich) while simulating.
     """
@@ -98,7 +102,11 @@ def run_scenario(
         raise ConfigError(f"seed must be >= 0, got {seed}")
     plant = sc.true_plant()
     setup = sc.setup(plant)
-    built = {n: sc.controller(n) for n in names}  # validate all before the first (slow) simulation
+    gains = gains or {}
+    for n in gains:
+        if n not in names:
+            raise ConfigError(f"gains given for controller {n!r}, which is not run (running: {', '.join(names)})")
+    built = {n: sc.controller(n, **gains.get(n, {})) for n in names}  # validate all before the first (slow) simulation
     trajs: dict[str, Trajectory] = {}
     rows = []
     from ..progress import progress_bar
@@ -116,6 +124,28 @@ def run_scenario(
     if hook is not None:
         result.tables.update(hook(result))
     return result
+
+
+def load_gains(path: str | Path) -> dict[str, dict]:
+    """Read a gains file: TOML with one ``[controller.NAME]`` table per controller
+    (the format ``fuzzyflight tune`` writes)."""
+    import tomllib
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("gains file not found", source=str(path))
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"not valid TOML: {e}", source=str(path)) from None
+    extra = set(data) - {"controller", "meta"}
+    if extra:
+        raise ConfigError("unknown key (expected [controller.NAME] tables and an optional [meta])",
+                          source=str(path), key=sorted(extra)[0])
+    ctrl = data.get("controller", {})
+    if not isinstance(ctrl, dict) or not all(isinstance(v, dict) for v in ctrl.values()):
+        raise ConfigError("expected [controller.NAME] tables of gains", source=str(path), key="controller")
+    return ctrl
 
 
 def _versions() -> dict[str, str]:
