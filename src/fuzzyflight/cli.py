@@ -169,6 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
     s.set_defaults(func=cmd_run)
+    from .fuzzy.cli import add_parser as add_fis
+
+    add_fis(sub)
     return p
 
 
