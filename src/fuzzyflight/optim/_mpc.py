@@ -49,27 +49,28 @@ def mpc_prediction_matrices(A, B, Cy, Np: int, Nc: int):
         First-difference matrix.
     E : (Nc·nu, nu)
     """
-    A, B, Cy = jnp.asarray(A), jnp.asarray(B), jnp.asarray(Cy)
+    xp = np if all(isinstance(a, np.ndarray) for a in (A, B, Cy)) else jnp
+    A, B, Cy = xp.asarray(A), xp.asarray(B), xp.asarray(Cy)
     nx, nu = B.shape
     ny = Cy.shape[0]
-    powers = [jnp.eye(nx)]
+    powers = [xp.eye(nx)]
     for _ in range(Np):
         powers.append(powers[-1] @ A)
-    Phi = jnp.concatenate([Cy @ powers[k] for k in range(1, Np + 1)], axis=0)
-    sums = [jnp.zeros((nx, nx))]
+    Phi = xp.concatenate([Cy @ powers[k] for k in range(1, Np + 1)], axis=0)
+    sums = [xp.zeros((nx, nx))]
     for k in range(Np):
         sums.append(sums[-1] + powers[k])
-    Gamma_c = jnp.concatenate([Cy @ sums[k] for k in range(1, Np + 1)], axis=0)
+    Gamma_c = xp.concatenate([Cy @ sums[k] for k in range(1, Np + 1)], axis=0)
     rows = []
     for k in range(1, Np + 1):
-        blocks = [jnp.zeros((ny, nu)) for _ in range(Nc)]
+        blocks = [xp.zeros((ny, nu)) for _ in range(Nc)]
         for j in range(k):  # u_j acts on y_k through C A^{k-1-j} B
             jb = min(j, Nc - 1)
             blocks[jb] = blocks[jb] + Cy @ powers[k - 1 - j] @ B
-        rows.append(jnp.concatenate(blocks, axis=1))
-    G = jnp.concatenate(rows, axis=0)
-    D = jnp.eye(Nc * nu) - jnp.eye(Nc * nu, k=-nu)
-    E = jnp.zeros((Nc * nu, nu)).at[:nu].set(jnp.eye(nu))
+        rows.append(xp.concatenate(blocks, axis=1))
+    G = xp.concatenate(rows, axis=0)
+    D = xp.eye(Nc * nu) - xp.eye(Nc * nu, k=-nu)
+    E = xp.concatenate([xp.eye(nu), xp.zeros(((Nc - 1) * nu, nu))], axis=0)
     return Phi, Gamma_c, G, D, E
 
 
@@ -133,27 +134,35 @@ def _as2(x, shape, name):
 
 
 def _weights_stack(Phi, Gamma_c, G, D, E, Q, W, S, Np_max, Nc, ny, nu):
-    """Stacked (over Np) Hessians, QP structures and unconstrained maps (jittable)."""
+    """Stacked (over Np) Hessians, QP structures and unconstrained maps.
+
+    NumPy inputs are processed in NumPy (fast at build time); JAX inputs in JAX
+    (jittable, for :func:`mpc_set_weights`)."""
+    xp = np if isinstance(G, np.ndarray) and isinstance(Q, np.ndarray) else jnp
     n = Nc * nu
-    Wbar = jnp.kron(jnp.eye(Nc), W)
-    Sbar = jnp.kron(jnp.eye(Nc), S)
-    Cc = jnp.concatenate([jnp.eye(n), D], axis=0)
+    Wbar = xp.kron(xp.eye(Nc), W)
+    Sbar = xp.kron(xp.eye(Nc), S)
+    Cc = xp.concatenate([xp.eye(n), D], axis=0)
     out = []
     for Np in range(Nc, Np_max + 1):
-        mask = jnp.repeat((jnp.arange(Np_max) < Np).astype(jnp.float64), ny)
-        Qbar = jnp.kron(jnp.eye(Np_max), Q) * mask[:, None] * mask[None, :]
+        mask = xp.repeat((xp.arange(Np_max) < Np).astype(np.float64), ny)
+        Qbar = xp.kron(xp.eye(Np_max), Q) * mask[:, None] * mask[None, :]
         GtQ = G.T @ Qbar
         H = 2.0 * (GtQ @ G + Wbar + D.T @ Sbar @ D)
         H = 0.5 * (H + H.T)
-        st = qp_prepare(H, Cc)
-        solve = lambda Bm: -jax.scipy.linalg.cho_solve((st.LH, True), Bm)  # noqa: E731
-        # q = 2 GᵀQ̄ Φ x₀ + 2 GᵀQ̄ Γ_c c − 2 GᵀQ̄ R − 2 DᵀS̄E u₋₁
-        Kx = solve(2.0 * GtQ @ Phi)
-        Kc = solve(2.0 * GtQ @ Gamma_c)
-        Kr = solve(-2.0 * GtQ)
-        Ku = solve(-2.0 * D.T @ Sbar @ E)
-        out.append((Kx, Kc, Kr, Ku, H, st))
-    stack = lambda i: jax.tree_util.tree_map(lambda *a: jnp.stack(a), *[o[i] for o in out])  # noqa: E731
+        if xp is np:
+            LH = np.linalg.cholesky(H)
+            Gm = np.linalg.solve(H, Cc.T)
+            Mm = Cc @ Gm
+            st = QPStructure(C=Cc, LH=LH, G=Gm, M=0.5 * (Mm + Mm.T))
+            solve = lambda Bm: -np.linalg.solve(H, Bm)  # noqa: E731
+        else:
+            st = qp_prepare(H, Cc)
+            solve = lambda Bm, st=st: -jax.scipy.linalg.cho_solve((st.LH, True), Bm)  # noqa: E731
+        # q = 2 GᵀQ̄ Φ x₀ + 2 GᵀQ̄ Γ_c c − 2 GᵀQ̄ R − 2 DᵀS̄E u₋₁, and U_f = −H⁻¹ q
+        out.append((solve(2.0 * GtQ @ Phi), solve(2.0 * GtQ @ Gamma_c), solve(-2.0 * GtQ),
+                    solve(-2.0 * D.T @ Sbar @ E), H, st))
+    stack = lambda i: jax.tree_util.tree_map(lambda *a: jnp.asarray(xp.stack(a)), *[o[i] for o in out])  # noqa: E731
     return stack(0), stack(1), stack(2), stack(3), stack(4), stack(5)
 
 
@@ -230,10 +239,11 @@ def mpc_build(A, B, *, Np: int, Nc: int, Q, W, S=None, Cy=None, u_min=None, u_ma
                 + np.kron(np.eye(Nc), W) + np.asarray(D).T @ np.kron(np.eye(Nc), S) @ np.asarray(D))
     if np.min(np.linalg.eigvalsh(0.5 * (Hs + Hs.T))) <= 1e-12 * max(1.0, np.max(np.abs(Hs))):
         raise ConfigError("the QP Hessian is singular for Np = Nc: make W or S positive definite")
-    stacks = _weights_stack(Phi, Gamma_c, G, D, E, jnp.asarray(Q), jnp.asarray(W), jnp.asarray(S), int(Np), int(Nc), ny, nu)
+    stacks = _weights_stack(Phi, Gamma_c, G, D, E, Q, W, S, int(Np), int(Nc), ny, nu)
     Kx, Kc, Kr, Ku, H, st = stacks
     return CondensedMPC(A=jnp.asarray(A), B=jnp.asarray(B), Cy=jnp.asarray(Cy), Q=jnp.asarray(Q), W=jnp.asarray(W),
-                        S=jnp.asarray(S), Phi=Phi, Gamma_c=Gamma_c, G=G, D=D, E=E, Kx=Kx, Kc=Kc, Kr=Kr, Ku=Ku,
+                        S=jnp.asarray(S), Phi=jnp.asarray(Phi), Gamma_c=jnp.asarray(Gamma_c), G=jnp.asarray(G),
+                        D=jnp.asarray(D), E=jnp.asarray(E), Kx=Kx, Kc=Kc, Kr=Kr, Ku=Ku,
                         H=H, qp=st, u_min=jnp.asarray(u_min), u_max=jnp.asarray(u_max),
                         du_min=jnp.asarray(du_min), du_max=jnp.asarray(du_max),
                         nx=nx, nu=nu, ny=ny, Np_max=int(Np), Nc=int(Nc))
@@ -350,7 +360,7 @@ def mpc_unconstrained(mpc: CondensedMPC, x0, u_prev, ref, c=None, Np=None) -> ja
 
 
 def mpc_solve(mpc: CondensedMPC, x0, u_prev, ref, c=None, Np=None, warm: MPCSolution | None = None,
-              max_iter: int = 10, max_iter_fallback: int = 60) -> MPCSolution:
+              max_iter: int = 10, max_iter_fallback: int | None = None) -> MPCSolution:
     """Solve one MPC step (jittable, vmappable).
 
     Parameters

@@ -112,7 +112,7 @@ def _solve_active(M, rhs, a, reg):
 def qp_solve_free(struct: QPStructure, x_free: jax.Array, l: jax.Array, u: jax.Array,
                   warm_upper: jax.Array | None = None, warm_lower: jax.Array | None = None,
                   max_iter: int = 10, tol: float = 1e-9, x_feasible: jax.Array | None = None,
-                  max_iter_fallback: int = 60) -> QPSolution:
+                  max_iter_fallback: int | None = None) -> QPSolution:
     """PDAS from the unconstrained minimiser ``x_free = −H⁻¹q`` (see module docstring),
     with the primal active-set fallback from ``x_feasible`` when PDAS does not settle."""
     m = struct.M.shape[0]
@@ -166,9 +166,11 @@ def qp_solve_free(struct: QPStructure, x_free: jax.Array, l: jax.Array, u: jax.A
     converged = ~(jnp.any(au != nu) | jnp.any(al != nl))
     x = x_free - struct.G @ lam
     if x_feasible is not None:
+        n_fb = 3 * m + 10 if max_iter_fallback is None else max_iter_fallback
+
         def fallback(_):
             xp, lp, wu, wl, kp, done = _primal_active_set(struct, x_free, x_feasible, l, u,
-                                                          max_iter_fallback, feas_tol, reg)
+                                                          n_fb, feas_tol, reg)
             return xp, lp, wu, wl, k + kp, done, struct.C @ xp
 
         def keep(_):
@@ -229,7 +231,7 @@ def _primal_active_set(struct: QPStructure, x_free, x0, l, u, max_iter, feas_tol
 def qp_solve(struct: QPStructure, q: jax.Array, l: jax.Array, u: jax.Array,
              warm_upper: jax.Array | None = None, warm_lower: jax.Array | None = None,
              max_iter: int = 10, tol: float = 1e-9, x_feasible: jax.Array | None = None,
-             max_iter_fallback: int = 60) -> QPSolution:
+             max_iter_fallback: int | None = None) -> QPSolution:
     """Solve ``min ½xᵀHx + qᵀx s.t. l ≤ Cx ≤ u`` with the structure from :func:`qp_prepare`.
 
     Parameters
@@ -247,7 +249,8 @@ def qp_solve(struct: QPStructure, q: jax.Array, l: jax.Array, u: jax.Array,
     x_feasible : float64 (n,), optional
         A feasible point. If given and PDAS has not settled after ``max_iter``
         iterations, the primal active-set method restarts from it (finite, one
-        working-set change per iteration, at most ``max_iter_fallback`` iterations).
+        working-set change per iteration, at most ``max_iter_fallback`` iterations,
+        default 3m + 10).
 
     Returns
     -------
