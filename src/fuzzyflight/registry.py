@@ -12,7 +12,7 @@ import importlib
 from .errors import UnknownNameError
 
 # Vehicle packages whose import registers their plants and controllers.
-_VEHICLE_MODULES: tuple[str, ...] = ()
+_VEHICLE_MODULES: tuple[str, ...] = ("fuzzyflight.quadrotor",)
 _loaded = False
 _plants: dict[str, type] = {}
 _controllers: dict[str, type] = {}

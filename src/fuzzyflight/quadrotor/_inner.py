@@ -1,0 +1,195 @@
+"""Inner loops (altitude + attitude): sliding mode, and ONE adaptive feedback linearization
+composed with an adaptation-gain policy γ (zero → FLC, constant → AFLC, fuzzy γ(Z) → AFFLC).
+
+Feedback linearization (reference sheet ``quadrotor.md`` §2.2–2.3), e = ref − measured::
+
+    v_z = z̈_d + k_dz ė_z + k_pz e_z,   w = g + v_z,   U1 = m̂ w / (cφ cθ)
+    v_φ = φ̈_d + k_dφ ė_φ + k_pφ e_φ,   U2 = (v_φ − a1 θ̇ψ̇ − a2 θ̇Ω_r) / b1      (θ, ψ alike)
+
+Adaptive law (Lyapunov/KYP): with E = (e_z, ė_z) the error obeys Ė = A E − B (m̃/m) w,
+A = [[0, 1], [−k_pz, −k_dz]]; G(s) = (c2 s + c1)/(s² + k_dz s + k_pz) is SPR iff
+0 < c1 < k_dz c2, so P = Pᵀ > 0 with AᵀP + PA = −Q, PB = Cᵀ exists, and
+V = EᵀPE + m̃²/(γ m) gives V̇ = −EᵀQE for::
+
+    Z = c1 e_z + c2 ė_z,     dm̂/dt = γ(Z) · Z · w − σ γ (m̂ − m_0),   m̂ ∈ [m_min, m_max] (projection)
+
+Sliding mode (Bouabdallah 2005 style, §2.6): s = ė + λ e and
+U1 = m_0 (g + z̈_d + λ ė_z + k sat(s/Φ) + η s)/(cφcθ), U2 = (φ̈_d + λ ė_φ − a1θ̇ψ̇ − a2θ̇Ω_r +
+k sat(s/Φ) + η s)/b1, and likewise for θ, ψ.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+
+from .._pytree import pytree_dataclass, static
+from ..params import param
+from ._outer import sat
+
+_G = dict(bounds=(0.0, 1e5), tunable=True, scale="log")
+
+
+def _gain(default, unit, doc, lo=0.1, hi=100.0):
+    return param(default, unit=unit, doc=doc, tune_bounds=(lo, hi), **_G)
+
+
+@dataclasses.dataclass(frozen=True)
+class FLGains:
+    """PD gains of the linearized channels (the seed's K1 = K2 = diag(10))."""
+
+    kp_z: jnp.ndarray = _gain(10.0, "1/s^2", "altitude proportional gain k_pz")
+    kd_z: jnp.ndarray = _gain(10.0, "1/s", "altitude derivative gain k_dz")
+    kp_att: jnp.ndarray = _gain(10.0, "1/s^2", "roll/pitch proportional gain k_pφ = k_pθ")
+    kd_att: jnp.ndarray = _gain(10.0, "1/s", "roll/pitch derivative gain k_dφ = k_dθ")
+    kp_psi: jnp.ndarray = _gain(10.0, "1/s^2", "yaw proportional gain k_pψ")
+    kd_psi: jnp.ndarray = _gain(10.0, "1/s", "yaw derivative gain k_dψ")
+
+
+@dataclasses.dataclass(frozen=True)
+class SMCGains:
+    """Sliding-mode gains of the inner channels (the seed's "gains = 10")."""
+
+    lam_z: jnp.ndarray = _gain(10.0, "1/s", "altitude surface slope λ_z")
+    k_z: jnp.ndarray = _gain(10.0, "m/s^2", "altitude switching gain k_z")
+    lam_att: jnp.ndarray = _gain(10.0, "1/s", "roll/pitch surface slope λ_φ = λ_θ")
+    k_att: jnp.ndarray = _gain(10.0, "rad/s^2", "roll/pitch switching gain k_φ = k_θ")
+    lam_psi: jnp.ndarray = _gain(10.0, "1/s", "yaw surface slope λ_ψ")
+    k_psi: jnp.ndarray = _gain(10.0, "rad/s^2", "yaw switching gain k_ψ")
+    eta_in: jnp.ndarray = param(0.0, unit="1/s", doc="inner linear reaching gain η", bounds=(0.0, 1e4),
+                                tunable=True, scale="linear", tune_bounds=(0.0, 20.0))
+    phi_z: jnp.ndarray = param(0.05, unit="m/s", doc="altitude boundary layer Φ_z", bounds=(1e-6, 1e3),
+                               tunable=True, scale="log", tune_bounds=(0.005, 5.0))
+    phi_att: jnp.ndarray = param(0.05, unit="rad/s", doc="attitude boundary layer Φ_att", bounds=(1e-6, 1e3),
+                                 tunable=True, scale="log", tune_bounds=(0.005, 5.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class AdaptGains:
+    """Adaptive-law parameters shared by AFLC and AFFLC."""
+
+    c1: jnp.ndarray = param(1.0, unit="1/s", doc="output-error weight on e_z (SPR: 0 < c1 < k_dz c2)",
+                            bounds=(1e-9, 1e4), tunable=True, scale="log", tune_bounds=(0.05, 20.0))
+    c2: jnp.ndarray = param(1.0, unit="-", doc="output-error weight on ė_z", bounds=(1e-9, 1e4), tunable=True,
+                            scale="log", tune_bounds=(0.05, 20.0))
+    m_min: jnp.ndarray = param(0.5, unit="kg", doc="projection lower bound of m̂", bounds=(1e-3, 1e3))
+    m_max: jnp.ndarray = param(8.0, unit="kg", doc="projection upper bound of m̂", bounds=(1e-3, 1e3))
+    sigma_mod: jnp.ndarray = param(0.0, unit="1/s·1/γ", doc="σ-modification towards the nominal mass",
+                                   bounds=(0.0, 1e3))
+
+
+# -- channel laws ---------------------------------------------------------------------------
+def thrust_tilt(phi, theta):
+    """cφ cθ, floored at 0.1 so a large tilt cannot demand unbounded thrust."""
+    return jnp.maximum(jnp.cos(phi) * jnp.cos(theta), 0.1)
+
+
+def fl_altitude(kp, kd, e, de, acc_ref, phi, theta, m_hat, grav):
+    """FL thrust ``U1 = m̂ (g + v_z)/(cφcθ)`` (≥ 0) and the regressor ``w = g + v_z``."""
+    w = grav + acc_ref + kd * de + kp * e
+    return jnp.maximum(m_hat * w / thrust_tilt(phi, theta), 0.0), w
+
+
+def smc_altitude(lam, k, eta, phi_bl, e, de, acc_ref, phi, theta, m0, grav):
+    """SMC thrust and the sliding variable ``s_z``."""
+    s = de + lam * e
+    w = grav + acc_ref + lam * de + k * sat(s / phi_bl) + eta * s
+    return jnp.maximum(m0 * w / thrust_tilt(phi, theta), 0.0), s
+
+
+def attitude_torques(v, rates, om_r, c):
+    """``(U2, U3, U4)`` that cancel the nominal couplings for desired angular accelerations ``v``."""
+    dphi, dtheta, dpsi = rates
+    U2 = (v[0] - c["a1"] * dtheta * dpsi - c["a2"] * dtheta * om_r) / c["b1"]
+    U3 = (v[1] - c["a3"] * dphi * dpsi + c["a4"] * dphi * om_r) / c["b2"]
+    U4 = (v[2] - c["a5"] * dphi * dtheta) / c["b3"]
+    return U2, U3, U4
+
+
+def fl_attitude_accel(kp, kd, e, de, acc_ref):
+    return acc_ref + kd * de + kp * e
+
+
+def smc_attitude_accel(lam, k, eta, phi_bl, e, de, acc_ref):
+    s = de + lam * e
+    return acc_ref + lam * de + k * sat(s / phi_bl) + eta * s
+
+
+def adapt_mass(m_hat, gamma, Z, w, dt, m0, a: AdaptGains):
+    """One explicit-Euler step of dm̂/dt = γ Z w − σ γ (m̂ − m0), projected onto [m_min, m_max]."""
+    dm = gamma * (Z * w - a.sigma_mod * (m_hat - m0))
+    return jnp.clip(m_hat + dt * dm, a.m_min, a.m_max)
+
+
+# -- reference filter for the attitude commands ----------------------------------------------------
+def filter_step(state, target, wn, dt):
+    """Critically damped second-order filter of a command: returns (new (p, v), (p, v, a)).
+
+    ``p̈ = wn² (target − p) − 2 wn ṗ`` (semi-implicit Euler); gives smooth φ_d, φ̇_d, φ̈_d.
+    """
+    p, v = state[0], state[1]
+    a = wn * wn * (target - p) - 2.0 * wn * v
+    v_new = v + dt * a
+    p_new = p + dt * v_new
+    return jnp.stack([p_new, v_new]), (p, v, a)
+
+
+# -- adaptation-gain policies -------------------------------------------------------------------
+@pytree_dataclass
+class ZeroGamma:
+    """γ = 0: m̂ stays at the nominal mass (FLC)."""
+
+    def __call__(self, Z):
+        return 0.0 * Z
+
+
+@pytree_dataclass
+class ConstantGamma:
+    """γ constant (AFLC)."""
+
+    gamma: jnp.ndarray = None
+
+    def __call__(self, Z):
+        return self.gamma + 0.0 * Z
+
+
+#: Nodes of the γ(Z) lookup table on the normalised input Z_n ∈ [−1, 1].
+TABLE_NODES = 2001
+
+
+@pytree_dataclass
+class FuzzyGamma:
+    """γ(Z) = γ_min + (γ_max − γ_min) · γ_n(clip(Z / Z_max, −1, 1)) (AFFLC).
+
+    ``γ_n`` is a normalised Mamdani system [−1, 1] → [0, 1] built with :mod:`fuzzyflight.fuzzy`.
+    With ``online = False`` (default) it is evaluated from a table of the FIS sampled at
+    :data:`TABLE_NODES` points (linear interpolation; the table is rebuilt whenever the membership
+    configuration changes), the usual embedded implementation of a one-input FIS; with
+    ``online = True`` the FIS itself (201-point centroid) runs every control step.
+    """
+
+    fis: object = None
+    table: jnp.ndarray = None
+    z_max: jnp.ndarray = None
+    gamma_min: jnp.ndarray = None
+    gamma_max: jnp.ndarray = None
+    online: bool = static(False)
+
+    def normalised(self, zn):
+        if self.online:
+            return self.fis(zn)
+        n = self.table.shape[-1]
+        u = (zn + 1.0) * (0.5 * (n - 1))  # uniform grid: direct index, no search
+        i = jnp.clip(jnp.floor(u), 0, n - 2).astype(jnp.int32)
+        f = u - i
+        return self.table[i] * (1.0 - f) + self.table[i + 1] * f
+
+    def __call__(self, Z):
+        zn = jnp.clip(Z / self.z_max, -1.0, 1.0)
+        return self.gamma_min + (self.gamma_max - self.gamma_min) * self.normalised(zn)
+
+
+def gamma_table(fis, n: int = TABLE_NODES) -> jnp.ndarray:
+    """The normalised FIS sampled on ``n`` evenly spaced points of [−1, 1]."""
+    return jnp.asarray(fis(jnp.linspace(-1.0, 1.0, n)))
