@@ -25,11 +25,12 @@ def _ensure() -> None:
         return
     _loaded = True
     from . import reference as _ref
-    from .validation import DampedOscillator, DoubleIntegrator, RigidBody12, StateFeedback, UnstableFirstOrder
+    from .validation import PD, DampedOscillator, DoubleIntegrator, RigidBody12, StateFeedback, UnstableFirstOrder
 
     for cls in (DampedOscillator, DoubleIntegrator, RigidBody12, UnstableFirstOrder):
         register_plant(cls)
     register_controller(StateFeedback)
+    register_controller(PD)
     for cls in (_ref.Setpoint, _ref.WaveformReference, _ref.Helix):
         register_reference(cls)
     for mod in _VEHICLE_MODULES:

@@ -4,6 +4,7 @@ Used by the tests (RK4 order, zero-order hold, run status) and the core benchmar
 """
 
 from ._plants import DampedOscillator, DoubleIntegrator, RigidBody12, UnstableFirstOrder
+from ._pd import PD
 from ._state_feedback import StateFeedback
 
-__all__ = ["DampedOscillator", "DoubleIntegrator", "RigidBody12", "UnstableFirstOrder", "StateFeedback"]
+__all__ = ["DampedOscillator", "DoubleIntegrator", "RigidBody12", "UnstableFirstOrder", "StateFeedback", "PD"]
