@@ -1,8 +1,8 @@
 """A PD(+feed-forward) position controller with scalar tunable gains, for tuning tests.
 
 ``u = u0 + kp (q_ref − q) + kd (v_ref − v)`` on the first input, where ``q`` and ``v`` are the
-first two measured outputs and ``q_ref``/``v_ref`` the reference signals of the same names
-(zero when absent). Works with the 2-state validation plants (damped oscillator, double
+first two measured outputs, ``q_ref`` the reference signal named like ``q`` and ``v_ref`` its
+derivative ``d<q>`` (or a reference named like ``v``; zero when absent). Works with the 2-state validation plants (damped oscillator, double
 integrator).
 """
 
@@ -45,6 +45,6 @@ class PD(Controller):
 
     def step(self, state, t, y, r, key):
         q_ref = r.get(self.ref_names[0], jnp.zeros(()))
-        v_ref = r.get(self.ref_names[1], jnp.zeros(()))
+        v_ref = r.get("d" + self.ref_names[0], r.get(self.ref_names[1], jnp.zeros(())))
         u = self.u0 + self.kp * (q_ref - y[0]) + self.kd * (v_ref - y[1])
         return state, jnp.atleast_1d(u), {}
