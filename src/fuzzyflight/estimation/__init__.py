@@ -2,6 +2,33 @@
 disturbance observers, high-order differentiators. Vehicle-free, pure JAX
 functions of explicit state (jittable, vmappable). See ``docs/estimation.md``."""
 
+from fuzzyflight.estimation._aukf import AdaptiveNoise, AUKFState, adaptive_noise, aukf_init, aukf_step
+from fuzzyflight.estimation._differentiators import (
+    LEVANT_LAMBDAS,
+    FTDifferentiator,
+    LevantDifferentiator,
+    ft_diff_init,
+    ft_diff_step,
+    ft_differentiator,
+    homogeneous_exponents,
+    levant_differentiator,
+    levant_init,
+    levant_step,
+    routh_hurwitz_stable,
+)
+from fuzzyflight.estimation._observers import (
+    DiscreteDO,
+    DiscreteDOState,
+    NonlinearDO,
+    discrete_do,
+    discrete_do_from_model,
+    discrete_do_init,
+    discrete_do_step,
+    nonlinear_do,
+    nonlinear_do_estimate,
+    nonlinear_do_init,
+    nonlinear_do_step,
+)
 from fuzzyflight.estimation._ukf import (
     FLAG_INNOVATION_FACTOR,
     FLAG_NONFINITE,
@@ -19,6 +46,33 @@ from fuzzyflight.estimation._ukf import (
 )
 
 __all__ = [
+    "AUKFState",
+    "AdaptiveNoise",
+    "DiscreteDO",
+    "DiscreteDOState",
+    "FTDifferentiator",
+    "LEVANT_LAMBDAS",
+    "LevantDifferentiator",
+    "NonlinearDO",
+    "adaptive_noise",
+    "aukf_init",
+    "aukf_step",
+    "discrete_do",
+    "discrete_do_from_model",
+    "discrete_do_init",
+    "discrete_do_step",
+    "ft_diff_init",
+    "ft_diff_step",
+    "ft_differentiator",
+    "homogeneous_exponents",
+    "levant_differentiator",
+    "levant_init",
+    "levant_step",
+    "nonlinear_do",
+    "nonlinear_do_estimate",
+    "nonlinear_do_init",
+    "nonlinear_do_step",
+    "routh_hurwitz_stable",
     "FLAG_INNOVATION_FACTOR",
     "FLAG_NONFINITE",
     "FLAG_POSTERIOR_FACTOR",

@@ -12,6 +12,16 @@ from fuzzyflight.optim._mpc import (
     mpc_solve,
     mpc_unconstrained,
 )
+from fuzzyflight.optim._qlearning import (
+    Discretiser,
+    QTable,
+    discretise,
+    discretiser,
+    q_decay,
+    q_init,
+    q_select,
+    q_update,
+)
 from fuzzyflight.optim._qp import (
     QP_INFEASIBLE,
     QP_MAX_ITER,
@@ -31,6 +41,14 @@ from fuzzyflight.optim._lahc import (
 )
 
 __all__ = [
+    "Discretiser",
+    "QTable",
+    "discretise",
+    "discretiser",
+    "q_decay",
+    "q_init",
+    "q_select",
+    "q_update",
     "CondensedMPC",
     "MPCSolution",
     "QPSolution",
