@@ -80,11 +80,10 @@ def random_system(draw):
         terms = {}
         for k in range(draw(st.integers(2, 4))):
             kind = draw(st.sampled_from(["trimf", "trapmf"]))
+            # strictly increasing corners on the grid: skfuzzy interpolates the sampled MF, which equals the
+            # analytic MF only without interior vertical edges
             p = sorted(draw(st.lists(st.sampled_from(grid), min_size=3 + (kind == "trapmf"),
-                                     max_size=3 + (kind == "trapmf"))))
-            if p[0] == p[-1]:
-                p[-1] = p[0] + 1 if p[0] + 1 < n else p[-1]
-                p[0] = p[0] - 1 if p[0] == p[-1] else p[0]
+                                     max_size=3 + (kind == "trapmf"), unique=True)))
             terms[f"t{k}"] = (kind, p)
         ins.append((f"x{j}", (0, n - 1), terms))
     outs = []
@@ -120,7 +119,8 @@ def random_system(draw):
             cons[0] = 1
         rules.append((ante, cons, draw(st.sampled_from([1.0, 1.0, 0.5, 0.8])), draw(st.sampled_from(["and", "or"]))))
     n_points = draw(st.integers(11, 61))
-    x = [draw(st.floats(-0.5, v[1][1] + 0.5)) for v in ins]
+    # inputs on a 1e-3 grid: avoids firing strengths ~1e-55 whose centroid is float noise in both codes
+    x = [round(draw(st.floats(-0.5, v[1][1] + 0.5)), 3) for v in ins]
     return ins, outs, rules, n_points, x
 
 
