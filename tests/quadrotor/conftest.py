@@ -32,3 +32,9 @@ def run(scenario: str, controller: str, seed: int = 0):
 @pytest.fixture(scope="session")
 def payload():
     return {c: run("quadrotor-payload", c) for c in ("smc", "flc", "aflc", "afflc")}
+
+
+@pytest.fixture(scope="session")
+def qrun():
+    """The cached :func:`run` (scenario, controller, seed) → (trajectory, metrics)."""
+    return run

@@ -8,7 +8,7 @@ Importing this package registers the plant ``quadrotor-6dof`` and the controller
 from __future__ import annotations
 
 from .. import registry as _registry
-from . import _metrics, _tables  # noqa: F401  (register metric kinds and the Table 2 hook)
+from . import _figures, _metrics, _tables  # noqa: F401  (register metric kinds, figures, Table 2 hook)
 from ._controllers import AFFLC, AFLC, CONTROLLERS, FLC, SMC, AdaptiveFL, build_gamma_fis
 from ._model import Quadrotor6DOF, allocation, inverse_allocation, residual_speed, rotor_speeds
 

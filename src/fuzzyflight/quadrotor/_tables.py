@@ -51,7 +51,7 @@ def table2(result) -> pd.DataFrame | None:
                 row[f"{c} (paper)"] = PAPER_TABLE2[label].get(c, "")
         rows.append(row)
     cols = ["metric", "unit"] + [x for c in ctrls for x in (c, f"{c} (paper)")] + ["ours from"]
-    return pd.DataFrame(rows).reindex(columns=cols).fillna("")
+    return pd.DataFrame(rows).reindex(columns=cols).astype(object).fillna("")
 
 
 @register_tables("quadrotor-6dof")
