@@ -27,7 +27,7 @@ def test_step_is_finite_under_jit_and_vmap(name):
     st, u, tel = jax.jit(c.step)(st, 0.0, y, ref(0.0), jax.random.key(0))
     assert u.shape == (4,) and bool(jnp.all(jnp.isfinite(u)))
     assert set(tel) == {s.name for s in c.telemetry_signals}
-    ys = jnp.zeros((3, 12)).at[:, 0].set(1.0).at[:, 2].set(jnp.array([0.999, 0.9995, 1.0]))
+    ys = jnp.zeros((3, 12)).at[:, 0].set(1.0).at[:, 8].set(0.05).at[:, 7].set(0.3).at[:, 2].set(jnp.array([0.999, 0.9995, 1.0]))
     us, U1 = jax.vmap(lambda yy: (lambda o: (o[1], o[2]["U1"]))(
         c.step(c.init(yy, ref(0.0)), 0.0, yy, ref(0.0), jax.random.key(0))))(ys)
     assert bool(jnp.all(jnp.isfinite(us))) and bool(jnp.all((us >= 0) & (us <= 800.0)))
