@@ -19,7 +19,8 @@ kind                value (summed over the term's signals)                needs
 ``total_variation`` Σ |Δu|                                               signals
 =================== ==================================================== ====================
 
-``references`` default to ``ref.<name>`` for each signal ``group.<name>``.
+``references`` default to ``ref.<name>`` for each signal ``group.<name>``. A short signal name
+(``q``) means the unique signal of that name, preferring ``state.q`` over ``meas.q``/``ref.q``.
 
 Divergence: a run whose status is not ``completed`` (non-finite or out of bounds) costs
 ``divergence_penalty · (2 − t_fail/T)`` — finite, at least the penalty, and larger the earlier
@@ -172,6 +173,9 @@ def _resolve(name: str, known: set[str], key: str) -> str:
     hits = [k for k in known if k.split(".", 1)[-1] == name]
     if len(hits) == 1:
         return hits[0]
+    primary = [k for k in hits if not k.startswith(("ref.", "meas."))]  # "q": the state, not its measurement
+    if len(primary) == 1:
+        return primary[0]
     if not hits:
         raise ConfigError(f"no signal named {name!r}; known: {', '.join(sorted(known))}", key=key)
     raise ConfigError(f"signal name {name!r} is ambiguous: use one of {', '.join(sorted(hits))}", key=key)

@@ -155,6 +155,11 @@ class SearchSpace:
                 raise err(f"[{lo}, {hi}] leaves the admissible range [{plo}, {phi}] of {gain}", f"bounds.{key}")
             parsed[gain if idx is None else _element_name(gain, idx)] = (gain, idx, float(lo), float(hi), scale)
 
+        for key, (gain, idx, *_rest) in parsed.items():
+            if idx is not None:
+                shape = np.asarray(getattr(controller, gain)).shape
+                if len(idx) != len(shape) or any(i >= s for i, s in zip(idx, shape)):
+                    raise err(f"{key} is not an element of {gain} (shape {shape})", f"bounds.{key}")
         overridden = {g for g, _, _, _, _ in parsed.values()}
         dims: list[Dim] = []
         for gain, p in info.items():
@@ -180,11 +185,6 @@ class SearchSpace:
                 if scale == "log" and lo <= 0:
                     raise err(f"log scale needs lo > 0, got lo = {lo} for {ename}", f"bounds.{ename}")
                 dims.append(Dim(ename, gain, tuple(int(i) for i in idx), float(lo), float(hi), scale))
-        for key, (gain, idx, *_rest) in parsed.items():
-            if idx is not None:
-                shape = np.asarray(getattr(controller, gain)).shape
-                if len(idx) != len(shape) or any(i >= s for i, s in zip(idx, shape)):
-                    raise err(f"{key} is not an element of {gain} (shape {shape})", f"bounds.{key}")
         if not dims:
             raise err(f"controller {cname!r} has nothing to tune (no tunable gains selected)")
         return cls(controller=controller, dims=tuple(dims))

@@ -1,0 +1,147 @@
+"""``fuzzyflight tune CONTROLLER --scenario S [...]`` and ``fuzzyflight tune --table3``.
+
+The main CLI calls :func:`add_parser`; ``python -m fuzzyflight.tuning.cli tune ...`` runs it
+standalone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from fuzzyflight.errors import ConfigError, FuzzyflightError
+
+
+def _console():
+    from rich.console import Console
+
+    return Console(highlight=False)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+def _print_df(con, df, title: str) -> None:
+    from rich.table import Table
+
+    t = Table(title=title)
+    for c in df.columns:
+        t.add_column(str(c), justify="left" if df[c].dtype == object else "right")
+    for _, row in df.iterrows():
+        t.add_row(*[_fmt(v) for v in row.values])
+    con.print(t)
+
+
+def _progress() -> bool:
+    return sys.stderr.isatty()
+
+
+def handler(args: argparse.Namespace) -> int:
+    """Run ``tune`` (or ``--table3`` / ``--compare``) from parsed arguments."""
+    import pandas as pd
+
+    con = _console()
+    for flag in ("budget", "chains", "history", "seed"):
+        v = getattr(args, flag)
+        if v is not None and v < (1 if flag in ("chains", "history") else 0):
+            raise FuzzyflightError(f"--{flag} must be >= {1 if flag in ('chains', 'history') else 0}, got {v}")
+    common = dict(budget=args.budget, chains=args.chains, history_length=args.history, seed=args.seed,
+                  cost=args.cost, bounds=args.bounds)
+    if args.table3:
+        from ._table3 import table3
+
+        ctrls = tuple(args.controller.split(",")) if args.controller else ("smc", "flc", "aflc", "afflc")
+        out = Path(args.out) if args.out else Path("results") / "table3"
+        table, _ = table3(args.scenario or "quadrotor-payload", ctrls, progress=_progress() and not args.quiet,
+                          out=out, **{k: v for k, v in common.items() if k != "bounds"})
+        _print_df(con, table, "Table 3: LAHC tuning, ours vs the seed paper")
+        con.print(f"written to {out}/ (table3.csv, table3.md, one folder per controller)")
+        return 0
+    if not args.controller:
+        raise FuzzyflightError("give a CONTROLLER (or --table3)")
+    if not args.scenario:
+        raise FuzzyflightError("give --scenario NAME_OR_TOML")
+    from ..scenarios import load
+    from ._tune import compare_methods, tune
+
+    sc = load(args.scenario)
+    if args.compare:
+        methods = tuple(m.strip() for m in args.compare.split(",") if m.strip())
+        table, results = compare_methods(args.controller, sc, methods, progress=_progress() and not args.quiet,
+                                         **{k: v for k, v in common.items() if k != "history_length"},
+                                         history_length=args.history)
+        _print_df(con, table, f"{args.controller} on {sc.name}: {args.budget} evaluations per method")
+        out = Path(args.out) if args.out else Path("results") / f"tune-{args.controller}-{sc.name}"
+        for m, r in results.items():
+            r.write(out / m)
+        out.mkdir(parents=True, exist_ok=True)
+        table.to_csv(out / "comparison.csv", index=False)
+        con.print(f"written to {out}/ (comparison.csv, one folder per method)")
+        return 0
+    out = Path(args.out) if args.out else Path("results") / f"tune-{args.controller}-{sc.name}"
+    res = tune(args.controller, sc, method=args.method, progress=_progress() and not args.quiet, out=out, **common)
+    x0 = res.space.to_physical(res.space.initial())
+    xb = res.space.to_physical(res.best_unit)
+    gains = pd.DataFrame([dict(gain=d.name, lo=d.lo, hi=d.hi, scale=d.scale, initial=float(a), best=float(b))
+                          for d, a, b in zip(res.space.dims, x0, xb)])
+    _print_df(con, gains, f"{args.controller} on {sc.name} ({args.method})")
+    con.print(f"cost {res.initial_cost:.6g} -> {res.best_cost:.6g} in {res.n_evaluations} evaluations "
+              f"({res.n_rounds} rounds, {res.wall_time:.1f} s); 95 % of the improvement after "
+              f"{res.evaluations_to(0.95)} evaluations")
+    if res.interrupted:
+        con.print("[yellow]interrupted[/yellow]: the best gains so far were kept")
+    con.print(f"written to {out}/ (best_gains.toml, history.parquet, convergence.png, summary.json); "
+              f"use: fuzzyflight run {args.scenario} --gains {out / 'best_gains.toml'}")
+    return 130 if res.interrupted else 0
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``tune`` subcommand to an ``argparse`` subparsers object."""
+    from ._optimizers import METHODS
+
+    s = subparsers.add_parser("tune", help="tune a controller's gains (LAHC, random search, CMA-ES, TPE)",
+                              description="Tune the declared tunable gains of CONTROLLER on a scenario. Writes "
+                                          "best_gains.toml (for `run --gains`), history.parquet, convergence.png.")
+    s.add_argument("controller", nargs="?", help="controller name (with --table3: optional comma-separated list)")
+    s.add_argument("--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload)")
+    s.add_argument("--method", default="lahc", choices=sorted(METHODS), help="optimiser (default lahc)")
+    s.add_argument("--budget", type=int, default=200, help="candidate evaluations after the start (default 200)")
+    s.add_argument("--history", type=int, default=20, help="LAHC history length L (default 20)")
+    s.add_argument("--chains", type=int, default=1,
+                   help="LAHC chains / candidates simulated together in one batch (default 1)")
+    s.add_argument("--seed", type=int, default=0, help="optimiser seed (default 0)")
+    s.add_argument("--cost", help="cost file (TOML with a [cost] table; default: ISE of the tracked signals)")
+    s.add_argument("--bounds", help="bounds file (TOML: only/exclude lists and a [bounds] table)")
+    s.add_argument("--out", help="output folder (default results/tune-CONTROLLER-SCENARIO)")
+    s.add_argument("--compare", metavar="METHODS", help="comma-separated methods to compare on the same budget")
+    s.add_argument("--table3", action="store_true",
+                   help="reproduce the seed's Table 3 (LAHC on smc, flc, aflc, afflc; payload scenario)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=handler)
+    return s
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Standalone entry point: ``python -m fuzzyflight.tuning.cli tune ...``."""
+    p = argparse.ArgumentParser(prog="fuzzyflight")
+    sub = p.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    args = p.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except FuzzyflightError as e:
+        print(f"fuzzyflight: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("fuzzyflight: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
