@@ -48,6 +48,14 @@ def test_overshoot_saturation_and_weights():
     assert c[0] == pytest.approx(3.0 * terms[0, 0])
 
 
+def test_ripple_matches_the_metrics_definition():
+    from fuzzyflight import metrics
+
+    y = np.sin(2 * np.pi * 0.2 * T) + 0.1 * np.sign(np.sin(2 * np.pi * 4 * T + 0.3))
+    ref = float(metrics.ripple(T, y, window=0.5, t_start=0.4))
+    assert _cost("ripple", y, window=0.5, t_start=0.4)[0][0] == pytest.approx(ref, rel=1e-12)
+
+
 def test_diverged_runs_get_a_finite_penalty_ordered_by_failure_time():
     spec = CostSpec(terms=(CostTerm("ise", ("state.q",)),), divergence_penalty=100.0).resolved(["state.q", "ref.q"])
     y = np.ones((4, T.size))

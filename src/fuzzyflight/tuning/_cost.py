@@ -293,7 +293,7 @@ def _moving_average(u, n):
     return jnp.convolve(u, k, mode="same") / jnp.convolve(jnp.ones_like(u), k, mode="same")
 
 
-def _term_value(term: CostTerm, t, sig: dict[str, jax.Array]) -> jax.Array:
+def _term_value(term: CostTerm, t, sig: dict[str, jax.Array], log_dt: float) -> jax.Array:
     """Value of one term for one run (signals of shape (N,))."""
     dt = t[1] - t[0] if t.shape[0] > 1 else jnp.asarray(1.0)
     m = _window(t, term)
@@ -317,9 +317,9 @@ def _term_value(term: CostTerm, t, sig: dict[str, jax.Array]) -> jax.Array:
                 sgn = jnp.where(sgn == 0, 1.0, sgn)
                 v = jnp.maximum(jnp.max(jnp.where(m, sgn * e, -jnp.inf)), 0.0)
         elif term.kind == "ripple":
-            n = max(int(round(term.window / float(dt))), 1) if t.shape[0] > 1 else 1
+            n = max(int(round(term.window / log_dt)), 1)
             d = y - _moving_average(y, n)
-            v = jnp.max(jnp.where(m, d, -jnp.inf)) - jnp.min(jnp.where(m, d, jnp.inf))
+            v = jnp.where(jnp.any(m), jnp.max(jnp.where(m, d, -jnp.inf)) - jnp.min(jnp.where(m, d, jnp.inf)), 0.0)
         elif term.kind == "saturation_time":
             if term.lower is None and term.upper is None:
                 ua = sig[term.references[j]]
@@ -348,11 +348,11 @@ def needed_signals(spec: CostSpec) -> list[str]:
 
 
 @functools.lru_cache(maxsize=64)
-def _compiled(spec: CostSpec, duration: float):
+def _compiled(spec: CostSpec, duration: float, log_dt: float):
     P = spec.divergence_penalty
 
     def one(t, sig, status, t_fail):
-        vals = jnp.stack([_term_value(term, t, sig) for term in spec.terms])
+        vals = jnp.stack([_term_value(term, t, sig, log_dt) for term in spec.terms])
         weights = jnp.asarray([term.weight for term in spec.terms])
         J = jnp.sum(weights * vals)
         frac = jnp.clip(jnp.where(jnp.isfinite(t_fail), t_fail / duration, 0.0), 0.0, 1.0)
@@ -389,5 +389,7 @@ def evaluate_cost(spec: CostSpec, t, signals: Mapping[str, Any], status, t_fail,
         Unweighted term values (non-finite ones replaced by the penalty).
     """
     sig = {k: jnp.asarray(signals[k]) for k in needed_signals(spec)}
-    cost, terms = _compiled(spec, float(duration))(jnp.asarray(t), sig, jnp.asarray(status), jnp.asarray(t_fail))
+    t = np.asarray(t, dtype=float)
+    log_dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    cost, terms = _compiled(spec, float(duration), log_dt)(jnp.asarray(t), sig, jnp.asarray(status), jnp.asarray(t_fail))
     return np.asarray(cost), np.asarray(terms)

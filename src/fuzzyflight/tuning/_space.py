@@ -228,6 +228,9 @@ class SearchSpace:
         for d, v in zip(self.dims, x):
             if d.gain not in out:
                 out[d.gain] = np.array(np.asarray(getattr(self.controller, d.gain), dtype=float))
+            base = float(out[d.gain][d.index]) if d.index else float(out[d.gain])
+            if abs(v - base) <= 1e-12 * max(abs(base), 1e-300):
+                v = base  # an untouched coordinate keeps its exact configured value (log round trip)
             if d.index:
                 out[d.gain][d.index] = v
             else:

@@ -1,0 +1,116 @@
+"""Reproduction of the seed paper's Table 3: LAHC tuning of ``smc``, ``flc``, ``aflc``, ``afflc``
+on the payload scenario under one budget and one cost, reported next to the paper's values.
+
+The paper's columns are RMS error [m], execution time [s] and convergence iterations. Ours:
+
+* ``rms_tuned``: 3-D position RMS error of the best gains (the cost's zero-weight ``rmse``
+  term, from the same simulation that scored them);
+* ``wall_time_s``: wall time of the whole tuning run on this machine (the paper does not say
+  what its execution time measures);
+* ``iters_to_95``: LAHC iterations until the best cost first reached 95 % of its final
+  improvement.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ._cost import CostSpec, CostTerm
+from ._tune import TuneResult, tune
+
+#: Table 3 of seed 000 (RMS error [m], execution time [s], convergence iterations).
+PAPER = {
+    "smc": dict(rms=0.042, time=4.8, iters=210, iters_text="210"),
+    "aflc": dict(rms=0.049, time=3.9, iters=175, iters_text="175"),
+    "flc": dict(rms=0.071, time=6.2, iters=250, iters_text="> 250"),
+    "afflc": dict(rms=0.023, time=2.3, iters=90, iters_text="≈ 90"),
+}
+
+_POS = ("state.x", "state.y", "state.z")
+_ROTORS_CMD = tuple(f"cmd.Omega{i}" for i in range(1, 5))
+_ROTORS = tuple(f"input.Omega{i}" for i in range(1, 5))
+
+
+def table3_cost() -> CostSpec:
+    """The cost used for Table 3 (see ``docs/parts/assumptions-tuning.md``): ISE of the 3-D
+    position error + 0.1·overshoot (x, z, before the payload) + 0.01·rotor saturation time +
+    1e-4·rotor ripple (after 10 s); the RMS error is a zero-weight term (reported, not optimised)."""
+    return CostSpec(terms=(
+        CostTerm("ise", _POS, weight=1.0),
+        CostTerm("overshoot", ("state.x", "state.z"), weight=0.1, t_end=29.99),
+        CostTerm("saturation_time", _ROTORS_CMD, weight=0.01),
+        CostTerm("ripple", _ROTORS, weight=1e-4, t_start=10.0, window=3.0),
+        CostTerm("rmse", _POS, weight=0.0),
+    ), divergence_penalty=1.0e3)
+
+
+def _rms(res: TuneResult, row: int) -> float:
+    return float(res.history[f"term.{CostTerm('rmse', _POS).label}"].iloc[row])
+
+
+def table3(
+    scenario: str = "quadrotor-payload",
+    controllers: tuple[str, ...] = ("smc", "flc", "aflc", "afflc"),
+    *,
+    budget: int = 200,
+    chains: int = 1,
+    history_length: int = 20,
+    seed: int = 0,
+    cost: Any = None,
+    progress: bool = False,
+    out: str | Path | None = None,
+) -> tuple[pd.DataFrame, dict[str, TuneResult]]:
+    """Tune each controller with LAHC (same budget, cost, seed) and tabulate ours vs the paper.
+
+    Returns the table and the :class:`TuneResult` of each controller; with ``out``, writes
+    ``table3.csv``, ``table3.md`` and one tuning folder per controller.
+    """
+    spec = cost if cost is not None else table3_cost()
+    rows, results = [], {}
+    for name in controllers:
+        res = tune(name, scenario, method="lahc", budget=budget, chains=chains, history_length=history_length,
+                   seed=seed, cost=spec, progress=progress, out=None if out is None else Path(out) / name)
+        results[name] = res
+        best_row = int(res.history["cost"].idxmin())
+        paper = PAPER.get(name, {})
+        rows.append(dict(
+            controller=name,
+            rms_start_m=_rms(res, 0) if _has_rms(res) else float("nan"),
+            rms_tuned_m=_rms(res, best_row) if _has_rms(res) else float("nan"),
+            rms_paper_m=paper.get("rms", float("nan")),
+            wall_time_s=res.wall_time,
+            time_paper_s=paper.get("time", float("nan")),
+            iters_to_95=res.rounds_to(0.95),
+            iters_paper=paper.get("iters_text", ""),
+            cost_start=res.initial_cost,
+            cost_best=res.best_cost,
+            evaluations=res.n_evaluations,
+            diverged=int(res.history["diverged"].sum()),
+        ))
+    table = pd.DataFrame(rows)
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        table.to_csv(out / "table3.csv", index=False)
+        (out / "table3.md").write_text(to_markdown(table, budget=budget, chains=chains, L=history_length, seed=seed))
+    return table, results
+
+
+def _has_rms(res: TuneResult) -> bool:
+    return f"term.{CostTerm('rmse', _POS).label}" in res.history
+
+
+def to_markdown(table: pd.DataFrame, **settings: Any) -> str:
+    """Table 3 as Markdown, ours next to the paper's values."""
+    head = ("| controller | RMS start (m) | RMS tuned (m) | paper RMS (m) | tuning wall time (s) | paper time (s) "
+            "| iterations to 95 % | paper iterations | cost start | cost best | diverged candidates |")
+    lines = [f"LAHC settings: {', '.join(f'{k}={v}' for k, v in settings.items())}", "", head,
+             "|" + "---|" * 11]
+    for r in table.itertuples():
+        lines.append(f"| {r.controller} | {r.rms_start_m:.4f} | {r.rms_tuned_m:.4f} | {r.rms_paper_m:.3f} | "
+                     f"{r.wall_time_s:.1f} | {r.time_paper_s:.1f} | {r.iters_to_95} | {r.iters_paper} | "
+                     f"{r.cost_start:.4g} | {r.cost_best:.4g} | {r.diverged} |")
+    return "\n".join(lines) + "\n"
