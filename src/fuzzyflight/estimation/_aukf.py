@@ -17,9 +17,12 @@ Notation (building-blocks reference §2.3, quadrotor reference §3.8): innovatio
 
   (until N innovations are stored the estimates stay at their initial values).
 
-Each new estimate is symmetrised and its eigenvalues are clamped at
-``max(floor_abs, floor_rel·max|eig|)``, which keeps R̂ and Q̂ positive definite; the
-``clamped`` counter says how often the clamp changed the estimate. The innovation at step
+PD guard: when a new estimate is not positive definite (eigenvalue below
+``max(floor_abs, floor_rel·max|eig|)``), Sage–Husa switches to the biased form
+``(1 − d_k) R̂_{k−1} + d_k ε_k ε_kᵀ`` (and ``(1 − d_k) Q̂_{k−1} + d_k K ε εᵀ Kᵀ``), which is PD by
+construction; covariance matching falls back to ``R̂ = Ĉ_k`` (the innovation covariance,
+an upper bound of R). A final eigenvalue clamp
+at the floor catches round-off. ``clamped`` counts the estimates the guard replaced. The innovation at step
 k is computed with R̂_{k−1} (and the prediction with Q̂_{k−1}).
 """
 
@@ -114,11 +117,15 @@ def aukf_init(ukf: UKFState, R0, Q0, cfg: AdaptiveNoise) -> AUKFState:
                      clamped=jnp.zeros((), jnp.int32))
 
 
-def _guard(M, cfg):
+def _guard(M, fallback, cfg):
+    """Use ``M`` if it is PD above the floor, else the PSD-by-construction ``fallback``;
+    then clamp eigenvalues (a no-op for a PD matrix above the floor)."""
     M = symmetrise(M)
-    Mc = eig_clamp(M, cfg.floor_rel, cfg.floor_abs)
-    changed = jnp.max(jnp.abs(Mc - M)) > 1e-12 * (1.0 + jnp.max(jnp.abs(M)))
-    return Mc, changed
+    w = jnp.linalg.eigvalsh(M)
+    floor = jnp.maximum(cfg.floor_abs, cfg.floor_rel * jnp.max(jnp.abs(w)))
+    bad = ~(jnp.min(w) > floor) | ~jnp.all(jnp.isfinite(w))
+    M = jnp.where(bad, symmetrise(fallback), M)
+    return eig_clamp(M, cfg.floor_rel, cfg.floor_abs), bad
 
 
 def aukf_step(state: AUKFState, z, fx: Callable, hx: Callable, pts: SigmaPoints, cfg: AdaptiveNoise,
@@ -133,19 +140,23 @@ def aukf_step(state: AUKFState, z, fx: Callable, hx: Callable, pts: SigmaPoints,
     if cfg.method == "sage_husa":
         d = (1.0 - cfg.b) / (1.0 - cfg.b ** (k.astype(jnp.float64) + 1.0))
         R_new = (1.0 - d) * state.R + d * (jnp.outer(eps, eps) - st.Pzz)
+        R_fb = (1.0 - d) * state.R + d * jnp.outer(eps, eps)
         Ke = st.K @ eps
         Q_new = (1.0 - d) * state.Q + d * (jnp.outer(Ke, Ke) + st.P - Sigma_f)
+        Q_fb = (1.0 - d) * state.Q + d * jnp.outer(Ke, Ke)
         use = jnp.asarray(True)
     else:
         C = buf.T @ buf / cfg.window
         R_new = C - st.Pzz
+        R_fb = C
         Q_new = st.K @ C @ st.K.T
+        Q_fb = state.Q
         use = k + 1 >= cfg.window
-    R_new, cr = _guard(R_new, cfg)
+    R_new, cr = _guard(R_new, R_fb, cfg)
     R_new = jnp.where(use, R_new, state.R)
     n_cl = (cr & use).astype(jnp.int32)
     if cfg.estimate == "RQ":
-        Q_new, cq = _guard(Q_new, cfg)
+        Q_new, cq = _guard(Q_new, Q_fb, cfg)
         Q_new = jnp.where(use, Q_new, state.Q)
         n_cl = n_cl + (cq & use).astype(jnp.int32)
     else:
