@@ -146,7 +146,11 @@ class Quadrotor6DOF(Plant):
         phi, theta, psi = x[3], x[4], x[5]
         dphi, dtheta, dpsi = x[9], x[10], x[11]
         om = self.effective_rotor_speeds(x, u)
-        U1, U2, U3, U4 = (allocation(om**2, self.b, self.d)[i] for i in range(4))
+        w = om * om
+        U1 = self.b * (w[0] + w[1] + w[2] + w[3])  # allocation(), written out (one pass, no stack)
+        U2 = self.b * (w[3] - w[1])
+        U3 = self.b * (w[2] - w[0])
+        U4 = self.d * (w[1] + w[3] - w[0] - w[2])
         om_r = residual_speed(om)
         c = self.coefficients()
         cphi, sphi, cth, sth, cps, sps = (jnp.cos(phi), jnp.sin(phi), jnp.cos(theta), jnp.sin(theta),
