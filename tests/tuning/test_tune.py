@@ -114,3 +114,16 @@ def test_lahc_with_history_one_never_accepts_a_worse_candidate():
     X = opt.ask()
     assert not opt.tell(X, np.array([1.5]))["accepted"][0]
     assert opt.tell(opt.ask(), np.array([0.9]))["accepted"][0]
+
+
+def test_table3_plumbing_on_a_validation_controller(pd_path, tmp_path):
+    from fuzzyflight.tuning import TABLE3_PAPER, table3
+
+    cost = {"terms": [{"kind": "ise", "signals": ["q"]}]}
+    table, results = table3(str(pd_path), ("pd",), budget=6, chains=2, seed=0, cost=cost, out=tmp_path / "t3")
+    row = table.iloc[0]
+    assert row.controller == "pd" and row.evaluations == 6 and row.cost_best <= row.cost_start
+    assert 0 <= row.iters_to_95 <= 3 and np.isnan(row.rms_paper_m)
+    assert (tmp_path / "t3" / "table3.md").read_text().count("| pd |") == 1
+    assert (tmp_path / "t3" / "pd" / "best_gains.toml").is_file()
+    assert TABLE3_PAPER["afflc"]["rms"] == 0.023 and TABLE3_PAPER["smc"]["iters"] == 210

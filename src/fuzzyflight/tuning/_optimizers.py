@@ -126,8 +126,9 @@ class RandomSearch(Optimizer):
 class CMAES(Optimizer):
     """CMA-ES from the ``cma`` package; one generation per ask.
 
-    Options: ``sigma0`` (initial step in the unit box, default 0.2), ``popsize`` (default the
-    larger of ``batch`` and cma's ``4 + 3 ln n``).
+    Options: ``sigma0`` (initial step in the unit box, default 0.2), ``popsize`` (default cma's
+    ``4 + ⌊3 ln n⌋`` rounded up to a multiple of ``batch``). The last generation is skipped if it
+    does not fit in the remaining budget.
     """
 
     name = "cma"
@@ -135,7 +136,9 @@ class CMAES(Optimizer):
     def __init__(self, n, *, batch=1, seed=0, sigma0: float = 0.2, popsize: int | None = None):
         super().__init__(n, batch=batch, seed=seed)
         self.sigma0 = sigma0
-        self.popsize = popsize or max(self.batch, 4 + int(3 * math.log(max(n, 1))))
+        default = 4 + int(3 * math.log(max(n, 2)))
+        # a whole number of batches: no padded (wasted) slots in the batched simulations
+        self.popsize = popsize or max(2, self.batch * math.ceil(default / self.batch))
         self.es = None
 
     def start(self, x0, c0):

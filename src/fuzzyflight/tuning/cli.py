@@ -16,7 +16,7 @@ from fuzzyflight.errors import ConfigError, FuzzyflightError
 def _console():
     from rich.console import Console
 
-    return Console(highlight=False)
+    return Console(highlight=False, width=None if sys.stdout.isatty() else 160)
 
 
 def _fmt(v) -> str:
