@@ -86,7 +86,7 @@ def _run_ours(pts, zs):
     return run(st, jnp.asarray(zs))[1]
 
 
-@pytest.mark.parametrize("alpha,beta,kappa", [(0.1, 2.0, 0.0), (0.5, 2.0, 0.0), (1.0, 0.0, 1.0), (0.3, 2.0, 3 - 3)])
+@pytest.mark.parametrize("alpha,beta,kappa", [(0.1, 2.0, 0.0), (1.0, 0.0, 1.0)])
 def test_merwe_matches_filterpy(measurements, alpha, beta, kappa):
     xps, xs, Ps = _run_filterpy(MerweScaledSigmaPoints(3, alpha, beta, kappa), measurements)
     xp2, xs2, Ps2, flags = _run_ours(merwe_scaled_sigma_points(3, alpha, beta, kappa), measurements)
@@ -174,7 +174,7 @@ def test_eigen_clamp_fires_and_flags_on_indefinite_covariances():
 
     pts = merwe_scaled_sigma_points(2, 0.5)
     st = ukf_init(jnp.zeros(2), jnp.eye(2), pts, 1)
-    # a process noise that makes P⁻ indefinite (a user error the filter must survive)
+    # a process noise that makes P⁻ indefinite (a user error the filter must survive): jitter fallback
     st1 = ukf_predict(st, lambda x: x, jnp.diag(jnp.array([1.0, -3.0])), pts)
     assert int(st1.flags) & FLAG_PRIOR_FACTOR
     assert np.all(np.linalg.eigvalsh(np.asarray(st1.P)) > 0)

@@ -22,25 +22,26 @@ def eig_clamp(P: jax.Array, rel_floor: float, abs_floor: float) -> jax.Array:
 
 
 def guarded_cholesky(P: jax.Array, rel_floor: float, abs_floor: float) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """Lower Cholesky factor of ``P`` with a fallback.
+    """Lower Cholesky factor of ``P`` with a jitter fallback.
 
-    Returns ``(P_used, L, fired)``: if the plain factorisation fails (JAX gives
-    NaN) or has a pivot below the floor, ``P`` is replaced by :func:`eig_clamp`
-    of itself and factored again; ``fired`` (bool) says so.
+    Returns ``(P_used, L, fired)``. If the plain factorisation fails (a pivot not above
+    ``max(abs_floor, rel_floor·max|P_ii|)``), ``P`` is replaced by ``P + δI`` with the
+    Gershgorin shift ``δ = max(0, maxᵢ(Σ_{j≠i}|P_ij| − P_ii)) + floor``, which makes it
+    strictly diagonally dominant and hence positive definite, and factored again;
+    ``fired`` (bool) says so. No eigendecomposition is involved: under ``vmap`` both
+    branches run, and a batched 6×6 ``eigh`` costs ≈6.7 µs per matrix on CPU against
+    ≈0.5 µs for a Cholesky (measured), which made an eigenvalue-clamp fallback dominate.
     """
     P = symmetrise(P)
+    n = P.shape[0]
+    floor = jnp.maximum(abs_floor, rel_floor * jnp.max(jnp.abs(jnp.diagonal(P))))
     L = jnp.linalg.cholesky(P)
     d = jnp.diagonal(L)
-    floor = jnp.maximum(abs_floor, rel_floor * jnp.max(jnp.abs(jnp.diagonal(P))))
     ok = jnp.all(jnp.isfinite(L)) & jnp.all(d * d > floor)
-
-    def fallback(_):
-        Pc = eig_clamp(P, rel_floor, abs_floor)
-        Lc = jnp.linalg.cholesky(Pc)
-        # a clamped matrix can only fail through round-off: add diagonal jitter
-        Lj = jnp.linalg.cholesky(Pc + jnp.eye(P.shape[0]) * 10 * jnp.maximum(abs_floor, rel_floor * jnp.max(jnp.abs(jnp.diagonal(Pc)))))
-        Lc = jnp.where(jnp.all(jnp.isfinite(Lc)), Lc, Lj)
-        return Pc, Lc
-
-    P_used, L_used = jax.lax.cond(ok, lambda _: (P, L), fallback, None)
+    off = jnp.sum(jnp.abs(P), axis=1) - jnp.abs(jnp.diagonal(P))
+    delta = jnp.maximum(0.0, jnp.max(off - jnp.diagonal(P))) + 10.0 * floor
+    Pj = P + delta * jnp.eye(n)
+    Lj = jnp.linalg.cholesky(Pj)
+    P_used = jnp.where(ok, P, Pj)
+    L_used = jnp.where(ok, L, Lj)
     return P_used, L_used, ~ok

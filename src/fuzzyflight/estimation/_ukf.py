@@ -14,8 +14,8 @@ Conventions follow FilterPy 2.0.0 (R. Labbe, ``filterpy/kalman/UKF.py``,
   P⁺ = P⁻ − K S Kᵀ.
 
 Guards (not in FilterPy): every covariance is symmetrised; every factorisation
-(P for the sigma points, S for the gain, P⁺ after the update) falls back to an
-eigenvalue clamp when Cholesky fails; the ``flags`` bit mask of the state says
+(P⁻ for the redrawn sigma points, S for the gain, P⁺ after the update) falls back to a
+diagonal jitter (Gershgorin shift, see ``_linalg.guarded_cholesky``) when Cholesky fails; the ``flags`` bit mask of the state says
 which guard fired in the last call and ``n_guard`` counts all firings.
 """
 
@@ -37,11 +37,11 @@ __all__ = [
     "FLAG_PRIOR_FACTOR", "FLAG_INNOVATION_FACTOR", "FLAG_POSTERIOR_FACTOR", "FLAG_NONFINITE",
 ]
 
-#: bit set when P (before predict) or P⁻ (redraw) needed the eigenvalue clamp
+#: bit set when P⁻ (redraw after predict) needed the jitter fallback
 FLAG_PRIOR_FACTOR = 1
-#: bit set when the innovation covariance S needed the eigenvalue clamp
+#: bit set when the innovation covariance S needed the jitter fallback
 FLAG_INNOVATION_FACTOR = 2
-#: bit set when the posterior P⁺ needed the eigenvalue clamp
+#: bit set when the posterior P⁺ needed the jitter fallback
 FLAG_POSTERIOR_FACTOR = 4
 #: bit set when the state became non-finite (the previous state is kept)
 FLAG_NONFINITE = 8
@@ -62,7 +62,7 @@ class SigmaPoints:
     alpha, beta, kappa : float, static
         Parameters used (alpha = 1, beta = 0 for Julier).
     rel_floor, abs_floor : float, static
-        Eigenvalue floor of the factorisation guard: ``max(abs_floor, rel_floor·max|eig|)``.
+        Pivot floor of the factorisation guard: ``max(abs_floor, rel_floor·max|P_ii|)``.
     """
 
     Wm: jax.Array
@@ -163,7 +163,7 @@ class UKFState:
     x : float64 (n,)
         Current mean (posterior after ``ukf_update``, prior after ``ukf_predict``).
     P : float64 (n, n)
-        Its covariance (always symmetric; PD unless ``flags`` says a guard fired, then clamped PD).
+        Its covariance (symmetric positive definite; if a guard fired, the jittered matrix).
     L : float64 (n, n)
         Lower Cholesky factor of ``P``.
     sigmas_f : float64 (2n+1, n)
@@ -223,7 +223,7 @@ def ukf_init(x0, P0, pts: SigmaPoints, dim_z: int) -> UKFState:
         raise ConfigError(f"x0 must be ({n},) and P0 ({n}, {n}); got {x0.shape} and {P0.shape}")
     if int(dim_z) != dim_z or dim_z < 1:
         raise ConfigError(f"dim_z must be a positive integer, got {dim_z!r}")
-    L = jnp.linalg.cholesky(symmetrise(P0))
+    L = jnp.linalg.cholesky(symmetrise(P0))  # validation only (eager)
     if not bool(jnp.all(jnp.isfinite(L))):
         raise ConfigError("P0 must be symmetric positive definite")
     m = int(dim_z)
