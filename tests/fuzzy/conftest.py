@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import skfuzzy
 
 import fuzzyflight  # noqa: F401  (enables x64)
 from fuzzyflight import fuzzy as fz
@@ -16,9 +17,15 @@ def tipping(**kw):
                       TIP_RULES, name="tipping", **kw)
 
 
-@pytest.fixture
-def tip_system():
-    return tipping
+def sk_mf(kind, p, x):
+    """Membership function ``kind`` with our (MATLAB) parameters ``p``, sampled by scikit-fuzzy in NumPy.
+
+    Independent of our implementation (test_membership checks that the two agree) and free of the
+    per-shape JAX dispatch/compilation that sampling our MFs eagerly on many universes costs.
+    """
+    args = [p[i] for i in fz.SKFUZZY_ORDER[kind]]
+    x = np.asarray(x, dtype=float)
+    return getattr(skfuzzy, kind)(x, np.asarray(args)) if kind in ("trimf", "trapmf") else getattr(skfuzzy, kind)(x, *args)
 
 
 @pytest.fixture

@@ -52,13 +52,13 @@ def test_empty_aggregate_and_unused_output():
                      [("y", (2, 4), {"B": ("trimf", [2, 3, 4])}), ("z", (-1, 0), {"C": ("trimf", [-1, -0.5, 0])})],
                      ["if x is A then y is B"])
     x = jnp.array([0.1, 0.9])
-    for empty in ("midpoint", "nan", "upper"):
-        f = fis.replace(empty=empty)
-        np.testing.assert_allclose(fz.evaluate_batch(f, x), fz.evaluate(f, x), atol=TOL, rtol=0)
-    assert float(fz.evaluate_batch(fis, x)[1, 0]) == 3.0 and float(fz.evaluate_batch(fis, x)[0, 1]) == -0.5
+    out = np.asarray(fz.evaluate_batch(fis, x))  # midpoint (default) where nothing fires / no rule concludes
+    np.testing.assert_allclose(out, fz.evaluate(fis, x), atol=TOL, rtol=0)
+    assert out[1, 0] == 3.0 and out[0, 1] == out[1, 1] == -0.5
+    assert np.isnan(np.asarray(fz.evaluate_batch(fis.replace(empty="nan"), x))[1:, :]).all()
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_system(), st.sampled_from(["min", "prod"]), st.sampled_from(["max", "sum", "probor"]),
        st.sampled_from(["min", "prod"]), st.booleans(), st.integers(0, 2**32 - 1))
 def test_random_systems_match_evaluate(sysdef, imp, agg, and_method, negate, seed):

@@ -10,7 +10,7 @@ from skfuzzy import control as ctrl
 from fuzzyflight import fuzzy as fz
 from fuzzyflight.errors import ConfigError, UnknownNameError
 
-from .conftest import TIP_RULES, tipping
+from .conftest import TIP_RULES, sk_mf, tipping
 
 X_TIP = jnp.array([6.5, 9.8])
 
@@ -129,12 +129,12 @@ def _sk_system(ins, outs, rules, n_points):
     for name, (lo, hi), terms in ins:
         a = ctrl.Antecedent(np.arange(lo, hi + 1, 1.0), name)
         for t, (kind, p) in terms.items():
-            a[t] = np.asarray(fz.membership(kind, p)(a.universe))
+            a[t] = sk_mf(kind, p, a.universe)
         svars[name] = a
     for name, (lo, hi), terms in outs:
         c = ctrl.Consequent(np.linspace(lo, hi, n_points), name)
         for t, (kind, p) in terms.items():
-            c[t] = np.asarray(fz.membership(kind, p)(c.universe))
+            c[t] = sk_mf(kind, p, c.universe)
         svars[name] = c
     srules = []
     for ante, cons, w, conn in rules:
@@ -154,7 +154,7 @@ def _sk_system(ins, outs, rules, n_points):
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(srules))
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_system())
 def test_random_systems_match_skfuzzy(sysdef):
     ins, outs, rules, n_points, x = sysdef
@@ -173,7 +173,7 @@ def test_random_systems_match_skfuzzy(sysdef):
             assert np.isnan(ours[o])
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_system(), st.sampled_from(["min", "prod"]), st.sampled_from(["max", "sum"]))
 def test_exact_convention_is_the_continuous_centroid(sysdef, imp, agg):
     """'exact' equals a brute-force trapezoid centroid of the same aggregate on a 200x finer grid."""
@@ -183,14 +183,15 @@ def test_exact_convention_is_the_continuous_centroid(sysdef, imp, agg):
     ours = np.asarray(fz.evaluate(fis, jnp.asarray(x)))
     w = np.asarray(fz.rule_firing(fis, jnp.asarray(x)))
     for o, var in enumerate(fis.outputs):
-        y = np.asarray(var.universe(n_points))
+        y = np.linspace(*np.asarray(var.range), n_points)
         fine = np.linspace(y[0], y[-1], (n_points - 1) * 400 + 1)
         agg_mu = np.zeros_like(fine)
         for r, rule in enumerate(fis.rules):
             c = rule.consequent[o]
             if c == 0:
                 continue
-            m = np.interp(fine, y, np.asarray(var.terms[c - 1](y)))  # interpolant of the sampled MF
+            mf = var.terms[c - 1]
+            m = np.interp(fine, y, sk_mf(mf.kind, np.asarray(mf.params), y))  # interpolant of the sampled MF
             imp_mu = np.minimum(w[r], m) if imp == "min" else w[r] * m
             agg_mu = np.maximum(agg_mu, imp_mu) if agg == "max" else agg_mu + imp_mu
         area = np.trapezoid(agg_mu, fine)

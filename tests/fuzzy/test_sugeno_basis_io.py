@@ -165,20 +165,22 @@ def _cli(*args, cwd):
     return subprocess.run([sys.executable, "-m", "fuzzyflight.fuzzy.cli", *args], cwd=cwd, capture_output=True, text=True)
 
 
-def test_cli_show_eval(tmp_path):
+def test_cli_show_eval(tmp_path, monkeypatch, capsys):
+    from fuzzyflight.fuzzy.cli import main
+
+    monkeypatch.chdir(tmp_path)  # in-process (one JAX start); the module entry point is checked below
     fz.save(tipping(), tmp_path / "tip.fis")
-    r = _cli("fis", "show", "tip.fis", "--plot", "mf.png", cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
-    assert "3 rule(s)" in r.stdout and (tmp_path / "mf.png").stat().st_size > 1000
+    assert main(["fis", "show", "tip.fis", "--plot", "mf.png"]) == 0
+    assert "3 rule(s)" in capsys.readouterr().out and (tmp_path / "mf.png").stat().st_size > 1000
     (tmp_path / "in.csv").write_text("service,quality\n9.8,6.5\n0,0\n")
-    r = _cli("fis", "eval", "tip.fis", "--input", "in.csv", "-o", "out.csv", cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
+    assert main(["fis", "eval", "tip.fis", "--input", "in.csv", "-o", "out.csv"]) == 0
     rows = (tmp_path / "out.csv").read_text().splitlines()
     assert rows[0] == "quality,service,tip" and float(rows[1].split(",")[2]) == pytest.approx(19.952539, abs=1e-6)
-    r = _cli("fis", "eval", "afflc_gamma", "--grid", "--n", "11", "--plot", "curve.png", cwd=tmp_path)
-    assert r.returncode == 0 and len(r.stdout.splitlines()) == 12 and (tmp_path / "curve.png").exists()
-    r = _cli("fis", "eval", "tip.fis", "--grid", "--n", "5", "--plot", "surf.png", cwd=tmp_path)
-    assert r.returncode == 0 and (tmp_path / "surf.png").exists()
+    capsys.readouterr()
+    assert main(["fis", "eval", "afflc_gamma", "--grid", "--n", "11", "--plot", "curve.png"]) == 0
+    assert len(capsys.readouterr().out.splitlines()) == 12 and (tmp_path / "curve.png").exists()
+    assert main(["fis", "eval", "tip.fis", "--grid", "--n", "5", "--plot", "surf.png"]) == 0
+    assert (tmp_path / "surf.png").exists()
     (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
     r = _cli("fis", "eval", "tip.fis", "--input", "bad.csv", cwd=tmp_path)
     assert r.returncode == 2 and "lacks input column" in r.stderr and "Traceback" not in r.stderr
