@@ -3,6 +3,7 @@ rotor limits and the payload-scenario rankings (with margins)."""
 
 from __future__ import annotations
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
@@ -85,9 +86,11 @@ def test_table2_and_figures_from_the_payload_runs(payload):
                     metrics=pd.DataFrame(rows))
     t = table2(res)
     assert list(t.metric[:4]) == ["settling time", "peak overshoot", "RMS tracking error", "rotor speed ripple"]
-    assert t.loc[2, "afflc (paper)"] == 0.023
+    assert t.loc[2, "afflc paper"] == 0.023
     assert t.loc[2, "afflc"] == pytest.approx(payload["afflc"][1]["rmse_3d"])
     figs = quadrotor_figures(res, scatter_seeds=0)
+    for f in figs.values():
+        plt.close(f)
     assert {"path_3d", "tracking_xyz", "rotor_speeds", "attitude", "gamma", "mass_estimate", "membership",
             "gamma_curve", "gamma_surface"} <= set(figs)
 

@@ -23,10 +23,10 @@ ROWS = [
     ("rotor speed ripple", "rad/s", "rotor_ripple"),
 ]
 EXTRA = [
-    ("settling time, start (3-D, 0.05 m)", "s", "settling_time"),
-    ("overshoot, start (x, z)", "m", "overshoot"),
-    ("mass estimate settling, payload on", "s", "mass_settling_on"),
-    ("mass estimate settling, payload off", "s", "mass_settling_off"),
+    ("Ts start (3-D)", "s", "settling_time"),
+    ("OS start (x, z)", "m", "overshoot"),
+    ("m̂ settling, on", "s", "mass_settling_on"),
+    ("m̂ settling, off", "s", "mass_settling_off"),
 ]
 
 
@@ -41,16 +41,16 @@ def table2(result) -> pd.DataFrame | None:
     for label, unit, metric in ROWS + EXTRA:
         if metric not in have:
             continue
-        row = {"metric": label, "unit": unit, "ours from": metric}
+        row = {"metric": label, "unit": unit}
         for c in ctrls:
             try:
                 row[c] = result.value(c, metric)
             except KeyError:
                 row[c] = float("nan")
             if label in PAPER_TABLE2:
-                row[f"{c} (paper)"] = PAPER_TABLE2[label].get(c, "")
+                row[f"{c} paper"] = PAPER_TABLE2[label].get(c, "")
         rows.append(row)
-    cols = ["metric", "unit"] + [x for c in ctrls for x in (c, f"{c} (paper)")] + ["ours from"]
+    cols = ["metric", "unit"] + [x for c in ctrls for x in (c, f"{c} paper")]
     return pd.DataFrame(rows).reindex(columns=cols).astype(object).fillna("")
 
 
