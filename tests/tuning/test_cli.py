@@ -40,8 +40,16 @@ def test_bad_bounds_file_and_unknown_names_exit_2_with_one_line(pd_path, tmp_pat
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "bounds.toml" in lines[0] and "unknown parameter 'kpp'" in lines[0]
+
+
+def test_more_errors_in_process(pd_path, tmp_path, capsys):
+    from fuzzyflight.tuning.cli import main
+
+    bad = tmp_path / "bounds.toml"
     bad.write_text("[bounds]\nkp = [10.0, 0.1]\n")
-    p = _tune("pd", "--scenario", pd_path, "--bounds", bad, "--budget", 2, "--quiet", cwd=tmp_path)
-    assert p.returncode == 2 and "lo < hi" in p.stderr
-    p = _tune("pd", "--scenario", pd_path, "--budget", -1, "--quiet", cwd=tmp_path)
-    assert p.returncode == 2 and "--budget" in p.stderr
+    assert main(["tune", "pd", "--scenario", str(pd_path), "--bounds", str(bad), "--quiet"]) == 2
+    assert "lo < hi" in capsys.readouterr().err
+    assert main(["tune", "pd", "--scenario", str(pd_path), "--budget", "-1", "--quiet"]) == 2
+    assert "--budget" in capsys.readouterr().err
+    assert main(["tune", "pd", "--quiet"]) == 2
+    assert "--scenario" in capsys.readouterr().err
