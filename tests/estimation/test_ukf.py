@@ -169,24 +169,25 @@ def test_guards_keep_P_positive_definite_where_filterpy_raises():
         assert np.all(np.isfinite(st.x))
 
 
-def test_eigen_clamp_fires_and_flags_on_indefinite_covariances():
+def test_jitter_guard_fires_and_flags_on_indefinite_covariances():
     from fuzzyflight._pytree import replace
 
     pts = merwe_scaled_sigma_points(2, 0.5)
     st = ukf_init(jnp.zeros(2), jnp.eye(2), pts, 1)
     # a process noise that makes P⁻ indefinite (a user error the filter must survive): jitter fallback
-    st1 = ukf_predict(st, lambda x: x, jnp.diag(jnp.array([1.0, -3.0])), pts)
+    upd = jax.jit(lambda s, R: ukf_update(s, jnp.array([0.1]), lambda x: x[:1], R, pts))
+    st1 = jax.jit(lambda s: ukf_predict(s, lambda x: x, jnp.diag(jnp.array([1.0, -3.0])), pts))(st)
     assert int(st1.flags) & FLAG_PRIOR_FACTOR
     assert np.all(np.linalg.eigvalsh(np.asarray(st1.P)) > 0)
     np.testing.assert_allclose(np.asarray(st1.L @ st1.L.T), np.asarray(st1.P), atol=1e-12)
     # an indefinite prior fed to update: P - K S K^T stays indefinite -> posterior guard
     bad = replace(st, P=jnp.array([[1.0, 0.0], [0.0, -1.0]]))
-    st2 = ukf_update(bad, jnp.array([0.1]), lambda x: x[:1], jnp.eye(1), pts)
+    st2 = upd(bad, jnp.eye(1))
     assert int(st2.flags) & FLAG_POSTERIOR_FACTOR
     assert np.all(np.linalg.eigvalsh(np.asarray(st2.P)) > 0)
     assert int(st2.n_guard) >= 1
     # an indefinite R makes S indefinite
-    st3 = ukf_update(st, jnp.array([0.1]), lambda x: x[:1], -5.0 * jnp.eye(1), pts)
+    st3 = upd(st, -5.0 * jnp.eye(1))
     assert int(st3.flags) & FLAG_INNOVATION_FACTOR
     assert np.all(np.isfinite(np.asarray(st3.x)))
 
@@ -196,9 +197,10 @@ def test_vmap_over_filters_and_config_errors():
     st = ukf_init(jnp.zeros(3), jnp.eye(3), pts, 3)
     batch = jax.tree_util.tree_map(lambda a: jnp.stack([a] * 4), st)
     zs = jnp.arange(12.0).reshape(4, 3) * 0.01
-    out = jax.vmap(lambda s, z: ukf_update(ukf_predict(s, f_jx, jnp.eye(3) * 1e-3, pts, DT), z, h_jx,
-                                           jnp.eye(3) * 0.01, pts))(batch, zs)
-    single = ukf_update(ukf_predict(st, f_jx, jnp.eye(3) * 1e-3, pts, DT), zs[2], h_jx, jnp.eye(3) * 0.01, pts)
+    out = jax.jit(jax.vmap(lambda s, z: ukf_update(ukf_predict(s, f_jx, jnp.eye(3) * 1e-3, pts, DT), z, h_jx,
+                                           jnp.eye(3) * 0.01, pts)))(batch, zs)
+    single = jax.jit(lambda s, z: ukf_update(ukf_predict(s, f_jx, jnp.eye(3) * 1e-3, pts, DT), z, h_jx,
+                                             jnp.eye(3) * 0.01, pts))(st, zs[2])
     np.testing.assert_allclose(out.x[2], single.x, atol=1e-13)
     with pytest.raises(ConfigError, match="kappa"):
         merwe_scaled_sigma_points(3, 0.5, 2.0, -3.0)

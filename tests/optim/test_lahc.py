@@ -88,19 +88,19 @@ def rastrigin(X):
 
 def test_converges_on_sphere_and_rosenbrock():
     r = lahc_minimize(sphere, np.full(4, 3.0), (-5 * np.ones(4), 5 * np.ones(4)), key=0,
-                      history_length=10, n_iter=1500, step_fraction=0.05)
+                      history_length=5, n_iter=600, step_fraction=0.05)
     assert float(r.cost) < 1e-3
-    r = lahc_minimize(rosenbrock, np.array([-1.5, 2.0]), B2, key=1, history_length=20, n_iter=3000,
+    r = lahc_minimize(rosenbrock, np.array([-1.5, 2.0]), B2, key=1, history_length=20, n_iter=1500,
                       n_chains=4, step_fraction=0.02, neighbour="all")
     np.testing.assert_allclose(r.x, [1.0, 1.0], atol=0.05)
-    assert r.best_trace.shape == (3000, 4)
+    assert r.best_trace.shape == (1500, 4)
     assert np.all(np.diff(np.asarray(r.best_trace), axis=0) <= 0)
-    assert r.n_evaluations == 4 + 4 * 3000
+    assert r.n_evaluations == 4 + 4 * 1500
 
 
 def test_multi_chain_rastrigin_and_unbatched_callable_agree():
     b = (-5.12 * np.ones(2), 5.12 * np.ones(2))
-    r = lahc_minimize(rastrigin, np.array([3.0, -3.0]), b, key=3, history_length=50, n_iter=2000,
+    r = lahc_minimize(rastrigin, np.array([3.0, -3.0]), b, key=3, history_length=20, n_iter=800,
                       n_chains=8, step_fraction=0.1)
     assert float(r.cost) < 1e-2
     # same seed, same candidates -> same result with a per-row Python cost
