@@ -25,7 +25,8 @@ from . import _inner as inner
 from ._model import Quadrotor6DOF, residual_speed, rotor_speeds
 from ._outer import OuterGains, attitude_references, outer_smc
 
-TELEMETRY = (
+# Sorted by name: jit returns dicts with sorted keys, and the contract compares the order.
+TELEMETRY = tuple(sorted((
     Signal("m_hat", "kg", "mass used by the controller (estimate, or nominal)"),
     Signal("gamma", "-", "adaptation gain γ"),
     Signal("Z", "m/s", "output error Z = c1 e_z + c2 ė_z (0 for smc)"),
@@ -38,7 +39,7 @@ TELEMETRY = (
     Signal("U4", "N·m", "commanded yaw torque"),
     Signal("s_x", "m/s", "outer sliding variable x"),
     Signal("s_y", "m/s", "outer sliding variable y"),
-)
+), key=lambda s: s.name))
 REFERENCES = ("x", "dx", "d2x", "y", "dy", "d2y", "z", "dz", "d2z", "psi", "dpsi", "d2psi")
 
 
