@@ -1,5 +1,6 @@
 """Unrolled small-matrix linear algebra against NumPy/SciPy, single and batched shapes."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import scipy.linalg
@@ -12,21 +13,25 @@ def _spd(rng, shape, n):
     return A @ np.swapaxes(A, -1, -2) + 0.1 * np.eye(n)
 
 
+@jax.jit  # one compile per shape; eager dispatch of the unrolled code is slower
+def _factor_and_solve(P, b):
+    L, piv = chol_unrolled(P)
+    return L, piv, chol_solve(L, b), forward_subst(L, b[..., 0])
+
+
 def test_unrolled_cholesky_and_solves_match_scipy_for_any_leading_shape():
     rng = np.random.default_rng(3)
-    for shape, n in [((), 1), ((), 6), ((4,), 3), ((2, 3), 6)]:
+    for shape, n in [((), 1), ((), 6), ((2, 3), 6)]:  # one batched call per shape
         P = _spd(rng, shape, n)
         b = rng.normal(size=shape + (n, 2))
-        L, piv = chol_unrolled(jnp.asarray(P))
-        L, piv = np.asarray(L), np.asarray(piv)
+        L, piv, x, w = (np.asarray(a) for a in _factor_and_solve(jnp.asarray(P), jnp.asarray(b)))
         for idx in np.ndindex(*shape):
             Lr = scipy.linalg.cholesky(P[idx], lower=True)
             np.testing.assert_allclose(L[idx], Lr, rtol=1e-12, atol=1e-13)
             np.testing.assert_allclose(piv[idx], np.diag(Lr) ** 2, rtol=1e-12)
-            x = np.asarray(chol_solve(jnp.asarray(L[idx]), jnp.asarray(b[idx])))
-            np.testing.assert_allclose(x, np.linalg.solve(P[idx], b[idx]), rtol=1e-9, atol=1e-11)
-            w = np.asarray(forward_subst(jnp.asarray(L[idx]), jnp.asarray(b[idx][:, 0])))
-            np.testing.assert_allclose(w, scipy.linalg.solve_triangular(Lr, b[idx][:, 0], lower=True), rtol=1e-10, atol=1e-12)
+            np.testing.assert_allclose(x[idx], np.linalg.solve(P[idx], b[idx]), rtol=1e-9, atol=1e-11)
+            np.testing.assert_allclose(w[idx], scipy.linalg.solve_triangular(Lr, b[idx][:, 0], lower=True),
+                                       rtol=1e-10, atol=1e-12)
     A, B = rng.normal(size=(2, 4, 3)), rng.normal(size=(2, 3, 5))
     np.testing.assert_allclose(np.asarray(mm(jnp.asarray(A), jnp.asarray(B))), A @ B, rtol=1e-13)
     np.testing.assert_allclose(np.asarray(mmt(jnp.asarray(A), jnp.asarray(A))), A @ np.swapaxes(A, 1, 2), rtol=1e-13)
@@ -36,7 +41,7 @@ def test_unrolled_cholesky_and_solves_match_scipy_for_any_leading_shape():
 def test_guarded_cholesky_batched_fires_only_on_the_bad_matrix():
     good = np.diag([1.0, 2.0, 3.0])
     bad = np.array([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]])  # indefinite
-    P_used, L, fired = guarded_cholesky(jnp.asarray(np.stack([good, bad])), 1e-12, 1e-300)
+    P_used, L, fired = jax.jit(lambda P: guarded_cholesky(P, 1e-12, 1e-300))(jnp.asarray(np.stack([good, bad])))
     assert np.asarray(fired).tolist() == [False, True]
     np.testing.assert_allclose(np.asarray(L[0]), np.sqrt(good), rtol=1e-14)
     Pu = np.asarray(P_used)

@@ -85,7 +85,7 @@ def test_larger_horizon_and_runtime_horizon_match_daqp():
     mpc = mpc_build(A, B, **kw)
     _check_against_daqp(mpc, *_random_mpc_problems(mpc, 100, 2))
     # a shorter horizon chosen at run time equals an MPC built for it
-    x0, up, ref = _random_mpc_problems(mpc, 60, 3)
+    x0, up, ref = _random_mpc_problems(mpc, 100, 3)  # same batch size: reuses the compiled solver
     short = mpc_build(A, B, **dict(kw, Np=12))
     a = _solve_batch(mpc, x0, up, ref, jnp.asarray(12))
     b = _solve_batch(short, x0, up, ref[:, :12], jnp.asarray(12))
