@@ -44,7 +44,7 @@ def test_controller_contract(name):
     state1, u, tel = step(state, jnp.asarray(0.0), y0, r0, key)
     assert u.shape == (len(plant.input_signals),) and u.dtype == jnp.float64
     assert np.all(np.isfinite(u))
-    assert tuple(tel) == names(cls.telemetry_signals)
+    assert sorted(tel) == sorted(names(cls.telemetry_signals))  # (jit returns dicts with sorted keys)
     assert all(jnp.shape(v) == () and np.isfinite(v) for v in tel.values())
     assert jax.tree.structure(state1) == jax.tree.structure(state)
     # vmap over a batch of measurements

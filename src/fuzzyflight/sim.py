@@ -77,7 +77,7 @@ class Timing:
     n_cpl: int = static()
     n_log: int = static()
     integrator: str = static("rk4")
-    unroll: int = static(10)
+    unroll: int = static(1)
 
     @property
     def control_period(self) -> float:
@@ -156,7 +156,6 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     step = INTEGRATORS[T.integrator]
     dt, Tc = T.dt, T.control_period
     n_y = setup.noise_std.shape[0]
-    uses_key = setup.has_noise or controller.stochastic
 
     def applied(p: Plant, t, u_cmd, t_hold=None):
         return p.saturate(u_cmd) + setup.d_input(t, t_hold)
@@ -175,22 +174,29 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
             return x
         return jax.lax.fori_loop(0, T.n_sub, one, x, unroll=8)
 
-    def control(carry):
+    def control(carry, noise, k_ctrl):
         x, cstate, k = carry
         t = k * Tc
-        if uses_key:
-            k_noise, k_ctrl = jax.random.split(jax.random.fold_in(key, k))
-        else:
-            k_noise = k_ctrl = key
         p = setup.events.apply(plant, t)
         y = p.output(x) + setup.d_output(t)
         if setup.has_noise:
-            y = y + setup.noise_std * jax.random.normal(k_noise, (n_y,))
+            y = y + setup.noise_std * noise
         r = setup.reference(t)
         cstate, u_cmd, tel = controller.step(cstate, t, y, r, k_ctrl)
         record = dict(t=t, x=x, y=y, u_cmd=u_cmd, u=applied(p, t, u_cmd), r=r, tel=tel,
                       param={n: getattr(p, n) for n in set(setup.events.params)})
         return (integrate(x, k, u_cmd), cstate, k + 1), record
+
+    k_noise_root, k_ctrl_root = jax.random.split(key)
+
+    def block_randomness(block):
+        """Noise and controller keys for the n_cpl control periods of one log block, drawn at once
+        (one PRNG call per block instead of one per control period)."""
+        noise = (jax.random.normal(jax.random.fold_in(k_noise_root, block), (T.n_cpl, n_y))
+                 if setup.has_noise else jnp.zeros((T.n_cpl, 0)))
+        keys = (jax.random.split(jax.random.fold_in(k_ctrl_root, block), T.n_cpl)
+                if controller.stochastic else jnp.broadcast_to(key, (T.n_cpl,)))
+        return noise, keys
 
     def _sum(tree):
         return sum(jnp.sum(leaf) for leaf in jax.tree.leaves(tree) if jnp.issubdtype(jnp.result_type(leaf), jnp.floating))
@@ -198,12 +204,13 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     def log_block(carry, _):
         """n_cpl control periods; the run status is checked once, at the end of the block."""
         (x, cstate, k), status, t_fail = carry
-        inner, record = control((x, cstate, k))
+        noise, keys = block_randomness(k // T.n_cpl)
+        inner, record = control((x, cstate, k), noise[0], keys[0])
         if T.n_cpl - 1 <= T.unroll:  # straight-line code: no loop overhead between control steps
-            for _ in range(T.n_cpl - 1):
-                inner = control(inner)[0]
+            for j in range(1, T.n_cpl):
+                inner = control(inner, noise[j], keys[j])[0]
         else:
-            inner, _ = jax.lax.scan(lambda c, _: (control(c)[0], None), inner, None, length=T.n_cpl - 1,
+            inner, _ = jax.lax.scan(lambda c, nk: (control(c, *nk)[0], None), inner, (noise[1:], keys[1:]),
                                     unroll=T.unroll)
         x_new, cstate_new, k_new = inner
         # one reduction: a sum is finite iff every term is (NaN/inf propagate)

@@ -89,10 +89,10 @@ def default_figures(result) -> dict:
     cmds = [k for k in first.signals if k.startswith("input.")]
     if cmds:
         figs["inputs"] = plot_signals(trajs, cmds[:8], reference=False, title="applied inputs")
-    tel = sorted({k for tr in trajs for k in tr.signals if k.startswith("tel.")})
-    for k in tel:
-        have = [tr for tr in trajs if k in tr.signals]
-        figs[f"telemetry_{k[4:]}"] = plot_signals(have, [k], reference=False, title=f"telemetry: {k[4:]}")
+    tel = [k for k in first.signals if k.startswith("tel.")]
+    have = [tr for tr in trajs if all(k in tr.signals for k in tel)]
+    for i in range(0, len(tel), 6):  # six signals per figure
+        figs[f"telemetry_{i // 6 + 1}"] = plot_signals(have, tel[i:i + 6], reference=False, title="telemetry")
     hook = FIGURE_HOOKS.get(first.meta.get("plant", ""))
     if hook is not None:
         figs.update(hook(result))

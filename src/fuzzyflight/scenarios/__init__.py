@@ -129,7 +129,7 @@ class Scenario:
         if ts.duration < Tl:
             raise self._err(f"duration {ts.duration} s is shorter than one log period ({Tl} s)", "time.duration")
         n_log = int(math.floor(ts.duration / Tl + 1e-9))
-        return Timing(dt=ts.dt, n_sub=n_sub, n_cpl=n_cpl, n_log=n_log, integrator=ts.integrator)
+        return Timing(dt=ts.dt, n_sub=n_sub, n_cpl=n_cpl, n_log=n_log, integrator=ts.integrator, unroll=ts.unroll)
 
     def plant_class(self) -> type:
         return registry.plant(self.spec.plant.name, source=self.source, key="plant.name")

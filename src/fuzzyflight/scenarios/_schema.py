@@ -25,6 +25,8 @@ class TimeSpec(_Model):
     control_period: float | None = Field(default=None, gt=0, description="controller period [s] (default dt)")
     log_period: float | None = Field(default=None, gt=0, description="logging period [s] (default control period)")
     integrator: Literal["rk4", "euler"] = "rk4"
+    unroll: int = Field(default=1, ge=1, le=64, description="unroll factor of the control-period loop (speed "
+                        "knob: 1 compiles fastest and was fastest on CPU in benchmarks/sim_core.py)")
 
 
 class PlantSpec(_Model):
