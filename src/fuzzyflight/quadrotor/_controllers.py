@@ -8,6 +8,7 @@ implementation (:class:`AdaptiveFL`) that differ only in their adaptation-gain p
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 from typing import Any, ClassVar
 
@@ -75,12 +76,13 @@ class _QuadController(Controller):
         return dict(m_hat=jnp.asarray(p.m, dtype=float), omega=jnp.full(4, p.hover_speed()) + 0.0 * y0[0],
                     filt=jnp.zeros((2, 2)))
 
-    # subclasses: altitude (U1, m̂ used by the outer loop, extras) and attitude accelerations
+    @abc.abstractmethod
     def _altitude(self, state, e, de, acc_ref, phi, theta):
-        raise NotImplementedError
+        """Altitude channel: ``(U1 [N], mass used by the outer loop [kg], extras for _after)``."""
 
+    @abc.abstractmethod
     def _attitude_accel(self, e, de, acc_ref):
-        raise NotImplementedError
+        """Desired angular accelerations of φ, θ, ψ [rad/s²] from errors and reference accelerations."""
 
     def _after(self, state, extras):
         return state["m_hat"], jnp.asarray(0.0), jnp.asarray(0.0)
@@ -131,8 +133,9 @@ _DEFAULT_ADAPT = inner.AdaptGains()
 class AdaptiveFL(_QuadController):
     """Adaptive feedback linearization; the adaptation-gain policy is :meth:`gamma_policy`."""
 
+    @abc.abstractmethod
     def gamma_policy(self):
-        raise NotImplementedError
+        """The adaptation-gain policy: a callable ``Z -> γ``."""
 
     def _adapt(self) -> inner.AdaptGains:
         return self if isinstance(self, inner.AdaptGains) else _DEFAULT_ADAPT
