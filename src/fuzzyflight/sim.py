@@ -3,7 +3,8 @@ integration sub-steps.
 
 Structure of one run (all inside one ``jit``)::
 
-    for each log sample i (outer scan, n_log):             t = i * log_period
+    for each chunk of C log samples (outer scan):           noise for the chunk drawn at once
+      for each log sample i (scan, C):                      t = i * log_period
         for each control period k in the sample (n_cpl):    t_k = k * control_period
             y_k   = h(x_k) + d_out(t_k) + noise             measurement
             u_k   = controller.step(state, t_k, y_k, r(t_k))
@@ -189,22 +190,25 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
 
     k_noise_root, k_ctrl_root = jax.random.split(key)
 
-    def block_randomness(block):
-        """Noise and controller keys for the n_cpl control periods of one log block, drawn at once
-        (one PRNG call per block instead of one per control period)."""
-        noise = (jax.random.normal(jax.random.fold_in(k_noise_root, block), (T.n_cpl, n_y))
-                 if setup.has_noise else jnp.zeros((T.n_cpl, 0)))
-        keys = (jax.random.split(jax.random.fold_in(k_ctrl_root, block), T.n_cpl)
-                if controller.stochastic else jnp.broadcast_to(key, (T.n_cpl,)))
+    # random numbers are drawn for a chunk of C log blocks at once: one PRNG call per chunk
+    # (per-call cost dominates for the few numbers a control period needs)
+    C = max(c for c in range(1, min(T.n_log, max(1, 1024 // T.n_cpl)) + 1) if T.n_log % c == 0)
+
+    def chunk_randomness(chunk):
+        """Noise ``(C, n_cpl, n_y)`` and controller keys ``(C, n_cpl)`` for one chunk of log blocks."""
+        noise = (jax.random.normal(jax.random.fold_in(k_noise_root, chunk), (C, T.n_cpl, n_y))
+                 if setup.has_noise else jnp.zeros((C, T.n_cpl, 0)))
+        keys = (jax.random.split(jax.random.fold_in(k_ctrl_root, chunk), (C, T.n_cpl))
+                if controller.stochastic else jnp.broadcast_to(key, (C, T.n_cpl)))
         return noise, keys
 
     def _sum(tree):
         return sum(jnp.sum(leaf) for leaf in jax.tree.leaves(tree) if jnp.issubdtype(jnp.result_type(leaf), jnp.floating))
 
-    def log_block(carry, _):
+    def log_block(carry, randomness):
         """n_cpl control periods; the run status is checked once, at the end of the block."""
         (x, cstate, k), status, t_fail = carry
-        noise, keys = block_randomness(k // T.n_cpl)
+        noise, keys = randomness
         inner, record = control((x, cstate, k), noise[0], keys[0])
         if T.n_cpl - 1 <= T.unroll:  # straight-line code: no loop overhead between control steps
             for j in range(1, T.n_cpl):
@@ -232,7 +236,11 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     cstate0 = controller.init(y0, setup.reference(0.0))
     carry0 = ((x0, cstate0, jnp.asarray(0, dtype=jnp.int64)), jnp.asarray(RunStatus.completed, dtype=jnp.int32),
               jnp.asarray(jnp.nan))
-    ((x_final, _, _), status, t_fail), logs = jax.lax.scan(log_block, carry0, None, length=T.n_log)
+    def chunk(carry, c):
+        return jax.lax.scan(log_block, carry, chunk_randomness(c))
+
+    ((x_final, _, _), status, t_fail), logs = jax.lax.scan(chunk, carry0, jnp.arange(T.n_log // C))
+    logs = jax.tree.map(lambda a: a.reshape((T.n_log,) + a.shape[2:]), logs)
     return dict(logs=logs, x_final=x_final, status=status, t_fail=t_fail)
 
 
