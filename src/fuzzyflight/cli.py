@@ -170,8 +170,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
     s.set_defaults(func=cmd_run)
     from .fuzzy.cli import add_parser as add_fis
+    from .tuning.cli import add_parser as add_tune
 
     add_fis(sub)
+    add_tune(sub)
     return p
 
 
