@@ -22,7 +22,7 @@ import numpy as np
 
 import fuzzyflight  # noqa: F401  (x64)
 from fuzzyflight.scenarios import load
-from fuzzyflight.sim import _batched, _key, _run
+from fuzzyflight.sim import _batched, _key, _run, _shard
 
 CONTROLLERS = ("smc", "flc", "aflc", "afflc")
 DESIGN_ROTORPY_US = 2066.0  # /work/shared/DESIGN.md, "RotorPy 3.0 ... for scale"
@@ -59,8 +59,10 @@ def batched(sc, name, batch, repeats):
     fn = _batched(None, None, None)
     keys = jax.vmap(jax.random.key)(np.arange(batch))
     c = sc.controller(name)
-    jax.block_until_ready(fn(plant, c, setup, keys))
-    run_s = best_of(lambda: fn(plant, c, setup, keys), repeats)
+    # as simulate_batch does: the batch is split over the host devices (one per core)
+    args = _shard((plant, c, setup, keys), (False, False, False, True), batch)
+    jax.block_until_ready(fn(*args))
+    run_s = best_of(lambda: fn(*args), repeats)
     return batch * steps / run_s, run_s
 
 

@@ -45,8 +45,11 @@ def gain_matrix() -> np.ndarray:
     return np.linalg.solve(R, B.T @ P)
 
 
-def scenario(duration: float, n_log_every: int = 10):
+def scenario(duration: float, n_log_every: int = 10, noise: float = 0.0):
+    """The benchmark closed loop; ``noise`` > 0 adds measurement noise on x, y, z (so that the
+    runs of a batch differ and vmap does real work)."""
     return from_dict({
+        "noise": {"x": noise, "y": noise, "z": noise} if noise > 0 else {},
         "name": "bench-rigid-body",
         "controllers": ["state-feedback"],
         "time": {"duration": duration, "dt": 1e-3, "control_period": 1e-3, "log_period": 1e-3 * n_log_every},
@@ -200,10 +203,10 @@ def main() -> None:
     print(f"  final-state agreement with numba: {err:.2e}")
     print(f"  compile: fuzzyflight {compile_s:.2f} s, numba {nb_compile:.2f} s\n")
 
-    print("batched throughput (vmap over seeds):")
+    print("batched throughput (vmap over noise seeds; measurement noise 1 mm on x, y, z):")
     for B in (1, 100, 1000):
         d = duration if B <= 100 else min(duration, 5.0)
-        scb = scenario(d)
+        scb = scenario(d, noise=1e-3)
         sb = scb.setup(plant)
         n = int(round(d / 1e-3))
         t0 = time.perf_counter()

@@ -322,8 +322,31 @@ def simulate_batch(
     if not batched_setup:
         setup = _as_setup(setup, plant if not batched_plant else jax.tree.map(lambda a: a[0], plant))
     fn = _batched(0 if batched_plant else None, 0 if batched_controller else None, 0 if batched_setup else None)
-    out = jax.device_get(fn(plant, controller, setup, keys))
+    B = keys.shape[0]
+    args = _shard((plant, controller, setup, keys), (batched_plant, batched_controller, batched_setup, True), B)
+    out = jax.tree.map(lambda a: a[:B], jax.device_get(fn(*args)))
     return TrajectoryBatch.from_run(out, plant, controller, setup, name=name or controller.name)
+
+
+def _shard(args: tuple, batched: tuple[bool, ...], B: int) -> tuple:
+    """Split the batch axis over the local devices (one XLA host device per core on CPU, see
+    ``fuzzyflight/__init__.py``); the batch is padded with copies of its last run to a multiple of
+    the device count and the padding is dropped from the results."""
+    devices = jax.local_devices()
+    n = len(devices)
+    if n == 1:
+        return args
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    pad = (-B) % n
+    sharding = NamedSharding(Mesh(np.array(devices), ("batch",)), PartitionSpec("batch"))
+
+    def place(a):
+        if pad:
+            a = jnp.concatenate([a, jnp.repeat(a[-1:], pad, axis=0)])
+        return jax.device_put(a, sharding)
+
+    return tuple(jax.tree.map(place, a) if b else a for a, b in zip(args, batched))
 
 
 def stack(items: list[Any]) -> Any:
