@@ -1,7 +1,7 @@
 """Benchmarks of the estimation/optimisation blocks against their references, as ratios
 measured in the same process (FilterPy 2.0.0 for the UKF, DAQP for the MPC QP).
 
-Run: ``python benchmarks/blocks.py`` (prints a table; see docs/parts/performance-blocks.md).
+Run: ``python benchmarks/blocks.py`` (prints a table; see docs/performance.md).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ The small-matrix routines (``chol_unrolled``, ``chol_solve``, ``forward_subst``,
 single filter, a ``vmap``-ed batch and an explicitly batched array. On XLA CPU the batched
 LAPACK calls (``potrf``, ``trsm``) and small batched ``dot``s run one matrix at a time,
 whereas these formulas fuse into a few elementwise loops over the batch (measured:
-docs/parts/performance-blocks.md). They are meant for n ≲ 12 (the unrolled code grows as n³).
+docs/performance.md). They are meant for n ≲ 12 (the unrolled code grows as n³).
 """
 
 from __future__ import annotations

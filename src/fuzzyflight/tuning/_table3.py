@@ -35,7 +35,7 @@ _ROTORS = tuple(f"input.Omega{i}" for i in range(1, 5))
 
 
 def table3_cost() -> CostSpec:
-    """The cost used for Table 3 (see ``docs/parts/assumptions-tuning.md``): ISE of the 3-D
+    """The cost used for Table 3 (see ``docs/assumptions.md``): ISE of the 3-D
     position error + 0.1·overshoot (x, z, before the payload) + 0.01·rotor saturation time +
     1e-4·rotor ripple (after 10 s); the RMS error is a zero-weight term (reported, not optimised)."""
     return CostSpec(terms=(
