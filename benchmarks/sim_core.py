@@ -23,7 +23,6 @@ import numpy as np
 
 import fuzzyflight  # noqa: F401
 import jax
-import jax.numpy as jnp
 from fuzzyflight.scenarios import from_dict
 from fuzzyflight.sim import simulate, simulate_batch
 

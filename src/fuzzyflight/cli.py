@@ -178,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``fuzzyflight`` command."""
+    """Entry point of the ``fuzzyflight`` command (all subcommands, ``fis`` and ``tune`` included)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

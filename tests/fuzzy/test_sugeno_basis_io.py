@@ -162,11 +162,11 @@ def test_malformed_toml(tmp_path):
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "fuzzyflight.fuzzy.cli", *args], cwd=cwd, capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "fuzzyflight.cli", *args], cwd=cwd, capture_output=True, text=True)
 
 
 def test_cli_show_eval(tmp_path, monkeypatch, capsys):
-    from fuzzyflight.fuzzy.cli import main
+    from fuzzyflight.cli import main
 
     monkeypatch.chdir(tmp_path)  # in-process (one JAX start); the module entry point is checked below
     fz.save(tipping(), tmp_path / "tip.fis")

@@ -10,7 +10,7 @@ import pandas as pd
 
 
 def _tune(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "fuzzyflight.tuning.cli", "tune", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "tune", *map(str, args)],
                           capture_output=True, text=True, cwd=cwd, timeout=300)
 
 
@@ -43,7 +43,7 @@ def test_bad_bounds_file_and_unknown_names_exit_2_with_one_line(pd_path, tmp_pat
 
 
 def test_more_errors_in_process(pd_path, tmp_path, capsys):
-    from fuzzyflight.tuning.cli import main
+    from fuzzyflight.cli import main
 
     bad = tmp_path / "bounds.toml"
     bad.write_text("[bounds]\nkp = [10.0, 0.1]\n")

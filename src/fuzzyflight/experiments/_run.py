@@ -129,15 +129,9 @@ def run_scenario(
 def load_gains(path: str | Path) -> dict[str, dict]:
     """Read a gains file: TOML with one ``[controller.NAME]`` table per controller
     (the format ``fuzzyflight tune`` writes)."""
-    import tomllib
+    from .. import _toml
 
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError("gains file not found", source=str(path))
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"not valid TOML: {e}", source=str(path)) from None
+    data = _toml.read(path, "gains file")
     extra = set(data) - {"controller", "meta"}
     if extra:
         raise ConfigError("unknown key (expected [controller.NAME] tables and an optional [meta])",

@@ -9,7 +9,6 @@ som, lom) under one of the integration conventions of :mod:`._defuzz`.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp

@@ -18,8 +18,7 @@ from fuzzyflight._pytree import pytree_dataclass, replace, static
 from fuzzyflight.errors import ConfigError
 
 from ._defuzz import EMPTY_POLICIES, empty_value
-from ._mamdani import _as_variable, _batched, _check_choice, _unique, as_rule, evaluate
-from ._membership import gaussmf
+from ._mamdani import _as_variable, _check_choice, _unique, as_rule, evaluate
 from ._system import S_NORMS, T_NORMS, Rule, Variable, firing_strengths, variable
 
 Array = jax.Array

@@ -1,19 +1,18 @@
 """``fuzzyflight fis show FILE`` and ``fuzzyflight fis eval FILE [--input CSV | --grid]``.
 
-The main CLI calls :func:`add_parser`; ``python -m fuzzyflight.fuzzy.cli`` runs it standalone.
+The main CLI (:mod:`fuzzyflight.cli`) calls :func:`add_parser`.
 FILE is a ``.fis``/``.toml`` path or the name of a built-in system (``tipping``, ``afflc_gamma``).
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from fuzzyflight.errors import ConfigError, FuzzyflightError
+from fuzzyflight.errors import ConfigError
 
 
 def _load(spec: str):
@@ -132,18 +131,3 @@ def add_parser(subparsers) -> None:
     ev.add_argument("--plot", help="PNG path for the control curve/surface (default NAME_control.png)")
     ev.add_argument("--no-plot", action="store_true", help="no plot with --grid")
     ev.set_defaults(func=_eval)
-
-
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="fuzzyflight")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except FuzzyflightError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -12,7 +12,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -21,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 from pydantic import ValidationError
 
-from .. import registry
+from .. import _toml, registry
 from ..controller import Controller
 from ..errors import ConfigError, UnknownNameError
 from ..plant import Plant
@@ -63,11 +62,7 @@ def load(name_or_path: str | Path) -> "Scenario":
         if not res.is_file():
             raise UnknownNameError("scenario", s, builtin_names())
         text, source = res.read_text(), f"<builtin>/{s}.toml"
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"not valid TOML: {e}", source=source) from None
-    return from_dict(data, source=source)
+    return from_dict(_toml.parse(text, source), source=source)
 
 
 def from_dict(data: dict[str, Any], *, source: str = "<dict>") -> "Scenario":

@@ -51,7 +51,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import tomllib
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -59,6 +58,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import _toml
 from ..errors import ConfigError
 
 TRACKING = ("ise", "iae", "itae", "rmse", "overshoot")
@@ -244,13 +244,7 @@ def cost_from_dict(data: Mapping[str, Any], *, source: str | None = None) -> Cos
 
 def load_cost(path: str | Path) -> CostSpec:
     """Read a cost file: TOML with a ``[cost]`` table (see the module docstring)."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError("cost file not found", source=str(path))
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"not valid TOML: {e}", source=str(path)) from None
+    data = _toml.read(path, "cost file")
     if set(data) != {"cost"}:
         raise ConfigError("expected one [cost] table", source=str(path))
     return cost_from_dict(data["cost"], source=str(path))

@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
 from ..controller import Controller
+from .. import _toml
 from ..errors import ConfigError
 
 _SCALES = ("linear", "log")
@@ -262,10 +262,4 @@ def _parse_name(key: str) -> tuple[str, tuple[int, ...] | None]:
 
 def read_bounds_file(path: str | Path) -> dict[str, Any]:
     """Parse a bounds file (TOML); syntax errors become :class:`ConfigError` naming the file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError("bounds file not found", source=str(path))
-    try:
-        return tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"not valid TOML: {e}", source=str(path)) from None
+    return _toml.read(path, "bounds file")

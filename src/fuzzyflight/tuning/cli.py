@@ -1,7 +1,6 @@
 """``fuzzyflight tune CONTROLLER --scenario S [...]`` and ``fuzzyflight tune --table3``.
 
-The main CLI calls :func:`add_parser`; ``python -m fuzzyflight.tuning.cli tune ...`` runs it
-standalone.
+The main CLI (:mod:`fuzzyflight.cli`) calls :func:`add_parser`.
 """
 
 from __future__ import annotations
@@ -10,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from fuzzyflight.errors import ConfigError, FuzzyflightError
+from fuzzyflight.errors import FuzzyflightError
 
 
 def _console():
@@ -125,23 +124,3 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=handler)
     return s
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Standalone entry point: ``python -m fuzzyflight.tuning.cli tune ...``."""
-    p = argparse.ArgumentParser(prog="fuzzyflight")
-    sub = p.add_subparsers(dest="command", required=True)
-    add_parser(sub)
-    args = p.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except FuzzyflightError as e:
-        print(f"fuzzyflight: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("fuzzyflight: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())
