@@ -29,7 +29,8 @@ def _enable_compilation_cache() -> None:
 def _console():
     from rich.console import Console
 
-    return Console()
+    # off a terminal (pipes, CI logs) rich would wrap tables at 80 columns
+    return Console(width=None if sys.stdout.isatty() else 160)
 
 
 def cmd_list(args: argparse.Namespace) -> int:

@@ -18,6 +18,7 @@ import importlib.metadata as _md
 import json
 import math
 import platform
+import re
 import sys
 from pathlib import Path
 from typing import Callable, Iterable
@@ -182,8 +183,9 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
     (out / "metrics.json").write_text(json.dumps(records, indent=1))
     save_parquet(list(result.trajectories.values()), out / "trajectories.parquet")
     for title, df in result.tables.items():
-        slug = "".join(c if c.isalnum() else "_" for c in title.lower()).strip("_")
-        df.to_csv(out / f"table_{slug}.csv", index=False)
+        slug = re.sub(r"[^a-z0-9]+", "_", title.lower()).strip("_")
+        name = slug if slug.startswith("table") else f"table_{slug}"
+        df.to_csv(out / f"{name}.csv", index=False)
     files: dict[str, Path] = {}
     if figures:
         import matplotlib.pyplot as plt
