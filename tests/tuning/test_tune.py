@@ -126,4 +126,6 @@ def test_table3_plumbing_on_a_validation_controller(pd_path, tmp_path):
     assert 0 <= row.iters_to_95 <= 3 and np.isnan(row.rms_paper_m)
     assert (tmp_path / "t3" / "table3.md").read_text().count("| pd |") == 1
     assert (tmp_path / "t3" / "pd" / "best_gains.toml").is_file()
+    page = (tmp_path / "t3" / "report.html").read_text()
+    assert "Table 3" in page and "<td>pd</td>" in page and page.count("data:image/png;base64,") == 1
     assert TABLE3_PAPER["afflc"]["rms"] == 0.023 and TABLE3_PAPER["smc"]["iters"] == 210

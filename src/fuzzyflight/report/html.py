@@ -23,11 +23,25 @@ def _table(df: pd.DataFrame) -> str:
     return df.to_html(index=False, border=0, float_format=lambda v: f"{v:.6g}", na_rep="—")
 
 
+def html_page(title: str, intro: list[str], tables: dict[str, pd.DataFrame], figures: dict[str, Path]) -> str:
+    """A self-contained page: ``intro`` HTML fragments, titled tables, embedded PNG figures."""
+    parts = [f"<h1>{html.escape(title)}</h1>", *intro]
+    for name, df in tables.items():
+        parts.append(f"<h2>{html.escape(name)}</h2>" + _table(df))
+    if figures:
+        parts.append("<h2>Figures</h2>")
+    for name, file in figures.items():
+        data = base64.b64encode(Path(file).read_bytes()).decode()
+        parts.append(f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{data}'>"
+                     f"<figcaption>{html.escape(name)}</figcaption></figure>")
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>")
+
+
 def render_report(result, figure_files: dict[str, Path], path: Path) -> None:
     """Write ``report.html`` for a :class:`~fuzzyflight.experiments.RunResult`."""
     sc = result.scenario
-    parts = [f"<h1>fuzzyflight — {html.escape(sc.name)}</h1>",
-             f"<p>{html.escape(sc.spec.description)}</p>",
+    intro = [f"<p>{html.escape(sc.spec.description)}</p>",
              f"<p>Seed <code>{result.seed}</code> · scenario hash <code>{sc.digest()[:16]}</code> · "
              f"plant <code>{html.escape(sc.spec.plant.name)}</code></p>"]
     rows = []
@@ -35,16 +49,6 @@ def render_report(result, figure_files: dict[str, Path], path: Path) -> None:
         cls = "ok" if tr.completed else "bad"
         tf = "" if tr.completed else f" at t = {tr.t_fail:.3f} s"
         rows.append(f"<tr><td>{html.escape(name)}</td><td class='{cls}'>{tr.status.name}{tf}</td></tr>")
-    parts.append("<h2>Runs</h2><table><tr><th>controller</th><th>status</th></tr>" + "".join(rows) + "</table>")
-    parts.append("<h2>Metrics</h2>" + _table(result.metrics_wide()))
-    for title, df in result.tables.items():
-        parts.append(f"<h2>{html.escape(title)}</h2>" + _table(df))
-    if figure_files:
-        parts.append("<h2>Figures</h2>")
-    for name, file in figure_files.items():
-        data = base64.b64encode(Path(file).read_bytes()).decode()
-        parts.append(f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{data}'>"
-                     f"<figcaption>{html.escape(name)}</figcaption></figure>")
-    doc = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>fuzzyflight — {html.escape(sc.name)}</title>"
-           f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>")
-    path.write_text(doc, encoding="utf-8")
+    intro.append("<h2>Runs</h2><table><tr><th>controller</th><th>status</th></tr>" + "".join(rows) + "</table>")
+    tables = {"Metrics": result.metrics_wide(), **result.tables}
+    path.write_text(html_page(f"fuzzyflight — {sc.name}", intro, tables, figure_files), encoding="utf-8")

@@ -66,7 +66,8 @@ def table3(
     """Tune each controller with LAHC (same budget, cost, seed) and tabulate ours vs the paper.
 
     Returns the table and the :class:`TuneResult` of each controller; with ``out``, writes
-    ``table3.csv``, ``table3.md`` and one tuning folder per controller.
+    ``table3.csv``, ``table3.md``, a self-contained ``report.html`` (table and convergence plots)
+    and one tuning folder per controller.
     """
     spec = cost if cost is not None else table3_cost()
     rows, results = [], {}
@@ -96,6 +97,15 @@ def table3(
         out.mkdir(parents=True, exist_ok=True)
         table.to_csv(out / "table3.csv", index=False)
         (out / "table3.md").write_text(to_markdown(table, budget=budget, chains=chains, L=history_length, seed=seed))
+        from ..report import html_page
+
+        intro = [f"<p>LAHC on <code>{scenario}</code>: budget {budget}, chains {chains}, L = {history_length}, "
+                 f"seed {seed}; the same cost for every controller. Paper values from seed 000, Table 3.</p>"]
+        figs = {f"{n}: convergence": out / n / "convergence.png" for n in results
+                if (out / n / "convergence.png").is_file()}
+        page = html_page("fuzzyflight — Table 3 (LAHC tuning), ours vs the paper", intro,
+                         {"Table 3": table}, figs)
+        (out / "report.html").write_text(page, encoding="utf-8")
     return table, results
 
 
