@@ -14,12 +14,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, replace, static
+from fuzzyflight._pytree import pytree_dataclass, static
 from fuzzyflight.errors import ConfigError, UnknownNameError
 
 from ._defuzz import (CONVENTIONS, DEFUZZ_METHODS, EMPTY_POLICIES, defuzz_discrete, defuzz_piecewise,
                       empty_value, piecewise_points)
-from ._system import S_NORMS, T_NORMS, Rule, Variable, firing_strengths, make_rule, parse_rule, variable
+from ._system import (S_NORMS, T_NORMS, FuzzySystem, Rule, Variable, firing_strengths, make_rule, parse_rule,
+                      variable)
 
 Array = jax.Array
 
@@ -28,7 +29,7 @@ AGGREGATIONS = ("max", "sum", "probor")
 
 
 @pytree_dataclass
-class MamdaniSystem:
+class MamdaniSystem(FuzzySystem):
     """An immutable Mamdani FIS (a JAX pytree).
 
     Leaves: input/output ranges and MF parameters, rule weights.  Static: names, rule
@@ -70,24 +71,8 @@ class MamdaniSystem:
     empty: str = static("midpoint")
     clip_inputs: bool = static(True)
 
-    @property
-    def input_names(self) -> tuple[str, ...]:
-        return tuple(v.name for v in self.inputs)
-
-    @property
-    def output_names(self) -> tuple[str, ...]:
-        return tuple(v.name for v in self.outputs)
-
-    def __call__(self, x) -> Array:
-        """Evaluate; single-output systems return the output without the trailing axis."""
-        out = evaluate(self, x)
-        return out[..., 0] if len(self.outputs) == 1 else out
-
-    def replace(self, **changes) -> "MamdaniSystem":
-        """Copy with some fields replaced (re-validated)."""
-        new = replace(self, **changes)
-        _validate_methods(new)
-        return new
+    def _validate(self) -> None:
+        _validate_methods(self)
 
 
 def _check_choice(value, allowed, what, source=None):

@@ -14,18 +14,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, replace, static
+from fuzzyflight._pytree import pytree_dataclass, static
 from fuzzyflight.errors import ConfigError
 
 from ._defuzz import EMPTY_POLICIES, empty_value
-from ._mamdani import _as_variable, _check_choice, _unique, as_rule, evaluate
-from ._system import S_NORMS, T_NORMS, Rule, Variable, firing_strengths, variable
+from ._mamdani import _as_variable, _check_choice, _unique, as_rule
+from ._system import S_NORMS, T_NORMS, FuzzySystem, Rule, Variable, firing_strengths, variable
 
 Array = jax.Array
 
 
 @pytree_dataclass
-class SugenoSystem:
+class SugenoSystem(FuzzySystem):
     """An immutable Takagi–Sugeno FIS (pytree). Output terms have kind ``constant`` or ``linear``.
 
     Attributes
@@ -48,22 +48,8 @@ class SugenoSystem:
     empty: str = static("midpoint")
     clip_inputs: bool = static(True)
 
-    @property
-    def input_names(self):
-        return tuple(v.name for v in self.inputs)
-
-    @property
-    def output_names(self):
-        return tuple(v.name for v in self.outputs)
-
-    def __call__(self, x) -> Array:
-        out = evaluate(self, x)
-        return out[..., 0] if len(self.outputs) == 1 else out
-
-    def replace(self, **changes) -> "SugenoSystem":
-        new = replace(self, **changes)
-        _validate(new)
-        return new
+    def _validate(self) -> None:
+        _validate(self)
 
 
 def _validate(s, source=None):

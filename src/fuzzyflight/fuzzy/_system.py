@@ -8,6 +8,7 @@ connective (AND or OR), a clause may be negated (NOT μ = 1 − μ), a variable 
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Sequence
 
@@ -24,6 +25,37 @@ Array = jax.Array
 
 T_NORMS = ("min", "prod")
 S_NORMS = ("max", "probor", "bsum")
+
+
+class FuzzySystem:
+    """What Mamdani and Sugeno systems share: names, calling, validated replacement."""
+
+    inputs: tuple
+    outputs: tuple
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.inputs)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.outputs)
+
+    def __call__(self, x):
+        """Evaluate; single-output systems return the output without the trailing axis."""
+        from ._mamdani import evaluate
+
+        out = evaluate(self, x)
+        return out[..., 0] if len(self.outputs) == 1 else out
+
+    def replace(self, **changes):
+        """Copy with some fields replaced (re-validated)."""
+        new = dataclasses.replace(self, **changes)
+        new._validate()
+        return new
+
+    def _validate(self) -> None:
+        """Check static choices (methods, conventions); subclasses override."""
 
 
 @pytree_dataclass
