@@ -24,7 +24,7 @@ def runs():
 def test_signals_units_and_names(runs):
     a, _ = runs
     assert a.unit("state.q") == "m" and a.unit("cmd.F") == "N" and a.unit("ref.dq") == "m/s" and a.unit("t") == "s"
-    np.testing.assert_array_equal(a["F"] if False else a["cmd.F"], a.signals["cmd.F"])
+    np.testing.assert_array_equal(a["cmd.F"], a.signals["cmd.F"])
     with pytest.raises(ConfigError, match="ambiguous"):
         a["q"]  # state.q and meas.q
     assert a["dq"] is a.signals["ref.dq"]
