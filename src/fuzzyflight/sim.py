@@ -332,7 +332,7 @@ def _shard(args: tuple, batched: tuple[bool, ...], B: int) -> tuple:
     """Split the batch axis over the local devices (one XLA host device per core on CPU, see
     ``fuzzyflight/__init__.py``); the batch is padded with copies of its last run to a multiple of
     the device count and the padding is dropped from the results."""
-    devices = jax.local_devices()
+    devices = jax.local_devices()[:B]  # never more devices than runs
     n = len(devices)
     if n == 1:
         return args
