@@ -32,8 +32,6 @@ from .errors import ConfigError
 from .signals import Signal
 from .sim import RunStatus, Setup
 
-GROUPS = ("state", "meas", "cmd", "input", "ref", "tel", "param")
-
 
 def _signal_table(plant, controller, setup: Setup) -> list[tuple[str, str, str, str]]:
     """(group, name, unit, description) for every logged signal, in log order."""
