@@ -39,7 +39,7 @@ PD = {
 
 def payload_cut(duration: float):
     """The payload scenario shortened to ``duration`` s (payload on at 40 %, off at 60 % of it)."""
-    d = tomllib.loads((resources.files("fuzzyflight.scenarios") / "builtin" / "quadrotor-payload.toml").read_text())
+    d = tomllib.loads((resources.files("fuzzyflight.quadrotor") / "scenarios" / "quadrotor-payload.toml").read_text())
     d["time"]["duration"] = duration
     d["events"] = [{"t": 0.4 * duration, "param": "m", "add": 2.0}, {"t": 0.6 * duration, "param": "m", "add": -2.0}]
     d["metrics"] = []

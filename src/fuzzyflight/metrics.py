@@ -30,6 +30,7 @@ from typing import Callable
 import jax.numpy as jnp
 import numpy as np
 
+from . import registry as _registry
 from .errors import ConfigError
 
 
@@ -155,22 +156,31 @@ class MetricKind:
     """How a metric kind is computed from a trajectory: ``fn(traj, spec, j) -> float`` for the
     ``j``-th signal of ``spec``; ``unit(signal unit) -> unit``; whether it needs ``references``."""
 
+    kind: str
     fn: Callable
     unit: Callable[[str], str]
     tracking: bool
 
 
-METRIC_KINDS: dict[str, MetricKind] = {}
+#: The core's metric kinds, registered by :func:`register_core` (the core plugin).
+_CORE_KINDS: dict[str, MetricKind] = {}
 
 
-def register_metric(kind: str, *, unit: Callable[[str], str], tracking: bool) -> Callable[[Callable], Callable]:
-    """Register a metric kind usable in scenario ``[[metrics]]`` tables (decorator)."""
+def metric_kind(kind: str, *, unit: Callable[[str], str], tracking: bool,
+                into: dict[str, MetricKind] | None = None) -> Callable[[Callable], Callable]:
+    """Define a metric kind (decorator); ``into`` collects it for a plugin's ``register``."""
 
     def deco(fn: Callable) -> Callable:
-        METRIC_KINDS[kind] = MetricKind(fn, unit, tracking)
+        (_CORE_KINDS if into is None else into)[kind] = MetricKind(kind, fn, unit, tracking)
         return fn
 
     return deco
+
+
+def register_core(reg) -> None:
+    """Register the core metric kinds in the registry ``reg``."""
+    for k in _CORE_KINDS.values():
+        reg.metric(k)
 
 
 def _win(s) -> dict:
@@ -189,25 +199,25 @@ def _yr(traj, s, j):
     return traj[s.signals[j]], traj[s.references[j]]
 
 
-register_metric("rmse", unit=_same, tracking=True)(lambda tr, s, j: rmse(tr.t, *_yr(tr, s, j), **_win(s)))
-register_metric("estimation_error", unit=_same, tracking=True)(
+metric_kind("rmse", unit=_same, tracking=True)(lambda tr, s, j: rmse(tr.t, *_yr(tr, s, j), **_win(s)))
+metric_kind("estimation_error", unit=_same, tracking=True)(
     lambda tr, s, j: estimation_error(tr.t, *_yr(tr, s, j), **_win(s)))
-register_metric("settling_time", unit=lambda u: "s", tracking=True)(
+metric_kind("settling_time", unit=lambda u: "s", tracking=True)(
     lambda tr, s, j: settling_time(tr.t, *_yr(tr, s, j), band=s.band, relative=s.band_relative, **_win(s)))
-register_metric("overshoot", unit=_same, tracking=True)(lambda tr, s, j: overshoot(tr.t, *_yr(tr, s, j), **_win(s)))
-register_metric("steady_state_error", unit=_same, tracking=True)(
+metric_kind("overshoot", unit=_same, tracking=True)(lambda tr, s, j: overshoot(tr.t, *_yr(tr, s, j), **_win(s)))
+metric_kind("steady_state_error", unit=_same, tracking=True)(
     lambda tr, s, j: steady_state_error(tr.t, *_yr(tr, s, j), window=s.window, t_end=s.t_end))
-register_metric("control_energy", unit=lambda u: f"({u})^2·s", tracking=False)(
+metric_kind("control_energy", unit=lambda u: f"({u})^2·s", tracking=False)(
     lambda tr, s, j: control_energy(tr.t, tr[s.signals[j]], **_win(s)))
-register_metric("total_variation", unit=_same, tracking=False)(
+metric_kind("total_variation", unit=_same, tracking=False)(
     lambda tr, s, j: total_variation(tr.t, tr[s.signals[j]], **_win(s)))
-register_metric("ripple", unit=_same, tracking=False)(
+metric_kind("ripple", unit=_same, tracking=False)(
     lambda tr, s, j: ripple(tr.t, tr[s.signals[j]], window=s.window, **_win(s)))
-register_metric("peak_to_peak", unit=_same, tracking=False)(
+metric_kind("peak_to_peak", unit=_same, tracking=False)(
     lambda tr, s, j: peak_to_peak(tr.t, tr[s.signals[j]], **_win(s)))
 
 
-@register_metric("saturation_time", unit=lambda u: "s", tracking=False)
+@metric_kind("saturation_time", unit=lambda u: "s", tracking=False)
 def _saturation(tr, s, j):
     lo, hi = _bound(s.lower, j), _bound(s.upper, j)
     applied = tr["input." + _short(s.signals[j])] if lo is None and hi is None else None
@@ -221,10 +231,11 @@ def _short(name: str) -> str:
 def check_specs(specs, *, source: str | None = None) -> None:
     """Reject unknown metric kinds and tracking metrics without references."""
     for i, s in enumerate(specs):
-        if s.kind not in METRIC_KINDS:
-            raise ConfigError(f"unknown metric kind {s.kind!r}; known: {', '.join(METRIC_KINDS)}",
+        kinds = _registry.metric_kinds()
+        if s.kind not in kinds:
+            raise ConfigError(f"unknown metric kind {s.kind!r}; known: {', '.join(kinds)}",
                               source=source, key=f"metrics.{i}.kind")
-        if METRIC_KINDS[s.kind].tracking and s.references is None:
+        if kinds[s.kind].tracking and s.references is None:
             raise ConfigError(f"metric {s.kind!r} needs 'references'", source=source, key=f"metrics.{i}.references")
 
 
@@ -234,7 +245,7 @@ def evaluate(traj, specs) -> list[MetricValue]:
     check_specs(specs)
     rows: list[MetricValue] = []
     for s in specs:
-        kind = METRIC_KINDS[s.kind]
+        kind = _registry.metric_kind(s.kind)
         name = s.name or s.kind
         per = [float(kind.fn(traj, s, j)) for j in range(len(s.signals))]
         if s.per_signal:

@@ -1,91 +1,260 @@
-"""Registries of plants, controllers and reference generators, looked up by name.
+"""One registry of plants, controllers, references, metric kinds, scenarios, figures and tables.
 
-Built-in entries are registered by importing the vehicle packages listed in
-``_VEHICLE_MODULES``; user code registers its own with :func:`register_plant`,
-:func:`register_controller` and :func:`register_reference`.
+Nothing is registered as an import side effect. Entries come from *plugins*: a plugin is a
+callable ``register(reg: Registry) -> None`` that fills the registry it is given. Plugins are
+found, on the first lookup, from
+
+1. the entry-point group ``fuzzyflight.plugins`` (the in-tree vehicles are declared there in
+   ``pyproject.toml``, exactly as a user's installed package would be);
+2. the environment variable ``FUZZYFLIGHT_PLUGINS`` (module names or ``.py`` paths, separated
+   by ``,`` or the OS path separator);
+3. :func:`load_plugin` (what ``fuzzyflight --plugin MODULE`` calls).
+
+A plugin module names its hook ``register``::
+
+    def register(reg):
+        reg.plant(MyPlant)
+        reg.controller(MyController)
+        reg.scenarios(importlib.resources.files(__name__) / "scenarios")
+        reg.figures("my-plant", "my_package._figures:figures")   # imported only when drawing
+
+Figure and table hooks may be given as ``"module:function"`` strings so that their module
+(and matplotlib) is imported only when a report is drawn.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+import importlib.metadata as _md
+import importlib.util
+import os
+import sys
+from pathlib import Path
+from typing import Any, Callable, Iterable
 
-from .errors import UnknownNameError
+from .errors import ConfigError, UnknownNameError
 
-# Vehicle packages whose import registers their plants and controllers.
-_VEHICLE_MODULES: tuple[str, ...] = ("fuzzyflight.quadrotor",)
-_loaded = False
-_plants: dict[str, type] = {}
-_controllers: dict[str, type] = {}
-_references: dict[str, type] = {}
+__all__ = [
+    "Registry", "ENTRY_POINT_GROUP", "ENV_VAR", "load_plugin", "get",
+    "plant", "controller", "reference", "metric_kind", "plants", "controllers", "references",
+    "metric_kinds", "scenario_names", "scenario_file", "figure_hook", "table_hook",
+]
+
+ENTRY_POINT_GROUP = "fuzzyflight.plugins"
+ENV_VAR = "FUZZYFLIGHT_PLUGINS"
+
+Hook = Callable[..., Any] | str
 
 
-def _ensure() -> None:
-    global _loaded
-    if _loaded:
+def _resolve_hook(hook: Hook) -> Callable[..., Any]:
+    if callable(hook):
+        return hook
+    mod, _, attr = hook.partition(":")
+    return getattr(importlib.import_module(mod), attr)
+
+
+@dataclasses.dataclass
+class Registry:
+    """The tables a plugin's ``register(reg)`` fills. Each method returns its argument, so it can
+    be used as a decorator (``@reg.controller``)."""
+
+    _plants: dict[str, type] = dataclasses.field(default_factory=dict)
+    _controllers: dict[str, type] = dataclasses.field(default_factory=dict)
+    _references: dict[str, type] = dataclasses.field(default_factory=dict)
+    _metrics: dict[str, Any] = dataclasses.field(default_factory=dict)
+    _scenarios: dict[str, Any] = dataclasses.field(default_factory=dict)  # name -> Traversable/Path
+    _figures: dict[str, list[Hook]] = dataclasses.field(default_factory=dict)
+    _tables: dict[str, list[Hook]] = dataclasses.field(default_factory=dict)
+    _origin: dict[tuple[str, str], str] = dataclasses.field(default_factory=dict)
+    _current: str = "<user>"
+
+    # -- what plugins call ---------------------------------------------------------
+    def _put(self, table: dict, what: str, name: str, value: Any) -> None:
+        prev = self._origin.get((what, name))
+        if name in table and table[name] is not value and prev != self._current:
+            raise ConfigError(f"{what} {name!r} registered twice (by {prev} and by {self._current})")
+        table[name] = value
+        self._origin[(what, name)] = self._current
+
+    def plant(self, cls: type) -> type:
+        """Register a :class:`~fuzzyflight.plant.Plant` subclass under ``cls.name``."""
+        self._put(self._plants, "plant", cls.name, cls)
+        return cls
+
+    def controller(self, cls: type) -> type:
+        """Register a :class:`~fuzzyflight.controller.Controller` subclass under ``cls.name``."""
+        self._put(self._controllers, "controller", cls.name, cls)
+        return cls
+
+    def reference(self, cls: type) -> type:
+        """Register a :class:`~fuzzyflight.reference.Reference` subclass under ``cls.kind``."""
+        self._put(self._references, "reference kind", cls.kind, cls)
+        return cls
+
+    def metric(self, kind: Any) -> Any:
+        """Register a metric kind (an object with a ``kind`` name; see :mod:`fuzzyflight.metrics`)."""
+        self._put(self._metrics, "metric kind", kind.kind, kind)
+        return kind
+
+    def scenarios(self, folder: Any) -> None:
+        """Register every ``*.toml`` file of ``folder`` (a path or an ``importlib.resources``
+        traversable) as a named scenario (the file name without ``.toml``)."""
+        for p in sorted(folder.iterdir(), key=lambda p: p.name):
+            if p.name.endswith(".toml"):
+                self._put(self._scenarios, "scenario", p.name[:-5], p)
+
+    def scenario(self, name: str, path: Any) -> None:
+        """Register one scenario file under ``name``."""
+        self._put(self._scenarios, "scenario", name, path)
+
+    def figures(self, plant_name: str, hook: Hook) -> None:
+        """Register report figures for a plant: ``fn(result) -> {name: Figure}`` or ``"module:fn"``."""
+        self._figures.setdefault(plant_name, []).append(hook)
+
+    def tables(self, plant_name: str, hook: Hook) -> None:
+        """Register result tables for a plant: ``fn(result) -> {title: DataFrame}`` or ``"module:fn"``."""
+        self._tables.setdefault(plant_name, []).append(hook)
+
+    # -- plugin loading ---------------------------------------------------------------
+    def run_plugin(self, register: Callable[["Registry"], None], origin: str) -> None:
+        prev, self._current = self._current, origin
+        try:
+            register(self)
+        finally:
+            self._current = prev
+
+
+_REGISTRY = Registry()
+_discovered = False
+_loaded_plugins: list[str] = []
+
+
+def _import_plugin(spec: str) -> Callable[[Registry], None]:
+    """``module``, ``module:function`` or a path to a ``.py`` file -> its register hook."""
+    target, _, attr = spec.partition(":") if not spec.endswith(".py") else (spec, "", "")
+    attr = attr or "register"
+    try:
+        if target.endswith(".py"):
+            path = Path(target)
+            if not path.is_file():
+                raise ConfigError("plugin file not found", source=target)
+            name = f"_fuzzyflight_plugin_{path.stem}"
+            sp = importlib.util.spec_from_file_location(name, path)
+            mod = importlib.util.module_from_spec(sp)  # type: ignore[arg-type]
+            sys.modules[name] = mod
+            sp.loader.exec_module(mod)  # type: ignore[union-attr]
+        else:
+            mod = importlib.import_module(target)
+    except ModuleNotFoundError as e:
+        raise ConfigError(f"cannot import plugin module {target!r} ({e}); is it on PYTHONPATH "
+                          "or installed?") from None
+    fn = getattr(mod, attr, None)
+    if not callable(fn):
+        raise ConfigError(f"plugin {target!r} has no callable {attr!r}; a plugin module defines "
+                          "`def register(reg): ...`")
+    return fn
+
+
+def _discover() -> None:
+    global _discovered
+    if _discovered:
         return
-    _loaded = True
-    from . import reference as _ref
-    from .validation import PD, DampedOscillator, DoubleIntegrator, RigidBody12, StateFeedback, UnstableFirstOrder
+    _discovered = True
+    from . import _core_plugin
 
-    for cls in (DampedOscillator, DoubleIntegrator, RigidBody12, UnstableFirstOrder):
-        register_plant(cls)
-    register_controller(StateFeedback)
-    register_controller(PD)
-    for cls in (_ref.Setpoint, _ref.WaveformReference, _ref.Helix):
-        register_reference(cls)
-    for mod in _VEHICLE_MODULES:
-        importlib.import_module(mod)
+    _REGISTRY.run_plugin(_core_plugin.register, "fuzzyflight (core)")
+    for ep in sorted(_md.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
+        _REGISTRY.run_plugin(ep.load(), f"entry point {ep.name!r} ({ep.value})")
+    for spec in _env_plugins():
+        load_plugin(spec)
 
 
-def register_plant(cls: type) -> type:
-    """Register a :class:`~fuzzyflight.plant.Plant` subclass under ``cls.name`` (usable as a decorator)."""
-    _plants[cls.name] = cls
-    return cls
+def _env_plugins() -> list[str]:
+    raw = os.environ.get(ENV_VAR, "")
+    parts: list[str] = []
+    for chunk in raw.split(","):
+        parts += [p.strip() for p in chunk.split(os.pathsep) if p.strip()]
+    return parts
 
 
-def register_controller(cls: type) -> type:
-    """Register a :class:`~fuzzyflight.controller.Controller` subclass under ``cls.name``."""
-    _controllers[cls.name] = cls
-    return cls
+def load_plugin(spec: str | Callable[[Registry], None]) -> None:
+    """Load a plugin: a module name, ``module:function``, a ``.py`` path or a ``register`` callable.
+
+    Loading the same plugin twice is a no-op.
+    """
+    _discover()
+    key = spec if isinstance(spec, str) else f"{spec.__module__}.{spec.__qualname__}"
+    if key in _loaded_plugins:
+        return
+    fn = _import_plugin(spec) if isinstance(spec, str) else spec
+    _REGISTRY.run_plugin(fn, f"plugin {key!r}")
+    _loaded_plugins.append(key)
 
 
-def register_reference(cls: type) -> type:
-    """Register a :class:`~fuzzyflight.reference.Reference` subclass under ``cls.kind``."""
-    _references[cls.kind] = cls
-    return cls
+def get() -> Registry:
+    """The registry, with every plugin loaded."""
+    _discover()
+    return _REGISTRY
+
+
+# -- lookups ---------------------------------------------------------------------------
+def _lookup(table: str, what: str, name: str, **kw: str | None) -> Any:
+    entries = getattr(get(), table)
+    if name not in entries:
+        raise UnknownNameError(what, name, list(entries), **kw)
+    return entries[name]
 
 
 def plant(name: str, **kw: str | None) -> type:
-    _ensure()
-    if name not in _plants:
-        raise UnknownNameError("plant", name, list(_plants), **kw)
-    return _plants[name]
+    return _lookup("_plants", "plant", name, **kw)
 
 
 def controller(name: str, **kw: str | None) -> type:
-    _ensure()
-    if name not in _controllers:
-        raise UnknownNameError("controller", name, list(_controllers), **kw)
-    return _controllers[name]
+    return _lookup("_controllers", "controller", name, **kw)
 
 
 def reference(kind: str, **kw: str | None) -> type:
-    _ensure()
-    if kind not in _references:
-        raise UnknownNameError("reference kind", kind, list(_references), **kw)
-    return _references[kind]
+    return _lookup("_references", "reference kind", kind, **kw)
+
+
+def metric_kind(kind: str, **kw: str | None) -> Any:
+    return _lookup("_metrics", "metric kind", kind, **kw)
+
+
+def scenario_file(name: str, **kw: str | None) -> Any:
+    return _lookup("_scenarios", "scenario", name, **kw)
 
 
 def plants() -> dict[str, type]:
-    _ensure()
-    return dict(_plants)
+    return dict(get()._plants)
 
 
 def controllers() -> dict[str, type]:
-    _ensure()
-    return dict(_controllers)
+    return dict(get()._controllers)
 
 
 def references() -> dict[str, type]:
-    _ensure()
-    return dict(_references)
+    return dict(get()._references)
+
+
+def metric_kinds() -> dict[str, Any]:
+    return dict(get()._metrics)
+
+
+def scenario_names() -> list[str]:
+    return sorted(get()._scenarios)
+
+
+def figure_hook(plant_name: str) -> list[Callable[..., Any]]:
+    """The figure hooks of a plant, imported now (this is where matplotlib gets imported)."""
+    return [_resolve_hook(h) for h in get()._figures.get(plant_name, [])]
+
+
+def table_hook(plant_name: str) -> list[Callable[..., Any]]:
+    return [_resolve_hook(h) for h in get()._tables.get(plant_name, [])]
+
+
+def loaded_plugins() -> Iterable[str]:
+    """Plugins loaded by :func:`load_plugin` (module names or paths), in order."""
+    return tuple(_loaded_plugins)

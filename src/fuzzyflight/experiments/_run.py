@@ -25,25 +25,11 @@ from typing import Callable, Iterable
 
 import pandas as pd
 
-from .. import __version__, metrics as _metrics
+from .. import __version__, metrics as _metrics, registry as _registry
 from ..errors import ConfigError
 from ..scenarios import Scenario, load
 from ..sim import simulate
 from ..trajectory import Trajectory, save_parquet
-
-#: ``{plant name: fn(result) -> {title: DataFrame}}``: extra tables for the CLI and the report.
-TABLE_HOOKS: dict[str, Callable] = {}
-
-
-def register_tables(plant_name: str) -> Callable[[Callable], Callable]:
-    """Decorator registering extra result tables (e.g. a paper's table side by side) for a plant."""
-
-    def deco(fn: Callable) -> Callable:
-        TABLE_HOOKS[plant_name] = fn
-        return fn
-
-    return deco
-
 
 @dataclasses.dataclass
 class RunResult:
@@ -121,8 +107,7 @@ def run_scenario(
             bar.advance(n)
     df = pd.DataFrame(rows, columns=["scenario", "controller", "metric", "value", "unit"])
     result = RunResult(scenario=sc, seed=seed, trajectories=trajs, metrics=df)
-    hook = TABLE_HOOKS.get(sc.spec.plant.name)
-    if hook is not None:
+    for hook in _registry.table_hook(sc.spec.plant.name):
         result.tables.update(hook(result))
     return result
 

@@ -7,7 +7,7 @@ import dataclasses
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..report.figures import STYLE, register_figures
+from ..report.figures import STYLE
 from ._metrics import event_times
 
 COLORS = {"smc": "k", "flc": "tab:green", "aflc": "tab:red", "afflc": "tab:blue"}
@@ -195,8 +195,3 @@ def quadrotor_figures(result, *, scatter_seeds: int = 4) -> dict:
         if scatter_seeds > 0 and any(s > 0 for s in result.scenario.spec.noise.values()):
             figs["effort_accuracy"] = fig_effort_accuracy(effort_accuracy(result, scatter_seeds))
     return figs
-
-
-@register_figures("quadrotor-6dof")
-def _hook(result):
-    return quadrotor_figures(result)

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..metrics import register_metric
+from ..metrics import metric_kind
+
+_KINDS: dict = {}
 
 
 def event_times(traj) -> list[float]:
@@ -44,7 +46,7 @@ def rotor_ripple(t, u, events, *, transient=1.0, t_start=0.0, t_end=None) -> flo
     return best
 
 
-@register_metric("rotor_ripple", unit=lambda u: u, tracking=False)
+@metric_kind("rotor_ripple", unit=lambda u: u, tracking=False, into=_KINDS)
 def _rotor_ripple(tr, s, j):
     return rotor_ripple(tr.t, tr[s.signals[j]], event_times(tr), transient=s.window, t_start=s.t_start,
                         t_end=s.t_end)
@@ -56,6 +58,11 @@ def peak_deviation(t, y, r, *, t_start=0.0, t_end=None) -> float:
     return float(np.max(np.abs(np.asarray(y)[m] - np.asarray(r)[m])))
 
 
-@register_metric("peak_deviation", unit=lambda u: u, tracking=True)
+@metric_kind("peak_deviation", unit=lambda u: u, tracking=True, into=_KINDS)
 def _peak_deviation(tr, s, j):
     return peak_deviation(tr.t, tr[s.signals[j]], tr[s.references[j]], t_start=s.t_start, t_end=s.t_end)
+
+
+def register(reg) -> None:
+    for k in _KINDS.values():
+        reg.metric(k)

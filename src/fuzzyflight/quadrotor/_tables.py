@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pandas as pd
 
-from ..experiments import register_tables
 
 #: Seed 000, Table 2 ("Quantitative comparison of disturbance-rejection performance under payload
 #: variation", 2 kg applied at 30 s, removed at 40 s), as printed.
@@ -54,7 +53,6 @@ def table2(result) -> pd.DataFrame | None:
     return pd.DataFrame(rows).reindex(columns=cols).astype(object).fillna("")
 
 
-@register_tables("quadrotor-6dof")
-def _tables(result) -> dict[str, pd.DataFrame]:
+def tables(result) -> dict[str, pd.DataFrame]:
     t = table2(result)
     return {} if t is None else {"Table 2 (seed 000): payload disturbance, ours vs paper": t}

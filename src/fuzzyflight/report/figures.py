@@ -21,20 +21,6 @@ STYLE = {
     "lines.linewidth": 1.3,
 }
 
-#: ``{plant name: fn(result) -> {figure name: Figure}}``: vehicle-specific figures for the report.
-FIGURE_HOOKS: dict[str, Callable] = {}
-
-
-def register_figures(plant_name: str) -> Callable[[Callable], Callable]:
-    """Decorator registering extra report figures for a plant."""
-
-    def deco(fn: Callable) -> Callable:
-        FIGURE_HOOKS[plant_name] = fn
-        return fn
-
-    return deco
-
-
 def _label(traj, key: str) -> str:
     name = key.split(".", 1)[-1]
     return f"{name} [{traj.unit(key)}]"
@@ -93,7 +79,8 @@ def default_figures(result) -> dict:
     have = [tr for tr in trajs if all(k in tr.signals for k in tel)]
     for i in range(0, len(tel), 6):  # six signals per figure
         figs[f"telemetry_{i // 6 + 1}"] = plot_signals(have, tel[i:i + 6], reference=False, title="telemetry")
-    hook = FIGURE_HOOKS.get(first.meta.get("plant", ""))
-    if hook is not None:
+    from .. import registry
+
+    for hook in registry.figure_hook(first.meta.get("plant", "")):
         figs.update(hook(result))
     return figs

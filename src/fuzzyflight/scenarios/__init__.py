@@ -12,7 +12,6 @@ import dataclasses
 import hashlib
 import json
 import math
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -34,13 +33,9 @@ __all__ = ["Scenario", "load", "builtin_names", "from_dict", "MetricSpec", "Scen
 _REL = 1e-9  # tolerance for "multiple of" checks
 
 
-def _builtin_dir():
-    return resources.files(__package__) / "builtin"
-
-
 def builtin_names() -> list[str]:
-    """Names of the scenarios shipped with the package."""
-    return sorted(p.name[:-5] for p in _builtin_dir().iterdir() if p.name.endswith(".toml"))
+    """Names of the registered scenarios (the core's and every plugin's)."""
+    return registry.scenario_names()
 
 
 def load(name_or_path: str | Path) -> "Scenario":
@@ -58,9 +53,7 @@ def load(name_or_path: str | Path) -> "Scenario":
             raise ConfigError("scenario file not found", source=s)
         text, source = path.read_text(), str(path)
     else:
-        res = _builtin_dir() / f"{s}.toml"
-        if not res.is_file():
-            raise UnknownNameError("scenario", s, builtin_names())
+        res = registry.scenario_file(s)
         text, source = res.read_text(), f"<builtin>/{s}.toml"
     return from_dict(_toml.parse(text, source), source=source)
 
