@@ -23,6 +23,7 @@ from skfuzzy import control as ctrl
 
 import fuzzyflight  # noqa: F401
 from fuzzyflight import fuzzy as fz
+from fuzzyflight.quadrotor.position import afflc_gamma
 
 NAMES7 = ["NB", "NM", "NS", "ZE", "PS", "PM", "PB"]
 
@@ -92,7 +93,7 @@ def main():
     B = 20_000 if args.quick else 100_000
     steps = 2_000 if args.quick else 10_000
     cases = [("tipping", fz.load_builtin("tipping"), 11, 300), ("pd49", pd49(), 201, 20),
-             ("afflc_gamma", fz.afflc_gamma(), 201, 300)]
+             ("afflc_gamma", afflc_gamma(), 201, 300)]
     print(f"machine: {platform.processor() or platform.machine()}, {jax.device_count()} JAX device(s) "
           f"{jax.devices()[0].platform}, jax {jax.__version__}, skfuzzy {skf.__version__}")
     print(f"{'system':12s} {'skfuzzy':>10s} {'jit loop':>10s} {'x':>8s} {'vmap 1e5':>10s} {'x':>8s} "

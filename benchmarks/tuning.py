@@ -26,7 +26,8 @@ import numpy as np
 import fuzzyflight  # noqa: F401
 from fuzzyflight.scenarios import from_dict, load
 from fuzzyflight.sim import simulate_batch, stack
-from fuzzyflight.tuning import compare_methods, table3_cost, tune
+from fuzzyflight.quadrotor.position.table3 import table3_cost
+from fuzzyflight.tuning import compare_methods, tune
 
 PD = {
     "name": "pd-step", "controllers": ["pd"], "seed": 0,
@@ -39,7 +40,7 @@ PD = {
 
 def payload_cut(duration: float):
     """The payload scenario shortened to ``duration`` s (payload on at 40 %, off at 60 % of it)."""
-    d = tomllib.loads((resources.files("fuzzyflight.quadrotor") / "scenarios" / "quadrotor-payload.toml").read_text())
+    d = tomllib.loads((resources.files("fuzzyflight.quadrotor.position") / "scenarios" / "quadrotor-payload.toml").read_text())
     d["time"]["duration"] = duration
     d["events"] = [{"t": 0.4 * duration, "param": "m", "add": 2.0}, {"t": 0.6 * duration, "param": "m", "add": -2.0}]
     d["metrics"] = []

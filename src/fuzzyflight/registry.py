@@ -38,7 +38,8 @@ from .errors import ConfigError, UnknownNameError
 __all__ = [
     "Registry", "ENTRY_POINT_GROUP", "ENV_VAR", "load_plugin", "get",
     "plant", "controller", "reference", "metric_kind", "plants", "controllers", "references",
-    "metric_kinds", "scenario_names", "scenario_file", "figure_hook", "table_hook",
+    "metric_kinds", "scenario_names", "scenario_file", "fuzzy_system_names", "fuzzy_system_file", "figure_hook",
+    "table_hook", "loaded_plugins",
 ]
 
 ENTRY_POINT_GROUP = "fuzzyflight.plugins"
@@ -66,6 +67,7 @@ class Registry:
     _scenarios: dict[str, Any] = dataclasses.field(default_factory=dict)  # name -> Traversable/Path
     _figures: dict[str, list[Hook]] = dataclasses.field(default_factory=dict)
     _tables: dict[str, list[Hook]] = dataclasses.field(default_factory=dict)
+    _fuzzy_systems: dict[str, Any] = dataclasses.field(default_factory=dict)  # name -> .fis/.toml file
     _origin: dict[tuple[str, str], str] = dataclasses.field(default_factory=dict)
     _current: str = "<user>"
 
@@ -107,6 +109,14 @@ class Registry:
     def scenario(self, name: str, path: Any) -> None:
         """Register one scenario file under ``name``."""
         self._put(self._scenarios, "scenario", name, path)
+
+    def fuzzy_systems(self, folder: Any) -> None:
+        """Register every ``*.fis`` / ``*.toml`` file of ``folder`` as a named fuzzy system (loadable
+        by name with ``fuzzyflight fis show NAME``)."""
+        for p in sorted(folder.iterdir(), key=lambda p: p.name):
+            stem, dot, ext = p.name.rpartition(".")
+            if dot and ext in ("fis", "toml"):
+                self._put(self._fuzzy_systems, "fuzzy system", stem, p)
 
     def figures(self, plant_name: str, hook: Hook) -> None:
         """Register report figures for a plant: ``fn(result) -> {name: Figure}`` or ``"module:fn"``."""
@@ -224,6 +234,14 @@ def metric_kind(kind: str, **kw: str | None) -> Any:
 
 def scenario_file(name: str, **kw: str | None) -> Any:
     return _lookup("_scenarios", "scenario", name, **kw)
+
+
+def fuzzy_system_file(name: str, **kw: str | None) -> Any:
+    return _lookup("_fuzzy_systems", "fuzzy system", name, **kw)
+
+
+def fuzzy_system_names() -> list[str]:
+    return sorted(get()._fuzzy_systems)
 
 
 def plants() -> dict[str, type]:

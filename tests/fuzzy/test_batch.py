@@ -5,6 +5,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from fuzzyflight import fuzzy as fz
+from fuzzyflight.quadrotor.position import afflc_gamma  # a real system from a vehicle
 from fuzzyflight.fuzzy import _batch
 
 from .conftest import tipping
@@ -42,7 +43,7 @@ def test_falls_back_to_evaluate(rng):
     for fis in (tipping(convention="skfuzzy", n_points=26), tipping(defuzz_method="bisector")):
         assert not _batch._fast_ok(fis)
         np.testing.assert_array_equal(fz.evaluate_batch(fis, X), fz.evaluate(fis, X))
-    gamma = fz.afflc_gamma()
+    gamma = afflc_gamma()
     z = jnp.linspace(-1.5, 1.5, 9)
     np.testing.assert_allclose(fz.evaluate_batch(gamma, z), fz.evaluate(gamma, z), atol=TOL, rtol=0)  # (B,) input
 

@@ -8,6 +8,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from skfuzzy import control as ctrl
 
 from fuzzyflight import fuzzy as fz
+from fuzzyflight.quadrotor.position import afflc_gamma  # a real system from a vehicle
 from fuzzyflight.errors import ConfigError, UnknownNameError
 
 from .conftest import TIP_RULES, sk_mf, tipping
@@ -250,7 +251,7 @@ def test_multi_output_and_batch_and_jit():
 
 
 def test_grad_wrt_inputs_and_parameters():
-    fis = fz.afflc_gamma()
+    fis = afflc_gamma()
     f = lambda z: fis(z)  # noqa: E731
     z, h = 0.37, 1e-6
     assert float(jax.grad(f)(z)) == pytest.approx(float((f(z + h) - f(z - h)) / (2 * h)), rel=1e-5)

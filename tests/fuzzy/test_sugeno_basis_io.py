@@ -9,6 +9,7 @@ import pytest
 import simpful as sf
 
 from fuzzyflight import fuzzy as fz
+from fuzzyflight.quadrotor.position import afflc_gamma  # a real system from a vehicle
 from fuzzyflight.errors import ConfigError, UnknownNameError
 
 from .conftest import tipping
@@ -82,7 +83,7 @@ def test_fuzzy_basis_definition_and_grad():
 
 
 SYSTEMS = [lambda: tipping(), lambda: tipping(convention="exact", n_points=26, defuzz_method="bisector", empty="nan"),
-           lambda: fz.afflc_gamma(), lambda: _sug(), lambda: _sug(defuzz_method="wtsum", and_method="min"),
+           lambda: afflc_gamma(), lambda: _sug(), lambda: _sug(defuzz_method="wtsum", and_method="min"),
            lambda: fz.mamdani([("a", (-1.5, 2.25), {"n": ("gauss2mf", [0.1234567891234, -0.3, 0.7, 0.2]),
                                                     "p": ("psigmf", [3.3, -0.1, -2.0, 1.1])})],
                               [("u", (0, 1), {"s": ("smf", [0.1, 0.9]), "z": ("zmf", [0.2, 0.6])}),
@@ -108,20 +109,23 @@ def test_round_trip_lossless(make, fmt, tmp_path):
 def test_builtin_tipping_is_matlab_fis():
     text = fz.to_fis(fz.load_builtin("tipping"))
     assert "Fuzzyflight" not in text and "MF2='medium':'trimf',[0 13 25]" in text and "1 1, 1 (1) : 2" in text
-    assert set(fz.builtin_names()) >= {"tipping", "afflc_gamma"}
+    assert "tipping" in fz.builtin_names() and "afflc_gamma" not in fz.builtin_names()  # vehicle systems: plugins
     with pytest.raises(UnknownNameError, match="built-in fuzzy system"):
         fz.load_builtin("nope")
 
 
 def test_afflc_gamma_shape():
-    g = fz.afflc_gamma()
+    g = afflc_gamma()
     zs = jnp.linspace(-1, 1, 41)
     vals = jax.jit(jax.vmap(g))(zs)
     np.testing.assert_allclose(vals, vals[::-1], atol=1e-12)  # symmetric in |Z|
     assert float(vals[20]) < float(vals[30]) < float(vals[40])  # small near 0, grows with |Z|
     assert float(g(5.0)) == pytest.approx(float(g(1.0)))  # clipped
-    np.testing.assert_allclose(vals, fz.evaluate(fz.load_builtin("afflc_gamma"), zs)[:, 0], atol=1e-12)
-    g2 = fz.afflc_gamma(z_max=2.0, gamma_min=1.0, gamma_max=3.0)
+    from fuzzyflight import registry
+
+    shipped = fz.load(registry.fuzzy_system_file("afflc_gamma"))  # the plugin's file is the same system
+    np.testing.assert_allclose(vals, fz.evaluate(shipped, zs)[:, 0], atol=1e-12)
+    g2 = afflc_gamma(z_max=2.0, gamma_min=1.0, gamma_max=3.0)
     assert float(g2(1.0)) == pytest.approx(1.0 + 2.0 * float(g(0.5)), abs=1e-9)
 
 

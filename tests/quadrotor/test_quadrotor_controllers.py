@@ -9,7 +9,7 @@ import pytest
 import scipy.linalg
 
 from fuzzyflight import registry
-from fuzzyflight.quadrotor import AFFLC, Quadrotor6DOF
+from fuzzyflight.quadrotor.position import AFFLC, Quadrotor6DOF
 from fuzzyflight.scenarios import from_dict
 
 NAMES = ("smc", "flc", "aflc", "afflc")

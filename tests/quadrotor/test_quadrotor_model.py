@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fuzzyflight.errors import ConfigError
-from fuzzyflight.quadrotor import Quadrotor6DOF, allocation, inverse_allocation, rotor_speeds
+from fuzzyflight.quadrotor.position import Quadrotor6DOF, allocation, inverse_allocation, rotor_speeds
 from fuzzyflight.scenarios import from_dict
 from fuzzyflight.sim import rk4_step
 

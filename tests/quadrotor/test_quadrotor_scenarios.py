@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from fuzzyflight.experiments._run import RunResult
-from fuzzyflight.quadrotor._figures import quadrotor_figures
-from fuzzyflight.quadrotor._tables import table2
+from fuzzyflight.quadrotor.position._figures import quadrotor_figures
+from fuzzyflight.quadrotor.position._tables import table2
 from fuzzyflight.scenarios import load
 
 T_ON, T_OFF = 30.0, 40.0

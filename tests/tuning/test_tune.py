@@ -117,7 +117,7 @@ def test_lahc_with_history_one_never_accepts_a_worse_candidate():
 
 
 def test_table3_plumbing_on_a_validation_controller(pd_path, tmp_path):
-    from fuzzyflight.tuning import TABLE3_PAPER, table3
+    from fuzzyflight.quadrotor.position.table3 import PAPER as TABLE3_PAPER, table3
 
     cost = {"terms": [{"kind": "ise", "signals": ["q"]}]}
     table, results = table3(str(pd_path), ("pd",), budget=6, chains=2, seed=0, cost=cost, out=tmp_path / "t3")

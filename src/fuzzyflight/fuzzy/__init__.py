@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from ._basis import FuzzyBasis, approximate, basis, fuzzy_basis, fuzzy_basis_grid, xi_sq_norm
 from ._batch import evaluate_batch
-from ._examples import afflc_gamma
 from ._io import (builtin_names, format_rule, from_dict, from_fis, from_toml, load, load_builtin, save, to_dict,
                   to_fis, to_toml)
 from ._mamdani import MamdaniSystem, aggregate, evaluate, mamdani, rule_firing
@@ -22,7 +21,7 @@ from ._system import Rule, Variable, parse_rule, variable
 
 __all__ = [
     "MF_KINDS", "SKFUZZY_ORDER", "FuzzyBasis", "MamdaniSystem", "MembershipFunction", "OperatingPointGrid", "Rule",
-    "SugenoSystem", "Variable", "afflc_gamma", "aggregate", "approximate", "basis", "blend", "blend_local_models",
+    "SugenoSystem", "Variable", "aggregate", "approximate", "basis", "blend", "blend_local_models",
     "builtin_names", "dsigmf", "evaluate", "evaluate_batch", "format_rule", "from_dict", "from_fis", "from_skfuzzy",
     "from_toml", "fuzzy_basis", "fuzzy_basis_grid", "gauss2mf", "gaussmf", "gbellmf", "load", "load_builtin",
     "mamdani", "membership", "normalized_firing", "operating_point_grid", "parse_rule", "pimf", "plot_control", "plot_memberships", "plot_rule_firing",

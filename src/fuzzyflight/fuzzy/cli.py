@@ -1,7 +1,8 @@
 """``fuzzyflight fis show FILE`` and ``fuzzyflight fis eval FILE [--input CSV | --grid]``.
 
 The main CLI (:mod:`fuzzyflight.cli`) calls :func:`add_parser`.
-FILE is a ``.fis``/``.toml`` path or the name of a built-in system (``tipping``, ``afflc_gamma``).
+FILE is a ``.fis``/``.toml`` path, the name of a built-in system (``tipping``) or of a system a
+plugin registered (``afflc_gamma``, from the quadrotor-position plugin).
 """
 
 from __future__ import annotations
@@ -22,6 +23,10 @@ def _load(spec: str):
         return load(spec)
     if spec in builtin_names():
         return load_builtin(spec)
+    from fuzzyflight import registry
+
+    if spec in registry.fuzzy_system_names():
+        return load(Path(str(registry.fuzzy_system_file(spec))))
     return load(spec)  # raises "no such file"
 
 
@@ -117,7 +122,7 @@ def add_parser(subparsers) -> None:
     fis = subparsers.add_parser("fis", help="inspect and evaluate fuzzy inference systems (.fis / .toml)")
     sub = fis.add_subparsers(dest="fis_command", required=True)
     show = sub.add_parser("show", help="print a summary and plot the membership functions")
-    show.add_argument("file", help=".fis or .toml file, or a built-in name (tipping, afflc_gamma)")
+    show.add_argument("file", help=".fis or .toml file, or a built-in / registered name (tipping, afflc_gamma)")
     show.add_argument("--plot", help="PNG path for the membership plot (default NAME_mf.png)")
     show.add_argument("--no-plot", action="store_true", help="summary only")
     show.set_defaults(func=_show)

@@ -10,7 +10,6 @@ evaluation of all candidates of a round in one simulation. See ``docs/tuning.md`
 from ._cost import CostSpec, CostTerm, cost_from_dict, default_cost, evaluate_cost, load_cost
 from ._optimizers import METHODS, Optimizer, make_optimizer
 from ._space import Dim, SearchSpace, read_bounds_file
-from ._table3 import PAPER as TABLE3_PAPER, table3, table3_cost
 from ._tune import Evaluator, TuneResult, compare_methods, plot_convergence, tune
 
 __all__ = [
@@ -21,7 +20,6 @@ __all__ = [
     "METHODS",
     "Optimizer",
     "SearchSpace",
-    "TABLE3_PAPER",
     "TuneResult",
     "compare_methods",
     "cost_from_dict",
@@ -31,7 +29,5 @@ __all__ = [
     "make_optimizer",
     "plot_convergence",
     "read_bounds_file",
-    "table3",
-    "table3_cost",
     "tune",
 ]

@@ -53,7 +53,7 @@ def handler(args: argparse.Namespace) -> int:
     common = dict(budget=args.budget, chains=args.chains, history_length=args.history, seed=args.seed,
                   cost=args.cost, bounds=args.bounds)
     if args.table3:
-        from ._table3 import table3
+        from fuzzyflight.quadrotor.position.table3 import table3
 
         ctrls = tuple(args.controller.split(",")) if args.controller else ("smc", "flc", "aflc", "afflc")
         out = Path(args.out) if args.out else Path("results") / "table3"

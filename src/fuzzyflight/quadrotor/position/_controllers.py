@@ -1,9 +1,11 @@
 """The four position controllers of seed 000: ``smc``, ``flc``, ``aflc``, ``afflc``.
 
 All share the outer x/y sliding-mode loop (:mod:`._outer`), the attitude-command filter and the
-rotor-speed allocation; ``flc``/``aflc``/``afflc`` are one adaptive feedback-linearization
-implementation (:class:`AdaptiveFL`) that differ only in their adaptation-gain policy
-(:mod:`._inner`). Controllers are built from the *nominal* plant and never read the true mass.
+rotor-speed allocation (:class:`QuadController`, whose abstract hooks are the altitude channel and
+the attitude law); ``flc``/``aflc``/``afflc`` are one feedback-linearization implementation
+(:class:`AdaptiveFL`) composed with a mass law: the nominal mass (``flc``), or the Lyapunov/KYP law
+(:class:`LyapunovFL`) with a constant γ (``aflc``) or the fuzzy γ(Z) (``afflc``). Controllers are
+built from the *nominal* plant and never read the true mass.
 """
 
 from __future__ import annotations
@@ -14,23 +16,22 @@ from typing import Any, ClassVar
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
-from .. import fuzzy
-from .._pytree import pytree_dataclass, static
-from ..controller import Controller
-from ..errors import ConfigError
-from ..params import as_leaf, param
-from ..signals import Signal
+from fuzzyflight._pytree import pytree_dataclass, static
+from fuzzyflight.controller import Controller
+from fuzzyflight.errors import ConfigError
+from fuzzyflight.params import param
+from fuzzyflight.signals import Signal
 from . import _inner as inner
+from ._gamma import afflc_gamma
 from ._model import Quadrotor6DOF, residual_speed, rotor_speeds
 from ._outer import OuterGains, attitude_references, outer_smc
 
 # Sorted by name: jit returns dicts with sorted keys, and the contract compares the order.
 TELEMETRY = tuple(sorted((
     Signal("m_hat", "kg", "mass used by the controller (estimate, or nominal)"),
-    Signal("gamma", "-", "adaptation gain γ"),
-    Signal("Z", "m/s", "output error Z = c1 e_z + c2 ė_z (0 for smc)"),
+    Signal("gamma", "-", "adaptation gain γ (0 for smc and flc)"),
+    Signal("Z", "m/s", "output error Z = c1 e_z + c2 ė_z (0 for smc and flc)"),
     Signal("e_z", "m", "altitude error z_d − z"),
     Signal("phi_d", "rad", "roll reference (outer loop)"),
     Signal("theta_d", "rad", "pitch reference (outer loop)"),
@@ -59,8 +60,21 @@ def _check_nominal(cls, plant) -> None:
         raise ConfigError(f"controller {cls.name!r} needs the quadrotor-6dof plant, got {type(plant).__name__}")
 
 
-class _QuadController(Controller):
-    """Common skeleton: measurement split, outer loop, filter, allocation, telemetry."""
+@pytree_dataclass
+class QuadState:
+    """State of every seed-000 position controller."""
+
+    m_hat: jnp.ndarray  # [kg] mass used by the next step (estimate, or the nominal mass)
+    omega: jnp.ndarray  # [rad/s] (4,) last rotor-speed command (for the rotor residual Ω_r)
+    filt: jnp.ndarray  # (2, 2) roll/pitch command filter: rows (φ, θ), columns (position [rad], rate [rad/s])
+
+
+class QuadController(Controller):
+    """Common skeleton: measurement split, outer loop, command filter, allocation, telemetry.
+
+    Subclasses fill two hooks: the altitude channel :meth:`_altitude` and the attitude law
+    :meth:`_attitude_accel`.
+    """
 
     plants: ClassVar = ("quadrotor-6dof",)
     telemetry_signals: ClassVar = TELEMETRY
@@ -71,55 +85,52 @@ class _QuadController(Controller):
         _check_nominal(cls, plant)
         return cls(nominal=plant, dt=float(control_period), **gains)
 
-    def init(self, y0, r0):
+    def init(self, y0, r0) -> QuadState:
         p = self.nominal
-        return dict(m_hat=jnp.asarray(p.m, dtype=float), omega=jnp.full(4, p.hover_speed()) + 0.0 * y0[0],
-                    filt=jnp.zeros((2, 2)))
+        return QuadState(m_hat=jnp.asarray(p.m, dtype=float), omega=jnp.full(4, p.hover_speed()) + 0.0 * y0[0],
+                         filt=jnp.zeros((2, 2)))
 
     @abc.abstractmethod
-    def _altitude(self, state, e, de, acc_ref, phi, theta):
-        """Altitude channel: ``(U1 [N], mass used by the outer loop [kg], extras for _after)``."""
+    def _altitude(self, m_hat, e, de, acc_ref, phi, theta):
+        """Altitude channel: ``(U1 [N], mass used by the outer loop [kg], next m̂ [kg], γ, Z [m/s])``."""
 
     @abc.abstractmethod
     def _attitude_accel(self, e, de, acc_ref):
         """Desired angular accelerations of φ, θ, ψ [rad/s²] from errors and reference accelerations."""
 
-    def _after(self, state, extras):
-        return state["m_hat"], jnp.asarray(0.0), jnp.asarray(0.0)
-
-    def step(self, state, t, y, r, key):
+    def step(self, state: QuadState, t, y, r, key):
         p = self.nominal
         pos, ang, vel, rates = y[0:3], y[3:6], y[6:9], y[9:12]
         e_z, de_z = r["z"] - pos[2], r["dz"] - vel[2]
-        U1, m_used, extras = self._altitude(state, e_z, de_z, r["d2z"], ang[0], ang[1])
+        U1, m_used, m_new, gamma, Z = self._altitude(state.m_hat, e_z, de_z, r["d2z"], ang[0], ang[1])
         ux, uy, sx, sy = outer_smc(self, pos, vel, r)
         phi_d, theta_d = attitude_references(ux, uy, U1, m_used, r["psi"], self.phi_max)
-        filt, (pf, vf, af) = inner.filter_step(state["filt"], jnp.stack([phi_d, theta_d]), self.wn_ref, self.dt)
+        filt, (pf, vf, af) = inner.filter_step(state.filt, jnp.stack([phi_d, theta_d]), self.wn_ref, self.dt)
         e = jnp.stack([pf[0] - ang[0], pf[1] - ang[1], r["psi"] - ang[2]])
         de = jnp.stack([vf[0] - rates[0], vf[1] - rates[1], r["dpsi"] - rates[2]])
         acc = jnp.stack([af[0], af[1], r["d2psi"]])
         v = self._attitude_accel(e, de, acc)
-        U2, U3, U4 = inner.attitude_torques(v, rates, residual_speed(state["omega"]), p.coefficients())
+        U2, U3, U4 = inner.attitude_torques(v, rates, residual_speed(state.omega), p.coefficients())
         U = jnp.stack([U1, U2, U3, U4])
         omega = rotor_speeds(U, p.b, p.d, p.omega_min, p.omega_max)
-        m_new, gamma, Z = self._after(state, extras)
         tel = dict(m_hat=m_used, gamma=gamma, Z=Z, e_z=e_z, phi_d=phi_d, theta_d=theta_d, U1=U1, U2=U2,
                    U3=U3, U4=U4, s_x=sx, s_y=sy)
-        return dict(m_hat=m_new, omega=omega, filt=filt), omega, tel
+        return QuadState(m_hat=m_new, omega=omega, filt=filt), omega, tel
 
 
 @pytree_dataclass
-class SMC(_QuadController, _Base, OuterGains, inner.SMCGains):
+class SMC(QuadController, _Base, OuterGains, inner.SMCGains):
     """Sliding mode in all loops with the nominal mass."""
 
     name: ClassVar = "smc"
     description: ClassVar = "sliding mode in all loops (outer x/y SMC, inner z/φ/θ/ψ SMC), nominal mass"
 
-    def _altitude(self, state, e, de, acc_ref, phi, theta):
+    def _altitude(self, m_hat, e, de, acc_ref, phi, theta):
         p = self.nominal
         U1, _ = inner.smc_altitude(self.lam_z, self.k_z, self.eta_in, self.phi_z, e, de, acc_ref, phi, theta,
                                    p.m, p.g)
-        return U1, p.m + 0.0 * U1, None
+        zero = 0.0 * U1
+        return U1, p.m + zero, m_hat + zero, zero, zero
 
     def _attitude_accel(self, e, de, acc):
         lam = jnp.stack([self.lam_att, self.lam_att, self.lam_psi])
@@ -127,36 +138,33 @@ class SMC(_QuadController, _Base, OuterGains, inner.SMCGains):
         return inner.smc_attitude_accel(lam, k, self.eta_in, self.phi_att, e, de, acc)
 
 
-_DEFAULT_ADAPT = inner.AdaptGains()
-
-
-class AdaptiveFL(_QuadController):
-    """Adaptive feedback linearization; the adaptation-gain policy is :meth:`gamma_policy`."""
+class AdaptiveFL(QuadController):
+    """Feedback linearization in every inner channel with a mass law (hook :meth:`mass_law`)."""
 
     @abc.abstractmethod
-    def gamma_policy(self):
-        """The adaptation-gain policy: a callable ``Z -> γ``."""
+    def mass_law(self):
+        """The mass law: a callable ``(m̂, e_z, ė_z, w, dt, m0) -> (m̂_next, γ, Z)`` (see :mod:`._inner`)."""
 
-    def _adapt(self) -> inner.AdaptGains:
-        return self if isinstance(self, inner.AdaptGains) else _DEFAULT_ADAPT
-
-    def _altitude(self, state, e, de, acc_ref, phi, theta):
-        m_hat = state["m_hat"]
+    def _altitude(self, m_hat, e, de, acc_ref, phi, theta):
         U1, w = inner.fl_altitude(self.kp_z, self.kd_z, e, de, acc_ref, phi, theta, m_hat, self.nominal.g)
-        return U1, m_hat, (e, de, w)
+        m_new, gamma, Z = self.mass_law()(m_hat, e, de, w, self.dt, self.nominal.m)
+        return U1, m_hat, m_new, gamma, Z
 
     def _attitude_accel(self, e, de, acc):
         kp = jnp.stack([self.kp_att, self.kp_att, self.kp_psi])
         kd = jnp.stack([self.kd_att, self.kd_att, self.kd_psi])
         return inner.fl_attitude_accel(kp, kd, e, de, acc)
 
-    def _after(self, state, extras):
-        e, de, w = extras
-        a = self._adapt()
-        Z = a.c1 * e + a.c2 * de
-        gamma = self.gamma_policy()(Z)
-        m_new = inner.adapt_mass(state["m_hat"], gamma, Z, w, self.dt, self.nominal.m, a)
-        return m_new, gamma, Z
+
+class LyapunovFL(AdaptiveFL):
+    """Adaptive FL with the Lyapunov/KYP mass law; the adaptation gain is :meth:`gamma_policy`."""
+
+    @abc.abstractmethod
+    def gamma_policy(self):
+        """The adaptation-gain policy: a callable ``Z -> γ``."""
+
+    def mass_law(self):
+        return inner.LyapunovMass.of(self, self.gamma_policy())
 
 
 @pytree_dataclass
@@ -166,12 +174,12 @@ class FLC(AdaptiveFL, _Base, OuterGains, inner.FLGains):
     name: ClassVar = "flc"
     description: ClassVar = "feedback linearization with nominal parameters (outer x/y SMC)"
 
-    def gamma_policy(self):
-        return inner.ZeroGamma()
+    def mass_law(self):
+        return inner.NominalMass()
 
 
 @pytree_dataclass
-class AFLC(AdaptiveFL, _Base, OuterGains, inner.FLGains, inner.AdaptGains):
+class AFLC(LyapunovFL, _Base, OuterGains, inner.FLGains, inner.AdaptGains):
     """Adaptive FL, Lyapunov/KYP mass estimate with a constant adaptation gain γ."""
 
     name: ClassVar = "aflc"
@@ -184,32 +192,17 @@ class AFLC(AdaptiveFL, _Base, OuterGains, inner.FLGains, inner.AdaptGains):
 
 
 _MF_KEYS = ("mf_centers", "mf_sigma", "out_S", "out_M", "out_B", "rule_table")
-_TERMS = ("S", "M", "B")
 
 
-def build_gamma_fis(mf_centers, mf_sigma, out_S, out_M, out_B, rule_table, *, n_points=201):
-    """Normalised γ(Z) Mamdani system: input Z_n ∈ [−1, 1] (NB, NS, Z, PS, PB Gaussians), output
-    γ_n ∈ [0, 1] (S trapezoid, M triangle, B trapezoid), rule k: input set k → output
-    ``rule_table[k]`` (0 = S, 1 = M, 2 = B); min/max, clipping, centroid on ``n_points``."""
-    c = np.asarray(mf_centers, dtype=float).reshape(-1)
-    table = np.asarray(rule_table, dtype=float).reshape(-1)
-    if c.shape != (5,):
-        raise ConfigError(f"mf_centers needs 5 values (NB NS Z PS PB), got {c.tolist()}", key="mf_centers")
-    if table.shape != (5,) or not np.all(np.isin(table, (0, 1, 2))):
-        raise ConfigError(f"rule_table needs 5 entries in {{0, 1, 2}} (S, M, B), got {table.tolist()}",
-                          key="rule_table")
-    sigma = float(np.asarray(mf_sigma))
-    sets = ("NB", "NS", "Z", "PS", "PB")
-    zin = ("Z", (-1.0, 1.0), {n: ("gaussmf", [sigma, float(ci)]) for n, ci in zip(sets, c)})
-    out = ("gamma", (0.0, 1.0), {"S": ("trapmf", list(np.asarray(out_S, float))),
-                                 "M": ("trimf", list(np.asarray(out_M, float))),
-                                 "B": ("trapmf", list(np.asarray(out_B, float)))})
-    rules = [f"if Z is {s} then gamma is {_TERMS[int(k)]}" for s, k in zip(sets, table)]
-    return fuzzy.mamdani([zin], [out], rules, name="afflc_gamma", n_points=n_points)
+def build_gamma_fis(mf_centers, mf_sigma, out_S, out_M, out_B, rule_table):
+    """The normalised γ(Z) system of the controller's membership gains (input Z_n ∈ [−1, 1], output
+    γ_n ∈ [0, 1]; see :func:`._gamma.afflc_gamma`)."""
+    return afflc_gamma(centers=mf_centers, sigma=mf_sigma, small=out_S, medium=out_M, big=out_B,
+                       rule_table=rule_table)
 
 
 @pytree_dataclass
-class AFFLC(AdaptiveFL, _Base, OuterGains, inner.FLGains, inner.AdaptGains):
+class AFFLC(LyapunovFL, _Base, OuterGains, inner.FLGains, inner.AdaptGains):
     """Adaptive FL with the adaptation gain scheduled by the seed's Mamdani system γ(Z)."""
 
     name: ClassVar = "afflc"
@@ -256,4 +249,5 @@ class AFFLC(AdaptiveFL, _Base, OuterGains, inner.FLGains, inner.AdaptGains):
 
 
 CONTROLLERS = (SMC, FLC, AFLC, AFFLC)
-__all__ = ["SMC", "FLC", "AFLC", "AFFLC", "AdaptiveFL", "CONTROLLERS", "TELEMETRY", "build_gamma_fis", "as_leaf"]
+__all__ = ["SMC", "FLC", "AFLC", "AFFLC", "AdaptiveFL", "LyapunovFL", "QuadController", "QuadState", "CONTROLLERS",
+           "TELEMETRY", "build_gamma_fis"]

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..metrics import metric_kind
+from fuzzyflight.metrics import metric_kind
 
 _KINDS: dict = {}
 

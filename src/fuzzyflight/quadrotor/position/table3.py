@@ -18,8 +18,7 @@ from typing import Any
 
 import pandas as pd
 
-from ._cost import CostSpec, CostTerm
-from ._tune import TuneResult, tune
+from fuzzyflight.tuning import CostSpec, CostTerm, TuneResult, tune
 
 #: Table 3 of seed 000 (RMS error [m], execution time [s], convergence iterations).
 PAPER = {
@@ -97,7 +96,7 @@ def table3(
         out.mkdir(parents=True, exist_ok=True)
         table.to_csv(out / "table3.csv", index=False)
         (out / "table3.md").write_text(to_markdown(table, budget=budget, chains=chains, L=history_length, seed=seed))
-        from ..report import html_page
+        from fuzzyflight.report import html_page
 
         intro = [f"<p>LAHC on <code>{scenario}</code>: budget {budget}, chains {chains}, L = {history_length}, "
                  f"seed {seed}; the same cost for every controller. Paper values from seed 000, Table 3.</p>"]

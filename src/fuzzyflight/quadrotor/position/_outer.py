@@ -17,7 +17,7 @@ import dataclasses
 
 import jax.numpy as jnp
 
-from ..params import param
+from fuzzyflight.params import param
 
 _POS = dict(bounds=(0.0, 1e4), tunable=True, scale="log")
 

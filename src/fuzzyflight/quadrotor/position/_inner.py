@@ -1,5 +1,6 @@
 """Inner loops (altitude + attitude): sliding mode, and ONE adaptive feedback linearization
-composed with an adaptation-gain policy γ (zero → FLC, constant → AFLC, fuzzy γ(Z) → AFFLC).
+composed with a mass law (nominal mass → FLC; Lyapunov/KYP law with a constant γ → AFLC, with a
+fuzzy γ(Z) → AFFLC).
 
 Feedback linearization (reference sheet ``quadrotor.md`` §2.2–2.3), e = ref − measured::
 
@@ -24,8 +25,8 @@ import dataclasses
 
 import jax.numpy as jnp
 
-from .._pytree import pytree_dataclass, static
-from ..params import param
+from fuzzyflight._pytree import pytree_dataclass, static
+from fuzzyflight.params import param
 from ._outer import sat
 
 _G = dict(bounds=(0.0, 1e5), tunable=True, scale="log")
@@ -116,10 +117,39 @@ def smc_attitude_accel(lam, k, eta, phi_bl, e, de, acc_ref):
     return acc_ref + lam * de + k * sat(s / phi_bl) + eta * s
 
 
-def adapt_mass(m_hat, gamma, Z, w, dt, m0, a: AdaptGains):
-    """One explicit-Euler step of dm̂/dt = γ Z w − σ γ (m̂ − m0), projected onto [m_min, m_max]."""
-    dm = gamma * (Z * w - a.sigma_mod * (m_hat - m0))
-    return jnp.clip(m_hat + dt * dm, a.m_min, a.m_max)
+@pytree_dataclass
+class NominalMass:
+    """No adaptation (FLC): m̂ stays at its initial (nominal) value; γ = Z = 0."""
+
+    def __call__(self, m_hat, e, de, w, dt, m0):
+        zero = 0.0 * e
+        return m_hat + zero, zero, zero
+
+
+@pytree_dataclass
+class LyapunovMass:
+    """The Lyapunov/KYP mass law (AFLC, AFFLC) with an adaptation-gain policy ``gamma`` (``Z -> γ``).
+
+    One explicit-Euler step of dm̂/dt = γ(Z) (Z w − σ (m̂ − m0)), Z = c1 e_z + c2 ė_z, projected onto
+    [m_min, m_max]; returns ``(m̂_next, γ, Z)``.
+    """
+
+    c1: jnp.ndarray = None
+    c2: jnp.ndarray = None
+    sigma_mod: jnp.ndarray = None
+    m_min: jnp.ndarray = None
+    m_max: jnp.ndarray = None
+    gamma: object = None
+
+    @classmethod
+    def of(cls, a: AdaptGains, gamma) -> "LyapunovMass":
+        return cls(c1=a.c1, c2=a.c2, sigma_mod=a.sigma_mod, m_min=a.m_min, m_max=a.m_max, gamma=gamma)
+
+    def __call__(self, m_hat, e, de, w, dt, m0):
+        Z = self.c1 * e + self.c2 * de
+        gamma = self.gamma(Z)
+        dm = gamma * (Z * w - self.sigma_mod * (m_hat - m0))
+        return jnp.clip(m_hat + dt * dm, self.m_min, self.m_max), gamma, Z
 
 
 # -- reference filter for the attitude commands ----------------------------------------------------
@@ -136,14 +166,6 @@ def filter_step(state, target, wn, dt):
 
 
 # -- adaptation-gain policies -------------------------------------------------------------------
-@pytree_dataclass
-class ZeroGamma:
-    """γ = 0: m̂ stays at the nominal mass (FLC)."""
-
-    def __call__(self, Z):
-        return 0.0 * Z
-
-
 @pytree_dataclass
 class ConstantGamma:
     """γ constant (AFLC)."""

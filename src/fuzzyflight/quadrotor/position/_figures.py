@@ -7,7 +7,7 @@ import dataclasses
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..report.figures import STYLE
+from fuzzyflight.report.figures import STYLE
 from ._metrics import event_times
 
 COLORS = {"smc": "k", "flc": "tab:green", "aflc": "tab:red", "afflc": "tab:blue"}
@@ -139,8 +139,8 @@ def fig_gamma_surface(ctrl):
 
 def effort_accuracy(result, seeds):
     """(controller, rmse_3d, control energy) for ``seeds`` noise seeds per controller (batched)."""
-    from ..metrics import control_energy, rmse
-    from ..sim import simulate_batch
+    from fuzzyflight.metrics import control_energy, rmse
+    from fuzzyflight.sim import simulate_batch
 
     sc = result.scenario
     plant = sc.true_plant()

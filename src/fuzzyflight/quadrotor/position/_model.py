@@ -33,10 +33,10 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from .._pytree import pytree_dataclass
-from ..params import param
-from ..plant import Plant
-from ..signals import Signal
+from fuzzyflight._pytree import pytree_dataclass
+from fuzzyflight.params import param
+from fuzzyflight.plant import Plant
+from fuzzyflight.signals import Signal
 
 #: Allocation pattern: U = M(b, d) · Ω², rows U1..U4, columns rotors 1..4.
 _SIGN_B = ((1.0, 1.0, 1.0, 1.0), (0.0, -1.0, 0.0, 1.0), (-1.0, 0.0, 1.0, 0.0))

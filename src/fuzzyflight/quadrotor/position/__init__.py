@@ -1,0 +1,38 @@
+"""Seed 000: quadrotor position control (Bouabdallah 6-DOF model, rotor speeds as inputs) with an
+outer x/y sliding-mode loop and inner SMC / FLC / AFLC / AFFLC loops. See ``docs/quadrotor.md``.
+
+Its plugin hook :func:`register` (entry point ``fuzzyflight.plugins: quadrotor-position``) registers
+the plant ``quadrotor-6dof``, the controllers ``smc``, ``flc``, ``aflc`` and ``afflc``, the helix
+reference, the scenarios, metric kinds, the γ(Z) fuzzy system, figures (imported only when
+drawing) and the Table 2 hook. Importing the package registers nothing.
+"""
+
+from __future__ import annotations
+
+from importlib import resources as _resources
+
+from ._controllers import (AFFLC, AFLC, CONTROLLERS, FLC, SMC, AdaptiveFL, LyapunovFL, QuadController, QuadState,
+                           build_gamma_fis)
+from ._gamma import afflc_gamma
+from ._model import Quadrotor6DOF, allocation, inverse_allocation, residual_speed, rotor_speeds
+from ._reference import Helix
+
+
+def register(reg) -> None:
+    """Plugin hook: fill the fuzzyflight registry ``reg`` with this vehicle's entries."""
+    from . import _metrics
+
+    reg.plant(Quadrotor6DOF)
+    for c in CONTROLLERS:
+        reg.controller(c)
+    reg.reference(Helix)
+    reg.scenarios(_resources.files(__name__) / "scenarios")
+    reg.fuzzy_systems(_resources.files(__name__) / "systems")
+    _metrics.register(reg)
+    reg.figures(Quadrotor6DOF.name, f"{__name__}._figures:quadrotor_figures")
+    reg.tables(Quadrotor6DOF.name, f"{__name__}._tables:tables")
+
+
+__all__ = ["register", "AFFLC", "AFLC", "FLC", "SMC", "AdaptiveFL", "Helix", "LyapunovFL", "QuadController",
+           "QuadState", "Quadrotor6DOF", "afflc_gamma", "allocation", "build_gamma_fis", "inverse_allocation",
+           "residual_speed", "rotor_speeds"]
