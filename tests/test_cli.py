@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -90,3 +91,148 @@ def test_unknown_controller_option_and_negative_seed(tmp_path):
     assert p.returncode == 2 and "unknown controller 'smc9'" in p.stderr and "Traceback" not in p.stderr
     p = cli("run", "oscillator-regulation", "--seed", "-1", "--out", str(tmp_path / "o"))
     assert p.returncode == 2 and "seed" in p.stderr
+
+
+# -- plugins -------------------------------------------------------------------------------------
+PLUGIN = '''
+"""A user's controller, outside the package: PI-D on the first output pair."""
+from typing import ClassVar
+
+import jax.numpy as jnp
+
+from fuzzyflight._pytree import pytree_dataclass
+from fuzzyflight.controller import Controller
+from fuzzyflight.params import param
+
+
+@pytree_dataclass
+class PIDState:
+    integral: jnp.ndarray  # [m·s] integral of the position error
+
+
+@pytree_dataclass
+class MyPID(Controller):
+    name: ClassVar[str] = "my-pid"
+    description: ClassVar[str] = "a user's PI-D (plugin test)"
+    plants: ClassVar[tuple[str, ...]] = ("double-integrator",)
+    reference_signals: ClassVar[tuple[str, ...]] = ("q", "dq")
+    kp: jnp.ndarray = param(4.0, unit="N/m", doc="proportional gain", bounds=(0.0, 1e3))
+    ki: jnp.ndarray = param(1.0, unit="N/(m·s)", doc="integral gain", bounds=(0.0, 1e3))
+    kd: jnp.ndarray = param(3.0, unit="N·s/m", doc="derivative gain", bounds=(0.0, 1e3))
+    T: float = 0.01
+
+    @classmethod
+    def create(cls, plant, control_period, **gains):
+        return cls(T=control_period, **gains)
+
+    def init(self, y0, r0):
+        return PIDState(integral=jnp.zeros(()))
+
+    def step(self, state, t, y, r, key):
+        e = r["q"] - y[0]
+        integral = state.integral + self.T * e
+        u = self.kp * e + self.ki * integral + self.kd * (r["dq"] - y[1])
+        return PIDState(integral=integral), jnp.atleast_1d(u), {}
+
+
+def register(reg):
+    reg.controller(MyPID)
+'''
+
+PLUGIN_SCENARIO = """name = "plugin-step"
+controllers = ["my-pid"]
+[time]
+duration = 2.0
+dt = 0.01
+control_period = 0.01
+log_period = 0.01
+integrator = "rk4"
+[plant]
+name = "double-integrator"
+params = { m = 2.0 }
+[controller.my-pid]
+kp = 6.0
+[reference]
+kind = "setpoint"
+values = { q = 1.0 }
+units = { q = "m" }
+[[metrics]]
+kind = "rmse"
+signals = ["state.q"]
+references = ["ref.q"]
+"""
+
+
+def _pid_reference(n, T=0.01, m=2.0, kp=6.0, ki=1.0, kd=3.0, r=1.0):
+    """Independent NumPy closed loop: exact ZOH discretisation of q'' = u/m under the same PI-D."""
+    q = v = integral = 0.0
+    out = []
+    for _ in range(n):
+        out.append(q)
+        e = r - q
+        integral += T * e
+        u = kp * e + ki * integral + kd * (0.0 - v)
+        q, v = q + T * v + 0.5 * T * T * u / m, v + T * u / m
+    return np.array(out)
+
+
+def test_plugin_module_runs_a_users_controller_from_a_toml_file(tmp_path):
+    (tmp_path / "my_pid_plugin.py").write_text(PLUGIN)
+    (tmp_path / "step.toml").write_text(PLUGIN_SCENARIO)
+    env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0", "PYTHONPATH": str(tmp_path)}
+    p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "--plugin", "my_pid_plugin", "run",
+                        str(tmp_path / "step.toml"), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr
+    traj = pd.read_parquet(tmp_path / "o" / "trajectories.parquet")
+    assert set(traj.controller) == {"my-pid"} and len(traj) == 200
+    want = _pid_reference(len(traj))
+    np.testing.assert_allclose(traj["state.q"].to_numpy(), want, atol=1e-9)
+    assert want[-1] > 0.9  # the reference loop really tracks (not a trivially equal zero signal)
+    m = pd.read_csv(tmp_path / "o" / "metrics.csv").set_index("metric")
+    assert float(m.loc["rmse_q", "value"]) == pytest.approx(float(np.sqrt(np.mean((want - 1.0) ** 2))), rel=1e-9)
+
+
+def test_plugins_from_the_environment_variable_and_a_py_file(tmp_path):
+    (tmp_path / "my_pid_plugin.py").write_text(PLUGIN)
+    env = {**os.environ, "FUZZYFLIGHT_PLUGINS": str(tmp_path / "my_pid_plugin.py")}
+    p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "show", "my-pid"], capture_output=True,
+                       text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "a user's PI-D" in p.stdout and "integral gain" in p.stdout
+
+
+@pytest.mark.parametrize("source, expect", [
+    (None, "cannot import plugin module 'no_such_plugin_mod'"),
+    ("X = 1\n", "has no callable 'register'"),
+    ("import no_such_dependency_xyz\n", "needs module 'no_such_dependency_xyz'"),
+    ("def register(reg):\n    reg.controller(int)\n", "expected a subclass of fuzzyflight.controller.Controller"),
+    ("def register(reg):\n    raise RuntimeError('boom')\n", "register(reg) failed: RuntimeError: boom"),
+])
+def test_a_bad_plugin_exits_2_with_one_line(tmp_path, source, expect):
+    name = "no_such_plugin_mod"
+    if source is not None:
+        name = "bad_plugin_mod"
+        (tmp_path / f"{name}.py").write_text(source)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "--plugin", name, "list"], capture_output=True,
+                       text=True, env=env, timeout=300)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert expect in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_help_imports_no_subcommand_code():
+    """`fuzzyflight --help` builds every subcommand's parser without importing their modules."""
+    code = ("import sys; from fuzzyflight import cli; p = cli.build_parser(); "
+            "p.parse_args(['tune', 'pd', '--method', 'lahc']); p.parse_args(['fis', 'show', 'tipping']); "
+            "print(sorted(m for m in sys.modules if m.startswith('fuzzyflight')))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == str(sorted(["fuzzyflight", "fuzzyflight.cli", "fuzzyflight.errors"]))
+
+
+def test_tune_method_choices_match_the_optimisers():
+    from fuzzyflight.cli import TUNE_METHODS
+    from fuzzyflight.tuning import METHODS
+
+    assert TUNE_METHODS == tuple(sorted(METHODS))

@@ -1,7 +1,12 @@
 """The ``fuzzyflight`` command: a thin layer over the Python API.
 
-User errors (bad scenario files, unknown names, out-of-range values) are printed in one
-or two lines and exit with status 2; no traceback.
+User errors (bad scenario files, unknown names, out-of-range values, a plugin that cannot be
+loaded) are printed in one or two lines and exit with status 2; no traceback.
+
+The parser is built from this module alone: ``fuzzyflight --help`` imports no JAX, no vehicle and
+no subcommand module. Each subcommand names its handler as ``"module:function"``, imported only
+when that subcommand runs; plugins (``--plugin MODULE``, repeatable, and the environment variable
+``FUZZYFLIGHT_PLUGINS``) are loaded after parsing, before the handler.
 """
 
 from __future__ import annotations
@@ -33,20 +38,29 @@ def _console():
     return Console(width=None if sys.stdout.isatty() else 160)
 
 
+def _scenario_summary(name: str) -> tuple[str, str]:
+    """``(plant, controllers)`` of a registered scenario, read from its file (nothing validated or
+    built: listing compiles nothing)."""
+    from . import _toml, registry
+
+    f = registry.scenario_file(name)
+    d = _toml.parse(f.read_text(encoding="utf-8"), str(f))
+    plant = d.get("plant", {})
+    return str(plant.get("name", "?") if isinstance(plant, dict) else "?"), ", ".join(map(str, d.get("controllers", [])))
+
+
 def cmd_list(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     from . import registry
-    from .scenarios import builtin_names, load
 
     con = _console()
     t = Table(title="scenarios")
     t.add_column("name")
     t.add_column("plant")
     t.add_column("controllers")
-    for n in builtin_names():
-        sc = load(n)
-        t.add_row(n, sc.spec.plant.name, ", ".join(sc.spec.controllers))
+    for n in registry.scenario_names():
+        t.add_row(n, *_scenario_summary(n))
     con.print(t)
     for title, items in (("plants", registry.plants()), ("controllers", registry.controllers())):
         t = Table(title=title)
@@ -55,6 +69,9 @@ def cmd_list(args: argparse.Namespace) -> int:
         for n, cls in sorted(items.items()):
             t.add_row(n, cls.description)
         con.print(t)
+    plugins = registry.loaded_plugins()
+    if plugins:
+        con.print("plugins loaded: " + ", ".join(plugins), markup=False, highlight=False)
     return 0
 
 
@@ -152,13 +169,68 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Optimisers of ``fuzzyflight tune --method`` (``fuzzyflight.tuning.METHODS``; kept here so that
+#: building the parser imports no tuning code; ``tests/test_cli.py`` checks they agree).
+TUNE_METHODS = ("cma", "lahc", "random", "tpe")
+
+
+def _tune_parser(sub) -> None:
+    s = sub.add_parser("tune", help="tune a controller's gains (LAHC, random search, CMA-ES, TPE)",
+                       description="Tune the declared tunable gains of CONTROLLER on a scenario. Writes "
+                                   "best_gains.toml (for `run --gains`), history.parquet, convergence.png.")
+    s.add_argument("controller", nargs="?", help="controller name (with --table3: optional comma-separated list)")
+    s.add_argument("--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload)")
+    s.add_argument("--method", default="lahc", choices=TUNE_METHODS, help="optimiser (default lahc)")
+    s.add_argument("--budget", type=int, default=200, help="candidate evaluations after the start (default 200)")
+    s.add_argument("--history", type=int, default=20, help="LAHC history length L (default 20)")
+    s.add_argument("--chains", type=int, default=1,
+                   help="LAHC chains / candidates simulated together in one batch (default 1)")
+    s.add_argument("--seed", type=int, default=0, help="optimiser seed (default 0)")
+    s.add_argument("--cost", help="cost file (TOML with a [cost] table; default: ISE of the tracked signals)")
+    s.add_argument("--bounds", help="bounds file (TOML: only/exclude lists and a [bounds] table)")
+    s.add_argument("--out", help="output folder (default results/tune-CONTROLLER-SCENARIO)")
+    s.add_argument("--compare", metavar="METHODS", help="comma-separated methods to compare on the same budget")
+    s.add_argument("--table3", action="store_true",
+                   help="reproduce the seed's Table 3 (LAHC on smc, flc, aflc, afflc; payload scenario)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func="fuzzyflight.tuning.cli:handler")
+
+
+def _fis_parser(sub) -> None:
+    fis = sub.add_parser("fis", help="inspect and evaluate fuzzy inference systems (.fis / .toml)")
+    fsub = fis.add_subparsers(dest="fis_command", required=True)
+    show = fsub.add_parser("show", help="print a summary and plot the membership functions")
+    show.add_argument("file", help=".fis or .toml file, or a built-in / registered name (tipping, afflc_gamma)")
+    show.add_argument("--plot", help="PNG path for the membership plot (default NAME_mf.png)")
+    show.add_argument("--no-plot", action="store_true", help="summary only")
+    show.set_defaults(func="fuzzyflight.fuzzy.cli:show")
+    ev = fsub.add_parser("eval", help="evaluate on CSV inputs or on a grid; writes CSV")
+    ev.add_argument("file", help=".fis or .toml file, or a built-in / registered name")
+    g = ev.add_mutually_exclusive_group(required=True)
+    g.add_argument("--input", help="CSV of inputs (header with input names, or bare numeric columns)")
+    g.add_argument("--grid", action="store_true", help="sweep the (first two) inputs and plot the curve/surface")
+    ev.add_argument("--n", type=int, default=41, help="grid points per swept input (default 41)")
+    ev.add_argument("--output", "-o", help="CSV output path (default stdout)")
+    ev.add_argument("--plot", help="PNG path for the control curve/surface (default NAME_control.png)")
+    ev.add_argument("--no-plot", action="store_true", help="no plot with --grid")
+    ev.set_defaults(func="fuzzyflight.fuzzy.cli:evaluate")
+
+
 def build_parser() -> argparse.ArgumentParser:
+    """The whole command line (every subcommand), built without importing any of their code."""
     from . import __version__
 
-    p = argparse.ArgumentParser(prog="fuzzyflight", description="Adaptive fuzzy flight control: simulate, compare, tune.")
+    p = argparse.ArgumentParser(
+        prog="fuzzyflight", description="Adaptive fuzzy flight control: simulate, compare, tune.",
+        epilog="Plugins add plants, controllers, references, metrics and scenarios: "
+               "`fuzzyflight --plugin my_controller run my.toml` (see docs/extending.md).")
     p.add_argument("--version", action="version", version=f"fuzzyflight {__version__}")
+    p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
+                   help="load a plugin before the command: a module name (on PYTHONPATH or installed), "
+                        "MODULE:FUNCTION or a .py file, defining register(reg); repeatable; also the "
+                        "FUZZYFLIGHT_PLUGINS environment variable (comma-separated)")
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("list", help="list built-in scenarios, plants and controllers")
+    s = sub.add_parser("list", help="list scenarios, plants and controllers (every plugin's)")
     s.set_defaults(func=cmd_list)
     s = sub.add_parser("show", help="show a scenario (resolved), a plant or a controller")
     s.add_argument("name")
@@ -170,12 +242,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
     s.set_defaults(func=cmd_run)
-    from .fuzzy.cli import add_parser as add_fis
-    from .tuning.cli import add_parser as add_tune
-
-    add_fis(sub)
-    add_tune(sub)
+    _fis_parser(sub)
+    _tune_parser(sub)
     return p
+
+
+def _handler(func):
+    """A subcommand's handler: a function, or ``"module:function"`` imported now."""
+    if callable(func):
+        return func
+    import importlib
+
+    mod, _, name = func.partition(":")
+    return getattr(importlib.import_module(mod), name)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -183,8 +262,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        from . import registry
+
+        for spec in args.plugin:
+            registry.load_plugin(spec)
         _enable_compilation_cache()
-        return int(args.func(args) or 0)
+        return int(_handler(args.func)(args) or 0)
     except FuzzyflightError as e:
         print(f"fuzzyflight: error: {e}", file=sys.stderr)
         return 2

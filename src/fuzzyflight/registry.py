@@ -79,18 +79,30 @@ class Registry:
         table[name] = value
         self._origin[(what, name)] = self._current
 
+    def _check(self, cls: Any, base: str, what: str, attr: str) -> None:
+        mod, _, name = base.rpartition(".")
+        base_cls = getattr(importlib.import_module(mod), name)
+        if not (isinstance(cls, type) and issubclass(cls, base_cls)):
+            raise ConfigError(f"{self._current} registers {cls!r} as a {what}; expected a subclass of {base}")
+        if not isinstance(getattr(cls, attr, None), str):
+            raise ConfigError(f"{self._current} registers {what} {cls.__name__} without a class-level "
+                              f"{attr!r} string")
+
     def plant(self, cls: type) -> type:
         """Register a :class:`~fuzzyflight.plant.Plant` subclass under ``cls.name``."""
+        self._check(cls, "fuzzyflight.plant.Plant", "plant", "name")
         self._put(self._plants, "plant", cls.name, cls)
         return cls
 
     def controller(self, cls: type) -> type:
         """Register a :class:`~fuzzyflight.controller.Controller` subclass under ``cls.name``."""
+        self._check(cls, "fuzzyflight.controller.Controller", "controller", "name")
         self._put(self._controllers, "controller", cls.name, cls)
         return cls
 
     def reference(self, cls: type) -> type:
         """Register a :class:`~fuzzyflight.reference.Reference` subclass under ``cls.kind``."""
+        self._check(cls, "fuzzyflight.reference.Reference", "reference", "kind")
         self._put(self._references, "reference kind", cls.kind, cls)
         return cls
 
@@ -128,9 +140,14 @@ class Registry:
 
     # -- plugin loading ---------------------------------------------------------------
     def run_plugin(self, register: Callable[["Registry"], None], origin: str) -> None:
+        """Run one plugin hook; its entries are attributed to ``origin`` (in duplicate-name errors)."""
         prev, self._current = self._current, origin
         try:
             register(self)
+        except ConfigError:
+            raise
+        except Exception as e:
+            raise ConfigError(f"{origin}: register(reg) failed: {type(e).__name__}: {e}") from None
         finally:
             self._current = prev
 
@@ -141,7 +158,11 @@ _loaded_plugins: list[str] = []
 
 
 def _import_plugin(spec: str) -> Callable[[Registry], None]:
-    """``module``, ``module:function`` or a path to a ``.py`` file -> its register hook."""
+    """``module``, ``module:function`` or a path to a ``.py`` file -> its register hook.
+
+    Every failure (no such module or file, an error while importing it, no callable hook) is a
+    :class:`ConfigError` that names the plugin.
+    """
     target, _, attr = spec.partition(":") if not spec.endswith(".py") else (spec, "", "")
     attr = attr or "register"
     try:
@@ -153,12 +174,23 @@ def _import_plugin(spec: str) -> Callable[[Registry], None]:
             sp = importlib.util.spec_from_file_location(name, path)
             mod = importlib.util.module_from_spec(sp)  # type: ignore[arg-type]
             sys.modules[name] = mod
-            sp.loader.exec_module(mod)  # type: ignore[union-attr]
+            try:
+                sp.loader.exec_module(mod)  # type: ignore[union-attr]
+            except BaseException:
+                del sys.modules[name]
+                raise
         else:
             mod = importlib.import_module(target)
+    except ConfigError:
+        raise
     except ModuleNotFoundError as e:
-        raise ConfigError(f"cannot import plugin module {target!r} ({e}); is it on PYTHONPATH "
-                          "or installed?") from None
+        if e.name and (target == e.name or target.startswith(e.name + ".")):
+            raise ConfigError(f"cannot import plugin module {target!r}: no module named {e.name!r}; is it on "
+                              "PYTHONPATH or installed?") from None
+        raise ConfigError(f"plugin {target!r} failed to import: it needs module {e.name!r}, which is not "
+                          "installed") from None
+    except Exception as e:  # a plugin's own bug: say where, in one line
+        raise ConfigError(f"plugin {target!r} failed to import: {type(e).__name__}: {e}") from None
     fn = getattr(mod, attr, None)
     if not callable(fn):
         raise ConfigError(f"plugin {target!r} has no callable {attr!r}; a plugin module defines "
@@ -175,9 +207,17 @@ def _discover() -> None:
 
     _REGISTRY.run_plugin(_core_plugin.register, "fuzzyflight (core)")
     for ep in sorted(_md.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
-        _REGISTRY.run_plugin(ep.load(), f"entry point {ep.name!r} ({ep.value})")
+        origin = f"entry point {ep.name!r} ({ep.value})"
+        try:
+            hook = ep.load()
+        except Exception as e:
+            raise ConfigError(f"{origin} failed to import: {type(e).__name__}: {e}") from None
+        _REGISTRY.run_plugin(hook, origin)
     for spec in _env_plugins():
-        load_plugin(spec)
+        try:
+            load_plugin(spec)
+        except ConfigError as e:
+            raise ConfigError(f"{e} (from {ENV_VAR}={os.environ.get(ENV_VAR, '')!r})") from None
 
 
 def _env_plugins() -> list[str]:

@@ -1,6 +1,5 @@
-"""``fuzzyflight fis show FILE`` and ``fuzzyflight fis eval FILE [--input CSV | --grid]``.
-
-The main CLI (:mod:`fuzzyflight.cli`) calls :func:`add_parser`.
+"""``fuzzyflight fis show FILE`` and ``fuzzyflight fis eval FILE [--input CSV | --grid]``: the handlers
+(the main CLI, :mod:`fuzzyflight.cli`, defines their arguments and imports this module only to run them).
 FILE is a ``.fis``/``.toml`` path, the name of a built-in system (``tipping``) or of a system a
 plugin registered (``afflc_gamma``, from the quadrotor-position plugin).
 """
@@ -52,7 +51,8 @@ def _summary(fis) -> str:
     return "\n".join(lines)
 
 
-def _show(args) -> int:
+def show(args) -> int:
+    """``fis show``: print a summary and plot the membership functions."""
     from ._plot import plot_memberships
 
     fis = _load(args.file)
@@ -89,7 +89,8 @@ def _read_csv(path: str, fis):
     return X
 
 
-def _eval(args) -> int:
+def evaluate(args) -> int:
+    """``fis eval``: evaluate on CSV inputs or a grid, write CSV."""
     from ._mamdani import evaluate
     from ._plot import grid_inputs, plot_control
 
@@ -115,24 +116,3 @@ def _eval(args) -> int:
         plot_control(fis, p, args.n)
         print(f"control {'curve' if len(fis.inputs) == 1 else 'surface'}: {p}", file=sys.stderr)
     return 0
-
-
-def add_parser(subparsers) -> None:
-    """Add the ``fis`` command (``show``, ``eval``) to an argparse subparsers object."""
-    fis = subparsers.add_parser("fis", help="inspect and evaluate fuzzy inference systems (.fis / .toml)")
-    sub = fis.add_subparsers(dest="fis_command", required=True)
-    show = sub.add_parser("show", help="print a summary and plot the membership functions")
-    show.add_argument("file", help=".fis or .toml file, or a built-in / registered name (tipping, afflc_gamma)")
-    show.add_argument("--plot", help="PNG path for the membership plot (default NAME_mf.png)")
-    show.add_argument("--no-plot", action="store_true", help="summary only")
-    show.set_defaults(func=_show)
-    ev = sub.add_parser("eval", help="evaluate on CSV inputs or on a grid; writes CSV")
-    ev.add_argument("file", help=".fis or .toml file, or a built-in name")
-    g = ev.add_mutually_exclusive_group(required=True)
-    g.add_argument("--input", help="CSV of inputs (header with input names, or bare numeric columns)")
-    g.add_argument("--grid", action="store_true", help="sweep the (first two) inputs and plot the curve/surface")
-    ev.add_argument("--n", type=int, default=41, help="grid points per swept input (default 41)")
-    ev.add_argument("--output", "-o", help="CSV output path (default stdout)")
-    ev.add_argument("--plot", help="PNG path for the control curve/surface (default NAME_control.png)")
-    ev.add_argument("--no-plot", action="store_true", help="no plot with --grid")
-    ev.set_defaults(func=_eval)

@@ -1,6 +1,5 @@
-"""``fuzzyflight tune CONTROLLER --scenario S [...]`` and ``fuzzyflight tune --table3``.
-
-The main CLI (:mod:`fuzzyflight.cli`) calls :func:`add_parser`.
+"""``fuzzyflight tune CONTROLLER --scenario S [...]`` and ``fuzzyflight tune --table3``: the handler
+(the main CLI, :mod:`fuzzyflight.cli`, defines the arguments and imports this module only to run it).
 """
 
 from __future__ import annotations
@@ -98,29 +97,3 @@ def handler(args: argparse.Namespace) -> int:
     con.print(f"written to {out}/ (best_gains.toml, history.parquet, convergence.png, summary.json); "
               f"use: fuzzyflight run {args.scenario} --gains {out / 'best_gains.toml'}")
     return 130 if res.interrupted else 0
-
-
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``tune`` subcommand to an ``argparse`` subparsers object."""
-    from ._optimizers import METHODS
-
-    s = subparsers.add_parser("tune", help="tune a controller's gains (LAHC, random search, CMA-ES, TPE)",
-                              description="Tune the declared tunable gains of CONTROLLER on a scenario. Writes "
-                                          "best_gains.toml (for `run --gains`), history.parquet, convergence.png.")
-    s.add_argument("controller", nargs="?", help="controller name (with --table3: optional comma-separated list)")
-    s.add_argument("--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload)")
-    s.add_argument("--method", default="lahc", choices=sorted(METHODS), help="optimiser (default lahc)")
-    s.add_argument("--budget", type=int, default=200, help="candidate evaluations after the start (default 200)")
-    s.add_argument("--history", type=int, default=20, help="LAHC history length L (default 20)")
-    s.add_argument("--chains", type=int, default=1,
-                   help="LAHC chains / candidates simulated together in one batch (default 1)")
-    s.add_argument("--seed", type=int, default=0, help="optimiser seed (default 0)")
-    s.add_argument("--cost", help="cost file (TOML with a [cost] table; default: ISE of the tracked signals)")
-    s.add_argument("--bounds", help="bounds file (TOML: only/exclude lists and a [bounds] table)")
-    s.add_argument("--out", help="output folder (default results/tune-CONTROLLER-SCENARIO)")
-    s.add_argument("--compare", metavar="METHODS", help="comma-separated methods to compare on the same budget")
-    s.add_argument("--table3", action="store_true",
-                   help="reproduce the seed's Table 3 (LAHC on smc, flc, aflc, afflc; payload scenario)")
-    s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.set_defaults(func=handler)
-    return s

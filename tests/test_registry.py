@@ -1,0 +1,57 @@
+"""The plugin registry: discovery through entry points, no import side effects, clear errors."""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import subprocess
+import sys
+
+import pytest
+
+from fuzzyflight import registry
+from fuzzyflight.errors import ConfigError
+
+
+def _fresh(code: str) -> list[str]:
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    return p.stdout.split()
+
+
+def test_import_fuzzyflight_imports_no_matplotlib_and_no_vehicle():
+    probe = ("import sys; {}; print(int('matplotlib' in sys.modules), "
+             "int(any(m.startswith('fuzzyflight.quadrotor') for m in sys.modules)))")
+    assert _fresh(probe.format("import fuzzyflight")) == ["0", "0"]
+    # asking for a controller loads the vehicle plugin, still without matplotlib ...
+    assert _fresh(probe.format("from fuzzyflight import registry; registry.controller('afflc')")) == ["0", "1"]
+    # ... which only drawing a figure imports
+    assert _fresh(probe.format("from fuzzyflight import registry; registry.figure_hook('quadrotor-6dof')")) == \
+        ["1", "1"]
+
+
+def test_in_tree_vehicles_are_declared_as_entry_points():
+    eps = {e.name: e.value for e in md.entry_points(group=registry.ENTRY_POINT_GROUP)}
+    assert eps.get("quadrotor-position") == "fuzzyflight.quadrotor.position:register"
+    from fuzzyflight.quadrotor.position import SMC, Quadrotor6DOF
+
+    assert registry.controller("smc") is SMC and registry.plant("quadrotor-6dof") is Quadrotor6DOF
+    assert "quadrotor-payload" in registry.scenario_names() and "afflc_gamma" in registry.fuzzy_system_names()
+
+
+def test_a_name_registered_by_two_plugins_is_an_error():
+    from fuzzyflight.validation import PD
+
+    reg = registry.Registry()
+    reg.run_plugin(lambda r: r.controller(PD), "plugin 'a'")
+    reg.run_plugin(lambda r: r.controller(PD), "plugin 'a'")  # the same plugin again: harmless
+    with pytest.raises(ConfigError, match=r"controller 'pd' registered twice \(by plugin 'a' and by plugin 'b'\)"):
+        reg.run_plugin(lambda r: r.controller(type("PD2", (PD,), {})), "plugin 'b'")
+
+
+def test_load_plugin_errors_name_the_plugin(tmp_path):
+    with pytest.raises(ConfigError, match="plugin file not found"):
+        registry.load_plugin(str(tmp_path / "missing.py"))
+    (tmp_path / "broken.py").write_text("def register(reg:\n")
+    with pytest.raises(ConfigError, match=r"plugin '.*broken.py' failed to import: SyntaxError"):
+        registry.load_plugin(str(tmp_path / "broken.py"))
+    assert str(tmp_path / "broken.py") not in registry.loaded_plugins()
