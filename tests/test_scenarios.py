@@ -47,7 +47,7 @@ T = {"duration": 2.0, "dt": 0.01, "control_period": 0.01, "log_period": 0.01}
         ({"reference": {"kind": "helix", "radius": -1.0}}, "reference.radius", "outside"),
         ({"reference": {"kind": "helix", "pitch": 1.0}}, "reference.pitch", "unknown parameter"),
         ({"metrics": [{"kind": "rmse", "signals": ["state.q"]}]}, "metrics.0.references", "needs 'references'"),
-        ({"metrics": [{"kind": "itae", "signals": ["state.q"]}]}, "metrics.0.kind", "unknown metric kind"),
+        ({"metrics": [{"kind": "jerk", "signals": ["state.q"]}]}, "metrics.0.kind", "unknown metric kind"),
     ],
 )
 def test_bad_input_names_file_key_and_problem(changes, key, words, scenario_dict):

@@ -25,8 +25,9 @@ def test_signals_units_and_names(runs):
     a, _ = runs
     assert a.unit("state.q") == "m" and a.unit("cmd.F") == "N" and a.unit("ref.dq") == "m/s" and a.unit("t") == "s"
     np.testing.assert_array_equal(a["cmd.F"], a.signals["cmd.F"])
-    with pytest.raises(ConfigError, match="ambiguous"):
-        a["q"]  # state.q and meas.q
+    assert a["q"] is a.signals["state.q"]  # state.q over meas.q / ref.q (one rule: fuzzyflight.setup.resolve_signal)
+    with pytest.raises(ConfigError, match="ambiguous: use one of cmd.F, input.F"):
+        a["F"]
     assert a["dq"] is a.signals["ref.dq"]
     with pytest.raises(ConfigError, match="no signal named 'altitude'"):
         a["altitude"]

@@ -23,32 +23,27 @@ contain NaN and the other runs of a batch are unaffected.
 
 from __future__ import annotations
 
-import dataclasses
-import enum
 import functools
-from typing import Any
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._pytree import pytree_dataclass, static
 from .controller import Controller
+from .errors import ConfigError
+from .metrics import DEFAULT_CHUNK_BYTES, BatchMetrics, MetricOptions, MetricPlan
 from .plant import Plant
-from .reference import Reference
-from .signals import Waveform
+from .setup import Channels, Events, RunStatus, Setup, Timing, log_columns, signal_table  # noqa: F401
+from .trajectory import Trajectory, TrajectoryBatch
 
+if TYPE_CHECKING:
+    from .scenarios import Scenario
 
-class RunStatus(enum.IntEnum):
-    """Outcome of one simulation run."""
+__all__ = ["simulate", "simulate_batch", "stack", "rk4_step", "euler_step", "INTEGRATORS"]
 
-    completed = 0
-    non_finite = 1
-    out_of_bounds = 2
-
-    def __str__(self) -> str:
-        return self.name
-
+# Channels, Events, RunStatus and Timing stay importable from here for earlier code; they are
+# defined in fuzzyflight.setup.
 
 # -- integrators ------------------------------------------------------------------------
 def rk4_step(f, t, x, h):
@@ -66,89 +61,6 @@ def euler_step(f, t, x, h):
 
 
 INTEGRATORS = {"rk4": rk4_step, "euler": euler_step}
-
-
-# -- run-time scenario objects (pytrees) --------------------------------------------------
-@pytree_dataclass
-class Timing:
-    """Static time grid: ``control_period = n_sub·dt``, ``log_period = n_cpl·control_period``."""
-
-    dt: float = static()
-    n_sub: int = static()
-    n_cpl: int = static()
-    n_log: int = static()
-    integrator: str = static("rk4")
-    unroll: int = static(1)
-
-    @property
-    def control_period(self) -> float:
-        return self.dt * self.n_sub
-
-    @property
-    def log_period(self) -> float:
-        return self.control_period * self.n_cpl
-
-    @property
-    def duration(self) -> float:
-        return self.log_period * self.n_log
-
-
-@pytree_dataclass
-class Events:
-    """Parameter events: at time ``t[e]`` parameter ``params[e]`` is set/added/scaled by ``value[e]``.
-
-    Events are applied in order of time; the plant seen by the dynamics during an
-    integration step is the plant at the start of that step.
-    """
-
-    params: tuple[str, ...] = static(())
-    ops: tuple[str, ...] = static(())
-    t: jnp.ndarray = None
-    value: jnp.ndarray = None
-
-    def apply(self, plant: Plant, t: jnp.ndarray) -> Plant:
-        if not self.params:
-            return plant
-        changes: dict[str, jnp.ndarray] = {}
-        for e, (name, op) in enumerate(zip(self.params, self.ops)):
-            cur = changes.get(name, getattr(plant, name))
-            on = t >= self.t[e]
-            v = self.value[e]
-            new = {"set": v + 0.0 * cur, "add": cur + v, "scale": cur * v}[op]
-            changes[name] = jnp.where(on, new, cur)
-        return dataclasses.replace(plant, **changes)
-
-
-@pytree_dataclass
-class Channels:
-    """Additive waveforms on some components of a vector of length ``size``."""
-
-    size: int = static(0)
-    index: tuple[int, ...] = static(())
-    waves: tuple[Waveform, ...] = ()
-
-    def __call__(self, t: jnp.ndarray, t_hold: jnp.ndarray | None = None) -> jnp.ndarray:
-        out = jnp.zeros(self.size)
-        for i, w in zip(self.index, self.waves):
-            out = out.at[i].add(w(t, t_hold))
-        return out
-
-
-@pytree_dataclass
-class Setup:
-    """Everything a run needs besides the plant and the controller (see :mod:`fuzzyflight.scenarios`)."""
-
-    timing: Timing
-    reference: Reference
-    x0: jnp.ndarray
-    events: Events
-    d_dynamics: Channels
-    d_input: Channels
-    d_output: Channels
-    noise_std: jnp.ndarray
-    lower: jnp.ndarray
-    upper: jnp.ndarray
-    has_noise: bool = static(False)
 
 
 # -- the closed loop ---------------------------------------------------------------------
@@ -252,13 +164,27 @@ def _batched(plant_axis, controller_axis, setup_axis):
     return jax.jit(jax.vmap(_closed_loop, in_axes=(plant_axis, controller_axis, setup_axis, 0)))
 
 
+@functools.lru_cache(maxsize=64)
+def _batched_metrics(plant_axis, controller_axis, setup_axis, plan: MetricPlan, table):
+    """The batched closed loop reduced, inside the same ``jit``, to the plan's metrics: the logs
+    of the batch never leave the computation."""
+
+    def one(plant, controller, setup, key):
+        out = _closed_loop(plant, controller, setup, key)
+        cols = log_columns(out["logs"], table, only=plan.needed, xp=jnp)
+        return dict(values=plan(out["logs"]["t"], cols), status=out["status"], t_fail=out["t_fail"])
+
+    return jax.jit(jax.vmap(one, in_axes=(plant_axis, controller_axis, setup_axis, 0)))
+
+
 def _key(seed: int | jax.Array) -> jax.Array:
     if isinstance(seed, (int, np.integer)):
         return jax.random.key(int(seed))
     return seed
 
 
-def simulate(plant: Plant, controller: Controller, setup: Any, seed: int | jax.Array = 0, *, name: str | None = None):
+def simulate(plant: Plant, controller: Controller, setup: "Setup | Scenario", seed: int | jax.Array = 0, *,
+             name: str | None = None) -> Trajectory:
     """Simulate one closed-loop run.
 
     Parameters
@@ -268,34 +194,33 @@ def simulate(plant: Plant, controller: Controller, setup: Any, seed: int | jax.A
     controller
         A controller built from the nominal plant.
     setup
-        A :class:`Setup`, or a :class:`fuzzyflight.scenarios.Scenario` (resolved against ``plant``).
+        A :class:`~fuzzyflight.setup.Setup`, or a :class:`~fuzzyflight.scenarios.Scenario`
+        (its :meth:`~fuzzyflight.scenarios.Scenario.setup` for ``plant``).
     seed
         Integer seed or a ``jax.random`` key; the run is a deterministic function of it.
     name
         Label of the run in the trajectory (defaults to the controller's name).
-
-    Returns
-    -------
-    fuzzyflight.trajectory.Trajectory
     """
-    from .trajectory import Trajectory
-
     setup = _as_setup(setup, plant)
     out = jax.device_get(_run(plant, controller, setup, _key(seed)))
-    return Trajectory.from_run(out, plant, controller, setup, name=name or controller.name)
+    return Trajectory.from_run(out, signal_table(plant, controller, setup), name=name or controller.name,
+                               meta={"plant": plant.name, "controller": controller.name})
 
 
 def simulate_batch(
     plant: Plant,
     controller: Controller,
-    setup: Any,
-    seeds: int | list[int] | np.ndarray | jax.Array,
+    setup: "Setup | Scenario",
+    seeds: int | Sequence[int] | np.ndarray | jax.Array,
     *,
     batched_plant: bool = False,
     batched_controller: bool = False,
     batched_setup: bool = False,
     name: str | None = None,
-):
+    metrics: Sequence[MetricOptions | Mapping[str, Any]] | MetricPlan | None = None,
+    keep_logs: bool | None = None,
+    chunk_size: int | None = None,
+) -> TrajectoryBatch | BatchMetrics:
     """Simulate a batch of runs with ``vmap`` over a leading batch axis.
 
     Parameters
@@ -306,32 +231,98 @@ def simulate_batch(
         Whether ``plant``/``controller``/``setup`` carry a leading batch axis on every leaf
         (e.g. stacked with :func:`stack`), for parameter sweeps, Monte Carlo over
         parameters, or tuning several gain vectors at once.
+    metrics
+        Metric entries (:class:`~fuzzyflight.metrics.MetricOptions`, ``[[metrics]]``-shaped
+        dicts, or a :class:`~fuzzyflight.metrics.MetricPlan`): return their values as a
+        :class:`~fuzzyflight.metrics.BatchMetrics` instead of the trajectories.
+    keep_logs
+        With ``metrics``: also keep the logs (``BatchMetrics.batch``). Default: ``False`` with
+        ``metrics`` (the logs never reach the host), ``True`` without (which requires it).
+    chunk_size
+        Runs simulated per call; at most one chunk of logs exists at a time. Default: the whole
+        batch when the logs are kept, else as many runs as fit in
+        :data:`fuzzyflight.metrics.DEFAULT_CHUNK_BYTES` of logs (at least one per device).
 
     Returns
     -------
-    fuzzyflight.trajectory.TrajectoryBatch
+    TrajectoryBatch, or BatchMetrics when ``metrics`` is given.
     """
-    from .trajectory import TrajectoryBatch
+    keys = _keys(seeds)
+    B = int(keys.shape[0])
+    if B < 1:
+        raise ConfigError("a batch needs at least one run")
+    first = jax.tree.map(lambda a: a[0], plant) if batched_plant else plant
+    if not batched_setup:
+        setup = _as_setup(setup, first)
+    elif not isinstance(setup, Setup):
+        raise ConfigError("batched_setup=True needs a stacked Setup (fuzzyflight.sim.stack of Setup objects)")
+    ctrl0 = jax.tree.map(lambda a: a[0], controller) if batched_controller else controller
+    setup0 = jax.tree.map(lambda a: a[0], setup) if batched_setup else setup
+    table = signal_table(first, ctrl0, setup0)
+    keep = (metrics is None) if keep_logs is None else bool(keep_logs)
+    if metrics is None and not keep:
+        raise ConfigError("keep_logs=False needs metrics=... (there would be nothing to return)")
+    if chunk_size is not None and (int(chunk_size) != chunk_size or chunk_size < 1):
+        raise ConfigError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    plan = None
+    if metrics is not None:
+        plan = metrics if isinstance(metrics, MetricPlan) else MetricPlan(metrics, {f"{g}.{n}": u for g, n, u, _ in table})
+    axes = (0 if batched_plant else None, 0 if batched_controller else None, 0 if batched_setup else None)
+    flags = (batched_plant, batched_controller, batched_setup, True)
+    args = (plant, controller, setup, keys)
+    meta = {"plant": first.name, "controller": ctrl0.name}
+    if keep:
+        chunk = B if chunk_size is None else int(chunk_size)
+        out = _concat(_chunks(_batched(*axes), args, flags, B, chunk))
+        tb = TrajectoryBatch.from_run(out, table, name=name or ctrl0.name, meta=meta)
+        return tb if plan is None else _batch_metrics(plan, tb.t, tb.signals, tb.status, tb.t_fail, batch=tb)
+    per_run = 8 * setup0.timing.n_log * (len(table) + 1)
+    n_dev = len(jax.local_devices())
+    chunk = int(chunk_size) if chunk_size is not None else max(n_dev, DEFAULT_CHUNK_BYTES // per_run // n_dev * n_dev)
+    out = _concat(_chunks(_batched_metrics(*axes, plan, tuple(table)), args, flags, B, min(chunk, B)))
+    return BatchMetrics(plan.names, plan.rows(out["values"]), plan.units, np.asarray(out["status"]),
+                        np.asarray(out["t_fail"]))
 
+
+def _batch_metrics(plan: MetricPlan, t, signals, status, t_fail, batch=None) -> BatchMetrics:
+    return BatchMetrics(plan.names, plan.rows(plan.batch(t, signals)), plan.units, np.asarray(status),
+                        np.asarray(t_fail), batch)
+
+
+def _keys(seeds) -> jax.Array:
     if isinstance(seeds, (int, np.integer)):
         seeds = np.arange(int(seeds))
     if isinstance(seeds, jax.Array) and jnp.issubdtype(seeds.dtype, jax.dtypes.prng_key):
-        keys = seeds
-    else:
-        keys = jax.vmap(jax.random.key)(jnp.asarray(np.asarray(seeds, dtype=np.int64)))
-    if not batched_setup:
-        setup = _as_setup(setup, plant if not batched_plant else jax.tree.map(lambda a: a[0], plant))
-    fn = _batched(0 if batched_plant else None, 0 if batched_controller else None, 0 if batched_setup else None)
-    B = keys.shape[0]
-    args = _shard((plant, controller, setup, keys), (batched_plant, batched_controller, batched_setup, True), B)
-    out = jax.tree.map(lambda a: a[:B], jax.device_get(fn(*args)))
-    return TrajectoryBatch.from_run(out, plant, controller, setup, name=name or controller.name)
+        return seeds
+    return jax.vmap(jax.random.key)(jnp.asarray(np.asarray(seeds, dtype=np.int64)))
+
+
+def _chunks(fn, args: tuple, batched: tuple[bool, ...], B: int, chunk: int) -> list[dict]:
+    """Run ``fn`` on consecutive chunks of ``chunk`` runs (the last one padded, so ``fn`` is
+    compiled once) and bring each chunk's outputs to the host before the next starts."""
+    out = []
+    for i in range(0, B, chunk):
+        n = min(chunk, B - i)
+        part = tuple(jax.tree.map(lambda a: _pad(a[i:i + n], chunk), a) if b else a for a, b in zip(args, batched))
+        res = jax.device_get(fn(*_shard(part, batched, chunk)))
+        out.append(jax.tree.map(lambda a: a[:n], res))
+    return out
+
+
+def _concat(parts: list[dict]) -> dict:
+    return parts[0] if len(parts) == 1 else jax.tree.map(lambda *xs: np.concatenate(xs), *parts)
+
+
+def _pad(a, size: int):
+    """``a`` with its last row repeated up to ``size`` rows."""
+    k = a.shape[0]
+    return a if k == size else jnp.concatenate([a, jnp.repeat(a[-1:], size - k, axis=0)])
 
 
 def _shard(args: tuple, batched: tuple[bool, ...], B: int) -> tuple:
-    """Split the batch axis over the local devices (one XLA host device per core on CPU, see
-    ``fuzzyflight/__init__.py``); the batch is padded with copies of its last run to a multiple of
-    the device count and the padding is dropped from the results."""
+    """Split the batch axis over the local devices (several XLA host devices on CPU after
+    :func:`fuzzyflight.configure`); the batch is padded with copies of its last run to a multiple
+    of the device count (the caller drops the padding from the results)."""
     devices = jax.local_devices()[:B]  # never more devices than runs
     n = len(devices)
     if n == 1:
@@ -342,9 +333,7 @@ def _shard(args: tuple, batched: tuple[bool, ...], B: int) -> tuple:
     sharding = NamedSharding(Mesh(np.array(devices), ("batch",)), PartitionSpec("batch"))
 
     def place(a):
-        if pad:
-            a = jnp.concatenate([a, jnp.repeat(a[-1:], pad, axis=0)])
-        return jax.device_put(a, sharding)
+        return jax.device_put(_pad(a, B + pad), sharding)
 
     return tuple(jax.tree.map(place, a) if b else a for a, b in zip(args, batched))
 
@@ -354,7 +343,9 @@ def stack(items: list[Any]) -> Any:
     return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *items)
 
 
-def _as_setup(setup: Any, plant: Plant) -> Setup:
+def _as_setup(setup: "Setup | Scenario", plant: Plant) -> Setup:
     if isinstance(setup, Setup):
         return setup
+    if not callable(getattr(setup, "setup", None)):
+        raise ConfigError(f"expected a fuzzyflight Setup or Scenario, got {type(setup).__name__}")
     return setup.setup(plant)

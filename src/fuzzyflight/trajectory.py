@@ -14,8 +14,13 @@ prefix       meaning
 ``param.``   true value of each plant parameter changed by events
 ============ =====================================================
 
-``traj["z"]`` resolves a short name when it is unique across groups,
-otherwise use the full name (``traj["state.z"]``).
+``traj["z"]`` resolves a short name by the one rule of
+:func:`fuzzyflight.setup.resolve_signal` (unique name; else the measurement and the reference give
+way, so ``"q"`` is ``state.q``; else an error listing the candidates).
+
+A :class:`TrajectoryBatch` holds ``B`` runs on one time grid: ``to_pandas()`` gives the long
+format (one row per run and sample, column ``run``), ``save``/``load`` a Parquet file, and
+``metrics(specs)`` the vmapped metrics (:mod:`fuzzyflight.metrics`).
 """
 
 from __future__ import annotations
@@ -23,69 +28,44 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
 from .errors import ConfigError
-from .signals import Signal
-from .sim import RunStatus, Setup
+from .setup import RunStatus, SignalTable, log_columns, resolve_signal
 
-
-def _signal_table(plant, controller, setup: Setup) -> list[tuple[str, str, str, str]]:
-    """(group, name, unit, description) for every logged signal, in log order."""
-    rows = []
-    infos = plant.parameters()
-    for group, sigs in (
-        ("state", plant.state_signals),
-        ("meas", plant.output_signals),
-        ("cmd", plant.input_signals),
-        ("input", plant.input_signals),
-        ("ref", setup.reference.signals()),
-        ("tel", controller.telemetry_signals),
-        ("param", tuple(Signal(n, infos[n].unit, infos[n].doc) for n in sorted(set(setup.events.params)))),
-    ):
-        rows += [(group, s.name, s.unit, s.description) for s in sigs]
-    return rows
-
-
-def _columns(logs: dict, table) -> dict[str, np.ndarray]:
-    """Split the raw logs into one array per signal (time on axis -1 after moving batch first)."""
-    keymap = {"state": "x", "meas": "y", "cmd": "u_cmd", "input": "u"}
-    counters: dict[str, int] = {}
-    out = {}
-    for group, name, _, _ in table:
-        if group in keymap:
-            i = counters.get(group, 0)
-            counters[group] = i + 1
-            out[f"{group}.{name}"] = np.asarray(logs[keymap[group]])[..., i]
-        elif group == "ref":
-            out[f"ref.{name}"] = np.asarray(logs["r"][name])
-        elif group == "param":
-            out[f"param.{name}"] = np.asarray(logs["param"][name])
-        else:
-            out[f"tel.{name}"] = np.asarray(logs["tel"][name])
-    return out
+__all__ = ["Trajectory", "TrajectoryBatch", "save_parquet", "load_parquet"]
 
 
 class _SignalAccess:
     signals: dict[str, np.ndarray]
+    units: dict[str, str]
 
     def resolve(self, name: str) -> str:
-        """Full name (``group.signal``) of ``name``."""
-        if name in self.signals or name == "t":
-            return name
-        hits = [k for k in self.signals if k.split(".", 1)[1] == name]
-        if len(hits) == 1:
-            return hits[0]
-        if not hits:
-            raise ConfigError(f"no signal named {name!r}; known: {', '.join(self.signals)}")
-        raise ConfigError(f"signal name {name!r} is ambiguous: use one of {', '.join(hits)}")
+        """Full name (``group.signal``) of ``name`` (see :func:`fuzzyflight.setup.resolve_signal`)."""
+        return resolve_signal(name, self.signals)
 
     def __getitem__(self, name: str) -> np.ndarray:
         key = self.resolve(name)
         return self.t if key == "t" else self.signals[key]  # type: ignore[attr-defined]
+
+    def unit(self, name: str) -> str:
+        key = self.resolve(name)
+        return "s" if key == "t" else self.units[key]
+
+    def metrics(self, specs: Sequence[Any]):
+        """The metrics of ``specs`` (:class:`~fuzzyflight.metrics.MetricOptions` or dicts): a list of
+        :class:`~fuzzyflight.metrics.MetricValue` for a trajectory, a
+        :class:`~fuzzyflight.metrics.BatchMetrics` for a batch."""
+        from . import metrics
+
+        return metrics.evaluate(self, specs) if isinstance(self, Trajectory) else metrics.evaluate_batch(self, specs)
+
+
+def _tables(table: SignalTable) -> tuple[dict[str, str], dict[str, str]]:
+    return {f"{g}.{n}": u for g, n, u, _ in table}, {f"{g}.{n}": d for g, n, _, d in table}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,27 +101,24 @@ class Trajectory(_SignalAccess):
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     @classmethod
-    def from_run(cls, out: dict, plant, controller, setup: Setup, *, name: str) -> "Trajectory":
-        table = _signal_table(plant, controller, setup)
+    def from_run(cls, out: Mapping, table: SignalTable, *, name: str, meta: dict | None = None) -> "Trajectory":
+        """From the simulator's raw output of one run and its :func:`~fuzzyflight.setup.signal_table`."""
+        units, descriptions = _tables(table)
         return cls(
             name=name,
             t=np.asarray(out["logs"]["t"]),
-            signals=_columns(out["logs"], table),
-            units={f"{g}.{n}": u for g, n, u, _ in table},
-            descriptions={f"{g}.{n}": d for g, n, _, d in table},
+            signals=log_columns(out["logs"], table),
+            units=units,
+            descriptions=descriptions,
             status=RunStatus(int(out["status"])),
             t_fail=float(out["t_fail"]),
             x_final=np.asarray(out["x_final"]),
-            meta={"plant": plant.name, "controller": controller.name},
+            meta=dict(meta or {}),
         )
 
     @property
     def completed(self) -> bool:
         return self.status == RunStatus.completed
-
-    def unit(self, name: str) -> str:
-        key = self.resolve(name)
-        return "s" if key == "t" else self.units[key]
 
     def to_pandas(self, signals: Iterable[str] | None = None) -> pd.DataFrame:
         """A DataFrame with column ``t`` then one column per signal (full names)."""
@@ -204,19 +181,20 @@ class TrajectoryBatch(_SignalAccess):
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     @classmethod
-    def from_run(cls, out: dict, plant, controller, setup: Setup, *, name: str) -> "TrajectoryBatch":
-        table = _signal_table(plant, controller, setup)
+    def from_run(cls, out: Mapping, table: SignalTable, *, name: str, meta: dict | None = None) -> "TrajectoryBatch":
+        """From the simulator's raw output of a batch and its :func:`~fuzzyflight.setup.signal_table`."""
+        units, descriptions = _tables(table)
         t = np.asarray(out["logs"]["t"])
         return cls(
             name=name,
             t=t[0] if t.ndim == 2 else t,
-            signals=_columns(out["logs"], table),
-            units={f"{g}.{n}": u for g, n, u, _ in table},
-            descriptions={f"{g}.{n}": d for g, n, _, d in table},
+            signals=log_columns(out["logs"], table),
+            units=units,
+            descriptions=descriptions,
             status=np.asarray(out["status"]),
             t_fail=np.asarray(out["t_fail"]),
             x_final=np.asarray(out["x_final"]),
-            meta={"plant": plant.name, "controller": controller.name},
+            meta=dict(meta or {}),
         )
 
     def __len__(self) -> int:
@@ -238,6 +216,62 @@ class TrajectoryBatch(_SignalAccess):
 
     def runs(self) -> list[Trajectory]:
         return [self.run(i) for i in range(len(self))]
+
+    def to_pandas(self, signals: Iterable[str] | None = None) -> pd.DataFrame:
+        """Long format: one row per run and log sample, columns ``run``, ``t``, then one per signal
+        (full names); units in ``df.attrs["units"]``."""
+        keys = list(self.signals) if signals is None else [self.resolve(s) for s in signals]
+        B, N = len(self), self.t.shape[0]
+        df = pd.DataFrame({"run": np.repeat(np.arange(B), N), "t": np.tile(self.t, B),
+                           **{k: np.asarray(self.signals[k]).reshape(B * N) for k in keys}})
+        df.attrs["units"] = {"t": "s", **{k: self.units[k] for k in keys}}
+        return df
+
+    def save(self, path: str | Path) -> None:
+        """Write to Parquet: the long format of :meth:`to_pandas`; name, units, descriptions,
+        status, ``t_fail``, ``x_final`` and metadata as JSON in the schema metadata under
+        ``fuzzyflight.batch``."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pandas(self.to_pandas(), preserve_index=False)
+        meta = dict(name=self.name, units=self.units, descriptions=self.descriptions,
+                    status=np.asarray(self.status).tolist(), t_fail=_json_floats(self.t_fail),
+                    x_final=np.asarray(self.x_final).tolist(), meta=self.meta)
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                               b"fuzzyflight.batch": json.dumps(meta).encode()})
+        pq.write_table(table, path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "TrajectoryBatch":
+        """Read a file written by :meth:`save`."""
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        raw = (table.schema.metadata or {}).get(b"fuzzyflight.batch")
+        if raw is None:
+            raise ConfigError("not a fuzzyflight trajectory-batch file (no 'fuzzyflight.batch' metadata)",
+                              source=str(path))
+        m = json.loads(raw)
+        df = table.to_pandas()
+        B = len(m["status"])
+        N = len(df) // max(B, 1)
+        return cls(
+            name=m["name"],
+            t=df["t"].to_numpy()[:N],
+            signals={k: df[k].to_numpy().reshape(B, N) for k in m["units"]},
+            units=m["units"],
+            descriptions=m["descriptions"],
+            status=np.asarray(m["status"], dtype=np.int32),
+            t_fail=np.asarray([np.nan if v is None else v for v in m["t_fail"]], dtype=float),
+            x_final=np.asarray(m["x_final"], dtype=float),
+            meta=m["meta"],
+        )
+
+
+def _json_floats(a) -> list:
+    """Floats for JSON (``nan`` as ``null``)."""
+    return [None if not np.isfinite(v) else float(v) for v in np.asarray(a, dtype=float)]
 
 
 def save_parquet(trajectories: list[Trajectory], path: str | Path) -> None:

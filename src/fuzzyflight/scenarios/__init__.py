@@ -1,5 +1,5 @@
 """Declarative scenarios: load a TOML file (or a built-in by name), validate it, and build
-the plant, the controllers and the run-time :class:`~fuzzyflight.sim.Setup`.
+the plant, the controllers and the run-time :class:`~fuzzyflight.setup.Setup`.
 
 >>> from fuzzyflight.scenarios import load
 >>> sc = load("oscillator-regulation")
@@ -25,7 +25,7 @@ from ..errors import ConfigError, UnknownNameError
 from ..plant import Plant
 from ..reference import Reference, Setpoint, WaveformReference
 from ..signals import names, waveform
-from ..sim import Channels, Events, Setup, Timing
+from ..setup import Channels, Events, Setup, Timing
 from ._schema import MetricSpec, ScenarioSpec, format_validation_error
 
 __all__ = ["Scenario", "load", "builtin_names", "from_dict", "MetricSpec", "ScenarioSpec"]
@@ -159,9 +159,6 @@ class Scenario:
         for name in self.spec.controllers:
             self.controller(name, nominal)
         self.reference()
-        from ..metrics import check_specs
-
-        check_specs(self.spec.metrics, source=self.source)
 
     # -- builders ---------------------------------------------------------------------
     def nominal_plant(self) -> Plant:
@@ -236,7 +233,7 @@ class Scenario:
             raise self._err("unknown key", f"{where}.{k}")
 
     def setup(self, plant: Plant | None = None) -> Setup:
-        """The run-time :class:`~fuzzyflight.sim.Setup` for ``plant`` (default: the true plant)."""
+        """The run-time :class:`~fuzzyflight.setup.Setup` for ``plant`` (default: the true plant)."""
         plant = plant if plant is not None else self.true_plant()
         cls = type(plant)
         states, inputs, outputs = names(cls.state_signals), names(cls.input_signals), names(cls.output_signals)

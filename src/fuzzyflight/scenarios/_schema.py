@@ -6,10 +6,12 @@ Every error names the file, the dotted key and what was expected.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, SerializeAsAny, ValidationError, WrapValidator, field_validator,
+                      model_validator)
 
+from ..metrics import MetricOptions
 from ..signals import WAVEFORM_KINDS
 
 
@@ -98,38 +100,15 @@ class EventSpec(_Model):
         return float(getattr(self, self.op))
 
 
-class MetricSpec(_Model):
-    """A metric computed for every run; see :mod:`fuzzyflight.metrics` for definitions.
+def _metric_entry(value: Any, handler: Any) -> Any:
+    from ..metrics import validate_entry
 
-    Rows produced: ``<name>_<signal>`` for each signal (unless ``per_signal = false``) and
-    ``<aggregate_name>`` combining them (``norm``: root of the sum of squares over
-    signals of the per-sample error, for RMSE; ``max``; ``sum``; ``mean``).
-    """
+    return validate_entry(value)
 
-    kind: str
-    name: str | None = None
-    signals: list[str] = Field(min_length=1)
-    references: list[str] | None = None
-    per_signal: bool = True
-    aggregate: Literal["norm", "max", "sum", "mean"] | None = None
-    aggregate_name: str | None = None
-    t_start: float = Field(default=0.0, ge=0)
-    t_end: float | None = None
-    band: float = Field(default=0.02, gt=0, description="settling band (relative if band_relative)")
-    band_relative: bool = True
-    window: float = Field(default=1.0, gt=0, description="averaging window [s] (steady-state error)")
-    lower: list[float] | float | None = None
-    upper: list[float] | float | None = None
 
-    @model_validator(mode="after")
-    def _refs(self) -> "MetricSpec":
-        if self.references is not None and len(self.references) != len(self.signals):
-            raise ValueError(f"'references' must have one entry per signal ({len(self.signals)})")
-        if self.aggregate is not None and self.aggregate_name is None:
-            raise ValueError("'aggregate' needs an 'aggregate_name'")
-        if self.t_end is not None and self.t_end <= self.t_start:
-            raise ValueError("'t_end' must be greater than 't_start'")
-        return self
+#: One ``[[metrics]]`` entry: a discriminated union on ``kind`` over the options models of the
+#: metric kinds registered when the file is read (core and plugins), see :mod:`fuzzyflight.metrics`.
+MetricSpec = Annotated[SerializeAsAny[MetricOptions], WrapValidator(_metric_entry)]
 
 
 class ScenarioSpec(_Model):
