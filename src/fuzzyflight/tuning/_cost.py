@@ -1,31 +1,22 @@
-"""Tuning costs as configuration, computed as one jitted JAX function of batched signals.
+"""Tuning costs as configuration: a weighted sum of metric kinds, computed by the one metric
+layer (:mod:`fuzzyflight.metrics`), inside the jitted batched simulation.
 
-A cost is a weighted sum of terms, each a functional of logged signals on the window
-``[t_start, t_end]`` (rectangle rule on the uniform log grid, ``e = y − r``):
+A cost term is a metric entry with a ``weight``: any registered metric kind (the core's
+``ise``, ``iae``, ``itae``, ``rmse``, ``overshoot``, ``ripple``, ``saturation_time``,
+``control_energy``, ``total_variation``, ``settling_time``, ... and a plugin's own) with that
+kind's options (``t_start``, ``t_end``, ``window``, ``lower``, ``upper``, ``band``, ...). Its
+value is the metric combined over the term's signals: summed, except ``rmse`` and
+``estimation_error``, which combine as the norm √Σv² (the combined RMSE √(mean Σ_j e_j²)).
 
-=================== ==================================================== ====================
-kind                value (summed over the term's signals)                needs
-=================== ==================================================== ====================
-``ise``             ∫ e² dt                                              signals, references
-``iae``             ∫ |e| dt                                             signals, references
-``itae``            ∫ (t − t_start) |e| dt                               signals, references
-``rmse``            √(mean Σ_j e_j²)  (combined over the signals)        signals, references
-``overshoot``       max(0, max s·(y − r)), s = sign(r − y) at t_start    signals, references
-``ripple``          peak-to-peak of u − moving average of u (``window``) signals
-``saturation_time`` time with the command saturated: outside             signals (``cmd.*``)
-                    [``lower``, ``upper``] or, without bounds, ≠ the
-                    applied ``input.*``
-``control_energy``  ∫ u² dt                                              signals
-``total_variation`` Σ |Δu|                                               signals
-=================== ==================================================== ====================
-
-``references`` default to ``ref.<name>`` for each signal ``group.<name>``. A short signal name
-(``q``) means the unique signal of that name, preferring ``state.q`` over ``meas.q``/``ref.q``.
+``references`` default to ``ref.<name>`` for each signal ``group.<name>`` of a tracking kind.
+Signal names follow the one rule of :func:`fuzzyflight.setup.resolve_signal` (``q`` is
+``state.q``).
 
 Divergence: a run whose status is not ``completed`` (non-finite or out of bounds) costs
 ``divergence_penalty · (2 − t_fail/T)`` — finite, at least the penalty, and larger the earlier
 it failed. A completed run costs ``min(J, divergence_penalty)``, so every completed run ranks
-before every diverged one and no cost is ever NaN or infinite.
+before every diverged one and no cost is ever NaN or infinite (a completed run whose ``J`` is
+not finite costs ``2·divergence_penalty``). Terms of weight 0 are reported, never added.
 
 Several scenarios or noise seeds: the tuner averages the per-run costs (``aggregate = "mean"``)
 or takes the worst (``"max"``).
@@ -49,41 +40,60 @@ TOML form (a ``[cost]`` table, e.g. in ``fuzzyflight tune --cost FILE``)::
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from pathlib import Path
 from typing import Any, Mapping
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
-from .. import _toml
+from .. import _toml, registry
 from ..errors import ConfigError
+from ..metrics import MetricOptions, MetricPlan, parse_metric
+from ..setup import resolve_signal
 
-TRACKING = ("ise", "iae", "itae", "rmse", "overshoot")
-SIGNAL_ONLY = ("ripple", "saturation_time", "control_energy", "total_variation")
-KINDS = TRACKING + SIGNAL_ONLY
+__all__ = ["CostTerm", "CostSpec", "cost_from_dict", "load_cost", "default_cost", "evaluate_cost", "cost_plan",
+           "penalised", "DEFAULT_PENALTY"]
+
 DEFAULT_PENALTY = 1.0e6
+_COMMON = ("kind", "signals", "references", "weight")
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, init=False)
 class CostTerm:
-    """One weighted term of the cost (see the module docstring for the kinds)."""
+    """One weighted term of the cost: a metric kind, its signals (and references), its weight and
+    the kind's own options (``CostTerm("ripple", sigs, weight=1e-4, t_start=10.0, window=3.0)``)."""
 
     kind: str
     signals: tuple[str, ...]
-    references: tuple[str, ...] = ()
-    weight: float = 1.0
-    t_start: float = 0.0
-    t_end: float | None = None
-    window: float = 1.0
-    lower: float | None = None
-    upper: float | None = None
+    references: tuple[str, ...]
+    weight: float
+    options: tuple[tuple[str, Any], ...]
+
+    def __init__(self, kind: str, signals: tuple[str, ...] | list[str], references: tuple[str, ...] | list[str] = (),
+                 weight: float = 1.0, **options: Any):
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "signals", tuple(signals))
+        object.__setattr__(self, "references", tuple(references))
+        object.__setattr__(self, "weight", float(weight))
+        object.__setattr__(self, "options", tuple(sorted((k, v) for k, v in options.items() if v is not None)))
 
     @property
     def label(self) -> str:
         return f"{self.kind}({','.join(s.split('.', 1)[-1] for s in self.signals)})"
+
+    def metric(self, name: str | None = None, *, key: str = "cost.terms.0") -> MetricOptions:
+        """The term as a metric entry: one row (``name``, default the label) combining the signals."""
+        combine = "norm" if self.kind in ("rmse", "estimation_error") else "sum"
+        entry = dict(kind=self.kind, signals=list(self.signals), per_signal=False, aggregate=combine,
+                     aggregate_name=name or self.label, **dict(self.options))
+        if self.references:
+            entry["references"] = list(self.references)
+        try:
+            return parse_metric(entry, key=key)
+        except ConfigError as e:
+            if e.key and e.key.endswith((".per_signal", ".aggregate", ".aggregate_name", ".name")):
+                raise ConfigError(e.detail.replace("'aggregate'", "the term"), key=key) from None
+            raise
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,28 +131,35 @@ class CostSpec:
         for s in self.seeds:
             if int(s) != s or s < 0:
                 raise ConfigError(f"seeds must be integers >= 0, got {s!r}", key="cost.seeds")
+        for i, t in enumerate(self.terms):
+            if not (math.isfinite(t.weight) and t.weight >= 0):
+                raise ConfigError(f"weight must be a finite number >= 0, got {t.weight}", key=f"cost.terms.{i}.weight")
+            if t.kind not in registry.metric_kinds():
+                raise ConfigError(f"unknown cost term kind {t.kind!r}; known (metric kinds): "
+                                  f"{', '.join(registry.metric_kinds())}", key=f"cost.terms.{i}.kind")
 
     @property
     def labels(self) -> list[str]:
         return [t.label for t in self.terms]
 
     def resolved(self, signal_names: list[str]) -> "CostSpec":
-        """Check the signal names against a trajectory's and fill in default references."""
-        known = set(signal_names)
+        """Check the terms against a run's signal names (full names, the one resolver rule) and
+        fill in default references (``ref.<name>`` for tracking kinds)."""
+        known = list(signal_names)
         terms = []
         for i, t in enumerate(self.terms):
             key = f"cost.terms.{i}"
             sigs = tuple(_resolve(s, known, f"{key}.signals") for s in t.signals)
             refs: tuple[str, ...] = ()
-            if t.kind in TRACKING:
+            if registry.metric_kind(t.kind).tracking:
                 raw = t.references or tuple("ref." + s.split(".", 1)[-1] for s in sigs)
                 if len(raw) != len(sigs):
                     raise ConfigError(f"{len(sigs)} signals but {len(raw)} references", key=f"{key}.references")
                 refs = tuple(_resolve(r, known, f"{key}.references") for r in raw)
-            elif t.kind == "saturation_time" and t.lower is None and t.upper is None:
-                refs = tuple(_resolve("input." + s.split(".", 1)[-1], known, f"{key}.signals") for s in sigs)
-            terms.append(dataclasses.replace(t, signals=sigs, references=refs))
-        return dataclasses.replace(self, terms=tuple(terms))
+            terms.append(CostTerm(t.kind, sigs, refs, t.weight, **dict(t.options)))
+        out = dataclasses.replace(self, terms=tuple(terms))
+        cost_plan(out, {k: "-" for k in known})  # every term valid for its kind, every signal known
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """TOML/JSON-compatible form (the ``[cost]`` table)."""
@@ -156,33 +173,19 @@ class CostSpec:
             row = dict(kind=t.kind, signals=list(t.signals), weight=t.weight)
             if t.references:
                 row["references"] = list(t.references)
-            if t.t_start:
-                row["t_start"] = t.t_start
-            for k in ("t_end", "lower", "upper"):
-                if getattr(t, k) is not None:
-                    row[k] = getattr(t, k)
-            if t.kind == "ripple":
-                row["window"] = t.window
+            row.update(dict(t.options))
             d["terms"].append(row)
         return d
 
 
-def _resolve(name: str, known: set[str], key: str) -> str:
-    if name in known:
-        return name
-    hits = [k for k in known if k.split(".", 1)[-1] == name]
-    if len(hits) == 1:
-        return hits[0]
-    primary = [k for k in hits if not k.startswith(("ref.", "meas."))]  # "q": the state, not its measurement
-    if len(primary) == 1:
-        return primary[0]
-    if not hits:
-        raise ConfigError(f"no signal named {name!r}; known: {', '.join(sorted(known))}", key=key)
-    raise ConfigError(f"signal name {name!r} is ambiguous: use one of {', '.join(sorted(hits))}", key=key)
+def _resolve(name: str, known: list[str], key: str) -> str:
+    try:
+        return resolve_signal(name, known)
+    except ConfigError as e:
+        raise ConfigError(e.detail, key=key) from None
 
 
 # -- parsing ---------------------------------------------------------------------------------
-_TERM_KEYS = {f.name for f in dataclasses.fields(CostTerm)}
 _SPEC_KEYS = {"terms", "divergence_penalty", "seeds", "scenarios", "aggregate"}
 
 
@@ -199,16 +202,14 @@ def cost_from_dict(data: Mapping[str, Any], *, source: str | None = None) -> Cos
     if not isinstance(raw_terms, list) or not raw_terms:
         raise err("expected a non-empty list of [[cost.terms]]", "cost.terms")
     terms = []
+    kinds = registry.metric_kinds()
     for i, t in enumerate(raw_terms):
         key = f"cost.terms.{i}"
         if not isinstance(t, dict):
             raise err("expected a table", key)
-        bad = set(t) - _TERM_KEYS
-        if bad:
-            raise err(f"unknown key (expected {', '.join(sorted(_TERM_KEYS))})", f"{key}.{sorted(bad)[0]}")
         kind = t.get("kind")
-        if kind not in KINDS:
-            raise err(f"unknown cost term kind {kind!r}; known: {', '.join(KINDS)}", f"{key}.kind")
+        if kind not in kinds:
+            raise err(f"unknown cost term kind {kind!r}; known (metric kinds): {', '.join(kinds)}", f"{key}.kind")
         sigs = t.get("signals")
         if isinstance(sigs, str):
             sigs = [sigs]
@@ -217,19 +218,20 @@ def cost_from_dict(data: Mapping[str, Any], *, source: str | None = None) -> Cos
         refs = t.get("references", [])
         if isinstance(refs, str):
             refs = [refs]
-        for k in ("weight", "t_start", "t_end", "window", "lower", "upper"):
-            v = t.get(k)
-            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v)):
-                raise err(f"expected a number, got {v!r}", f"{key}.{k}")
-        w = float(t.get("weight", 1.0))
-        if not (math.isfinite(w) and w >= 0):
-            raise err(f"weight must be a finite number >= 0, got {w}", f"{key}.weight")
-        terms.append(CostTerm(kind=kind, signals=tuple(sigs), references=tuple(refs), weight=w,
-                              t_start=float(t.get("t_start", 0.0)),
-                              t_end=None if t.get("t_end") is None else float(t["t_end"]),
-                              window=float(t.get("window", 1.0)),
-                              lower=None if t.get("lower") is None else float(t["lower"]),
-                              upper=None if t.get("upper") is None else float(t["upper"])))
+        w = t.get("weight", 1.0)
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w >= 0):
+            raise err(f"weight must be a finite number >= 0, got {w!r}", f"{key}.weight")
+        options = {k: v for k, v in t.items() if k not in _COMMON}
+        for k in ("per_signal", "aggregate", "aggregate_name", "name"):
+            if k in options:
+                raise err("unknown key (a cost term is one value: its signals are combined)", f"{key}.{k}")
+        term = CostTerm(kind, tuple(sigs), tuple(refs), float(w), **options)
+        try:
+            term.metric(key=key)  # the kind's own options model checks the rest
+        except ConfigError as e:
+            if not (e.key or "").endswith(".references"):  # default references are filled in later
+                raise e.located(source) from None
+        terms.append(term)
     try:
         return CostSpec(terms=tuple(terms),
                         divergence_penalty=float(data.get("divergence_penalty", DEFAULT_PENALTY)),
@@ -274,93 +276,31 @@ def default_cost(scenario) -> CostSpec:
     return CostSpec(terms=(CostTerm(kind="ise", signals=tuple(sigs), references=tuple(refs)),))
 
 
-# -- evaluation (pure JAX) ---------------------------------------------------------------------
-def _window(t, term: CostTerm):
-    m = t >= term.t_start - 1e-12
-    if term.t_end is not None:
-        m = m & (t <= term.t_end + 1e-12)
-    return m
+# -- evaluation: the metric layer, then the divergence penalty ------------------------------------
+def cost_plan(spec: CostSpec, units: Mapping[str, str]) -> MetricPlan:
+    """The metric plan of a resolved cost: row ``term<i>`` is the value of term ``i``."""
+    return MetricPlan([t.metric(f"term{i}", key=f"cost.terms.{i}") for i, t in enumerate(spec.terms)], units,
+                      key="cost.terms")
 
 
-def _moving_average(u, n):
-    k = jnp.ones(n)
-    return jnp.convolve(u, k, mode="same") / jnp.convolve(jnp.ones_like(u), k, mode="same")
-
-
-def _term_value(term: CostTerm, t, sig: dict[str, jax.Array], log_dt: float) -> jax.Array:
-    """Value of one term for one run (signals of shape (N,))."""
-    dt = t[1] - t[0] if t.shape[0] > 1 else jnp.asarray(1.0)
-    m = _window(t, term)
-    total = jnp.zeros(())
-    if term.kind == "rmse":
-        sq = sum((sig[s] - sig[r]) ** 2 for s, r in zip(term.signals, term.references))
-        return jnp.sqrt(jnp.sum(jnp.where(m, sq, 0.0)) / jnp.maximum(jnp.sum(m), 1))
-    for j, s in enumerate(term.signals):
-        y = sig[s]
-        if term.kind in ("ise", "iae", "itae", "overshoot"):
-            e = y - sig[term.references[j]]
-            if term.kind == "ise":
-                v = jnp.sum(jnp.where(m, e**2, 0.0)) * dt
-            elif term.kind == "iae":
-                v = jnp.sum(jnp.where(m, jnp.abs(e), 0.0)) * dt
-            elif term.kind == "itae":
-                v = jnp.sum(jnp.where(m, (t - term.t_start) * jnp.abs(e), 0.0)) * dt
-            else:
-                i0 = jnp.argmax(m)
-                sgn = jnp.sign(-e[i0])
-                sgn = jnp.where(sgn == 0, 1.0, sgn)
-                v = jnp.maximum(jnp.max(jnp.where(m, sgn * e, -jnp.inf)), 0.0)
-        elif term.kind == "ripple":
-            n = max(int(round(term.window / log_dt)), 1)
-            d = y - _moving_average(y, n)
-            v = jnp.where(jnp.any(m), jnp.max(jnp.where(m, d, -jnp.inf)) - jnp.min(jnp.where(m, d, jnp.inf)), 0.0)
-        elif term.kind == "saturation_time":
-            if term.lower is None and term.upper is None:
-                ua = sig[term.references[j]]
-                sat = jnp.abs(y - ua) > 1e-9 * (1.0 + jnp.abs(y))
-            else:
-                lo = -jnp.inf if term.lower is None else term.lower
-                hi = jnp.inf if term.upper is None else term.upper
-                sat = (y < lo) | (y > hi)
-            v = jnp.sum(sat & m) * dt
-        elif term.kind == "control_energy":
-            v = jnp.sum(jnp.where(m, y**2, 0.0)) * dt
-        else:  # total_variation
-            v = jnp.sum(jnp.where(m[1:] & m[:-1], jnp.abs(jnp.diff(y)), 0.0))
-        total = total + v
-    return total
-
-
-def needed_signals(spec: CostSpec) -> list[str]:
-    """The signals a (resolved) cost reads."""
-    out: list[str] = []
-    for t in spec.terms:
-        for s in (*t.signals, *t.references):
-            if s not in out:
-                out.append(s)
-    return out
-
-
-@functools.lru_cache(maxsize=64)
-def _compiled(spec: CostSpec, duration: float, log_dt: float):
+def penalised(spec: CostSpec, values, status, t_fail, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Costs ``(B,)`` and cleaned term values ``(B, n_terms)`` from unweighted term values
+    ``(B, n_terms)`` and the run status (see the module docstring)."""
     P = spec.divergence_penalty
-
-    def one(t, sig, status, t_fail):
-        vals = jnp.stack([_term_value(term, t, sig, log_dt) for term in spec.terms])
-        weights = jnp.asarray([term.weight for term in spec.terms])
-        J = jnp.sum(weights * vals)
-        frac = jnp.clip(jnp.where(jnp.isfinite(t_fail), t_fail / duration, 0.0), 0.0, 1.0)
-        diverged = status != 0
-        ok = jnp.isfinite(J) & ~diverged
-        cost = jnp.where(ok, jnp.minimum(J, P), P * (2.0 - jnp.where(diverged, frac, 0.0)))
-        vals = jnp.where(jnp.isfinite(vals), vals, P)
-        return cost, vals
-
-    return jax.jit(jax.vmap(one, in_axes=(None, 0, 0, 0)))
+    vals = np.atleast_2d(np.asarray(values, dtype=float))
+    w = np.asarray([t.weight for t in spec.terms])
+    with np.errstate(invalid="ignore", over="ignore"):
+        J = np.sum(np.where(w > 0, w * vals, 0.0), axis=-1)
+    t_fail = np.asarray(t_fail, dtype=float)
+    frac = np.clip(np.where(np.isfinite(t_fail), t_fail / duration, 0.0), 0.0, 1.0)
+    diverged = np.asarray(status) != 0
+    ok = np.isfinite(J) & ~diverged
+    cost = np.where(ok, np.minimum(np.where(ok, J, 0.0), P), P * (2.0 - np.where(diverged, frac, 0.0)))
+    return cost, np.where(np.isfinite(vals), vals, P)
 
 
 def evaluate_cost(spec: CostSpec, t, signals: Mapping[str, Any], status, t_fail, duration: float):
-    """Costs of a batch of runs.
+    """Costs of a batch of runs from their logs.
 
     Parameters
     ----------
@@ -369,7 +309,7 @@ def evaluate_cost(spec: CostSpec, t, signals: Mapping[str, Any], status, t_fail,
     t
         Log times ``(N,)``.
     signals
-        ``{name: (B, N)}`` (at least :func:`needed_signals`).
+        ``{name: (B, N)}`` (at least the signals the terms read).
     status, t_fail
         Run status codes and failure times ``(B,)``.
     duration
@@ -382,8 +322,5 @@ def evaluate_cost(spec: CostSpec, t, signals: Mapping[str, Any], status, t_fail,
     terms : float64 (B, n_terms)
         Unweighted term values (non-finite ones replaced by the penalty).
     """
-    sig = {k: jnp.asarray(signals[k]) for k in needed_signals(spec)}
-    t = np.asarray(t, dtype=float)
-    log_dt = float(t[1] - t[0]) if t.size > 1 else 1.0
-    cost, terms = _compiled(spec, float(duration), log_dt)(jnp.asarray(t), sig, jnp.asarray(status), jnp.asarray(t_fail))
-    return np.asarray(cost), np.asarray(terms)
+    plan = cost_plan(spec, {k: "-" for k in signals})
+    return penalised(spec, plan.batch(np.asarray(t, dtype=float), signals), status, t_fail, duration)

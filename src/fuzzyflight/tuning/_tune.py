@@ -3,7 +3,8 @@
 One round = one :meth:`Optimizer.ask`: its candidates (e.g. one per LAHC chain) are split into
 blocks of ``batch`` controllers and each block is simulated in **one** batched simulation
 (:func:`fuzzyflight.sim.simulate_batch` with ``batched_controller=True``, × the cost's noise
-seeds), then scored by the jitted cost of :mod:`._cost`. Every block has the same size (the
+seeds) in metrics-only mode: the cost terms are metric kinds computed inside the jitted simulation
+(no log reaches the host), then weighted and penalised by :mod:`._cost`. Every block has the same size (the
 last one is padded with copies), so the simulation is compiled once.
 
 The budget counts candidate evaluations after the start point (which is evaluated first, once).
@@ -26,7 +27,8 @@ import pandas as pd
 from ..errors import ConfigError
 from ..scenarios import Scenario, load
 from ..sim import simulate_batch, stack
-from ._cost import CostSpec, cost_from_dict, default_cost, evaluate_cost, load_cost
+from ..setup import signal_table
+from ._cost import CostSpec, cost_from_dict, cost_plan, default_cost, load_cost, penalised
 from ._optimizers import Optimizer, make_optimizer
 from ._space import SearchSpace
 
@@ -66,8 +68,6 @@ class Evaluator:
 
     def __init__(self, space: SearchSpace, scenarios: list[Scenario], cost: CostSpec, seeds: tuple[int, ...],
                  batch: int):
-        from ..trajectory import _signal_table
-
         self.space, self.batch, self.seeds = space, int(batch), tuple(int(s) for s in seeds)
         self.runs = []
         name = space.controller.name
@@ -75,13 +75,12 @@ class Evaluator:
             plant = sc.true_plant()
             setup = sc.setup(plant)
             base = space.controller if i == 0 else sc.controller(name)
-            table = _signal_table(plant, base, setup)
-            names = [f"{g}.{n}" for g, n, _, _ in table]
+            units = {f"{g}.{n}": u for g, n, u, _ in signal_table(plant, base, setup)}
             try:
-                resolved = cost.resolved(names)
+                resolved = cost.resolved(list(units))
             except ConfigError as e:
                 raise e.located(f"cost (scenario {sc.name!r})") from None
-            self.runs.append((sc, plant, setup, base, resolved))
+            self.runs.append((sc, plant, setup, base, resolved, cost_plan(resolved, units)))
         self.cost = self.runs[0][4]
         self.n_sims = 0
 
@@ -96,16 +95,17 @@ class Evaluator:
             k = rows.shape[0]
             padded = np.concatenate([rows, np.repeat(rows[-1:], self.batch - k, axis=0)]) if k < self.batch else rows
             per_c, per_t, per_b = [], [], []
-            for sc, plant, setup, base, spec in self.runs:
+            for sc, plant, setup, base, spec, plan in self.runs:
                 ctrls = [self.space.apply(u, base) for u in padded]
                 batch_ctrl = stack(ctrls * S)
                 seeds = np.repeat(np.asarray(self.seeds, dtype=np.int64), self.batch)
-                tb = simulate_batch(plant, batch_ctrl, setup, seeds, batched_controller=True)
+                bm = simulate_batch(plant, batch_ctrl, setup, seeds, batched_controller=True, metrics=plan)
                 self.n_sims += len(seeds)
-                c, tv = evaluate_cost(spec, tb.t, tb.signals, tb.status, tb.t_fail, setup.timing.duration)
+                vals = np.stack([bm.values[n] for n in plan.names], axis=-1)
+                c, tv = penalised(spec, vals, bm.status, bm.t_fail, setup.timing.duration)
                 per_c.append(c.reshape(S, self.batch))
                 per_t.append(tv.reshape(S, self.batch, -1))
-                per_b.append((np.asarray(tb.status) != 0).reshape(S, self.batch))
+                per_b.append((np.asarray(bm.status) != 0).reshape(S, self.batch))
             C = np.concatenate(per_c)  # (n_runs, batch)
             agg = C.max(axis=0) if self.cost.aggregate == "max" else C.mean(axis=0)
             costs.append(agg[:k])
