@@ -1,11 +1,15 @@
-"""Metrics against analytic values."""
+"""Metrics against analytic values; every registered metric kind eagerly, under ``jit`` and under
+``vmap`` against an independent NumPy formula; typed options of core and plugin kinds."""
 
 from __future__ import annotations
 
+import jax
 import numpy as np
 import pytest
 
 from fuzzyflight import metrics as M
+from fuzzyflight import registry
+from fuzzyflight.errors import ConfigError
 
 t = np.linspace(0.0, 10.0, 10001)
 
@@ -80,3 +84,175 @@ def test_evaluate_names_units_and_aggregates(make_scenario):
     assert rows["rmse_q"].unit == "m" and rows["rmse_v"].unit == "m/s" and rows["energy_F"].unit == "(N)^2·s"
     assert rows["rmse_2d"].value == pytest.approx(np.hypot(rows["rmse_q"].value, rows["rmse_v"].value), rel=1e-12)
     assert rows["worst_ptp"].value == pytest.approx(max(np.ptp(tr["state.q"]), np.ptp(tr["state.v"])))
+
+
+# -- every kind: eager == jit == vmap == an independent NumPy formula ------------------------------
+TS, TE = 0.5, 3.5
+TT = np.arange(400) * 0.01  # uniform log grid, dt = 0.01 s
+
+
+def _win(ts=TS, te=TE):
+    return (TT >= ts - 1e-12) & (TT <= te + 1e-12)
+
+
+def _np_settling(y, r, band, relative):
+    m = _win()
+    i0, i1 = np.flatnonzero(m)[[0, -1]]
+    w = band * abs(r[i1] - y[i0]) if relative else band
+    out = np.flatnonzero((np.abs(y - r) > w) & m)
+    if out.size == 0:
+        return 0.0
+    return np.inf if out[-1] == i1 else TT[out[-1] + 1] - TT[i0]
+
+
+def _np_moving_average(u, window):
+    h = int(round(window / (2 * 0.01)))
+    return np.array([u[max(k - h, 0): k + h + 1].mean() for k in range(u.size)])
+
+
+def _np_rotor_ripple(u, p, transient):
+    """Segments between parameter changes, each starting `transient` after its event."""
+    events = [TT[i] for i in np.flatnonzero(np.diff(p) != 0) + 1 if TS < TT[i] < TE]
+    starts, ends = [TS] + [e + transient for e in events], events + [TE]
+    best = -np.inf
+    for k, (a, b) in enumerate(zip(starts, ends)):
+        last = k == len(ends) - 1
+        m = (TT >= a - 1e-12) & ((TT <= b + 1e-12) if last else (TT < b - 1e-12))
+        if m.any():
+            best = max(best, np.ptp(u[m]))
+    return best
+
+
+def _sat(u, lo, hi):
+    return np.sum(((u < lo) | (u > hi)) & _win()) * 0.01
+
+
+# kind -> (entry options, numpy formula of (y, r, u, u_applied, p))
+CASES = {
+    "rmse": ({}, lambda y, r, u, ua, p: np.sqrt(np.mean((y - r)[_win()] ** 2))),
+    "estimation_error": ({}, lambda y, r, u, ua, p: np.sqrt(np.mean((y - r)[_win()] ** 2))),
+    "ise": ({}, lambda y, r, u, ua, p: np.sum((y - r)[_win()] ** 2) * 0.01),
+    "iae": ({}, lambda y, r, u, ua, p: np.sum(np.abs(y - r)[_win()]) * 0.01),
+    "itae": ({}, lambda y, r, u, ua, p: np.sum(((TT - TS) * np.abs(y - r))[_win()]) * 0.01),
+    "settling_time": ({"band": 0.05, "band_relative": False}, lambda y, r, u, ua, p: _np_settling(y, r, 0.05, False)),
+    "overshoot": ({}, lambda y, r, u, ua, p: max(0.0, np.max((np.sign(r - y)[np.argmax(_win())] or 1.0)
+                                                           * (y - r)[_win()]))),
+    "steady_state_error": ({"window": 0.7}, lambda y, r, u, ua, p: np.mean(np.abs(y - r)[_win(TE - 0.7, TE)])),
+    "control_energy": ({}, lambda y, r, u, ua, p: np.sum(u[_win()] ** 2) * 0.01),
+    "total_variation": ({}, lambda y, r, u, ua, p: np.sum(np.abs(np.diff(u))[_win()[1:] & _win()[:-1]])),
+    "ripple": ({"window": 0.3}, lambda y, r, u, ua, p: np.ptp((u - _np_moving_average(u, 0.3))[_win()])),
+    "peak_to_peak": ({}, lambda y, r, u, ua, p: np.ptp(u[_win()])),
+    "saturation_time": ({"lower": -0.8, "upper": 0.9}, lambda y, r, u, ua, p: _sat(u, -0.8, 0.9)),
+    "rotor_ripple": ({"window": 0.3}, lambda y, r, u, ua, p: _np_rotor_ripple(u, p, 0.3)),
+    "peak_deviation": ({}, lambda y, r, u, ua, p: np.max(np.abs(y - r)[_win()])),
+}
+
+
+def _signals(seed):
+    rng = np.random.default_rng(seed)
+    r = np.sin(0.8 * TT) + 0.3
+    y = r + (1.0 + 0.2 * seed) * np.exp(-1.5 * TT) * np.cos(6 * TT) + 1e-3 * rng.normal(size=TT.size)
+    u = np.cumsum(rng.normal(scale=0.1, size=TT.size)) + 0.2 * np.sign(np.sin(40 * TT + seed))
+    p = 2.0 + 2.0 * ((TT >= 1.5) & (TT < 2.5))
+    return {"state.q": y, "ref.q": r, "cmd.F": u, "input.F": np.clip(u, -0.8, 0.9), "param.m": p}
+
+
+UNITS = {"state.q": "m", "ref.q": "m", "cmd.F": "N", "input.F": "N", "param.m": "kg"}
+
+
+def test_every_registered_kind_has_a_reference_formula():
+    assert set(registry.metric_kinds()) - {"abs_quantile"} == set(CASES)  # (abs_quantile: the plugin test's)
+
+
+@pytest.mark.parametrize("kind", sorted(CASES))
+def test_kind_eager_jit_vmap_and_numpy_agree(kind):
+    opts, ref = CASES[kind]
+    mk = registry.metric_kind(kind)
+    entry = dict(kind=kind, signals=["state.q" if mk.tracking else "cmd.F"], t_start=TS, t_end=TE, **opts)
+    if mk.tracking:
+        entry["references"] = ["ref.q"]
+    plan = M.MetricPlan([entry], UNITS)
+    runs = [_signals(s) for s in range(3)]
+    expected = np.array([ref(d["state.q"], d["ref.q"], d["cmd.F"], d["input.F"], d["param.m"]) for d in runs])
+    assert np.all(np.isfinite(expected)) and np.ptp(expected) > 0  # the three runs differ
+    eager = np.array([float(plan(TT, d)[0]) for d in runs])
+    jitted = np.array([float(jax.jit(plan)(TT, d)[0]) for d in runs])
+    vmapped = plan.batch(TT, {k: np.stack([d[k] for d in runs]) for k in runs[0]})[:, 0]
+    np.testing.assert_allclose(eager, expected, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(jitted, eager, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(vmapped, eager, rtol=1e-12, atol=1e-14)
+
+
+def test_saturation_against_the_applied_input_and_per_signal_bounds():
+    d = _signals(0)
+    plan = M.MetricPlan([{"kind": "saturation_time", "signals": ["cmd.F"], "t_start": TS, "t_end": TE}], UNITS)
+    assert plan.needed == ("cmd.F", "input.F")
+    assert float(plan(TT, d)[0]) == pytest.approx(_sat(d["cmd.F"], -0.8, 0.9), abs=1e-12)
+    two = M.MetricPlan([{"kind": "saturation_time", "signals": ["cmd.F", "state.q"], "lower": [-0.8, 0.0],
+                         "upper": [0.9, 1.0], "t_start": TS, "t_end": TE}], UNITS)
+    v = np.asarray(two(TT, d))
+    assert v[0] == pytest.approx(_sat(d["cmd.F"], -0.8, 0.9)) and v[1] == pytest.approx(_sat(d["state.q"], 0.0, 1.0))
+
+
+def test_aggregates_units_and_row_names():
+    d = _signals(1)
+    plan = M.MetricPlan([{"kind": "rmse", "signals": ["q", "cmd.F"], "references": ["ref.q", "ref.q"],
+                          "aggregate": "norm", "aggregate_name": "rmse_all"},
+                         {"kind": "control_energy", "signals": ["cmd.F", "input.F"], "per_signal": False,
+                          "aggregate": "max", "aggregate_name": "worst_energy"}], UNITS)
+    assert plan.names == ("rmse_q", "rmse_F", "rmse_all", "worst_energy")
+    assert plan.units == {"rmse_q": "m", "rmse_F": "N", "rmse_all": "m", "worst_energy": "(N)^2·s"}
+    v = np.asarray(plan(TT, d))
+    e = np.stack([d["state.q"] - d["ref.q"], d["cmd.F"] - d["ref.q"]], -1)
+    assert v[2] == pytest.approx(np.sqrt(np.mean(np.sum(e**2, -1))), rel=1e-12)  # the combined RMSE
+    assert v[3] == pytest.approx(max(np.sum(d["cmd.F"] ** 2), np.sum(d["input.F"] ** 2)) * 0.01, rel=1e-12)
+
+
+@pytest.mark.parametrize(("entry", "key", "words"), [
+    ({"kind": "rmse", "signals": ["q"], "references": ["ref.q"], "window": 1.0}, "metrics.0.window", "unknown key"),
+    ({"kind": "ripple", "signals": ["F"], "window": -1.0}, "metrics.0.window", "greater than 0"),
+    ({"kind": "rmse", "signals": ["state.q"]}, "metrics.0.references", "needs 'references'"),
+    ({"kind": "chattering", "signals": ["state.q"]}, "metrics.0.kind", "unknown metric kind"),
+    ({"kind": "peak_to_peak", "signals": ["cmd.F"], "per_signal": False}, "metrics.0", "needs an 'aggregate'"),
+])
+def test_typed_options_reject_bad_entries(entry, key, words):
+    with pytest.raises(ConfigError) as err:
+        M.as_options([entry])
+    assert err.value.key == key and words in str(err.value)
+
+
+def test_unknown_or_ambiguous_signal_names_are_config_errors():
+    with pytest.raises(ConfigError, match="ambiguous"):
+        M.MetricPlan([{"kind": "peak_to_peak", "signals": ["F"]}], UNITS)  # cmd.F or input.F
+    with pytest.raises(ConfigError, match="no signal named 'z'"):
+        M.MetricPlan([{"kind": "peak_to_peak", "signals": ["z"]}], UNITS)
+
+
+def test_plugin_kind_gets_typed_options_in_scenarios(scenario_dict):
+    """A plugin registers a kind with its own options model; scenario files validate against it."""
+    from typing import Literal
+
+    from pydantic import Field
+
+    from fuzzyflight.scenarios import from_dict
+    from fuzzyflight.sim import simulate
+
+    class Quantile(M.MetricOptions):
+        kind: Literal["abs_quantile"] = "abs_quantile"
+        q: float = Field(default=0.5, gt=0, lt=1)
+
+    kinds: dict = {}
+
+    @M.metric_kind("abs_quantile", options=Quantile, into=kinds)
+    def _quantile(t, y, r, extra, o):
+        return jax.numpy.quantile(jax.numpy.abs(y), o.q)
+
+    registry.load_plugin(lambda reg: [reg.metric(k) for k in kinds.values()])
+    entry = {"kind": "abs_quantile", "signals": ["state.q"], "q": 0.9}
+    sc = from_dict(scenario_dict(metrics=[entry]))
+    assert isinstance(sc.spec.metrics[0], Quantile) and sc.spec.metrics[0].q == 0.9
+    tr = simulate(sc.true_plant(), sc.controller("state-feedback"), sc)
+    (row,) = M.evaluate(tr, sc.spec.metrics)
+    assert row.metric == "abs_quantile_q" and row.value == pytest.approx(np.quantile(np.abs(tr["state.q"]), 0.9))
+    with pytest.raises(ConfigError, match="metrics.0.q"):
+        from_dict(scenario_dict(metrics=[{**entry, "q": 1.5}]), source="x.toml")

@@ -7,7 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzyflight.sim import RunStatus, simulate, simulate_batch, stack
+from fuzzyflight.errors import ConfigError
+from fuzzyflight.metrics import BatchMetrics
+from fuzzyflight.setup import RunStatus
+from fuzzyflight.sim import simulate, simulate_batch, stack
 
 
 def _free_oscillator_error(make_scenario, dt, integrator="rk4"):
@@ -176,3 +179,56 @@ def test_out_of_bounds_status_and_freeze(make_scenario):
     assert np.max(tr["state.s"]) <= 5.0
     after = tr.t > tr.t_fail + 0.02
     assert np.ptp(tr["state.s"][after]) == 0.0
+
+
+def test_metrics_only_batch_equals_metrics_of_the_full_logs():
+    """Chunked metrics-only batch (logs never leave the jit) == metrics of the kept logs, run by run."""
+    from fuzzyflight.scenarios import load
+
+    sc = load("oscillator-regulation")  # noisy: every seed differs
+    plant, ctrl = sc.true_plant(), sc.controller("state-feedback")
+    seeds = [3, 1, 4, 1, 5]
+    bm = simulate_batch(plant, ctrl, sc, seeds, metrics=sc.spec.metrics, chunk_size=2)  # chunks 2 + 2 + 1 (padded)
+    assert isinstance(bm, BatchMetrics) and bm.batch is None and len(bm) == 5
+    full = simulate_batch(plant, ctrl, sc, seeds)
+    for i in range(5):
+        rows = {r.metric: r for r in full.run(i).metrics(sc.spec.metrics)}
+        assert list(rows) == list(bm.names)
+        for n in bm.names:
+            np.testing.assert_allclose(bm.values[n][i], rows[n].value, rtol=1e-12, atol=1e-15)
+            assert bm.units[n] == rows[n].unit
+    assert np.ptp(bm.values["rmse_q"]) > 0 and bm.values["rmse_q"][1] == bm.values["rmse_q"][3]  # same seed
+    df = bm.to_pandas()
+    assert list(df.columns[:3]) == ["run", "status", "t_fail"] and set(df.status) == {"completed"}
+    kept = simulate_batch(plant, ctrl, sc, seeds, metrics=sc.spec.metrics, keep_logs=True)
+    assert kept.batch is not None and np.array_equal(kept.batch.signals["state.q"], full.signals["state.q"])
+    np.testing.assert_allclose(kept.values["ripple_q"], bm.values["ripple_q"], rtol=1e-12)
+
+
+def test_metrics_only_batch_with_batched_plants_reports_status_and_t_fail(make_scenario):
+    sc = make_scenario(plant={"name": "unstable-first-order"}, initial_state={},
+                       time={"duration": 5.0, "dt": 0.01, "control_period": 0.01, "log_period": 0.05},
+                       controller={"state-feedback": {"K": 0.0}},
+                       metrics=[{"kind": "peak_to_peak", "signals": ["state.s"]}])
+    cls = type(sc.true_plant())
+    plants = stack([cls(a=jnp.asarray(a)) for a in (-1.0, 400.0, -2.0)])
+    ctrl = sc.controller("state-feedback")
+    bm = simulate_batch(plants, ctrl, sc, [0, 0, 0], batched_plant=True, metrics=sc.spec.metrics, chunk_size=2)
+    full = simulate_batch(plants, ctrl, sc, [0, 0, 0], batched_plant=True)
+    assert bm.status.tolist() == full.status.tolist() == [RunStatus.completed, RunStatus.non_finite,
+                                                          RunStatus.completed]
+    np.testing.assert_array_equal(np.isnan(bm.t_fail), [True, False, True])
+    assert bm.t_fail[1] == full.t_fail[1] and not bm.completed[1]
+    for i in range(3):
+        assert bm.values["peak_to_peak_s"][i] == pytest.approx(np.ptp(full.signals["state.s"][i]), rel=1e-12)
+
+
+def test_batch_arguments_are_checked(make_scenario):
+    sc = make_scenario()
+    plant, ctrl = sc.true_plant(), sc.controller("state-feedback")
+    with pytest.raises(ConfigError, match="keep_logs=False needs metrics"):
+        simulate_batch(plant, ctrl, sc, 2, keep_logs=False)
+    with pytest.raises(ConfigError, match="chunk_size"):
+        simulate_batch(plant, ctrl, sc, 2, metrics=[{"kind": "peak_to_peak", "signals": ["state.q"]}], chunk_size=0)
+    with pytest.raises(ConfigError, match="no signal named 'zz'"):
+        simulate_batch(plant, ctrl, sc, 2, metrics=[{"kind": "peak_to_peak", "signals": ["zz"]}])

@@ -7,7 +7,7 @@ import pytest
 
 from fuzzyflight.errors import ConfigError
 from fuzzyflight.sim import simulate
-from fuzzyflight.trajectory import Trajectory, load_parquet, save_parquet
+from fuzzyflight.trajectory import Trajectory, TrajectoryBatch, load_parquet, save_parquet
 
 
 @pytest.fixture(scope="module")
@@ -63,3 +63,46 @@ def test_plot_draws_signal_and_reference(runs):
     np.testing.assert_array_equal(ax_q.lines[0].get_ydata(), a["state.q"])
     assert ax_q.get_ylabel() == "q [m]" and ax_f.get_ylabel() == "F [N]"
     assert len(ax_f.lines) == 1
+
+
+@pytest.fixture(scope="module")
+def batch():
+    import jax.numpy as jnp
+
+    from fuzzyflight.scenarios import from_dict
+    from fuzzyflight.sim import simulate_batch, stack
+
+    sc = from_dict({"name": "unstable", "controllers": ["state-feedback"], "plant": {"name": "unstable-first-order"},
+                    "time": {"duration": 1.0, "dt": 0.01, "control_period": 0.01, "log_period": 0.05},
+                    "controller": {"state-feedback": {"K": 0.0}}})
+    cls = type(sc.true_plant())
+    plants = stack([cls(a=jnp.asarray(a)) for a in (-1.0, 2000.0, 0.5)])  # the middle one overflows
+    return simulate_batch(plants, sc.controller("state-feedback"), sc, 3, batched_plant=True, name="sweep")
+
+
+def test_batch_to_pandas_is_long_with_a_run_column(batch):
+    df = batch.to_pandas(["s", "cmd.u"])
+    B, N = len(batch), batch.t.size
+    assert list(df.columns) == ["run", "t", "state.s", "cmd.u"] and len(df) == B * N == 3 * 20
+    assert df.attrs["units"]["t"] == "s"
+    part = df[df.run == 2]
+    np.testing.assert_array_equal(part["t"], batch.t)
+    np.testing.assert_array_equal(part["state.s"], batch.signals["state.s"][2])
+
+
+def test_batch_parquet_round_trip(batch, tmp_path):
+    assert batch.status.tolist() == [0, 1, 0]
+    batch.save(tmp_path / "b.parquet")
+    back = TrajectoryBatch.load(tmp_path / "b.parquet")
+    assert back.name == "sweep" and back.units == batch.units and back.descriptions == batch.descriptions
+    assert back.meta == batch.meta and back.status.tolist() == [0, 1, 0]
+    np.testing.assert_array_equal(back.t, batch.t)
+    np.testing.assert_array_equal(back.t_fail, batch.t_fail)  # nan where completed
+    np.testing.assert_array_equal(back.x_final, batch.x_final)
+    for k in batch.signals:
+        np.testing.assert_array_equal(back.signals[k], batch.signals[k])
+    m = back.metrics([{"kind": "peak_to_peak", "signals": ["s"]}])
+    np.testing.assert_allclose(m.values["peak_to_peak_s"], np.ptp(batch.signals["state.s"], axis=1), rtol=1e-12)
+    batch.run(0).save(tmp_path / "one.parquet")  # a single-trajectory file is not a batch file
+    with pytest.raises(ConfigError, match="not a fuzzyflight trajectory-batch file"):
+        TrajectoryBatch.load(tmp_path / "one.parquet")

@@ -48,12 +48,33 @@ def test_overshoot_saturation_and_weights():
     assert c[0] == pytest.approx(3.0 * terms[0, 0])
 
 
-def test_ripple_matches_the_metrics_definition():
-    from fuzzyflight import metrics
+OPTIONS = {"settling_time": {"band": 0.3, "band_relative": False}, "ripple": {"window": 0.5},
+           "steady_state_error": {"window": 0.5}, "saturation_time": {"upper": 0.2}, "rotor_ripple": {"window": 0.2}}
 
-    y = np.sin(2 * np.pi * 0.2 * T) + 0.1 * np.sign(np.sin(2 * np.pi * 4 * T + 0.3))
-    ref = float(metrics.ripple(T, y, window=0.5, t_start=0.4))
-    assert _cost("ripple", y, window=0.5, t_start=0.4)[0][0] == pytest.approx(ref, rel=1e-12)
+
+@pytest.mark.parametrize("kind", sorted(k for k in __import__("fuzzyflight.registry").registry.metric_kinds()
+                                        if k != "abs_quantile"))
+def test_every_cost_term_equals_the_metric_of_the_same_kind(kind):
+    """One implementation: a term is its metric kind combined over its signals (sum; norm for RMS kinds)."""
+    from fuzzyflight import metrics, registry
+
+    rng = np.random.default_rng(7)
+    r = 0.2 * np.sin(T) * np.ones((3, 2, 1))
+    y = r + np.exp(-2 * T) * (1 + np.cumsum(rng.normal(scale=0.2, size=(3, 2, T.size)), axis=-1))  # 3 runs, q, v
+    sig = {"state.q": y[:, 0], "state.v": y[:, 1], "ref.q": r[:, 0], "ref.v": r[:, 1],
+           "param.m": np.where(T >= 1.0, 3.0, 2.0) * np.ones((3, 1))}
+    opts = dict(OPTIONS.get(kind, {}), t_start=0.2)
+    names = list(sig)
+    spec = CostSpec(terms=(CostTerm(kind, ("q", "v"), weight=2.5, **opts),)).resolved(names)
+    c, terms = evaluate_cost(spec, T, sig, np.zeros(3, int), np.full(3, np.nan), 2.0)
+    entry = dict(kind=kind, signals=["state.q", "state.v"], **opts)
+    if registry.metric_kind(kind).tracking:
+        entry["references"] = ["ref.q", "ref.v"]
+    per = metrics.MetricPlan([entry], {k: "-" for k in names}).batch(T, sig)  # (3, 2) per-signal metric values
+    combined = np.sqrt((per**2).sum(1)) if kind in ("rmse", "estimation_error") else per.sum(1)
+    assert np.all(np.isfinite(combined)) and np.ptp(combined) > 0
+    np.testing.assert_allclose(terms[:, 0], combined, rtol=1e-12)
+    np.testing.assert_allclose(c, 2.5 * combined, rtol=1e-12)
 
 
 def test_diverged_runs_get_a_finite_penalty_ordered_by_failure_time():
@@ -79,6 +100,9 @@ def test_cost_file_round_trip_and_errors(tmp_path):
     r = spec.resolved(["state.q", "ref.q", "cmd.F"])
     assert r.terms[0].signals == ("state.q",) and r.terms[0].references == ("ref.q",)
     for bad, match in [({"terms": [{"kind": "ise2", "signals": ["q"]}]}, "unknown cost term kind"),
+                       ({"terms": [{"kind": "ise", "signals": ["q"], "window": 1.0}]}, "cost.terms.0.window: unknown"),
+                       ({"terms": [{"kind": "ripple", "signals": ["q"], "window": 0.0}]}, "greater than 0"),
+                       ({"terms": [{"kind": "ise", "signals": ["q"], "aggregate": "max"}]}, "unknown key"),
                        ({"terms": []}, "non-empty"),
                        ({"terms": [{"kind": "ise", "signals": ["q"], "wieght": 1}]}, "unknown key"),
                        ({"terms": [{"kind": "ise", "signals": ["q"]}], "divergence_penalty": float("inf")},
