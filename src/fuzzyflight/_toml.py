@@ -17,9 +17,20 @@ def parse(text: str, source: str) -> dict[str, Any]:
         raise ConfigError(f"not valid TOML: {e}", source=source) from None
 
 
-def read(path: str | Path, what: str) -> dict[str, Any]:
-    """Read and parse a TOML file (``what``, e.g. ``"gains file"``, names it in errors)."""
+def read_text(path: str | Path, what: str) -> str:
+    """The UTF-8 text of an input file; a missing, unreadable or binary file is a :class:`ConfigError`."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"{what} not found", source=str(path))
-    return parse(path.read_text(), str(path))
+        raise ConfigError(f"{what} not found" + (" (it is a folder)" if path.is_dir() else ""), source=str(path))
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{what} is not UTF-8 text (byte {e.start}: {e.reason}); is it a binary file?",
+                          source=str(path)) from None
+    except OSError as e:
+        raise ConfigError(f"cannot read {what}: {e.strerror}", source=str(path)) from None
+
+
+def read(path: str | Path, what: str) -> dict[str, Any]:
+    """Read and parse a TOML file (``what``, e.g. ``"gains file"``, names it in errors)."""
+    return parse(read_text(path, what), str(path))

@@ -114,23 +114,48 @@ def _drop_none(d):
     return d
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from rich.table import Table
+def _controller_list(text: str | None) -> list[str] | None:
+    """``--controllers a,b``: names in order; an empty list or an empty name is an error."""
+    if text is None:
+        return None
+    names = [c.strip() for c in text.split(",")]
+    if not any(names):
+        raise FuzzyflightError("--controllers is empty; give comma-separated names (or leave the option out "
+                               "for the scenario's controllers)")
+    if not all(names):
+        raise FuzzyflightError(f"--controllers {text!r} has an empty name")
+    return names
 
-    from .experiments import load_gains, run_scenario, write_results
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .experiments import check_output_folder, load_gains, run_scenario, write_results
     from .scenarios import load
 
+    ctrls = _controller_list(args.controllers)
+    if args.seed is not None and not 0 <= args.seed < 2**63:
+        raise FuzzyflightError(f"--seed must be in [0, 2**63), got {args.seed}")
     sc = load(args.scenario)
-    ctrls = [c.strip() for c in args.controllers.split(",") if c.strip()] if args.controllers else None
-    if args.seed is not None and args.seed < 0:
-        raise FuzzyflightError(f"--seed must be >= 0, got {args.seed}")
+    out = check_output_folder(args.out if args.out else Path("results") / sc.name)
     gains = load_gains(args.gains) if args.gains else None
+    con = _console()
     if gains and ctrls is None:
         ctrls = [c for c in sc.spec.controllers if c in gains] or list(gains)
-    result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, progress=sys.stderr.isatty())
-    con = _console()
+        if ctrls != list(sc.spec.controllers):
+            con.print(f"note: running only {', '.join(ctrls)} (the controllers in {args.gains}); "
+                      f"use --controllers to run others with their scenario gains", markup=False, highlight=False)
+    result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, gains_source=args.gains,
+                          progress=sys.stderr.isatty())
+    _print_result(con, result)
+    write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]], progress=sys.stderr.isatty())
+    con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)")
+    return 0
+
+
+def _print_result(con, result) -> None:
+    from rich.table import Table
+
     wide = result.metrics_wide()
-    t = Table(title=f"{sc.name} (seed {result.seed})")
+    t = Table(title=f"{result.scenario.name} (seed {result.seed})")
     for c in wide.columns:
         t.add_column(str(c), justify="left" if c in ("metric", "unit") else "right")
     for _, row in wide.iterrows():
@@ -146,10 +171,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     for n, tr in result.trajectories.items():
         if not tr.completed:
             con.print(f"[red]warning[/red]: run {n!r} ended as {tr.status.name} at t = {tr.t_fail:.3f} s")
-    out = Path(args.out) if args.out else Path("results") / sc.name
-    write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]])
-    con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)")
-    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -32,7 +32,10 @@ class ParamInfo:
 
     def check(self, value: Any, *, source: str | None = None, key: str | None = None) -> None:
         """Raise :class:`ConfigError` if ``value`` is NaN or outside ``bounds`` (±inf only where the bounds allow)."""
-        arr = jnp.asarray(value)
+        try:
+            arr = jnp.asarray(value)
+        except (TypeError, ValueError):  # strings, ragged lists, tables
+            raise ConfigError(f"expected a number for {self.name!r}, got {value!r}", source=source, key=key) from None
         if arr.dtype.kind not in "fiu" and arr.dtype != bool:
             raise ConfigError(f"expected a number for {self.name!r}, got {value!r}", source=source, key=key)
         lo, hi = self.bounds

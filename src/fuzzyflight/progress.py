@@ -37,3 +37,17 @@ def progress_bar(total: int, description: str, *, enabled: bool = True, fields: 
     with Progress(*cols, transient=False) as p:
         task = p.add_task(description, total=total, status="")
         yield _Bar(p, task)
+
+
+@contextlib.contextmanager
+def phase(description: str, *, enabled: bool = True) -> Iterator[None]:
+    """A spinner with the elapsed time for one phase of unknown length (no-op when disabled)."""
+    if not enabled:
+        yield
+        return
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), transient=False) as p:
+        task = p.add_task(description, total=1)
+        yield
+        p.update(task, completed=1)

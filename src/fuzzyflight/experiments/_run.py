@@ -17,19 +17,23 @@ import datetime as _dt
 import importlib.metadata as _md
 import json
 import math
+import os
 import platform
 import re
 import sys
 from pathlib import Path
 from typing import Callable, Iterable
 
+import jax
+import jax.numpy as jnp
+import numpy as np
 import pandas as pd
 
-from .. import __version__, metrics as _metrics, registry as _registry
+from .. import __version__, metrics as _metrics, registry as _registry, sim as _sim
+from ..controller import Controller
 from ..errors import ConfigError
 from ..scenarios import Scenario, load
-from ..sim import simulate
-from ..trajectory import Trajectory, save_parquet
+from ..trajectory import Trajectory, TrajectoryBatch, save_parquet
 
 @dataclasses.dataclass
 class RunResult:
@@ -40,6 +44,18 @@ class RunResult:
     trajectories: dict[str, Trajectory]
     metrics: pd.DataFrame
     tables: dict[str, pd.DataFrame] = dataclasses.field(default_factory=dict)
+    #: the controllers as run (scenario configuration and ``gains`` applied)
+    controllers: dict[str, Controller] = dataclasses.field(default_factory=dict)
+    #: every simulated noise seed (``seed`` first)
+    seeds: list[int] = dataclasses.field(default_factory=list)
+    #: metrics of every seed: columns ``controller, seed, metric, value, unit``
+    seed_metrics: pd.DataFrame | None = None
+    #: the gains file the ``gains`` came from, if any
+    gains_source: str | None = None
+
+    def gains(self) -> dict[str, dict[str, float | list]]:
+        """The declared gains each controller actually ran with (JSON-compatible)."""
+        return {n: {k: np.asarray(getattr(c, k)).tolist() for k in c.parameters()} for n, c in self.controllers.items()}
 
     def metrics_wide(self) -> pd.DataFrame:
         """Metrics as a table: one row per metric (with unit), one column per controller."""
@@ -62,6 +78,8 @@ def run_scenario(
     *,
     seed: int | None = None,
     gains: dict[str, dict] | None = None,
+    gains_source: str | None = None,
+    noise_seeds: int = 0,
     progress: bool = False,
 ) -> RunResult:
     """Simulate ``scenario`` for each controller (default: the scenario's list) and compute its metrics.
@@ -77,6 +95,12 @@ def run_scenario(
     gains
         ``{controller: {gain: value}}`` overriding the scenario's configuration (e.g. tuned gains,
         see :func:`load_gains`).
+    noise_seeds
+        Extra sensor-noise seeds (``seed + 1, ...``) simulated in the same batch as ``seed`` when
+        the scenario has noise; their metrics are :attr:`RunResult.seed_metrics` (the spread
+        figures draw from them). The trajectories and ``metrics`` are those of ``seed``.
+    gains_source
+        Where ``gains`` came from (a gains file): errors in them name it instead of the scenario.
     progress
         Show a progress bar (rich) while simulating.
     """
@@ -93,39 +117,149 @@ def run_scenario(
     for n in gains:
         if n not in names:
             raise ConfigError(f"gains given for controller {n!r}, which is not run (running: {', '.join(names)})")
-    built = {n: sc.controller(n, **gains.get(n, {})) for n in names}  # validate all before the first (slow) simulation
-    trajs: dict[str, Trajectory] = {}
-    rows = []
-    from ..progress import progress_bar
+    if len(set(names)) != len(names):
+        raise ConfigError(f"controller(s) given twice: {', '.join(sorted({n for n in names if names.count(n) > 1}))}")
+    if noise_seeds < 0:
+        raise ConfigError(f"noise_seeds must be >= 0, got {noise_seeds}")
+    seeds = [seed] + ([seed + 1 + i for i in range(noise_seeds)] if setup.has_noise else [])
+    # validate every configuration, then trace every closed loop, before the first (slow) compilation
+    built = {n: _build(sc, n, gains.get(n, {}), gains_source) for n in names}
+    from ..progress import phase, progress_bar
 
-    with progress_bar(len(names), f"simulating {sc.name}", enabled=progress) as bar:
+    with phase(f"tracing {len(built)} closed loop(s)", enabled=progress):
+        traced = {n: _trace(sc, plant, ctrl, setup, seeds, gains_source if n in gains else None)
+                  for n, ctrl in built.items()}
+    batches = _compile_and_run(traced, progress=progress, title=f"compiling and simulating {sc.name}")
+    trajs: dict[str, Trajectory] = {}
+    rows, seed_rows = [], []
+    with progress_bar(len(names), "computing metrics", enabled=progress) as bar:
         for n, ctrl in built.items():
-            tr = simulate(plant, ctrl, setup, seed, name=n)
-            trajs[n] = tr
-            for m in _metrics.evaluate(tr, sc.spec.metrics):
-                rows.append(dict(scenario=sc.name, controller=n, metric=m.metric, value=m.value, unit=m.unit))
+            batch = TrajectoryBatch.from_run(batches[n], plant, ctrl, setup, name=n)
+            for i, s_i in enumerate(seeds):
+                tr = dataclasses.replace(batch.run(i), name=n)
+                values = _metrics.evaluate(tr, sc.spec.metrics)
+                if i == 0:
+                    trajs[n] = tr
+                    rows += [dict(scenario=sc.name, controller=n, metric=m.metric, value=m.value, unit=m.unit)
+                             for m in values]
+                seed_rows += [dict(controller=n, seed=s_i, metric=m.metric, value=m.value, unit=m.unit)
+                              for m in values]
             bar.advance(n)
     df = pd.DataFrame(rows, columns=["scenario", "controller", "metric", "value", "unit"])
-    result = RunResult(scenario=sc, seed=seed, trajectories=trajs, metrics=df)
+    result = RunResult(scenario=sc, seed=seed, trajectories=trajs, metrics=df, controllers=built, seeds=seeds,
+                       seed_metrics=pd.DataFrame(seed_rows, columns=["controller", "seed", "metric", "value", "unit"]),
+                       gains_source=gains_source)
     for hook in _registry.table_hook(sc.spec.plant.name):
         result.tables.update(hook(result))
     return result
 
 
+def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], gains_source: str | None = None):
+    """The traced closed loop of one controller over ``seeds`` (a batch), ready to lower.
+
+    Tracing evaluates the controller's ``init``/``step`` on abstract values, so a controller that
+    cannot run this scenario (a reference signal it reads is missing, a gain of the wrong shape)
+    fails here, with a :class:`ConfigError`, before anything is compiled.
+    """
+    keys = jax.vmap(jax.random.key)(jnp.asarray(seeds, dtype=jnp.int64))
+    try:
+        args = (plant, ctrl, setup, keys)
+        return _sim._batched(None, None, None).trace(*args), args
+    except (KeyError, TypeError, ValueError, IndexError) as e:
+        given = f" with the gains of {gains_source}" if gains_source else ""
+        raise ConfigError(f"controller {ctrl.name!r}{given} cannot run this scenario: {type(e).__name__}: {e}",
+                          source=sc.source) from None
+
+
+def _compile_and_run(traced: dict, *, progress: bool, title: str) -> dict[str, dict]:
+    """Lower, compile and run each traced closed loop; compilations run in parallel threads (XLA
+    releases the GIL), each run on its own device when there are several. Returns host logs."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ..progress import progress_bar
+
+    devices = jax.local_devices()
+
+    def one(item):
+        i, (n, (tr, args)) = item
+        exe = tr.lower().compile()
+        return n, jax.device_get(exe(*jax.device_put(args, devices[i % len(devices)])))
+
+    out: dict[str, dict] = {}
+    workers = max(1, min(len(traced), os.cpu_count() or 1))
+    with progress_bar(len(traced), title, enabled=progress) as bar, ThreadPoolExecutor(workers) as pool:
+        for n, logs in pool.map(one, enumerate(traced.items())):
+            out[n] = logs
+            bar.advance(n)
+    return out
+
+
+def _build(sc: Scenario, name: str, overrides: dict, source: str | None):
+    """Controller ``name`` of ``sc`` with ``overrides``; an error caused by an override names ``source``."""
+    try:
+        return sc.controller(name, **overrides)
+    except ConfigError as e:
+        gain = (e.key or "").rsplit(".", 1)[-1]
+        if source is not None and gain in overrides:
+            raise ConfigError(e.detail, source=source, key=f"controller.{name}.{gain}") from None
+        raise
+
+
 def load_gains(path: str | Path) -> dict[str, dict]:
-    """Read a gains file: TOML with one ``[controller.NAME]`` table per controller
-    (the format ``fuzzyflight tune`` writes)."""
+    """Read and check a gains file: TOML with one ``[controller.NAME]`` table per controller
+    (the format ``fuzzyflight tune`` writes).
+
+    Every error names the gains file: unknown controllers, unknown gains, values of the wrong
+    type, shape or range.
+    """
     from .. import _toml
 
+    src = str(path)
     data = _toml.read(path, "gains file")
-    extra = set(data) - {"controller", "meta"}
+    extra = sorted(set(data) - {"controller", "meta"})
     if extra:
         raise ConfigError("unknown key (expected [controller.NAME] tables and an optional [meta])",
-                          source=str(path), key=sorted(extra)[0])
+                          source=src, key=extra[0])
     ctrl = data.get("controller", {})
     if not isinstance(ctrl, dict) or not all(isinstance(v, dict) for v in ctrl.values()):
-        raise ConfigError("expected [controller.NAME] tables of gains", source=str(path), key="controller")
+        raise ConfigError("expected [controller.NAME] tables of gains", source=src, key="controller")
+    if not ctrl:
+        raise ConfigError("no [controller.NAME] table: the file sets no gains", source=src)
+    for name, values in ctrl.items():
+        info = _registry.controller(name, source=src, key=f"controller.{name}").parameters()
+        for k, v in values.items():
+            if k not in info:
+                raise ConfigError(_unknown(k, list(info), "gain", f" for controller {name!r}"), source=src,
+                                  key=f"controller.{name}.{k}")
+            info[k].check(v, source=src, key=f"controller.{name}.{k}")
     return ctrl
+
+
+def _unknown(name: str, known: list[str], what: str, where: str = "") -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    return f"unknown {what} {name!r}{where}; {hint}accepted: {', '.join(known) or '(none)'}"
+
+
+def check_output_folder(out: str | Path) -> Path:
+    """Raise :class:`ConfigError` unless ``out`` can be a results folder (call before simulating).
+
+    It must be a folder or not exist yet, and its nearest existing ancestor a writable folder.
+    Nothing is created.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError("exists and is not a folder; give a folder for the results", source=str(out))
+    anc = out
+    while not anc.exists():
+        anc = anc.parent
+    if not anc.is_dir():
+        raise ConfigError(f"cannot create the results folder: {anc} is a file", source=str(out))
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise ConfigError(f"cannot write the results folder: {anc} is not writable", source=str(out))
+    return out
 
 
 def _versions() -> dict[str, str]:
@@ -159,7 +293,7 @@ def _json_value(v: float) -> float | str:
 
 
 def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None = None,
-                  figures: bool = True) -> Path:
+                  figures: bool = True, progress: bool = False) -> Path:
     """Write the results folder (see the module docstring for its contract). Returns its path."""
     out = Path(out)
     (out / "figures").mkdir(parents=True, exist_ok=True)

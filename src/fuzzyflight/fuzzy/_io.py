@@ -269,15 +269,15 @@ def from_fis(text: str, source: str | None = None):
 
 def load(path) -> MamdaniSystem | SugenoSystem:
     """Load a ``.fis`` or ``.toml`` file (by extension)."""
+    from .._toml import read_text
+
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError("no such file", source=str(p))
-    text = p.read_text(encoding="utf-8")
+    if p.suffix.lower() not in (".fis", ".toml"):
+        raise ConfigError("expected a .fis or .toml file", source=str(p))
+    text = read_text(p, "fuzzy system file")
     if p.suffix.lower() == ".fis":
         return from_fis(text, source=str(p))
-    if p.suffix.lower() == ".toml":
-        return from_toml(text, source=str(p))
-    raise ConfigError("expected a .fis or .toml file", source=str(p))
+    return from_toml(text, source=str(p))
 
 
 def save(s, path) -> Path:

@@ -47,13 +47,25 @@ def _summary(fis) -> str:
     return "\n".join(lines)
 
 
+def _plot_path(path: str) -> Path:
+    """A PNG path for ``--plot`` whose folder exists (checked before any work)."""
+    p = Path(path)
+    if p.suffix.lower() != ".png":
+        raise ConfigError("--plot needs a .png file name", source=path)
+    if p.is_dir() or not p.parent.is_dir():
+        raise ConfigError("--plot: not a file in an existing folder", source=path)
+    return p
+
+
 def _show(args) -> int:
     from ._plot import plot_memberships
 
+    if args.plot:
+        _plot_path(args.plot)
     fis = _load(args.file)
     print(_summary(fis))
-    if not args.no_plot:
-        out = Path(args.plot or f"{fis.name}_mf.png")
+    if args.plot:
+        out = _plot_path(args.plot)
         plot_memberships(fis, out)
         print(f"membership plot: {out}")
     return 0
@@ -63,8 +75,10 @@ def _read_csv(path: str, fis):
     p = Path(path)
     if not p.is_file():
         raise ConfigError("no such file", source=str(p))
-    with p.open(newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    from .._toml import read_text
+
+    text = read_text(p, "CSV file")
+    rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
     if not rows:
         raise ConfigError("empty CSV", source=str(p))
     names = list(fis.input_names)
@@ -81,6 +95,10 @@ def _read_csv(path: str, fis):
         X = np.array([[float(r[c]) for c in cols] for r in body], dtype=float)
     except (ValueError, IndexError) as exc:
         raise ConfigError(f"CSV rows must hold {len(names)} numbers ({', '.join(names)})", source=str(p)) from exc
+    if X.shape[0] == 0:
+        raise ConfigError("CSV has a header but no rows", source=str(p))
+    if not np.all(np.isfinite(X)):
+        raise ConfigError("CSV holds non-finite values (nan/inf)", source=str(p))
     return X
 
 
@@ -88,6 +106,14 @@ def _eval(args) -> int:
     from ._mamdani import evaluate
     from ._plot import grid_inputs, plot_control
 
+    if args.n < 2:
+        raise ConfigError(f"--n must be >= 2 grid points, got {args.n}")
+    if args.plot and not args.grid:
+        raise ConfigError("--plot needs --grid (the control curve/surface is drawn on the grid)")
+    if args.plot:
+        _plot_path(args.plot)
+    if args.output and (Path(args.output).is_dir() or not Path(args.output).parent.is_dir()):
+        raise ConfigError("--output: not a file in an existing folder", source=args.output)
     fis = _load(args.file)
     if args.grid:
         _, X = grid_inputs(fis, args.n)
@@ -105,8 +131,8 @@ def _eval(args) -> int:
     finally:
         if args.output:
             out.close()
-    if args.grid and not args.no_plot:
-        p = Path(args.plot or f"{fis.name}_control.png")
+    if args.grid and args.plot:
+        p = _plot_path(args.plot)
         plot_control(fis, p, args.n)
         print(f"control {'curve' if len(fis.inputs) == 1 else 'surface'}: {p}", file=sys.stderr)
     return 0
@@ -116,18 +142,16 @@ def add_parser(subparsers) -> None:
     """Add the ``fis`` command (``show``, ``eval``) to an argparse subparsers object."""
     fis = subparsers.add_parser("fis", help="inspect and evaluate fuzzy inference systems (.fis / .toml)")
     sub = fis.add_subparsers(dest="fis_command", required=True)
-    show = sub.add_parser("show", help="print a summary and plot the membership functions")
+    show = sub.add_parser("show", help="print a summary (and plot the membership functions with --plot)")
     show.add_argument("file", help=".fis or .toml file, or a built-in name (tipping, afflc_gamma)")
-    show.add_argument("--plot", help="PNG path for the membership plot (default NAME_mf.png)")
-    show.add_argument("--no-plot", action="store_true", help="summary only")
+    show.add_argument("--plot", help="PNG path for the membership plot (default: no plot)")
     show.set_defaults(func=_show)
     ev = sub.add_parser("eval", help="evaluate on CSV inputs or on a grid; writes CSV")
     ev.add_argument("file", help=".fis or .toml file, or a built-in name")
     g = ev.add_mutually_exclusive_group(required=True)
     g.add_argument("--input", help="CSV of inputs (header with input names, or bare numeric columns)")
-    g.add_argument("--grid", action="store_true", help="sweep the (first two) inputs and plot the curve/surface")
+    g.add_argument("--grid", action="store_true", help="sweep the (first two) inputs")
     ev.add_argument("--n", type=int, default=41, help="grid points per swept input (default 41)")
     ev.add_argument("--output", "-o", help="CSV output path (default stdout)")
-    ev.add_argument("--plot", help="PNG path for the control curve/surface (default NAME_control.png)")
-    ev.add_argument("--no-plot", action="store_true", help="no plot with --grid")
+    ev.add_argument("--plot", help="with --grid: PNG path for the control curve/surface (default: no plot)")
     ev.set_defaults(func=_eval)

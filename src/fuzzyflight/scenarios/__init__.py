@@ -49,9 +49,7 @@ def load(name_or_path: str | Path) -> "Scenario":
     s = str(name_or_path)
     path = Path(s)
     if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise ConfigError("scenario file not found", source=s)
-        text, source = path.read_text(), str(path)
+        text, source = _toml.read_text(path, "scenario file"), str(path)
     else:
         res = registry.scenario_file(s)
         text, source = res.read_text(), f"<builtin>/{s}.toml"
@@ -63,7 +61,7 @@ def from_dict(data: dict[str, Any], *, source: str = "<dict>") -> "Scenario":
     try:
         spec = ScenarioSpec.model_validate(data)
     except ValidationError as e:
-        key, msg = format_validation_error(e)
+        key, msg = format_validation_error(e, ScenarioSpec)
         raise ConfigError(msg, source=source, key=key) from None
     sc = Scenario(spec=spec, source=source)
     sc.check()
@@ -116,7 +114,11 @@ class Scenario:
             raise self._err(f"duration {ts.duration} s is shorter than one step dt = {ts.dt} s", "time.duration")
         if ts.duration < Tl:
             raise self._err(f"duration {ts.duration} s is shorter than one log period ({Tl} s)", "time.duration")
-        n_log = int(math.floor(ts.duration / Tl + 1e-9))
+        n_log = _multiple(ts.duration, Tl)
+        if n_log is None:
+            lo = math.floor(ts.duration / Tl) * Tl
+            raise self._err(f"duration {ts.duration} s is not a multiple of the log period {Tl} s (the run would "
+                            f"simulate {lo:.12g} s); use {lo:.12g} or {lo + Tl:.12g}", "time.duration")
         return Timing(dt=ts.dt, n_sub=n_sub, n_cpl=n_cpl, n_log=n_log, integrator=ts.integrator, unroll=ts.unroll)
 
     def plant_class(self) -> type:
@@ -156,9 +158,12 @@ class Scenario:
             registry.controller(name, source=self.source, key="controllers")
         for name in self.spec.controller:
             registry.controller(name, source=self.source, key=f"controller.{name}")
+        self.reference()
+        if len(set(self.spec.controllers)) != len(self.spec.controllers):
+            dup = sorted({n for n in self.spec.controllers if self.spec.controllers.count(n) > 1})
+            raise self._err(f"controller(s) listed twice: {', '.join(dup)}", "controllers")
         for name in self.spec.controllers:
             self.controller(name, nominal)
-        self.reference()
         from ..metrics import check_specs
 
         check_specs(self.spec.metrics, source=self.source)
@@ -185,6 +190,7 @@ class Scenario:
     def controller(self, name: str, plant: Plant | None = None, **overrides: Any) -> Controller:
         """Build controller ``name`` from the nominal plant and ``[controller.<name>]`` (+ overrides)."""
         cls = registry.controller(name, source=self.source, key="controllers")
+        self.check_reference_for(cls)
         config = {**self.spec.controller.get(name, {}), **overrides}
         return cls.build(
             plant if plant is not None else self.nominal_plant(),
@@ -193,6 +199,16 @@ class Scenario:
             key_prefix=f"controller.{name}.",
             **config,
         )
+
+    def check_reference_for(self, cls: type[Controller]) -> None:
+        """Raise if the reference lacks a signal that controller class ``cls`` reads."""
+        have = {s.name for s in self.reference().signals()}
+        missing = [n for n in cls.reference_signals if n not in have]
+        if missing:
+            raise self._err(f"controller {cls.name!r} reads reference signal(s) {', '.join(missing)}, which this "
+                            f"reference does not provide (it gives: {', '.join(sorted(have)) or 'none'}); add them "
+                            f"to [reference] (derivatives 'dz', 'd2z' come from the reference's 'order')",
+                            "reference")
 
     def reference(self) -> Reference:
         """The reference generator of ``[reference]``."""
@@ -204,12 +220,18 @@ class Scenario:
             values = spec.pop("values", {})
             units = spec.pop("units", {})
             self._no_extra(spec, "reference")
+            self._table_of(values, "reference.values", number=True)
             kw = dict(names=tuple(values), units=tuple(units.get(k, "-") for k in values),
                       values=jnp.asarray([float(v) for v in values.values()]))
         elif cls is WaveformReference:
             sigs = spec.pop("signals", {})
             units = spec.pop("units", {})
             self._no_extra(spec, "reference")
+            self._table_of(sigs, "reference.signals", number=False)
+            for n, terms in sigs.items():
+                if not (isinstance(terms, list) and all(isinstance(t, dict) for t in terms)):
+                    raise self._err("expected a list of waveform terms ({kind = ..., ...} tables)",
+                                    f"reference.signals.{n}")
             from ._schema import TermSpec
 
             waves = []
@@ -217,8 +239,8 @@ class Scenario:
                 try:
                     waves.append(waveform([TermSpec.model_validate(t).as_dict() for t in terms]))
                 except ValidationError as e:
-                    key, msg = format_validation_error(e)
-                    raise self._err(msg, f"reference.signals.{n}.{key}") from None
+                    key, msg = format_validation_error(e, TermSpec)
+                    raise self._err(msg, f"reference.signals.{n}" + (f".{key}" if key else "")) from None
             kw = dict(names=tuple(sigs), units=tuple(units.get(k, "-") for k in sigs), waves=tuple(waves))
         else:
             from ..params import resolve
@@ -234,6 +256,18 @@ class Scenario:
         if spec:
             k = next(iter(spec))
             raise self._err("unknown key", f"{where}.{k}")
+
+    def _table_of(self, table: Any, where: str, *, number: bool) -> None:
+        """Raise unless ``table`` is a table (of finite numbers when ``number``)."""
+        if not isinstance(table, dict):
+            raise self._err(f"expected a table, got {table!r}", where)
+        units = self.spec.reference.get("units", {})
+        if not isinstance(units, dict) or not all(isinstance(u, str) for u in units.values()):
+            raise self._err("expected a table of unit strings", "reference.units")
+        if number:
+            for k, v in table.items():
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise self._err(f"expected a finite number, got {v!r}", f"{where}.{k}")
 
     def setup(self, plant: Plant | None = None) -> Setup:
         """The run-time :class:`~fuzzyflight.sim.Setup` for ``plant`` (default: the true plant)."""

@@ -5,8 +5,9 @@ Every error names the file, the dotted key and what was expected.
 
 from __future__ import annotations
 
+import difflib
 import math
-from typing import Any, Literal
+from typing import Any, Literal, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -18,7 +19,10 @@ class _Model(BaseModel):
 
 
 class TimeSpec(_Model):
-    """Time grid. ``control_period`` must be a multiple of ``dt``, ``log_period`` of ``control_period``."""
+    """Time grid. ``control_period`` must be a multiple of ``dt``, ``log_period`` of ``control_period``
+    and ``duration`` of ``log_period`` (so the run simulates exactly ``duration``)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     duration: float = Field(gt=0, description="simulated time [s]")
     dt: float = Field(gt=0, description="integration step [s]")
@@ -148,7 +152,7 @@ class ScenarioSpec(_Model):
     disturbances: list[DisturbanceSpec] = []
     noise: dict[str, float] = Field(default_factory=dict, description="measurement noise std per output")
     metrics: list[MetricSpec] = []
-    seed: int = 0
+    seed: int = Field(default=0, ge=0, lt=2**63, description="noise seed")
 
     @field_validator("noise")
     @classmethod
@@ -167,18 +171,81 @@ class ScenarioSpec(_Model):
         return v
 
 
-def format_validation_error(err: ValidationError) -> tuple[str, str]:
-    """First problem of a pydantic error as (dotted key, message)."""
-    e = err.errors()[0]
-    key = ".".join(str(p) for p in e["loc"])
-    msg = e["msg"]
-    if e["type"] == "extra_forbidden":
-        msg = "unknown key"
-    elif e["type"] == "missing":
-        msg = "required key is missing"
-    elif "input" in e and e["type"] not in ("value_error",):
-        msg = f"{msg} (got {e['input']!r})"
-    more = len(err.errors()) - 1
-    if more:
-        msg += f" (and {more} more problem{'s' if more > 1 else ''})"
-    return key, msg.removeprefix("Value error, ")
+def _models(tp: Any) -> list[type[BaseModel]]:
+    """The model classes an annotation may hold (``X``, ``X | None``, ``Annotated[A | B, ...]``)."""
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return [tp]
+    if get_origin(tp) in (list, tuple, dict):
+        return []
+    return [m for arg in get_args(tp) for m in _models(arg)]
+
+
+def _step(tp: Any, part: Any) -> Any:
+    """The annotation found at ``part`` (a key or an index) inside annotation ``tp``."""
+    if get_origin(tp) in (list, tuple) and isinstance(part, int):
+        return get_args(tp)[0] if get_args(tp) else None
+    if get_origin(tp) is dict:
+        return get_args(tp)[1] if get_args(tp) else None
+    for m in _models(tp):
+        if part in m.model_fields:
+            return m.model_fields[part].annotation
+    for m in _models(tp):  # a tagged union puts the tag in the location
+        if any(get_origin(f.annotation) is Literal and part in get_args(f.annotation) for f in m.model_fields.values()):
+            return m
+    if get_origin(tp) is not None and not _models(tp):
+        for arg in get_args(tp):  # Optional[list[...]] and friends
+            found = _step(arg, part)
+            if found is not None:
+                return found
+    return None
+
+
+def _accepted_at(model: type[BaseModel], loc: tuple) -> list[str]:
+    """The keys accepted by the table at ``loc`` (empty when unknown)."""
+    tp: Any = model
+    for part in loc:
+        tp = _step(tp, part)
+        if tp is None:
+            return []
+    ms = _models(tp)
+    return list(ms[0].model_fields) if len(ms) == 1 else []
+
+
+def problems(err: ValidationError, model: type[BaseModel] | None = None) -> list[tuple[str, str]]:
+    """Every problem of a pydantic error as ``(dotted key, message)``, unknown keys first.
+
+    An unknown key gets a did-you-mean among the keys accepted at its place (when ``model``,
+    the validated class, is given).
+    """
+    out: list[tuple[int, str, str]] = []
+    for e in err.errors():
+        loc = tuple(e["loc"])
+        key = ".".join(str(p) for p in loc)
+        msg = e["msg"].removeprefix("Value error, ")
+        rank = 1
+        if e["type"] == "extra_forbidden":
+            rank, msg = 0, "unknown key"
+            known = _accepted_at(model, loc[:-1]) if model is not None else []
+            if known:
+                close = difflib.get_close_matches(str(loc[-1]), known, n=1, cutoff=0.6)
+                msg += f" (did you mean {close[0]!r}?)" if close else f"; accepted: {', '.join(known)}"
+        elif e["type"] == "missing":
+            msg = "required key is missing"
+        elif "input" in e and e["type"] != "value_error":
+            msg = f"{msg} (got {e['input']!r})"
+        out.append((rank, key, msg))
+    out.sort(key=lambda r: r[0])  # stable: unknown keys first, then file order
+    return [(k, m) for _, k, m in out]
+
+
+def format_validation_error(err: ValidationError, model: type[BaseModel] | None = None) -> tuple[str | None, str]:
+    """A pydantic error as ``(key, message)`` for :class:`~fuzzyflight.errors.ConfigError`.
+
+    One problem: its dotted key and message. Several: no single key, and a message listing
+    every problem on its own line (unknown keys first, see :func:`problems`).
+    """
+    found = problems(err, model)
+    if len(found) == 1:
+        return found[0]
+    lines = "".join(f"\n  {k}: {m}" if k else f"\n  {m}" for k, m in found)
+    return None, f"{len(found)} problems:{lines}"

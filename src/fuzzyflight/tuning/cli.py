@@ -46,10 +46,21 @@ def handler(args: argparse.Namespace) -> int:
     import pandas as pd
 
     con = _console()
-    for flag in ("budget", "chains", "history", "seed"):
+    for flag, least in (("budget", 1), ("chains", 1), ("history", 1), ("seed", 0)):
         v = getattr(args, flag)
-        if v is not None and v < (1 if flag in ("chains", "history") else 0):
-            raise FuzzyflightError(f"--{flag} must be >= {1 if flag in ('chains', 'history') else 0}, got {v}")
+        if v is not None and v < least:
+            raise FuzzyflightError(f"--{flag} must be >= {least}, got {v}")
+    if args.budget < args.chains:
+        raise FuzzyflightError(f"--budget ({args.budget}) must be at least --chains ({args.chains}): each round "
+                               f"evaluates one candidate per chain")
+    if args.compare is not None and not any(m.strip() for m in args.compare.split(",")):
+        raise FuzzyflightError("--compare is empty; give comma-separated methods")
+    if args.controller is not None and not all(c.strip() for c in args.controller.split(",")):
+        raise FuzzyflightError(f"controller {args.controller!r} has an empty name")
+    if args.out:
+        from ..experiments import check_output_folder
+
+        check_output_folder(args.out)
     common = dict(budget=args.budget, chains=args.chains, history_length=args.history, seed=args.seed,
                   cost=args.cost, bounds=args.bounds)
     if args.table3:
