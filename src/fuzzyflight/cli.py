@@ -128,10 +128,13 @@ def _controller_list(text: str | None) -> list[str] | None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .experiments import check_output_folder, load_gains, run_scenario, write_results
+    from .experiments import check_formats, check_output_folder, load_gains, run_scenario, write_results
     from .scenarios import load
 
     ctrls = _controller_list(args.controllers)
+    formats = check_formats(args.formats, args.dpi)
+    if not 0 <= args.noise_seeds <= 64:
+        raise FuzzyflightError(f"--noise-seeds must be in [0, 64], got {args.noise_seeds}")
     if args.seed is not None and not 0 <= args.seed < 2**63:
         raise FuzzyflightError(f"--seed must be in [0, 2**63), got {args.seed}")
     sc = load(args.scenario)
@@ -144,10 +147,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             con.print(f"note: running only {', '.join(ctrls)} (the controllers in {args.gains}); "
                       f"use --controllers to run others with their scenario gains", markup=False, highlight=False)
     result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, gains_source=args.gains,
-                          progress=sys.stderr.isatty())
+                          noise_seeds=args.noise_seeds, progress=sys.stderr.isatty())
     _print_result(con, result)
-    write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]], progress=sys.stderr.isatty())
-    con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)")
+    replaced = out.is_dir() and any(out.iterdir())
+    write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]], formats=formats, dpi=args.dpi,
+                  figures=not args.no_figures, progress=sys.stderr.isatty())
+    con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)"
+              + (" — replacing the previous results there" if replaced else ""), markup=False, highlight=False)
     return 0
 
 
@@ -190,6 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="results folder (default results/<scenario>)")
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
+    s.add_argument("--noise-seeds", type=int, default=3, metavar="N",
+                   help="extra sensor-noise seeds simulated in the same batch, for the effort-accuracy "
+                        "figure (default 3; 0: none; ignored without noise)")
+    s.add_argument("--formats", default="png", help="figure formats, comma-separated: png, svg, pdf (default png)")
+    s.add_argument("--dpi", type=int, default=200, help="PNG resolution (default 200)")
+    s.add_argument("--no-figures", action="store_true", help="write no figures")
     s.set_defaults(func=cmd_run)
     from .fuzzy.cli import add_parser as add_fis
     from .tuning.cli import add_parser as add_tune

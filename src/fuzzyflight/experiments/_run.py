@@ -62,7 +62,52 @@ class RunResult:
         df = self.metrics
         wide = df.pivot_table(index=["metric", "unit"], columns="controller", values="value", sort=False)
         wide = wide.reindex(columns=list(self.trajectories))
-        return wide.reset_index()
+        wide = wide.reset_index()
+        wide.columns.name = None
+        return wide
+
+    def metric_kinds(self) -> dict[str, str]:
+        """Metric row name → metric kind (from the scenario's ``[[metrics]]``)."""
+        out: dict[str, str] = {}
+        for spec in self.scenario.spec.metrics:
+            name = spec.name or spec.kind
+            if spec.per_signal:
+                out.update({f"{name}_{sig.split('.', 1)[-1]}": spec.kind for sig in spec.signals})
+            if spec.aggregate is not None:
+                out[spec.aggregate_name] = spec.kind
+        return out
+
+    def metrics_table(self) -> pd.DataFrame:
+        """:meth:`metrics_wide` with notes on the cells that need one (``attrs["notes"]``, see
+        :mod:`fuzzyflight.report.tables`): a settling time of 0 means the signal never left the
+        band, ∞ that it never settled."""
+        wide = self.metrics_wide()
+        kinds = self.metric_kinds()
+        notes = []
+        for i, row in wide.iterrows():
+            if kinds.get(row["metric"]) != "settling_time":
+                continue
+            for c in self.trajectories:
+                v = row[c]
+                if v == 0:
+                    notes.append((i, c, "0: the signal never left the settling band in this window"))
+                elif v == math.inf:
+                    notes.append((i, c, "∞: the signal did not settle within the band in this window"))
+        wide.attrs["notes"] = notes
+        return wide
+
+    def gains_table(self) -> pd.DataFrame:
+        """Every declared gain of every controller as run: ``controller, gain, value, unit, changed``
+        (``changed``: set by the scenario or a gains file instead of the declared default)."""
+        rows = []
+        for n, c in self.controllers.items():
+            for k, info in c.parameters().items():
+                v = np.asarray(getattr(c, k))
+                default = np.asarray(info.default, dtype=float)
+                changed = v.shape != default.shape or not np.allclose(v, default, rtol=1e-12, atol=0.0)
+                rows.append(dict(controller=n, gain=k, value=_short_value(v), unit=info.unit,
+                                 changed="yes" if changed else ""))
+        return pd.DataFrame(rows, columns=["controller", "gain", "value", "unit", "changed"])
 
     def value(self, controller: str, metric: str) -> float:
         """One metric value."""
@@ -127,8 +172,10 @@ def run_scenario(
     from ..progress import phase, progress_bar
 
     with phase(f"tracing {len(built)} closed loop(s)", enabled=progress):
-        traced = {n: _trace(sc, plant, ctrl, setup, seeds, gains_source if n in gains else None)
-                  for n, ctrl in built.items()}
+        devices = jax.local_devices()  # one run per device when there are several (CPU: one per core)
+        traced = {n: _trace(sc, plant, ctrl, setup, seeds, devices[i % len(devices)],
+                            gains_source if n in gains else None)
+                  for i, (n, ctrl) in enumerate(built.items())}
     batches = _compile_and_run(traced, progress=progress, title=f"compiling and simulating {sc.name}")
     trajs: dict[str, Trajectory] = {}
     rows, seed_rows = [], []
@@ -154,7 +201,7 @@ def run_scenario(
     return result
 
 
-def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], gains_source: str | None = None):
+def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_source: str | None = None):
     """The traced closed loop of one controller over ``seeds`` (a batch), ready to lower.
 
     Tracing evaluates the controller's ``init``/``step`` on abstract values, so a controller that
@@ -163,7 +210,7 @@ def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], gains_source: str
     """
     keys = jax.vmap(jax.random.key)(jnp.asarray(seeds, dtype=jnp.int64))
     try:
-        args = (plant, ctrl, setup, keys)
+        args = jax.device_put((plant, ctrl, setup, keys), device)
         return _sim._batched(None, None, None).trace(*args), args
     except (KeyError, TypeError, ValueError, IndexError) as e:
         given = f" with the gains of {gains_source}" if gains_source else ""
@@ -173,25 +220,28 @@ def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], gains_source: str
 
 def _compile_and_run(traced: dict, *, progress: bool, title: str) -> dict[str, dict]:
     """Lower, compile and run each traced closed loop; compilations run in parallel threads (XLA
-    releases the GIL), each run on its own device when there are several. Returns host logs."""
+    releases the GIL), each on the device its arguments were put on. Returns host logs."""
     from concurrent.futures import ThreadPoolExecutor
 
     from ..progress import progress_bar
 
-    devices = jax.local_devices()
-
     def one(item):
-        i, (n, (tr, args)) = item
-        exe = tr.lower().compile()
-        return n, jax.device_get(exe(*jax.device_put(args, devices[i % len(devices)])))
+        n, (tr, args) = item
+        return n, jax.device_get(tr.lower().compile()(*args))
 
     out: dict[str, dict] = {}
     workers = max(1, min(len(traced), os.cpu_count() or 1))
     with progress_bar(len(traced), title, enabled=progress) as bar, ThreadPoolExecutor(workers) as pool:
-        for n, logs in pool.map(one, enumerate(traced.items())):
+        for n, logs in pool.map(one, traced.items()):
             out[n] = logs
             bar.advance(n)
     return out
+
+
+def _short_value(v: np.ndarray) -> float | str:
+    if v.ndim == 0:
+        return float(v)
+    return "[" + ", ".join(f"{x:.4g}" for x in v.ravel()) + "]"
 
 
 def _build(sc: Scenario, name: str, overrides: dict, source: str | None):
@@ -243,15 +293,20 @@ def _unknown(name: str, known: list[str], what: str, where: str = "") -> str:
     return f"unknown {what} {name!r}{where}; {hint}accepted: {', '.join(known) or '(none)'}"
 
 
-def check_output_folder(out: str | Path) -> Path:
+def check_output_folder(out: str | Path, *, results: bool = True) -> Path:
     """Raise :class:`ConfigError` unless ``out`` can be a results folder (call before simulating).
 
-    It must be a folder or not exist yet, and its nearest existing ancestor a writable folder.
-    Nothing is created.
+    It must not exist yet, be empty, or hold a previous results folder (a ``manifest.json``,
+    which :func:`write_results` then replaces); its nearest existing ancestor must be a
+    writable folder. Nothing is created. With ``results=False`` (folders other commands write
+    into), only the last condition is checked.
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError("exists and is not a folder; give a folder for the results", source=str(out))
+    if results and out.is_dir() and any(out.iterdir()) and not (out / "manifest.json").is_file():
+        raise ConfigError("is a non-empty folder that holds no fuzzyflight results (no manifest.json); "
+                          "refusing to replace it, give another --out", source=str(out))
     anc = out
     while not anc.exists():
         anc = anc.parent
@@ -272,17 +327,39 @@ def _versions() -> dict[str, str]:
     return out
 
 
+def _git() -> dict[str, object] | None:
+    """Commit (and whether the tree has changes) of the checkout fuzzyflight runs from, if any."""
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
+        if commit.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+                               capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {"commit": commit.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
+
+
 def manifest(result: RunResult, argv: list[str] | None = None) -> dict:
-    """Provenance of a run: versions, platform, seed, resolved scenario and hash, statuses."""
+    """Provenance of a run: versions, git commit, platform, seeds, resolved scenario and hash,
+    the gains every controller ran with, statuses."""
     return {
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "fuzzyflight": __version__,
+        "git": _git(),
         "versions": _versions(),
         "platform": platform.platform(),
         "command": argv if argv is not None else sys.argv,
         "seed": result.seed,
+        "noise_seeds": result.seeds,
         "scenario_source": result.scenario.source,
         "scenario_sha256": result.scenario.digest(),
         "scenario": result.scenario.resolved(),
+        "gains_file": result.gains_source,
+        "gains": result.gains(),
         "controllers": {n: {"status": tr.status.name, "t_fail": None if tr.completed else tr.t_fail}
                         for n, tr in result.trajectories.items()},
     }
@@ -292,32 +369,106 @@ def _json_value(v: float) -> float | str:
     return v if math.isfinite(v) else str(v)
 
 
+#: Figure formats ``write_results`` can write.
+FORMATS = ("png", "svg", "pdf")
+
+
+def check_formats(formats: str | Iterable[str], dpi: int) -> tuple[str, ...]:
+    """Validated figure formats (``"png,svg"`` or a list) and resolution."""
+    items = [f.strip().lower() for f in (formats.split(",") if isinstance(formats, str) else formats)]
+    if not items or not all(items):
+        raise ConfigError(f"--formats needs comma-separated formats out of {', '.join(FORMATS)}, got {formats!r}")
+    bad = [f for f in items if f not in FORMATS]
+    if bad:
+        raise ConfigError(f"unknown figure format(s) {', '.join(bad)}; known: {', '.join(FORMATS)}")
+    if not (isinstance(dpi, int) and 30 <= dpi <= 1200):
+        raise ConfigError(f"--dpi must be an integer in [30, 1200], got {dpi!r}")
+    return tuple(dict.fromkeys(items))
+
+
 def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None = None,
-                  figures: bool = True, progress: bool = False) -> Path:
-    """Write the results folder (see the module docstring for its contract). Returns its path."""
-    out = Path(out)
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    result.metrics.to_csv(out / "metrics.csv", index=False)
-    records = [{**r, "value": _json_value(r["value"])} for r in result.metrics.to_dict(orient="records")]
-    (out / "metrics.json").write_text(json.dumps(records, indent=1))
-    save_parquet(list(result.trajectories.values()), out / "trajectories.parquet")
-    for title, df in result.tables.items():
-        slug = re.sub(r"[^a-z0-9]+", "_", title.lower()).strip("_")
-        name = slug if slug.startswith("table") else f"table_{slug}"
-        df.to_csv(out / f"{name}.csv", index=False)
-    files: dict[str, Path] = {}
-    if figures:
-        import matplotlib.pyplot as plt
+                  figures: bool = True, formats: str | Iterable[str] = ("png",), dpi: int = 200,
+                  progress: bool = False) -> Path:
+    """Write the results folder (see the module docstring for its contract). Returns its path.
 
-        from ..report import default_figures
+    The folder is written next to ``out`` under a temporary name and then put in place, so it
+    holds exactly this run's files: a previous results folder at ``out`` (one with a
+    ``manifest.json``) is replaced; any other non-empty folder is refused.
+    """
+    import shutil
+    import tempfile
 
-        for name, fig in default_figures(result).items():
-            path = out / "figures" / f"{name}.png"
-            fig.savefig(path, bbox_inches="tight")
-            plt.close(fig)
-            files[name] = path
-    from ..report import render_report
+    from ..progress import progress_bar
+    from ..report.tables import write_table
 
-    render_report(result, files, out / "report.html")
-    (out / "manifest.json").write_text(json.dumps(manifest(result, argv), indent=1, default=str))
+    fmts = check_formats(formats, dpi)
+    out = check_output_folder(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        (tmp / "figures").mkdir()
+        figs = _draw_figures(result, tmp / "figures", fmts, dpi, progress) if figures else {}
+        with progress_bar(3 + len(result.tables), "writing results", enabled=progress) as bar:
+            result.metrics.to_csv(tmp / "metrics.csv", index=False)
+            records = [{**r, "value": _json_value(r["value"])} for r in result.metrics.to_dict(orient="records")]
+            (tmp / "metrics.json").write_text(json.dumps(records, indent=1))
+            write_table(result.metrics_table(), f"Metrics, {result.scenario.name}", tmp, "metrics_table")
+            write_table(result.gains_table(), "Gains", tmp, "gains")
+            if result.seed_metrics is not None and len(result.seeds) > 1:
+                result.seed_metrics.to_csv(tmp / "metrics_seeds.csv", index=False)
+            bar.advance("metrics")
+            save_parquet(list(result.trajectories.values()), tmp / "trajectories.parquet")
+            bar.advance("trajectories")
+            for title, df in result.tables.items():
+                from ..report.tables import slug
+
+                name = slug(title)
+                write_table(df, title, tmp, name if name.startswith("table") else f"table_{name}")
+                bar.advance(title)
+            from ..report import render_report
+
+            render_report(result, figs, tmp / "report.html")
+            (tmp / "manifest.json").write_text(json.dumps(
+                {**manifest(result, argv), "figures": {n: c for n, (_, c) in figs.items()},
+                 "files": sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())},
+                indent=1, default=str))
+            bar.advance("report")
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+            out.rename(old / "previous")
+            tmp.rename(out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            tmp.rename(out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
     return out
+
+
+def _draw_figures(result: RunResult, folder: Path, formats: tuple[str, ...], dpi: int,
+                  progress: bool) -> dict[str, tuple[dict[str, Path], str]]:
+    """Draw every figure that applies and save it in ``formats``: ``{name: ({fmt: path}, caption)}``."""
+    import matplotlib.pyplot as plt
+
+    from ..progress import phase, progress_bar
+    from ..report import default_figures
+
+    with phase("drawing figures", enabled=progress):
+        made = default_figures(result)
+    files: dict[str, tuple[dict[str, Path], str]] = {}
+    with progress_bar(len(made), "saving figures", enabled=progress) as bar:
+        for name, (fig, caption) in made.items():
+            paths = {}
+            for f in formats:
+                paths[f] = folder / f"{name}.{f}"
+                fig.savefig(paths[f], dpi=dpi, metadata=_figure_metadata(f))
+            plt.close(fig)
+            files[name] = (paths, caption)
+            bar.advance(name)
+    return files
+
+
+def _figure_metadata(fmt: str) -> dict:
+    """Reproducible files: no creation date (SVG/PDF embed one by default)."""
+    return {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt, {})

@@ -1,20 +1,22 @@
-"""Report figures of the quadrotor scenarios (seed 000, Figs. 5–21 counterparts)."""
+"""Report figures of the quadrotor scenarios (seed 000, Figs. 5–21 counterparts).
+
+Drawn from the run result in memory (never simulating), in the style of
+:mod:`fuzzyflight.report.style`. A figure is made only when it applies: γ(t) only for
+controllers whose γ changes, the mass estimate only for controllers that estimate it, the γ
+membership/curve/surface plots only for controllers with a fuzzy γ system (``afflc``).
+"""
 
 from __future__ import annotations
 
-import dataclasses
-
+import jax
+import jax.numpy as jnp
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..report.figures import STYLE
+from ..report.figures import colours_of
+from ..report.style import EVENT, REFERENCE, TRUTH, legend_above
+from ._controllers import AFFLC
 from ._metrics import event_times
-
-COLORS = {"smc": "k", "flc": "tab:green", "aflc": "tab:red", "afflc": "tab:blue"}
-
-
-def _c(name):
-    return COLORS.get(name)
 
 
 def _events(trajs):
@@ -24,23 +26,22 @@ def _events(trajs):
     return sorted(ev)
 
 
-def fig_path_3d(trajs):
-    fig = plt.figure(figsize=(6.0, 5.0))
+def fig_path_3d(trajs, col):
+    fig = plt.figure(figsize=(6.0, 5.0), layout="constrained")
     ax = fig.add_subplot(projection="3d")
     first = trajs[0]
-    ax.plot(first["ref.x"], first["ref.y"], first["ref.z"], "k--", lw=1.0, label="reference")
     for tr in trajs:
-        ax.plot(tr["state.x"], tr["state.y"], tr["state.z"], color=_c(tr.name), lw=1.0, label=tr.name)
+        ax.plot(tr["state.x"], tr["state.y"], tr["state.z"], **col.line(tr.name, lw=1.0))
+    ax.plot(first["ref.x"], first["ref.y"], first["ref.z"], label="reference", **REFERENCE)
     ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_zlabel("z [m]")
-    ax.legend(fontsize=7)
-    ax.set_title("3-D path vs reference")
+    legend_above(fig, [ax])
     return fig
 
 
-def fig_tracking(trajs):
+def fig_tracking(trajs, col):
     ev = _events(trajs)
     ncol = 2 if ev else 1
-    fig, axes = plt.subplots(3, ncol, figsize=(6.4 * ncol / 1.3, 6.0), squeeze=False,
+    fig, axes = plt.subplots(3, ncol, figsize=(6.4 * ncol / 1.3, 6.4), squeeze=False, layout="constrained",
                              gridspec_kw={"width_ratios": [2, 1]} if ev else None)
     first = trajs[0]
     zoom = (ev[0] - 1.0, min(ev[-1] + 6.0, first.t[-1])) if ev else None
@@ -48,8 +49,8 @@ def fig_tracking(trajs):
         for j in range(ncol):
             ax = axes[i, j]
             for tr in trajs:
-                ax.plot(tr.t, tr[f"state.{a}"], color=_c(tr.name), lw=1.0, label=tr.name)
-            ax.plot(first.t, first[f"ref.{a}"], "k--", lw=0.9, label="reference")
+                ax.plot(tr.t, tr[f"state.{a}"], **col.line(tr.name, lw=1.0))
+            ax.plot(first.t, first[f"ref.{a}"], label="reference", **REFERENCE)
             if j == 1:
                 ax.set_xlim(*zoom)
                 m = (first.t >= zoom[0]) & (first.t <= zoom[1])
@@ -57,141 +58,120 @@ def fig_tracking(trajs):
                 pad = 0.05 * (vals.max() - vals.min() + 1e-3)
                 ax.set_ylim(vals.min() - pad, vals.max() + pad)
                 for e in ev:
-                    ax.axvline(e, color="0.6", lw=0.8, ls=":")
+                    ax.axvline(e, **EVENT)
                 ax.set_title("payload window" if i == 0 else "")
             else:
                 ax.set_ylabel(f"{a} [m]")
         axes[-1, 0].set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=7, ncol=3)
-    fig.tight_layout()
+    legend_above(fig, [axes[0, 0]])
     return fig
 
 
-def _stack_plot(trajs, sigs, labels, title, t_range=None):
-    fig, axes = plt.subplots(len(sigs), 1, sharex=True, figsize=(6.4, 1.7 * len(sigs) + 0.6), squeeze=False)
+def _stack_plot(trajs, sigs, labels, col):
+    fig, axes = plt.subplots(len(sigs), 1, sharex=True, figsize=(6.4, 1.6 * len(sigs) + 0.9), squeeze=False,
+                             layout="constrained")
     for ax, s, lab in zip(axes[:, 0], sigs, labels):
         for tr in trajs:
             if s in tr.signals:
-                ax.plot(tr.t, tr[s], color=_c(tr.name), lw=0.8, label=tr.name)
+                ax.plot(tr.t, tr[s], **col.line(tr.name, lw=0.8))
         ax.set_ylabel(lab)
-        if t_range:
-            ax.set_xlim(*t_range)
-    axes[0, 0].legend(fontsize=7, ncol=4)
-    axes[0, 0].set_title(title)
     axes[-1, 0].set_xlabel("t [s]")
-    fig.tight_layout()
-    return fig, axes[:, 0]
+    legend_above(fig, list(axes[:, 0]))
+    return fig
 
 
-def fig_mass(trajs):
-    fig, ax = plt.subplots(figsize=(6.4, 2.8))
+def fig_mass(trajs, col):
+    fig, ax = plt.subplots(figsize=(6.4, 3.0), layout="constrained")
     first = trajs[0]
-    truth = first["param.m"] if "param.m" in first.signals else None
-    if truth is not None:
-        ax.plot(first.t, truth, "k", lw=1.6, label="true mass")
     for tr in trajs:
-        if tr.name in ("aflc", "afflc"):
-            ax.plot(tr.t, tr["tel.m_hat"], color=_c(tr.name), lw=1.0, label=f"m̂ {tr.name}")
-    ax.set_xlabel("t [s]"), ax.set_ylabel("mass [kg]"), ax.legend(fontsize=7)
-    ax.set_title("mass estimate vs true mass")
-    fig.tight_layout()
+        ax.plot(tr.t, tr["tel.m_hat"], **col.line(tr.name, lw=1.0))
+    if "param.m" in first.signals:
+        ax.plot(first.t, first["param.m"], label="true mass", **TRUTH)
+    ax.set_xlabel("t [s]"), ax.set_ylabel("mass [kg]")
+    legend_above(fig, [ax])
     return fig
 
 
-def fig_membership(ctrl):
+_ZN = np.linspace(-1.0, 1.0, 401)  # normalised Z for the input sets
+_YN = np.linspace(0.0, 1.0, 401)  # normalised γ for the output sets
+_ZC = np.linspace(-1.5, 1.5, 601)  # γ(Z) curve, in units of Z_max
+_NS = 41  # γ surface grid
+
+
+@jax.jit
+def _gamma_data(ctrl):
+    """Everything the γ figures of one AFFLC draw, in one compiled call (eager evaluation of the
+    fuzzy system costs seconds)."""
+    fis, zm = ctrl.fis, ctrl.z_max
+    e = jnp.linspace(-1.0, 1.0, _NS) * zm / ctrl.c1
+    de = jnp.linspace(-1.0, 1.0, _NS) * zm / ctrl.c2
+    E, D = jnp.meshgrid(e, de)
+    return dict(mf_in=jnp.stack([mf(jnp.asarray(_ZN)) for mf in fis.inputs[0].terms]),
+                mf_out=jnp.stack([mf(jnp.asarray(_YN)) for mf in fis.outputs[0].terms]),
+                curve=ctrl.gamma_of(jnp.asarray(_ZC) * zm),
+                E=E, D=D, G=ctrl.gamma_of((ctrl.c1 * E + ctrl.c2 * D).ravel()).reshape(E.shape))
+
+
+def fig_membership(ctrl, data):
     fis = ctrl.fis
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.0, 2.8))
-    zn = np.linspace(-1, 1, 401)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.0, 3.0), layout="constrained")
     zmax, g0, g1 = float(ctrl.z_max), float(ctrl.gamma_min), float(ctrl.gamma_max)
-    for name, mf in zip(fis.inputs[0].term_names, fis.inputs[0].terms):
-        a1.plot(zn * zmax, np.asarray(mf(zn)), label=name)
-    a1.set_xlabel("Z [m/s]"), a1.set_ylabel("μ"), a1.legend(fontsize=7, ncol=5), a1.set_title("input sets")
-    y = np.linspace(0, 1, 401)
-    for name, mf in zip(fis.outputs[0].term_names, fis.outputs[0].terms):
-        a2.plot(g0 + (g1 - g0) * y, np.asarray(mf(y)), label=name)
-    a2.set_xlabel("γ"), a2.legend(fontsize=7), a2.set_title("output sets")
-    fig.tight_layout()
+    for name, mu in zip(fis.inputs[0].term_names, data["mf_in"]):
+        a1.plot(_ZN * zmax, mu, label=name)
+    a1.set_xlabel("Z [m/s]"), a1.set_ylabel("μ"), a1.set_title("input sets")
+    a1.legend(loc="lower center", bbox_to_anchor=(0.5, 1.08), ncol=5)
+    for name, mu in zip(fis.outputs[0].term_names, data["mf_out"]):
+        a2.plot(g0 + (g1 - g0) * _YN, mu, label=name)
+    a2.set_xlabel("γ"), a2.set_title("output sets")
+    a2.legend(loc="lower center", bbox_to_anchor=(0.5, 1.08), ncol=3)
     return fig
 
 
-def fig_gamma_curve(ctrl):
-    fig, ax = plt.subplots(figsize=(5.0, 3.0))
-    z = np.linspace(-1.5, 1.5, 601) * float(ctrl.z_max)
-    ax.plot(z, np.asarray(ctrl.gamma_of(z)), color=_c("afflc"))
-    ax.set_xlabel("Z [m/s]"), ax.set_ylabel("γ"), ax.set_title("γ(Z), centroid defuzzification")
-    fig.tight_layout()
+def fig_gamma_curve(ctrl, data, col):
+    fig, ax = plt.subplots(figsize=(5.0, 3.0), layout="constrained")
+    ax.plot(_ZC * float(ctrl.z_max), data["curve"], color=col(ctrl.name))
+    ax.set_xlabel("Z [m/s]"), ax.set_ylabel("γ")
     return fig
 
 
-def fig_gamma_surface(ctrl):
-    fig = plt.figure(figsize=(6.0, 4.6))
+def fig_gamma_surface(data):
+    fig = plt.figure(figsize=(6.0, 4.6), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    zm = float(ctrl.z_max)
-    e = np.linspace(-zm, zm, 41) / float(ctrl.c1)
-    de = np.linspace(-zm, zm, 41) / float(ctrl.c2)
-    E, D = np.meshgrid(e, de)
-    G = np.asarray(ctrl.gamma_of((float(ctrl.c1) * E + float(ctrl.c2) * D).ravel())).reshape(E.shape)
-    ax.plot_surface(E, D, G, cmap="viridis", lw=0)
+    ax.plot_surface(data["E"], data["D"], data["G"], cmap="viridis", lw=0)
     ax.set_xlabel("e_z [m]"), ax.set_ylabel("ė_z [m/s]"), ax.set_zlabel("γ")
-    ax.set_title("γ(e, ė) with Z = c1 e + c2 ė")
     return fig
 
 
-def effort_accuracy(result, seeds):
-    """(controller, rmse_3d, control energy) for ``seeds`` noise seeds per controller (batched)."""
-    from ..metrics import control_energy, rmse
-    from ..sim import simulate_batch
-
-    sc = result.scenario
-    plant = sc.true_plant()
-    setup = sc.setup(plant)
-    setup = dataclasses.replace(setup, timing=dataclasses.replace(setup.timing, unroll=1))
-    out = []
-    for name in result.trajectories:
-        b = simulate_batch(plant, sc.controller(name), setup, list(range(100, 100 + seeds)))
-        for tr in b.runs():
-            p = np.stack([tr[f"state.{a}"] for a in "xyz"], -1)
-            r = np.stack([tr[f"ref.{a}"] for a in "xyz"], -1)
-            en = sum(float(control_energy(tr.t, tr[f"input.Omega{i}"])) for i in range(1, 5))
-            out.append((name, float(rmse(tr.t, p, r)), en))
-    return out
-
-
-def fig_effort_accuracy(points):
-    fig, ax = plt.subplots(figsize=(5.4, 3.6))
-    for name in dict.fromkeys(p[0] for p in points):
-        xs = np.array([p[2] for p in points if p[0] == name])
-        ys = np.array([p[1] for p in points if p[0] == name])
-        ax.scatter(xs, ys, color=_c(name), s=14, label=name)
-        if len(xs) > 1 and np.ptp(xs) > 0:
-            k = np.polyfit(xs, ys, 1)
-            xx = np.linspace(xs.min(), xs.max(), 10)
-            ax.plot(xx, np.polyval(k, xx), color=_c(name), lw=0.8)
-    ax.set_xlabel("control energy Σ∫Ω_i² dt [(rad/s)²·s]"), ax.set_ylabel("RMS 3-D error [m]")
-    ax.set_title(f"effort vs accuracy ({len(points)} runs, sensor-noise seeds)")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
-
-
-def quadrotor_figures(result, *, scatter_seeds: int = 4) -> dict:
-    """All quadrotor figures for a run result (``{name: Figure}``)."""
+def quadrotor_figures(result) -> dict:
+    """The quadrotor figures that apply to ``result``: ``{name: (Figure, caption)}``."""
     trajs = list(result.trajectories.values())
-    figs = {}
-    with plt.rc_context(STYLE):
-        figs["path_3d"] = fig_path_3d(trajs)
-        figs["tracking_xyz"] = fig_tracking(trajs)
-        figs["rotor_speeds"] = _stack_plot(trajs, [f"input.Omega{i}" for i in range(1, 5)],
-                                           [f"Ω{i} [rad/s]" for i in range(1, 5)], "rotor speeds")[0]
-        figs["attitude"] = _stack_plot(trajs, ["state.phi", "state.theta", "state.psi"],
-                                       ["φ [rad]", "θ [rad]", "ψ [rad]"], "roll, pitch, yaw")[0]
-        figs["gamma"] = _stack_plot([t for t in trajs if t.name in ("aflc", "afflc")] or trajs, ["tel.gamma"],
-                                    ["γ"], "adaptation gain γ(t)")[0]
-        figs["mass_estimate"] = fig_mass(trajs)
-        ctrl = result.scenario.controller("afflc")
-        figs["membership"] = fig_membership(ctrl)
-        figs["gamma_curve"] = fig_gamma_curve(ctrl)
-        figs["gamma_surface"] = fig_gamma_surface(ctrl)
-        if scatter_seeds > 0 and any(s > 0 for s in result.scenario.spec.noise.values()):
-            figs["effort_accuracy"] = fig_effort_accuracy(effort_accuracy(result, scatter_seeds))
+    col = colours_of(result)
+    sc = result.scenario.name
+    figs = {
+        "path_3d": (fig_path_3d(trajs, col), f"3-D path of every controller and the reference (dashed), {sc}."),
+        "tracking_xyz": (fig_tracking(trajs, col),
+                         "x, y, z against the reference (dashed)" + (
+                             "; right: zoom on the parameter events (dotted lines)." if _events(trajs) else ".")),
+        "rotor_speeds": (_stack_plot(trajs, [f"input.Omega{i}" for i in range(1, 5)],
+                                     [f"Ω{i} [rad/s]" for i in range(1, 5)], col), "Applied rotor speeds Ω1–Ω4."),
+        "attitude": (_stack_plot(trajs, ["state.phi", "state.theta", "state.psi"],
+                                 ["φ [rad]", "θ [rad]", "ψ [rad]"], col), "Roll, pitch and yaw angles."),
+    }
+    adaptive = [t for t in trajs if "tel.gamma" in t.signals and np.ptp(t["tel.gamma"]) > 0]
+    if adaptive:
+        figs["gamma"] = (_stack_plot(adaptive, ["tel.gamma"], ["γ"], col),
+                         "Adaptation gain γ(t) of the controllers whose γ changes: "
+                         + ", ".join(t.name for t in adaptive) + ".")
+    estimating = [t for t in trajs if "tel.m_hat" in t.signals and np.ptp(t["tel.m_hat"]) > 0]
+    if estimating:
+        figs["mass_estimate"] = (fig_mass(estimating, col), "Mass estimate m̂ of "
+                                 + ", ".join(t.name for t in estimating) + " against the true mass (dash-dotted).")
+    for name, ctrl in result.controllers.items():
+        if isinstance(ctrl, AFFLC):  # the figures of a fuzzy γ system, with the gains it ran with
+            sfx = "" if name == "afflc" else f"_{name}"
+            data = jax.device_get(_gamma_data(ctrl))
+            figs[f"membership{sfx}"] = (fig_membership(ctrl, data), f"{name}: membership functions of the γ system "
+                                        "(input Z, output γ).")
+            figs[f"gamma_curve{sfx}"] = (fig_gamma_curve(ctrl, data, col), f"{name}: γ(Z), centroid defuzzification.")
+            figs[f"gamma_surface{sfx}"] = (fig_gamma_surface(data), f"{name}: γ(e_z, ė_z) with Z = c1 e + c2 ė.")
     return figs

@@ -1,86 +1,158 @@
-"""Publication-style figures of trajectories (matplotlib, Agg backend)."""
+"""Figures of a run result, drawn from the results in memory (never simulating).
+
+Every figure uses :mod:`fuzzyflight.report.style`: one colour per controller, the reference
+black and dashed, the legend above the axes. :func:`default_figures` returns
+``{name: (Figure, caption)}``.
+"""
 
 from __future__ import annotations
 
-from typing import Callable
+import numpy as np
 
-import matplotlib
+from .style import REFERENCE, Colours, figure_style, legend_above
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-STYLE = {
-    "figure.dpi": 110,
-    "savefig.dpi": 150,
-    "font.size": 9,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "legend.frameon": False,
-    "lines.linewidth": 1.3,
-}
 
 def _label(traj, key: str) -> str:
     name = key.split(".", 1)[-1]
     return f"{name} [{traj.unit(key)}]"
 
 
-def plot_signals(trajectories, signals, *, ax=None, reference=True, title=None, t_range=None):
+def plot_signals(trajectories, signals, *, ax=None, reference=True, title=None, t_range=None, colours=None):
     """Plot ``signals`` of several runs against time; one subplot per signal unless ``ax`` is given.
 
-    With ``reference=True`` the ``ref.<name>`` of a ``state.<name>`` signal is drawn dashed.
+    With ``reference=True`` the ``ref.<name>`` of a ``state.<name>`` signal is drawn dashed black.
     Returns the figure.
     """
-    with plt.rc_context(STYLE):
+    import matplotlib.pyplot as plt
+
+    colours = colours or Colours([tr.name for tr in trajectories])
+    with figure_style():
         if ax is None:
-            fig, axes = plt.subplots(len(signals), 1, sharex=True, figsize=(6.4, 1.9 * len(signals) + 0.6),
-                                     squeeze=False)
-            axes = axes[:, 0]
+            fig, axes = plt.subplots(len(signals), 1, sharex=True, figsize=(6.4, 1.7 * len(signals) + 0.9),
+                                     squeeze=False, layout="constrained")
+            axes = list(axes[:, 0])
         else:
             fig, axes = ax.figure, [ax] * len(signals)
         first = trajectories[0]
         for a, sig in zip(axes, signals):
             key = first.resolve(sig)
             for tr in trajectories:
-                a.plot(tr.t, tr[key], label=tr.name)
+                if key in tr.signals:
+                    a.plot(tr.t, tr[key], **colours.line(tr.name))
             short = key.split(".", 1)[-1]
             if reference and key.startswith(("state.", "meas.")) and f"ref.{short}" in first.signals:
-                a.plot(first.t, first[f"ref.{short}"], "k--", lw=1.0, label="reference")
+                a.plot(first.t, first[f"ref.{short}"], label="reference", **REFERENCE)
             a.set_ylabel(_label(first, key))
             if t_range is not None:
                 a.set_xlim(*t_range)
         axes[-1].set_xlabel("t [s]")
-        axes[0].legend(loc="best", fontsize=8, ncol=min(len(trajectories) + 1, 4))
+        if ax is None:
+            legend_above(fig, axes)
+        else:
+            ax.legend(loc="best")
         if title:
-            axes[0].set_title(title)
-        fig.tight_layout()
+            fig.suptitle(title) if ax is None else ax.set_title(title)
         return fig
 
 
+def _varies(tr, key: str) -> bool:
+    v = np.asarray(tr[key])
+    return bool(v.size) and float(np.ptp(v)) > 0.0
+
+
+def effort_accuracy(result, colours: Colours, accuracy: str, effort: str):
+    """Scatter of ``accuracy`` against ``effort`` over the noise seeds of ``result`` (one point a
+    run), with a least-squares line per controller; from :attr:`RunResult.seed_metrics`."""
+    import matplotlib.pyplot as plt
+
+    df = result.seed_metrics
+    with figure_style():
+        fig, ax = plt.subplots(figsize=(5.4, 3.8), layout="constrained")
+        for name in result.trajectories:
+            sel = df[df.controller == name]
+            xs = sel[sel.metric == effort].sort_values("seed").value.to_numpy(dtype=float)
+            ys = sel[sel.metric == accuracy].sort_values("seed").value.to_numpy(dtype=float)
+            ok = np.isfinite(xs) & np.isfinite(ys)
+            xs, ys = xs[ok], ys[ok]
+            ax.scatter(xs, ys, s=16, color=colours(name), label=name)
+            if len(xs) > 2 and np.ptp(xs) > 0:
+                k = np.polyfit(xs, ys, 1)
+                xx = np.linspace(xs.min(), xs.max(), 10)
+                ax.plot(xx, np.polyval(k, xx), color=colours(name), lw=0.8, label="_fit")
+        unit = lambda m: df[df.metric == m].unit.iloc[0]  # noqa: E731
+        ax.set_xlabel(f"{effort} [{unit(effort)}]")
+        ax.set_ylabel(f"{accuracy} [{unit(accuracy)}]")
+        legend_above(fig, [ax])
+        return fig
+
+
+def _spread_metrics(result) -> tuple[str, str] | None:
+    """(accuracy, effort) metric names for the effort–accuracy scatter, if the scenario has both."""
+    if result.seed_metrics is None or len(result.seeds) < 3:
+        return None
+    acc = eff = None
+    for spec in result.scenario.spec.metrics:
+        name = spec.aggregate_name if spec.aggregate is not None else f"{spec.name or spec.kind}_{spec.signals[0].split('.', 1)[-1]}"
+        if spec.kind == "rmse" and acc is None:
+            acc = name
+        if spec.kind == "control_energy" and eff is None:
+            eff = name
+    return (acc, eff) if acc and eff else None
+
+
+def colours_of(result) -> Colours:
+    """The controller colours of a result (the same for every figure hook that asks)."""
+    return Colours(list(result.trajectories))
+
+
 def default_figures(result) -> dict:
-    """Tracking, command and telemetry figures for any scenario (``{name: Figure}``)."""
+    """Tracking, command and telemetry figures of any scenario, then the plant's own figures.
+
+    Returns ``{name: (Figure, caption)}``; a figure is made only when it has something to show
+    (telemetry that never changes is left out).
+    """
+    colours = colours_of(result)
     trajs = list(result.trajectories.values())
     first = trajs[0]
-    figs = {}
+    sc = result.scenario
+    figs: dict = {}
     tracked: list[str] = []
-    for spec in result.scenario.spec.metrics:
+    for spec in sc.spec.metrics:
         if spec.references:
             for s in spec.signals:
                 key = first.resolve(s)
-                if key not in tracked:
+                if key.startswith(("state.", "meas.")) and key not in tracked:
                     tracked.append(key)
     if tracked:
-        figs["tracking"] = plot_signals(trajs, tracked, title=f"{result.scenario.name}: tracking")
+        figs["tracking"] = (plot_signals(trajs, tracked[:6], colours=colours),
+                            f"Tracked signals of every controller against the reference (dashed), {sc.name}, "
+                            f"seed {result.seed}.")
     cmds = [k for k in first.signals if k.startswith("input.")]
     if cmds:
-        figs["inputs"] = plot_signals(trajs, cmds[:8], reference=False, title="applied inputs")
-    tel = [k for k in first.signals if k.startswith("tel.")]
-    have = [tr for tr in trajs if all(k in tr.signals for k in tel)]
+        figs["inputs"] = (plot_signals(trajs, cmds[:8], reference=False, colours=colours),
+                          "Inputs applied to the plant (after saturation and input disturbances).")
+    tel = [k for k in first.signals if k.startswith("tel.") and any(k in tr.signals and _varies(tr, k) for tr in trajs)]
     for i in range(0, len(tel), 6):  # six signals per figure
-        figs[f"telemetry_{i // 6 + 1}"] = plot_signals(have, tel[i:i + 6], reference=False, title="telemetry")
+        part = tel[i:i + 6]
+        figs[f"telemetry_{i // 6 + 1}"] = (
+            plot_signals([tr for tr in trajs if all(k in tr.signals for k in part)], part, reference=False,
+                         colours=colours),
+            "Controller telemetry: " + ", ".join(k.split(".", 1)[1] for k in part) + " (signals that never "
+            "change are left out).")
+    spread = _spread_metrics(result)
+    if spread is not None:
+        acc, eff = spread
+        figs["effort_accuracy"] = (effort_accuracy(result, colours, acc, eff),
+                                   f"{acc} against {eff}: one point per sensor-noise seed "
+                                   f"({len(result.seeds)} seeds: {', '.join(map(str, result.seeds))}), "
+                                   f"least-squares line per controller.")
     from .. import registry
 
-    for hook in registry.figure_hook(first.meta.get("plant", "")):
-        figs.update(hook(result))
+    for hook in registry.figure_hook(sc.spec.plant.name):
+        with figure_style():
+            made = hook(result)
+        figs.update({k: v if isinstance(v, tuple) else (v, k.replace("_", " ")) for k, v in made.items()})
     return figs
+
+
+__all__ = ["colours_of", "default_figures", "effort_accuracy", "plot_signals"]

@@ -60,7 +60,7 @@ def handler(args: argparse.Namespace) -> int:
     if args.out:
         from ..experiments import check_output_folder
 
-        check_output_folder(args.out)
+        check_output_folder(args.out, results=False)
     common = dict(budget=args.budget, chains=args.chains, history_length=args.history, seed=args.seed,
                   cost=args.cost, bounds=args.bounds)
     if args.table3:
