@@ -33,6 +33,7 @@ from .. import __version__, metrics as _metrics, registry as _registry, sim as _
 from ..controller import Controller
 from ..errors import ConfigError
 from ..scenarios import Scenario, load
+from ..setup import signal_table
 from ..trajectory import Trajectory, TrajectoryBatch, save_parquet
 
 @dataclasses.dataclass
@@ -181,7 +182,8 @@ def run_scenario(
     rows, seed_rows = [], []
     with progress_bar(len(names), "computing metrics", enabled=progress) as bar:
         for n, ctrl in built.items():
-            batch = TrajectoryBatch.from_run(batches[n], plant, ctrl, setup, name=n)
+            batch = TrajectoryBatch.from_run(batches[n], signal_table(plant, ctrl, setup), name=n,
+                                             meta={"plant": plant.name, "controller": ctrl.name})
             for i, s_i in enumerate(seeds):
                 tr = dataclasses.replace(batch.run(i), name=n)
                 values = _metrics.evaluate(tr, sc.spec.metrics)
