@@ -21,6 +21,7 @@ import jax
 import numpy as np
 
 import fuzzyflight  # noqa: F401  (x64)
+fuzzyflight.configure(devices="cores")  # batches sharded over every core (before JAX starts)
 from fuzzyflight.scenarios import load
 from fuzzyflight.sim import _batched, _key, _run, _shard
 

@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 import fuzzyflight  # noqa: F401
+fuzzyflight.configure(devices="cores")  # batches sharded over every core (before JAX starts)
 import jax
 from fuzzyflight.scenarios import from_dict
 from fuzzyflight.sim import simulate, simulate_batch

@@ -24,6 +24,7 @@ from importlib import resources
 import numpy as np
 
 import fuzzyflight  # noqa: F401
+fuzzyflight.configure(devices="cores")  # batches sharded over every core (before JAX starts)
 from fuzzyflight.scenarios import from_dict, load
 from fuzzyflight.sim import simulate_batch, stack
 from fuzzyflight.tuning import compare_methods, table3_cost, tune

@@ -1,18 +1,75 @@
-"""fuzzyflight: adaptive fuzzy flight control on a JAX float64 core."""
+"""fuzzyflight: adaptive fuzzy flight control on a JAX float64 core.
+
+The everyday API is available from the top-level package and imported lazily, on first use
+(``import fuzzyflight`` imports neither JAX nor matplotlib nor any vehicle package)::
+
+    import fuzzyflight as ff
+    ff.configure(devices="cores")          # optional, first: shard batches over the CPU cores
+    sc = ff.load_scenario("quadrotor-payload")
+    plant = sc.true_plant()
+    tr = ff.simulate(plant, sc.controller("afflc"), sc)
+    bm = ff.simulate_batch(plant, sc.controller("afflc"), sc, 100, metrics=sc.spec.metrics)
+
+The core computes in float64: JAX's ``jax_enable_x64`` is switched on when fuzzyflight is
+imported (through ``JAX_ENABLE_X64`` if JAX is not imported yet, otherwise directly).
+"""
 
 from __future__ import annotations
 
+import importlib as _importlib
 import os as _os
+import sys as _sys
 
-# Batched simulations are sharded over one XLA host device per core (a vmapped scan runs on one
-# thread otherwise). Only effective if the JAX backend has not been initialised yet; set
-# FUZZYFLIGHT_HOST_DEVICES=1 to keep a single device.
-if "xla_force_host_platform_device_count" not in _os.environ.get("XLA_FLAGS", ""):
-    _n = _os.environ.get("FUZZYFLIGHT_HOST_DEVICES") or str(_os.cpu_count() or 1)
-    _os.environ["XLA_FLAGS"] = (_os.environ.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={_n}").strip()
-
-import jax as _jax  # noqa: E402
-
-_jax.config.update("jax_enable_x64", True)
+if "jax" in _sys.modules:
+    _sys.modules["jax"].config.update("jax_enable_x64", True)
+else:
+    _os.environ["JAX_ENABLE_X64"] = "1"  # read by JAX when it is imported
 
 __version__ = "0.1.0"
+
+#: public name -> (module, attribute)
+_LAZY = {
+    "configure": ("._devices", "configure"),
+    "load_scenario": (".scenarios", "load"),
+    "Scenario": (".scenarios", "Scenario"),
+    "simulate": (".sim", "simulate"),
+    "simulate_batch": (".sim", "simulate_batch"),
+    "stack": (".sim", "stack"),
+    "Setup": (".setup", "Setup"),
+    "Timing": (".setup", "Timing"),
+    "Events": (".setup", "Events"),
+    "Channels": (".setup", "Channels"),
+    "RunStatus": (".setup", "RunStatus"),
+    "resolve_signal": (".setup", "resolve_signal"),
+    "Trajectory": (".trajectory", "Trajectory"),
+    "TrajectoryBatch": (".trajectory", "TrajectoryBatch"),
+    "BatchMetrics": (".metrics", "BatchMetrics"),
+    "MetricOptions": (".metrics", "MetricOptions"),
+    "MetricKind": (".metrics", "MetricKind"),
+    "metric_kind": (".metrics", "metric_kind"),
+    "evaluate_metrics": (".metrics", "evaluate"),
+    "pytree_dataclass": ("._pytree", "pytree_dataclass"),
+    "static": ("._pytree", "static"),
+    "param": (".params", "param"),
+    "Plant": (".plant", "Plant"),
+    "Controller": (".controller", "Controller"),
+    "Signal": (".signals", "Signal"),
+    "Reference": (".reference", "Reference"),
+    "ConfigError": (".errors", "ConfigError"),
+    "load_plugin": (".registry", "load_plugin"),
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        module, attr = _LAZY[name]
+        value = getattr(_importlib.import_module(module, __name__), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'fuzzyflight' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

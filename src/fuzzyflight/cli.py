@@ -183,6 +183,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        from ._devices import DEVICES_ENV, configure
+
+        configure(os.environ.get(DEVICES_ENV, "cores"), strict=False)  # batches use every core
         _enable_compilation_cache()
         return int(args.func(args) or 0)
     except FuzzyflightError as e:

@@ -1,0 +1,86 @@
+"""Device placement: how many XLA host (CPU) devices batched simulations are sharded over.
+
+Importing fuzzyflight changes nothing here; a program (or the CLI, at start-up) calls
+:func:`configure` once, *before* JAX first computes anything: XLA fixes its host device count
+when its backend starts, so a later call that asks for a different count is an error.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+
+from .errors import ConfigError
+
+__all__ = ["configure", "DEVICES_ENV"]
+
+#: Environment variable the CLI reads for :func:`configure` (an integer or ``cores``).
+DEVICES_ENV = "FUZZYFLIGHT_HOST_DEVICES"
+_FLAG = "--xla_force_host_platform_device_count"
+
+
+def _count(devices: int | str) -> int:
+    if isinstance(devices, str) and devices.strip().lower() == "cores":
+        return os.cpu_count() or 1
+    try:
+        n = int(devices)
+    except (TypeError, ValueError):
+        n = 0
+    if isinstance(devices, bool) or n < 1 or str(n) != str(devices).strip():
+        raise ConfigError(f"devices must be an integer >= 1 or 'cores', got {devices!r}", key="devices")
+    return n
+
+
+def _backend_started() -> bool:
+    if "jax" not in sys.modules:
+        return False
+    from jax._src import xla_bridge
+
+    return bool(xla_bridge.backends_are_initialized())
+
+
+def configure(devices: int | str = "cores", *, strict: bool = True) -> int:
+    """Shard batched simulations over ``devices`` XLA host devices (``"cores"``: one per CPU core).
+
+    ``vmap`` over a batch runs on one thread per device, so on a multi-core CPU a batch is
+    split over several host devices (:func:`fuzzyflight.simulate_batch` does that for every
+    device it finds). Call this before the first JAX computation of the process (the CLI calls
+    it at start-up with ``$FUZZYFLIGHT_HOST_DEVICES``, default ``cores``). Without a call, JAX
+    keeps its default (one CPU device), which is the right choice inside a Dask worker or any
+    program that places its own work.
+
+    Parameters
+    ----------
+    devices
+        Device count, or ``"cores"``.
+    strict
+        If JAX has already started with another device count: raise (``True``) or keep the
+        current count (``False``).
+
+    Returns
+    -------
+    int
+        The device count batched simulations will use.
+
+    Raises
+    ------
+    ConfigError
+        A bad count, or (``strict``) a call after JAX started with a different count.
+    """
+    n = _count(devices)
+    if _backend_started():
+        import jax
+
+        have = len(jax.local_devices())
+        if have != n and strict:
+            raise ConfigError(f"fuzzyflight.configure(devices={devices!r}) came too late: JAX has already started "
+                              f"with {have} device(s), and XLA fixes the host device count when it starts. Call "
+                              "configure() first thing, before any simulation or other JAX computation.")
+        return have
+    if "jax" in sys.modules:
+        sys.modules["jax"].config.update("jax_num_cpu_devices", n)
+    else:  # read by XLA when its backend starts
+        flags = re.sub(rf"{_FLAG}=\S+", "", os.environ.get("XLA_FLAGS", "")).strip()
+        os.environ["XLA_FLAGS"] = f"{flags} {_FLAG}={n}".strip()
+    return n
