@@ -266,7 +266,11 @@ def simulate_batch(
         raise ConfigError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     plan = None
     if metrics is not None:
-        plan = metrics if isinstance(metrics, MetricPlan) else MetricPlan(metrics, {f"{g}.{n}": u for g, n, u, _ in table})
+        units = {f"{g}.{n}": u for g, n, u, _ in table}
+        plan = metrics if isinstance(metrics, MetricPlan) else MetricPlan(metrics, units)
+        missing = [s for s in plan.needed if s not in units]
+        if missing:
+            raise ConfigError(f"the metric plan reads signals this run does not log: {', '.join(missing)}")
     axes = (0 if batched_plant else None, 0 if batched_controller else None, 0 if batched_setup else None)
     flags = (batched_plant, batched_controller, batched_setup, True)
     args = (plant, controller, setup, keys)
