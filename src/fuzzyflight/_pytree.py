@@ -11,6 +11,8 @@ from typing import Any, TypeVar
 
 import jax
 
+__all__ = ["pytree_dataclass", "static", "replace"]
+
 T = TypeVar("T")
 
 

@@ -3,6 +3,8 @@ lines and exits with status 2; everything else is a bug."""
 
 from __future__ import annotations
 
+__all__ = ["FuzzyflightError", "ConfigError", "UnknownNameError"]
+
 
 class FuzzyflightError(Exception):
     """Base class for errors caused by user input (files, names, parameters)."""

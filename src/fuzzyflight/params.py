@@ -16,6 +16,8 @@ import jax.numpy as jnp
 
 from .errors import ConfigError
 
+__all__ = ["ParamInfo", "param", "declared", "as_leaf", "resolve"]
+
 
 @dataclasses.dataclass(frozen=True)
 class ParamInfo:

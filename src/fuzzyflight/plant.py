@@ -17,6 +17,8 @@ import jax.numpy as jnp
 from . import params as _params
 from .signals import Signal, index_of
 
+__all__ = ["Plant"]
+
 
 class Plant(abc.ABC):
     """Base class of all plants.

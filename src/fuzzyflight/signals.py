@@ -8,6 +8,8 @@ import jax.numpy as jnp
 
 from ._pytree import pytree_dataclass, static
 
+__all__ = ["Signal", "names", "index_of", "Waveform", "WAVEFORM_KINDS", "waveform"]
+
 
 @dataclasses.dataclass(frozen=True)
 class Signal:
