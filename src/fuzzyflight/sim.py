@@ -19,6 +19,13 @@ state, command or telemetry sets ``non_finite``; a state outside the scenario's
 bounds sets ``out_of_bounds``; ``t_fail`` is the end of the block in which it
 happened. The run is then frozen at the start of that block, so the logs never
 contain NaN and the other runs of a batch are unaffected.
+
+Batches (:func:`simulate_batch`) ``vmap`` this function over a leading batch axis of seeds (and
+optionally of plants, controllers or setups) and shard that axis over the local devices (see
+:func:`fuzzyflight.configure`). With ``metrics=...`` the metrics of each run are computed inside
+the same ``jit`` (:class:`fuzzyflight.metrics.MetricPlan`) and runs are processed ``chunk_size``
+at a time: only a :class:`~fuzzyflight.metrics.BatchMetrics` reaches the host, and at most one
+chunk of logs exists at once.
 """
 
 from __future__ import annotations

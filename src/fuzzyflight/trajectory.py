@@ -83,7 +83,7 @@ class Trajectory(_SignalAccess):
     units, descriptions
         Per signal.
     status
-        :class:`~fuzzyflight.sim.RunStatus`.
+        :class:`~fuzzyflight.setup.RunStatus`.
     t_fail
         Time [s] at which the run stopped being valid (``nan`` if completed).
     x_final
