@@ -20,11 +20,12 @@ def _python(code: str) -> str:
 
 def test_import_is_lazy_and_every_public_name_resolves():
     out = _python("""
-        import sys
+        import os, sys
+        flags = os.environ.get("XLA_FLAGS")
         import fuzzyflight as ff
         print(sorted(m for m in ("jax", "matplotlib", "pandas", "fuzzyflight.quadrotor", "fuzzyflight.sim")
                      if m in sys.modules))
-        print("XLA_FLAGS" in __import__("os").environ)
+        print(os.environ.get("XLA_FLAGS") != flags)  # no device setting changed by the import
         for n in ff.__all__:
             getattr(ff, n)
         print("matplotlib" in sys.modules, ff.simulate is __import__("fuzzyflight.sim").sim.simulate)
