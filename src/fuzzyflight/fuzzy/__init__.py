@@ -11,16 +11,16 @@ from ._basis import FuzzyBasis, approximate, basis, fuzzy_basis, fuzzy_basis_gri
 from ._batch import evaluate_batch
 from ._io import (builtin_names, format_rule, from_dict, from_fis, from_toml, load, load_builtin, save, to_dict,
                   to_fis, to_toml)
-from ._mamdani import MamdaniSystem, aggregate, evaluate, mamdani, rule_firing
+from ._mamdani import MamdaniSystem, aggregate, mamdani
 from ._membership import (MF_KINDS, SKFUZZY_ORDER, MembershipFunction, dsigmf, from_skfuzzy, gauss2mf, gaussmf,
                           gbellmf, membership, pimf, psigmf, sigmf, smf, trapmf, trimf, zmf)
 from ._plot import plot_control, plot_memberships, plot_rule_firing, plot_variable
 from ._sugeno import (OperatingPointGrid, SugenoSystem, blend, blend_local_models, normalized_firing,
                       operating_point_grid, sugeno)
-from ._system import Rule, Variable, parse_rule, variable
+from ._system import FuzzySystem, Rule, Variable, evaluate, parse_rule, rule_firing, variable
 
 __all__ = [
-    "MF_KINDS", "SKFUZZY_ORDER", "FuzzyBasis", "MamdaniSystem", "MembershipFunction", "OperatingPointGrid", "Rule",
+    "MF_KINDS", "SKFUZZY_ORDER", "FuzzyBasis", "FuzzySystem", "MamdaniSystem", "MembershipFunction", "OperatingPointGrid", "Rule",
     "SugenoSystem", "Variable", "aggregate", "approximate", "basis", "blend", "blend_local_models",
     "builtin_names", "dsigmf", "evaluate", "evaluate_batch", "format_rule", "from_dict", "from_fis", "from_skfuzzy",
     "from_toml", "fuzzy_basis", "fuzzy_basis_grid", "gauss2mf", "gaussmf", "gbellmf", "load", "load_builtin",

@@ -23,7 +23,8 @@ import jax
 import jax.numpy as jnp
 
 from ._defuzz import empty_value
-from ._mamdani import MamdaniSystem, evaluate
+from ._mamdani import MamdaniSystem
+from ._system import evaluate
 from ._system import s_norm, t_norm
 
 Array = jax.Array

@@ -15,12 +15,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.errors import ConfigError, UnknownNameError
+from fuzzyflight.errors import ConfigError
 
 from ._defuzz import (CONVENTIONS, DEFUZZ_METHODS, EMPTY_POLICIES, defuzz_discrete, defuzz_piecewise,
                       empty_value, piecewise_points)
-from ._system import (S_NORMS, T_NORMS, FuzzySystem, Rule, Variable, firing_strengths, make_rule, parse_rule,
-                      variable)
+from ._system import (S_NORMS, T_NORMS, FuzzySystem, Rule, Variable, as_rule, as_variable, check_choice,
+                      rule_firing, unique_names)
 
 Array = jax.Array
 
@@ -74,20 +74,18 @@ class MamdaniSystem(FuzzySystem):
     def _validate(self) -> None:
         _validate_methods(self)
 
-
-def _check_choice(value, allowed, what, source=None):
-    if value not in allowed:
-        raise UnknownNameError(what, str(value), list(allowed), source=source)
+    def _evaluate_one(self, x: Array) -> Array:
+        return _evaluate_one(self, x)
 
 
 def _validate_methods(s, source=None) -> None:
-    _check_choice(s.and_method, T_NORMS, "AND method (t-norm)", source)
-    _check_choice(s.or_method, S_NORMS, "OR method (s-norm)", source)
-    _check_choice(s.imp_method, IMPLICATIONS, "implication method", source)
-    _check_choice(s.agg_method, AGGREGATIONS, "aggregation method", source)
-    _check_choice(s.defuzz_method, DEFUZZ_METHODS, "defuzzification method", source)
-    _check_choice(s.convention, CONVENTIONS, "centroid convention", source)
-    _check_choice(s.empty, EMPTY_POLICIES, "empty-aggregate policy", source)
+    check_choice(s.and_method, T_NORMS, "AND method (t-norm)", source)
+    check_choice(s.or_method, S_NORMS, "OR method (s-norm)", source)
+    check_choice(s.imp_method, IMPLICATIONS, "implication method", source)
+    check_choice(s.agg_method, AGGREGATIONS, "aggregation method", source)
+    check_choice(s.defuzz_method, DEFUZZ_METHODS, "defuzzification method", source)
+    check_choice(s.convention, CONVENTIONS, "centroid convention", source)
+    check_choice(s.empty, EMPTY_POLICIES, "empty-aggregate policy", source)
     if not isinstance(s.n_points, (int, np.integer)) or s.n_points < 2:
         raise ConfigError(f"n_points must be an integer >= 2 (output universe size), got {s.n_points!r}", source=source)
     if s.convention == "skfuzzy" and (s.imp_method, s.agg_method) != ("min", "max"):
@@ -124,11 +122,11 @@ def mamdani(inputs, outputs, rules, *, name: str = "fis", and_method: str = "min
     >>> float(fis(0.5)) < 0
     True
     """
-    ins = tuple(_as_variable(v, source, "input") for v in inputs)
-    outs = tuple(_as_variable(v, source, "output") for v in outputs)
+    ins = tuple(as_variable(v, source, "input") for v in inputs)
+    outs = tuple(as_variable(v, source, "output") for v in outputs)
     if not ins or not outs:
         raise ConfigError("a fuzzy system needs at least one input and one output", source=source)
-    _unique([v.name for v in ins + outs], source)
+    unique_names([v.name for v in ins + outs], source)
     rs = tuple(as_rule(r, ins, outs, source=source, key=f"rules[{i}]") for i, r in enumerate(rules))
     if not rs:
         raise ConfigError("a fuzzy system needs at least one rule", source=source, key="rules")
@@ -139,40 +137,6 @@ def mamdani(inputs, outputs, rules, *, name: str = "fis", and_method: str = "min
                       empty=empty, clip_inputs=bool(clip_inputs))
     _validate_methods(s, source)
     return s
-
-
-def _unique(names, source):
-    seen = set()
-    for n in names:
-        if n in seen:
-            raise ConfigError(f"variable name {n!r} is used twice", source=source)
-        seen.add(n)
-
-
-def _as_variable(v, source, role) -> Variable:
-    if isinstance(v, Variable):
-        return v
-    try:
-        name, rng, terms = v
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{role} must be a Variable or (name, (lo, hi), terms), got {v!r}", source=source) from exc
-    return variable(name, rng, terms, source=source)
-
-
-def as_rule(r, ins, outs, *, source=None, key=None) -> Rule:
-    """Accept a rule string, a :class:`Rule` or a MATLAB row; validate against the variables."""
-    if isinstance(r, str):
-        return parse_rule(r, ins, outs, source=source, key=key)
-    if isinstance(r, Rule):
-        return make_rule(r.antecedent, r.consequent, r.weight, r.connective, len(ins), len(outs),
-                         source=source, key=key, inputs=ins, outputs=outs)
-    try:
-        ante, cons, *rest = r
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"cannot read rule {r!r}", source=source, key=key) from exc
-    weight = rest[0] if rest else 1.0
-    conn = rest[1] if len(rest) > 1 else "and"
-    return make_rule(ante, cons, weight, conn, len(ins), len(outs), source=source, key=key, inputs=ins, outputs=outs)
 
 
 def _pieces(s: MamdaniSystem, o: int, w: Array, samples: Array):
@@ -222,12 +186,6 @@ def _agg_discrete(s, levels, rows):
     return 1.0 - jnp.prod(1.0 - imp, axis=0)
 
 
-def rule_firing(s, x) -> Array:
-    """Weighted firing strength of every rule for one crisp input vector ``x`` (n_in,) → (R,)."""
-    x = jnp.atleast_1d(jnp.asarray(x, dtype=float))
-    return firing_strengths(s.inputs, s.rules, s.weights, x, s.and_method, s.or_method, s.clip_inputs)
-
-
 def _evaluate_one(s: MamdaniSystem, x: Array) -> Array:
     w = rule_firing(s, x)
     outs = []
@@ -245,52 +203,3 @@ def _evaluate_one(s: MamdaniSystem, x: Array) -> Array:
             val, total = defuzz_piecewise(px, pmu, s.defuzz_method, s.convention == "exact")
         outs.append(jnp.where(total > 0, val, empty_value(s.empty, lo, hi)))
     return jnp.stack(outs)
-
-
-def _batched(fn, s, x, n_in):
-    x = jnp.asarray(x, dtype=float)
-    if n_in == 1 and (x.ndim == 0 or x.shape[-1] != 1):
-        x = x[..., None]
-    if x.shape[-1] != n_in:
-        raise ConfigError(f"{s.name}: expected inputs with last dimension {n_in} ({', '.join(v.name for v in s.inputs)}), "
-                          f"got shape {tuple(x.shape)}")
-    lead = x.shape[:-1]
-    flat = x.reshape((-1, n_in))
-    out = jax.vmap(lambda xi: fn(s, xi))(flat)
-    return out.reshape(lead + out.shape[-1:])
-
-
-@jax.jit
-def _evaluate_jit(s, x):
-    from ._sugeno import SugenoSystem, _evaluate_one_sugeno
-
-    if isinstance(s, SugenoSystem):
-        return _batched(_evaluate_one_sugeno, s, x, len(s.inputs))
-    return _batched(_evaluate_one, s, x, len(s.inputs))
-
-
-def evaluate(s, x) -> Array:
-    """Evaluate a Mamdani or Sugeno system.
-
-    Parameters
-    ----------
-    s
-        :class:`MamdaniSystem` or :class:`~fuzzyflight.fuzzy.SugenoSystem`.
-    x
-        Crisp inputs, shape (..., n_in); for single-input systems also any shape (...).
-
-    Returns
-    -------
-    Array of shape (..., n_out).
-
-    Notes
-    -----
-    Compiled with ``jax.jit`` (cached per system structure and input shape); it can itself be
-    called inside ``jit``/``vmap``/``grad``.
-    """
-    x = jnp.asarray(x, dtype=float)
-    n_in = len(s.inputs)
-    if not (x.shape[-1:] == (n_in,) or (n_in == 1 and (x.ndim == 0 or x.shape[-1] != 1))):
-        raise ConfigError(f"{s.name}: expected inputs with last dimension {n_in} "
-                          f"({', '.join(v.name for v in s.inputs)}), got shape {tuple(x.shape)}")
-    return _evaluate_jit(s, x)

@@ -62,7 +62,7 @@ def grid_inputs(fis, n: int = 41, fixed=None):
 
 def plot_control(fis, path, n: int = 41, output: int = 0) -> Path:
     """Input–output curve (1 input) or surface (≥ 2 inputs; first two swept) of one output."""
-    from ._mamdani import evaluate
+    from ._system import evaluate
 
     plt = _plt()
     axes, pts = grid_inputs(fis, n)
@@ -92,15 +92,12 @@ def plot_control(fis, path, n: int = 41, output: int = 0) -> Path:
 def plot_rule_firing(fis, x, path, output: int = 0) -> Path:
     """Rule firing strengths for one input and (Mamdani) the aggregated output set."""
     from ._io import format_rule
-    from ._mamdani import MamdaniSystem, aggregate, rule_firing
-    from ._system import firing_strengths
+    from ._mamdani import MamdaniSystem, aggregate
+    from ._system import evaluate, rule_firing
 
     plt = _plt()
     x = np.atleast_1d(np.asarray(x, dtype=float))
-    if isinstance(fis, MamdaniSystem):
-        w = np.asarray(rule_firing(fis, x))
-    else:
-        w = np.asarray(firing_strengths(fis.inputs, fis.rules, fis.weights, x, fis.and_method, fis.or_method))
+    w = np.asarray(rule_firing(fis, x))
     labels = [format_rule(r, fis.inputs, fis.outputs) for r in fis.rules]
     mam = isinstance(fis, MamdaniSystem)
     fig, axes = plt.subplots(1, 2 if mam else 1, figsize=(11 if mam else 7, 0.35 * len(w) + 2), squeeze=False)
@@ -113,8 +110,6 @@ def plot_rule_firing(fis, x, path, output: int = 0) -> Path:
     if mam:
         y, mu = aggregate(fis, x)[output]
         axes[0, 1].fill_between(np.asarray(y), np.asarray(mu), alpha=0.5)
-        from ._mamdani import evaluate
-
         val = float(np.asarray(evaluate(fis, x))[output])
         axes[0, 1].axvline(val, color="k", ls="--", label=f"{fis.outputs[output].name} = {val:.4g}")
         axes[0, 1].legend()

@@ -18,8 +18,8 @@ from fuzzyflight._pytree import pytree_dataclass, static
 from fuzzyflight.errors import ConfigError
 
 from ._defuzz import EMPTY_POLICIES, empty_value
-from ._mamdani import _as_variable, _check_choice, _unique, as_rule
-from ._system import S_NORMS, T_NORMS, FuzzySystem, Rule, Variable, firing_strengths, variable
+from ._system import (S_NORMS, T_NORMS, FuzzySystem, Rule, Variable, as_rule, as_variable, check_choice,
+                      rule_firing, unique_names, variable)
 
 Array = jax.Array
 
@@ -51,12 +51,15 @@ class SugenoSystem(FuzzySystem):
     def _validate(self) -> None:
         _validate(self)
 
+    def _evaluate_one(self, x: Array) -> Array:
+        return _evaluate_one_sugeno(self, x)
+
 
 def _validate(s, source=None):
-    _check_choice(s.and_method, T_NORMS, "AND method (t-norm)", source)
-    _check_choice(s.or_method, S_NORMS, "OR method (s-norm)", source)
-    _check_choice(s.defuzz_method, ("wtaver", "wtsum"), "Sugeno defuzzification method", source)
-    _check_choice(s.empty, EMPTY_POLICIES, "empty-aggregate policy", source)
+    check_choice(s.and_method, T_NORMS, "AND method (t-norm)", source)
+    check_choice(s.or_method, S_NORMS, "OR method (s-norm)", source)
+    check_choice(s.defuzz_method, ("wtaver", "wtsum"), "Sugeno defuzzification method", source)
+    check_choice(s.empty, EMPTY_POLICIES, "empty-aggregate policy", source)
     for r in s.rules:
         if any(c < 0 for c in r.consequent):
             raise ConfigError("Sugeno rules cannot negate a consequent", source=source)
@@ -72,7 +75,7 @@ def sugeno(inputs, outputs, rules, *, name: str = "fis", and_method: str = "prod
     coefficients of the inputs, then the constant).  Defaults follow MATLAB ``sugfis``
     (AND prod, OR probor, wtaver).
     """
-    ins = tuple(_as_variable(v, source, "input") for v in inputs)
+    ins = tuple(as_variable(v, source, "input") for v in inputs)
     outs = []
     for v in outputs:
         if isinstance(v, Variable):
@@ -93,7 +96,7 @@ def sugeno(inputs, outputs, rules, *, name: str = "fis", and_method: str = "prod
                 raise ConfigError(f"linear output needs {len(ins) + 1} parameters", source=source, key=f"{v.name}.{t}")
     if not ins or not outs:
         raise ConfigError("a fuzzy system needs at least one input and one output", source=source)
-    _unique([v.name for v in ins + outs], source)
+    unique_names([v.name for v in ins + outs], source)
     rs = tuple(as_rule(r, ins, outs, source=source, key=f"rules[{i}]") for i, r in enumerate(rules))
     if not rs:
         raise ConfigError("a fuzzy system needs at least one rule", source=source, key="rules")
@@ -111,7 +114,7 @@ def _term_value(mf, x):
 
 def _evaluate_one_sugeno(s: SugenoSystem, x: Array) -> Array:
     x = jnp.atleast_1d(jnp.asarray(x, dtype=float))
-    w = firing_strengths(s.inputs, s.rules, s.weights, x, s.and_method, s.or_method, s.clip_inputs)
+    w = rule_firing(s, x)
     xc = jnp.stack([jnp.clip(x[j], v.range[0], v.range[1]) if s.clip_inputs else x[j]
                     for j, v in enumerate(s.inputs)])
     outs = []

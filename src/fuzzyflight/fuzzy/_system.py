@@ -1,4 +1,4 @@
-"""Linguistic variables, rules and rule firing (shared by Mamdani and Sugeno systems).
+"""Linguistic variables, rules, rule firing and evaluation (shared by every system type).
 
 Rules use the MATLAB ``.fis`` rule model: each rule joins its antecedent clauses with one
 connective (AND or OR), a clause may be negated (NOT μ = 1 − μ), a variable may be absent
@@ -8,6 +8,7 @@ connective (AND or OR), a clause may be negated (NOT μ = 1 − μ), a variable 
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import re
 from collections.abc import Sequence
@@ -27,8 +28,12 @@ T_NORMS = ("min", "prod")
 S_NORMS = ("max", "probor", "bsum")
 
 
-class FuzzySystem:
-    """What Mamdani and Sugeno systems share: names, calling, validated replacement."""
+class FuzzySystem(abc.ABC):
+    """What Mamdani and Sugeno systems share: names, evaluation, validated replacement.
+
+    Each system type fills :meth:`_evaluate_one` (its own inference for one crisp input vector);
+    :func:`evaluate` batches and compiles it for every type alike.
+    """
 
     inputs: tuple
     outputs: tuple
@@ -43,10 +48,12 @@ class FuzzySystem:
 
     def __call__(self, x):
         """Evaluate; single-output systems return the output without the trailing axis."""
-        from ._mamdani import evaluate
-
         out = evaluate(self, x)
         return out[..., 0] if len(self.outputs) == 1 else out
+
+    @abc.abstractmethod
+    def _evaluate_one(self, x: Array) -> Array:
+        """Crisp outputs (n_out,) for one crisp input vector ``x`` (n_in,)."""
 
     def replace(self, **changes):
         """Copy with some fields replaced (re-validated)."""
@@ -54,8 +61,9 @@ class FuzzySystem:
         new._validate()
         return new
 
+    @abc.abstractmethod
     def _validate(self) -> None:
-        """Check static choices (methods, conventions); subclasses override."""
+        """Check static choices (methods, conventions)."""
 
 
 @pytree_dataclass
@@ -310,3 +318,90 @@ def firing_strengths(inputs: Sequence[Variable], rules: Sequence[Rule], weights:
                 acc = t_norm(and_method, acc, c) if rule.connective == "and" else s_norm(or_method, acc, c)
         out.append(acc)
     return jnp.stack(out) * weights
+
+
+# -- construction helpers shared by every system type -------------------------------------------
+def check_choice(value, allowed, what, source=None) -> None:
+    """Raise :class:`UnknownNameError` unless ``value`` is one of ``allowed``."""
+    if value not in allowed:
+        raise UnknownNameError(what, str(value), list(allowed), source=source)
+
+
+def unique_names(names, source) -> None:
+    """Raise :class:`ConfigError` if a variable name repeats."""
+    seen = set()
+    for n in names:
+        if n in seen:
+            raise ConfigError(f"variable name {n!r} is used twice", source=source)
+        seen.add(n)
+
+
+def as_variable(v, source, role) -> Variable:
+    """A :class:`Variable`, or one built from ``(name, (lo, hi), terms)``."""
+    if isinstance(v, Variable):
+        return v
+    try:
+        name, rng, terms = v
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{role} must be a Variable or (name, (lo, hi), terms), got {v!r}", source=source) from exc
+    return variable(name, rng, terms, source=source)
+
+
+def as_rule(r, ins, outs, *, source=None, key=None) -> Rule:
+    """Accept a rule string, a :class:`Rule` or a MATLAB row; validate against the variables."""
+    if isinstance(r, str):
+        return parse_rule(r, ins, outs, source=source, key=key)
+    if isinstance(r, Rule):
+        return make_rule(r.antecedent, r.consequent, r.weight, r.connective, len(ins), len(outs),
+                         source=source, key=key, inputs=ins, outputs=outs)
+    try:
+        ante, cons, *rest = r
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"cannot read rule {r!r}", source=source, key=key) from exc
+    weight = rest[0] if rest else 1.0
+    conn = rest[1] if len(rest) > 1 else "and"
+    return make_rule(ante, cons, weight, conn, len(ins), len(outs), source=source, key=key, inputs=ins, outputs=outs)
+
+
+def rule_firing(s: FuzzySystem, x) -> Array:
+    """Weighted firing strength of every rule for one crisp input vector ``x`` (n_in,) → (R,)."""
+    x = jnp.atleast_1d(jnp.asarray(x, dtype=float))
+    return firing_strengths(s.inputs, s.rules, s.weights, x, s.and_method, s.or_method, s.clip_inputs)
+
+
+# -- evaluation (dispatches to each system type's own inference) --------------------------------
+@jax.jit
+def _evaluate_jit(s: FuzzySystem, x: Array) -> Array:
+    n_in = len(s.inputs)
+    if n_in == 1 and (x.ndim == 0 or x.shape[-1] != 1):
+        x = x[..., None]
+    lead = x.shape[:-1]
+    out = jax.vmap(s._evaluate_one)(x.reshape((-1, n_in)))
+    return out.reshape(lead + out.shape[-1:])
+
+
+def evaluate(s: FuzzySystem, x) -> Array:
+    """Evaluate a fuzzy system (Mamdani, Sugeno, or any :class:`FuzzySystem`).
+
+    Parameters
+    ----------
+    s
+        The system.
+    x
+        Crisp inputs, shape (..., n_in); for single-input systems also any shape (...).
+
+    Returns
+    -------
+    Array of shape (..., n_out).
+
+    Notes
+    -----
+    Compiled with ``jax.jit`` (cached per system structure and input shape); it can itself be
+    called inside ``jit``/``vmap``/``grad``.
+    """
+    x = jnp.asarray(x, dtype=float)
+    n_in = len(s.inputs)
+    if not (x.shape[-1:] == (n_in,) or (n_in == 1 and (x.ndim == 0 or x.shape[-1] != 1))):
+        raise ConfigError(f"{s.name}: expected inputs with last dimension {n_in} "
+                          f"({', '.join(v.name for v in s.inputs)}), got shape {tuple(x.shape)}")
+    return _evaluate_jit(s, x)

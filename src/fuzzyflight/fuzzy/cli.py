@@ -91,7 +91,7 @@ def _read_csv(path: str, fis):
 
 def evaluate(args) -> int:
     """``fis eval``: evaluate on CSV inputs or a grid, write CSV."""
-    from ._mamdani import evaluate
+    from ._system import evaluate
     from ._plot import grid_inputs, plot_control
 
     fis = _load(args.file)
