@@ -1,7 +1,11 @@
 """Contract every registered controller (and plant) obeys: jit, vmap, telemetry names,
-finite commands, unknown gains rejected, no access to the true plant."""
+finite commands, unknown gains rejected, no access to the true plant, a typed state, a batch of
+controllers with different gains vmapped like one, and a non-stochastic controller ignoring its
+key. Parametrized over the registry, so every plugin's controllers are held to it."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -12,6 +16,7 @@ from fuzzyflight import registry
 from fuzzyflight.errors import ConfigError
 from fuzzyflight.scenarios import builtin_names, load
 from fuzzyflight.signals import names
+from fuzzyflight.sim import stack
 
 
 def _scenario_for(controller_cls):
@@ -88,3 +93,68 @@ def test_plant_contract(name):
     assert all(s.unit for s in cls.state_signals + cls.input_signals + cls.output_signals)
     for k, info in cls.parameters().items():
         assert info.doc, f"{name}.{k} undocumented"
+
+
+def _first_step_inputs(name):
+    cls = registry.controller(name)
+    sc = _scenario_for(cls)
+    plant = sc.nominal_plant()
+    setup = sc.setup(plant)
+    return sc, plant.output(setup.x0), setup.reference(0.0)
+
+
+def _other_gains(ctrl):
+    """Different, valid gains: what the tuner would try (a point of the search space), or, for a
+    controller with nothing to tune, every declared gain moved by 20 %."""
+    from fuzzyflight.tuning import SearchSpace
+
+    info = ctrl.parameters()
+    if any(p.tunable for p in info.values()):
+        space = SearchSpace.from_controller(ctrl)
+        return space.gains(np.full(len(space.dims), 0.3))
+    return {k: np.asarray(getattr(ctrl, k)) * 1.2 + 0.1 for k in info}
+
+
+def _run_steps(ctrl, state, y, r, key, n=4):
+    def body(s, k):
+        s, u, tel = ctrl.step(s, jnp.asarray(0.0), y, r, k)
+        return s, (u, tel)
+
+    return jax.lax.scan(body, state, jax.random.split(key, n))
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_state_is_typed_not_a_dict(name):
+    sc, y0, r0 = _first_step_inputs(name)
+    state = sc.controller(name).init(y0, r0)
+    assert state == () or dataclasses.is_dataclass(state), f"{name}: state is a {type(state).__name__}"
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_a_stacked_batch_of_gains_vmaps_like_each_controller(name):
+    """The tuner's path: controllers with different gains stacked on a leading axis and vmapped."""
+    sc, y0, r0 = _first_step_inputs(name)
+    c0 = sc.controller(name)
+    c1 = c0.with_gains(**_other_gains(c0))
+    key = jax.random.key(7)
+    batch = stack([c0, c1])
+    states = jax.vmap(lambda c: c.init(y0, r0))(batch)
+    _, (us, tels) = jax.jit(jax.vmap(lambda c, s: _run_steps(c, s, y0, r0, key)))(batch, states)
+    one = jax.jit(lambda c, s: _run_steps(c, s, y0, r0, key))  # one compilation for both controllers
+    for i, c in enumerate((c0, c1)):
+        _, (u, tel) = one(c, c.init(y0, r0))
+        np.testing.assert_allclose(us[i], u, rtol=1e-12, atol=1e-12)
+        for k in tel:
+            np.testing.assert_allclose(tels[k][i], tel[k], rtol=1e-12, atol=1e-12)
+    assert not np.allclose(us[0], us[1], rtol=1e-6, atol=0.0), "the gains do not change the command"
+
+
+@pytest.mark.parametrize("name", [n for n in CONTROLLERS if not registry.controller(n).stochastic])
+def test_a_non_stochastic_controller_ignores_its_key(name):
+    sc, y0, r0 = _first_step_inputs(name)
+    c = sc.controller(name)
+    state = c.init(y0, r0)
+    run = jax.jit(lambda s, k: _run_steps(c, s, y0, r0, k))
+    runs = [run(state, jax.random.key(seed)) for seed in (0, 12345)]
+    for a, b in zip(jax.tree.leaves(runs[0]), jax.tree.leaves(runs[1])):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

@@ -44,30 +44,35 @@ def test_controllers_see_only_the_nominal_mass(name):
     assert registry.controller(name) is type(c)
 
 
-def test_kyp_spr_condition_gives_lyapunov_certificate():
-    """For k_p = k_d = 10 and c1 = c2 = 1 (defaults), P > 0 with AᵀP + PA = −Q < 0 and PB = Cᵀ."""
-    kp, kd, c1, c2 = 10.0, 10.0, 1.0, 1.0
-    assert 0 < c1 < kd * c2
-    A = np.array([[0.0, 1.0], [-kp, -kd]])
-    B = np.array([[0.0], [1.0]])
-    C = np.array([[c1, c2]])
-    # PB = Cᵀ fixes the second column of P: P = [[p11, c1], [c1, c2]]; choose p11 so Q > 0.
-    for p11 in np.linspace(0.1, 50.0, 500):
-        P = np.array([[p11, c1], [c1, c2]])
-        Q = -(A.T @ P + P @ A)
-        if np.all(np.linalg.eigvalsh(P) > 0) and np.all(np.linalg.eigvalsh(Q) > 0):
-            break
-    else:
-        pytest.fail("no P found")
+@pytest.mark.parametrize("name", ["aflc", "afflc"])
+def test_kyp_certificate_of_the_controllers_own_gains(name):
+    """The package's certificate (P, Q) for the controller's gains, checked by SciPy's Lyapunov solver,
+    and its A matrix checked against the controller's altitude law on the true plant."""
+    from fuzzyflight.errors import ConfigError
+
+    c = from_dict(BASE).controller(name).with_gains(kp_z=7.0, kd_z=3.0, c1=0.5, c2=1.5)
+    A, B, C, P, Q = c.kyp_certificate()
+    np.testing.assert_allclose(scipy.linalg.solve_continuous_lyapunov(A.T, -Q), P, rtol=1e-12, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(P) > 0) and np.all(np.linalg.eigvalsh(Q) > 0)
     np.testing.assert_allclose(P @ B, C.T)
-    # and the strict positive realness of G(s) = C (sI − A)^-1 B on the imaginary axis
     w = np.logspace(-3, 3, 400)
-    G = [(C @ np.linalg.solve(1j * wi * np.eye(2) - A, B))[0, 0] for wi in w]
-    assert min(g.real for g in G) > 0
-    # violating c1 < k_d c2 breaks it
-    C_bad = np.array([[kd * c2 * 2, c2]])
-    assert min((C_bad @ np.linalg.solve(1j * wi * np.eye(2) - A, B))[0, 0].real for wi in w) < 0
-    assert scipy.linalg.issymmetric(P)
+    assert min((C @ np.linalg.solve(1j * wi * np.eye(2) - A, B))[0, 0].real for wi in w) > 0  # SPR
+    # A is the error dynamics the controller really produces: at level attitude on a plant of true
+    # mass m, e'' = z''_d - (U1/m - g) must equal (A E)[1] - (m_hat - m)/m * w, w = g + z''_d + k_d e' + k_p e
+    sc = from_dict(BASE)
+    ref = sc.reference()
+    r = ref(0.0)
+    m_true, g = 4.0, float(c.nominal.g)
+    for z, dz in ((0.3, -0.2), (1.4, 0.5)):
+        y = jnp.zeros(12).at[2].set(z).at[8].set(dz)
+        _, _, tel = c.step(c.init(y, r), 0.0, y, r, jax.random.key(0))
+        e, de = float(r["z"]) - z, float(r["dz"]) - dz
+        m_hat = float(tel["m_hat"])
+        w_reg = g + float(r["d2z"]) + 3.0 * de + 7.0 * e
+        e_dd = float(r["d2z"]) - (float(tel["U1"]) / m_true - g)
+        assert e_dd == pytest.approx((A @ np.array([e, de]))[1] - (m_hat - m_true) / m_true * w_reg, rel=1e-10)
+    with pytest.raises(ConfigError, match="not SPR"):
+        c.with_gains(c1=2.0 * 3.0 * 1.5).kyp_certificate()  # c1 > k_d c2
 
 
 def _gamma_reference(z, z_max=0.5, g_max=2.0, n=201):

@@ -166,6 +166,11 @@ class LyapunovFL(AdaptiveFL):
     def mass_law(self):
         return inner.LyapunovMass.of(self, self.gamma_policy())
 
+    def kyp_certificate(self):
+        """``(A, B, C, P, Q)`` of the altitude error dynamics for these gains (:func:`._inner.kyp_certificate`);
+        a :class:`ConfigError` if ``c1 < k_dz c2`` (SPR) fails."""
+        return inner.kyp_certificate(self.kp_z, self.kd_z, self.c1, self.c2)
+
 
 @pytree_dataclass
 class FLC(AdaptiveFL, _Base, OuterGains, inner.FLGains):

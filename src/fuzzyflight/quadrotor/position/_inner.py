@@ -24,8 +24,10 @@ from __future__ import annotations
 import dataclasses
 
 import jax.numpy as jnp
+import numpy as np
 
 from fuzzyflight._pytree import pytree_dataclass, static
+from fuzzyflight.errors import ConfigError
 from fuzzyflight.params import param
 from ._outer import sat
 
@@ -150,6 +152,39 @@ class LyapunovMass:
         gamma = self.gamma(Z)
         dm = gamma * (Z * w - self.sigma_mod * (m_hat - m0))
         return jnp.clip(m_hat + dt * dm, self.m_min, self.m_max), gamma, Z
+
+
+def kyp_certificate(kp, kd, c1, c2):
+    """Lyapunov certificate of the adaptive altitude loop (KYP lemma), in closed form.
+
+    Error dynamics Ė = A E − B (m̃/m) w, E = (e_z, ė_z), A = [[0, 1], [−k_p, −k_d]], B = (0, 1)ᵀ, with
+    the output Z = C E, C = (c1, c2). G(s) = C (sI − A)⁻¹ B = (c2 s + c1)/(s² + k_d s + k_p) is strictly
+    positive real iff k_p, k_d, c1, c2 > 0 and c1 < k_d c2; then::
+
+        P = [[c1 k_d + c2 k_p, c1], [c1, c2]],   Q = diag(2 c1 k_p, 2 (c2 k_d − c1))
+
+    satisfy P = Pᵀ > 0, AᵀP + PA = −Q < 0 and PB = Cᵀ, so V = EᵀPE + m̃²/(γ m) has V̇ = −EᵀQE under the
+    law dm̂/dt = γ Z w (constant γ).
+
+    Returns
+    -------
+    (A, B, C, P, Q) as NumPy arrays.
+
+    Raises
+    ------
+    ConfigError
+        When G(s) is not SPR (no such certificate exists).
+    """
+    kp, kd, c1, c2 = (float(np.asarray(v)) for v in (kp, kd, c1, c2))
+    if not (kp > 0 and kd > 0 and c1 > 0 and c2 > 0 and c1 < kd * c2):
+        raise ConfigError(f"G(s) = (c2 s + c1)/(s² + k_d s + k_p) is not SPR: needs k_p, k_d, c1, c2 > 0 and "
+                          f"c1 < k_d c2, got k_p={kp:g}, k_d={kd:g}, c1={c1:g}, c2={c2:g}")
+    A = np.array([[0.0, 1.0], [-kp, -kd]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[c1, c2]])
+    P = np.array([[c1 * kd + c2 * kp, c1], [c1, c2]])
+    Q = np.diag([2.0 * c1 * kp, 2.0 * (c2 * kd - c1)])
+    return A, B, C, P, Q
 
 
 # -- reference filter for the attitude commands ----------------------------------------------------
