@@ -7,7 +7,8 @@ found, on the first lookup, from
 1. the entry-point group ``fuzzyflight.plugins`` (the in-tree vehicles are declared there in
    ``pyproject.toml``, exactly as a user's installed package would be);
 2. the environment variable ``FUZZYFLIGHT_PLUGINS`` (module names or ``.py`` paths, separated
-   by ``,`` or the OS path separator);
+   by ``,`` or the OS path separator; module names are looked up on ``sys.path`` and, last, in the
+   current directory);
 3. :func:`load_plugin` (what ``fuzzyflight --plugin MODULE`` calls).
 
 A plugin module names its hook ``register``::
@@ -180,6 +181,8 @@ def _import_plugin(spec: str) -> Callable[[Registry], None]:
                 del sys.modules[name]
                 raise
         else:
+            if os.getcwd() not in sys.path and "" not in sys.path:
+                sys.path.append(os.getcwd())  # as `python -m` would: a module next to the user is found
             mod = importlib.import_module(target)
     except ConfigError:
         raise

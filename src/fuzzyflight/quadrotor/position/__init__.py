@@ -11,10 +11,12 @@ from __future__ import annotations
 
 from importlib import resources as _resources
 
-from ._controllers import (AFFLC, AFLC, CONTROLLERS, FLC, SMC, AdaptiveFL, LyapunovFL, QuadController, QuadState,
-                           build_gamma_fis)
+from ._controllers import (AFFLC, AFLC, CONTROLLERS, FLC, SMC, AdaptiveFL, LyapunovFL, QuadBase, QuadController,
+                           QuadState, build_gamma_fis)
 from ._gamma import afflc_gamma
+from ._inner import AdaptGains, FLGains, SMCGains, fl_altitude, fl_attitude_accel, kyp_certificate, thrust_tilt
 from ._model import Quadrotor6DOF, allocation, inverse_allocation, residual_speed, rotor_speeds
+from ._outer import OuterGains
 from ._reference import Helix
 
 
@@ -33,6 +35,7 @@ def register(reg) -> None:
     reg.tables(Quadrotor6DOF.name, f"{__name__}._tables:tables")
 
 
-__all__ = ["register", "AFFLC", "AFLC", "FLC", "SMC", "AdaptiveFL", "Helix", "LyapunovFL", "QuadController",
-           "QuadState", "Quadrotor6DOF", "afflc_gamma", "allocation", "build_gamma_fis", "inverse_allocation",
-           "residual_speed", "rotor_speeds"]
+__all__ = ["register", "AFFLC", "AFLC", "FLC", "SMC", "AdaptGains", "AdaptiveFL", "FLGains", "Helix", "LyapunovFL",
+           "OuterGains", "QuadBase", "QuadController", "QuadState", "Quadrotor6DOF", "SMCGains", "afflc_gamma",
+           "allocation", "build_gamma_fis", "fl_altitude", "fl_attitude_accel", "inverse_allocation", "kyp_certificate",
+           "residual_speed", "rotor_speeds", "thrust_tilt"]

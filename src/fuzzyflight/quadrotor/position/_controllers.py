@@ -46,8 +46,8 @@ REFERENCES = ("x", "dx", "d2x", "y", "dy", "d2y", "z", "dz", "d2z", "psi", "dpsi
 
 
 @dataclasses.dataclass(frozen=True)
-class _Base:
-    """Nominal model and timing (not gains)."""
+class QuadBase:
+    """Nominal model, control period and the attitude-command filter (fields of every controller)."""
 
     nominal: Any = None
     dt: float = static(0.001)
@@ -62,9 +62,9 @@ def _check_nominal(cls, plant) -> None:
 
 @pytree_dataclass
 class QuadState:
-    """State of every seed-000 position controller."""
+    """State of every quadrotor position controller."""
 
-    m_hat: jnp.ndarray  # [kg] mass used by the next step (estimate, or the nominal mass)
+    altitude: Any  # the altitude channel's own state (adaptive FL: the mass estimate m̂ [kg]; smc: none)
     omega: jnp.ndarray  # [rad/s] (4,) last rotor-speed command (for the rotor residual Ω_r)
     filt: jnp.ndarray  # (2, 2) roll/pitch command filter: rows (φ, θ), columns (position [rad], rate [rad/s])
 
@@ -72,8 +72,9 @@ class QuadState:
 class QuadController(Controller):
     """Common skeleton: measurement split, outer loop, command filter, allocation, telemetry.
 
-    Subclasses fill two hooks: the altitude channel :meth:`_altitude` and the attitude law
-    :meth:`_attitude_accel`.
+    Subclasses fill three hooks: the altitude channel (:meth:`altitude_init`, :meth:`altitude_law`)
+    and the attitude law (:meth:`attitude_law`). Compose the gains as dataclass mixins
+    (:class:`QuadBase`, :class:`OuterGains`, ...) and decorate the final class with ``pytree_dataclass``.
     """
 
     plants: ClassVar = ("quadrotor-6dof",)
@@ -86,71 +87,83 @@ class QuadController(Controller):
         return cls(nominal=plant, dt=float(control_period), **gains)
 
     def init(self, y0, r0) -> QuadState:
-        p = self.nominal
-        return QuadState(m_hat=jnp.asarray(p.m, dtype=float), omega=jnp.full(4, p.hover_speed()) + 0.0 * y0[0],
-                         filt=jnp.zeros((2, 2)))
+        return QuadState(altitude=self.altitude_init(),
+                         omega=jnp.full(4, self.nominal.hover_speed()) + 0.0 * y0[0], filt=jnp.zeros((2, 2)))
 
     @abc.abstractmethod
-    def _altitude(self, m_hat, e, de, acc_ref, phi, theta):
-        """Altitude channel: ``(U1 [N], mass used by the outer loop [kg], next m̂ [kg], γ, Z [m/s])``."""
+    def altitude_init(self) -> Any:
+        """Initial state of the altitude channel (a pytree; ``()`` for none)."""
 
     @abc.abstractmethod
-    def _attitude_accel(self, e, de, acc_ref):
+    def altitude_law(self, state, e, de, acc_ref, phi, theta):
+        """Altitude channel from its state, the error e = z_d − z [m], ė [m/s], z̈_d [m/s²] and the
+        measured roll/pitch [rad]: ``(U1 [N], mass used by the outer loop [kg], next state, γ, Z [m/s])``
+        (γ and Z are telemetry; 0 where they do not apply)."""
+
+    @abc.abstractmethod
+    def attitude_law(self, e, de, acc_ref):
         """Desired angular accelerations of φ, θ, ψ [rad/s²] from errors and reference accelerations."""
 
     def step(self, state: QuadState, t, y, r, key):
         p = self.nominal
         pos, ang, vel, rates = y[0:3], y[3:6], y[6:9], y[9:12]
         e_z, de_z = r["z"] - pos[2], r["dz"] - vel[2]
-        U1, m_used, m_new, gamma, Z = self._altitude(state.m_hat, e_z, de_z, r["d2z"], ang[0], ang[1])
+        U1, m_used, alt, gamma, Z = self.altitude_law(state.altitude, e_z, de_z, r["d2z"], ang[0], ang[1])
         ux, uy, sx, sy = outer_smc(self, pos, vel, r)
         phi_d, theta_d = attitude_references(ux, uy, U1, m_used, r["psi"], self.phi_max)
         filt, (pf, vf, af) = inner.filter_step(state.filt, jnp.stack([phi_d, theta_d]), self.wn_ref, self.dt)
         e = jnp.stack([pf[0] - ang[0], pf[1] - ang[1], r["psi"] - ang[2]])
         de = jnp.stack([vf[0] - rates[0], vf[1] - rates[1], r["dpsi"] - rates[2]])
         acc = jnp.stack([af[0], af[1], r["d2psi"]])
-        v = self._attitude_accel(e, de, acc)
+        v = self.attitude_law(e, de, acc)
         U2, U3, U4 = inner.attitude_torques(v, rates, residual_speed(state.omega), p.coefficients())
         U = jnp.stack([U1, U2, U3, U4])
         omega = rotor_speeds(U, p.b, p.d, p.omega_min, p.omega_max)
         tel = dict(m_hat=m_used, gamma=gamma, Z=Z, e_z=e_z, phi_d=phi_d, theta_d=theta_d, U1=U1, U2=U2,
                    U3=U3, U4=U4, s_x=sx, s_y=sy)
-        return QuadState(m_hat=m_new, omega=omega, filt=filt), omega, tel
+        return QuadState(altitude=alt, omega=omega, filt=filt), omega, tel
 
 
 @pytree_dataclass
-class SMC(QuadController, _Base, OuterGains, inner.SMCGains):
+class SMC(QuadController, QuadBase, OuterGains, inner.SMCGains):
     """Sliding mode in all loops with the nominal mass."""
 
     name: ClassVar = "smc"
     description: ClassVar = "sliding mode in all loops (outer x/y SMC, inner z/φ/θ/ψ SMC), nominal mass"
 
-    def _altitude(self, m_hat, e, de, acc_ref, phi, theta):
+    def altitude_init(self):
+        return ()
+
+    def altitude_law(self, state, e, de, acc_ref, phi, theta):
         p = self.nominal
         U1, _ = inner.smc_altitude(self.lam_z, self.k_z, self.eta_in, self.phi_z, e, de, acc_ref, phi, theta,
                                    p.m, p.g)
         zero = 0.0 * U1
-        return U1, p.m + zero, m_hat + zero, zero, zero
+        return U1, p.m + zero, state, zero, zero
 
-    def _attitude_accel(self, e, de, acc):
+    def attitude_law(self, e, de, acc):
         lam = jnp.stack([self.lam_att, self.lam_att, self.lam_psi])
         k = jnp.stack([self.k_att, self.k_att, self.k_psi])
         return inner.smc_attitude_accel(lam, k, self.eta_in, self.phi_att, e, de, acc)
 
 
 class AdaptiveFL(QuadController):
-    """Feedback linearization in every inner channel with a mass law (hook :meth:`mass_law`)."""
+    """Feedback linearization in every inner channel with a mass law (hook :meth:`mass_law`); the
+    altitude channel's state is the mass estimate m̂ [kg], starting at the nominal mass."""
 
     @abc.abstractmethod
     def mass_law(self):
         """The mass law: a callable ``(m̂, e_z, ė_z, w, dt, m0) -> (m̂_next, γ, Z)`` (see :mod:`._inner`)."""
 
-    def _altitude(self, m_hat, e, de, acc_ref, phi, theta):
+    def altitude_init(self):
+        return jnp.asarray(self.nominal.m, dtype=float)
+
+    def altitude_law(self, m_hat, e, de, acc_ref, phi, theta):
         U1, w = inner.fl_altitude(self.kp_z, self.kd_z, e, de, acc_ref, phi, theta, m_hat, self.nominal.g)
         m_new, gamma, Z = self.mass_law()(m_hat, e, de, w, self.dt, self.nominal.m)
         return U1, m_hat, m_new, gamma, Z
 
-    def _attitude_accel(self, e, de, acc):
+    def attitude_law(self, e, de, acc):
         kp = jnp.stack([self.kp_att, self.kp_att, self.kp_psi])
         kd = jnp.stack([self.kd_att, self.kd_att, self.kd_psi])
         return inner.fl_attitude_accel(kp, kd, e, de, acc)
@@ -173,7 +186,7 @@ class LyapunovFL(AdaptiveFL):
 
 
 @pytree_dataclass
-class FLC(AdaptiveFL, _Base, OuterGains, inner.FLGains):
+class FLC(AdaptiveFL, QuadBase, OuterGains, inner.FLGains):
     """Feedback linearization with the nominal parameters (γ = 0: no adaptation)."""
 
     name: ClassVar = "flc"
@@ -184,7 +197,7 @@ class FLC(AdaptiveFL, _Base, OuterGains, inner.FLGains):
 
 
 @pytree_dataclass
-class AFLC(LyapunovFL, _Base, OuterGains, inner.FLGains, inner.AdaptGains):
+class AFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
     """Adaptive FL, Lyapunov/KYP mass estimate with a constant adaptation gain γ."""
 
     name: ClassVar = "aflc"
@@ -207,7 +220,7 @@ def build_gamma_fis(mf_centers, mf_sigma, out_S, out_M, out_B, rule_table):
 
 
 @pytree_dataclass
-class AFFLC(LyapunovFL, _Base, OuterGains, inner.FLGains, inner.AdaptGains):
+class AFFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
     """Adaptive FL with the adaptation gain scheduled by the seed's Mamdani system γ(Z)."""
 
     name: ClassVar = "afflc"
@@ -254,5 +267,5 @@ class AFFLC(LyapunovFL, _Base, OuterGains, inner.FLGains, inner.AdaptGains):
 
 
 CONTROLLERS = (SMC, FLC, AFLC, AFFLC)
-__all__ = ["SMC", "FLC", "AFLC", "AFFLC", "AdaptiveFL", "LyapunovFL", "QuadController", "QuadState", "CONTROLLERS",
-           "TELEMETRY", "build_gamma_fis"]
+__all__ = ["SMC", "FLC", "AFLC", "AFFLC", "AdaptiveFL", "LyapunovFL", "QuadBase", "QuadController", "QuadState",
+           "CONTROLLERS", "REFERENCES", "TELEMETRY", "build_gamma_fis"]
