@@ -131,23 +131,54 @@ def _drop_none(d):
     return d
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from rich.table import Table
+def _controller_list(text: str | None) -> list[str] | None:
+    """``--controllers a,b``: names in order; an empty list or an empty name is an error."""
+    if text is None:
+        return None
+    names = [c.strip() for c in text.split(",")]
+    if not any(names):
+        raise FuzzyflightError("--controllers is empty; give comma-separated names (or leave the option out "
+                               "for the scenario's controllers)")
+    if not all(names):
+        raise FuzzyflightError(f"--controllers {text!r} has an empty name")
+    return names
 
-    from .experiments import load_gains, run_scenario, write_results
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .experiments import check_formats, check_output_folder, load_gains, run_scenario, write_results
     from .scenarios import load
 
+    ctrls = _controller_list(args.controllers)
+    formats = check_formats(args.formats, args.dpi)
+    if not 0 <= args.noise_seeds <= 64:
+        raise FuzzyflightError(f"--noise-seeds must be in [0, 64], got {args.noise_seeds}")
+    if args.seed is not None and not 0 <= args.seed < 2**63:
+        raise FuzzyflightError(f"--seed must be in [0, 2**63), got {args.seed}")
     sc = load(args.scenario)
-    ctrls = [c.strip() for c in args.controllers.split(",") if c.strip()] if args.controllers else None
-    if args.seed is not None and args.seed < 0:
-        raise FuzzyflightError(f"--seed must be >= 0, got {args.seed}")
+    out = check_output_folder(args.out if args.out else Path("results") / sc.name)
     gains = load_gains(args.gains) if args.gains else None
+    con = _console()
     if gains and ctrls is None:
         ctrls = [c for c in sc.spec.controllers if c in gains] or list(gains)
-    result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, progress=sys.stderr.isatty())
-    con = _console()
+        if ctrls != list(sc.spec.controllers):
+            con.print(f"note: running only {', '.join(ctrls)} (the controllers in {args.gains}); "
+                      f"use --controllers to run others with their scenario gains", markup=False, highlight=False)
+    result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, gains_source=args.gains,
+                          noise_seeds=args.noise_seeds, progress=sys.stderr.isatty())
+    _print_result(con, result)
+    replaced = out.is_dir() and any(out.iterdir())
+    write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]], formats=formats, dpi=args.dpi,
+                  figures=not args.no_figures, progress=sys.stderr.isatty())
+    con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)"
+              + (" — replacing the previous results there" if replaced else ""), markup=False, highlight=False)
+    return 0
+
+
+def _print_result(con, result) -> None:
+    from rich.table import Table
+
     wide = result.metrics_wide()
-    t = Table(title=f"{sc.name} (seed {result.seed})")
+    t = Table(title=f"{result.scenario.name} (seed {result.seed})")
     for c in wide.columns:
         t.add_column(str(c), justify="left" if c in ("metric", "unit") else "right")
     for _, row in wide.iterrows():
@@ -163,10 +194,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     for n, tr in result.trajectories.items():
         if not tr.completed:
             con.print(f"[red]warning[/red]: run {n!r} ended as {tr.status.name} at t = {tr.t_fail:.3f} s")
-    out = Path(args.out) if args.out else Path("results") / sc.name
-    write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]])
-    con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)")
-    return 0
 
 
 #: Optimisers of ``fuzzyflight tune --method`` (``fuzzyflight.tuning.METHODS``; kept here so that
@@ -199,20 +226,18 @@ def _tune_parser(sub) -> None:
 def _fis_parser(sub) -> None:
     fis = sub.add_parser("fis", help="inspect and evaluate fuzzy inference systems (.fis / .toml)")
     fsub = fis.add_subparsers(dest="fis_command", required=True)
-    show = fsub.add_parser("show", help="print a summary and plot the membership functions")
+    show = fsub.add_parser("show", help="print a summary (and plot the membership functions with --plot)")
     show.add_argument("file", help=".fis or .toml file, or a built-in / registered name (tipping, afflc_gamma)")
-    show.add_argument("--plot", help="PNG path for the membership plot (default NAME_mf.png)")
-    show.add_argument("--no-plot", action="store_true", help="summary only")
+    show.add_argument("--plot", help="PNG path for the membership plot (default: no plot)")
     show.set_defaults(func="fuzzyflight.fuzzy.cli:show")
     ev = fsub.add_parser("eval", help="evaluate on CSV inputs or on a grid; writes CSV")
     ev.add_argument("file", help=".fis or .toml file, or a built-in / registered name")
     g = ev.add_mutually_exclusive_group(required=True)
     g.add_argument("--input", help="CSV of inputs (header with input names, or bare numeric columns)")
-    g.add_argument("--grid", action="store_true", help="sweep the (first two) inputs and plot the curve/surface")
+    g.add_argument("--grid", action="store_true", help="sweep the (first two) inputs")
     ev.add_argument("--n", type=int, default=41, help="grid points per swept input (default 41)")
     ev.add_argument("--output", "-o", help="CSV output path (default stdout)")
-    ev.add_argument("--plot", help="PNG path for the control curve/surface (default NAME_control.png)")
-    ev.add_argument("--no-plot", action="store_true", help="no plot with --grid")
+    ev.add_argument("--plot", help="with --grid: PNG path for the control curve/surface (default: no plot)")
     ev.set_defaults(func="fuzzyflight.fuzzy.cli:evaluate")
 
 
@@ -241,6 +266,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="results folder (default results/<scenario>)")
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
+    s.add_argument("--noise-seeds", type=int, default=3, metavar="N",
+                   help="extra sensor-noise seeds simulated in the same batch, for the effort-accuracy "
+                        "figure (default 3; 0: none; ignored without noise)")
+    s.add_argument("--formats", default="png", help="figure formats, comma-separated: png, svg, pdf (default png)")
+    s.add_argument("--dpi", type=int, default=200, help="PNG resolution (default 200)")
+    s.add_argument("--no-figures", action="store_true", help="write no figures")
     s.set_defaults(func=cmd_run)
     _fis_parser(sub)
     _tune_parser(sub)
