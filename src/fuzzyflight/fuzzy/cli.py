@@ -109,7 +109,7 @@ def _read_csv(path: str, fis):
 
 def evaluate(args) -> int:
     """``fis eval``: evaluate on CSV inputs or a grid, write CSV."""
-    from ._mamdani import evaluate
+    from ._system import evaluate
     from ._plot import grid_inputs, plot_control
 
     if args.n < 2:
