@@ -33,6 +33,7 @@ from .. import __version__, metrics as _metrics, registry as _registry, sim as _
 from ..controller import Controller
 from ..errors import ConfigError
 from ..scenarios import Scenario, load
+from ..setup import log_columns, signal_table
 from ..trajectory import Trajectory, TrajectoryBatch, save_parquet
 
 @dataclasses.dataclass
@@ -173,25 +174,27 @@ def run_scenario(
 
     with phase(f"tracing {len(built)} closed loop(s)", enabled=progress):
         devices = jax.local_devices()  # one run per device when there are several (CPU: one per core)
-        traced = {n: _trace(sc, plant, ctrl, setup, seeds, devices[i % len(devices)],
-                            gains_source if n in gains else None)
-                  for i, (n, ctrl) in enumerate(built.items())}
-    batches = _compile_and_run(traced, progress=progress, title=f"compiling and simulating {sc.name}")
+        traced = {}
+        for i, (n, ctrl) in enumerate(built.items()):
+            table = signal_table(plant, ctrl, setup)
+            plan = _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table})
+            traced[n] = (table, plan, *_trace(sc, plant, ctrl, setup, plan, table, seeds, devices[i % len(devices)],
+                                              gains_source if n in gains else None))
+    outs = _compile_and_run({n: v[2:] for n, v in traced.items()}, progress=progress,
+                            title=f"compiling and simulating {sc.name}")
     trajs: dict[str, Trajectory] = {}
     rows, seed_rows = [], []
-    with progress_bar(len(names), "computing metrics", enabled=progress) as bar:
-        for n, ctrl in built.items():
-            batch = TrajectoryBatch.from_run(batches[n], plant, ctrl, setup, name=n)
-            for i, s_i in enumerate(seeds):
-                tr = dataclasses.replace(batch.run(i), name=n)
-                values = _metrics.evaluate(tr, sc.spec.metrics)
+    for n, (table, plan, _, _) in traced.items():
+        out = outs[n]
+        batch = TrajectoryBatch.from_run(out, table, name=n, meta={"plant": plant.name, "controller": n})
+        trajs[n] = dataclasses.replace(batch.run(0), name=n)
+        values = np.asarray(out["values"])  # (seeds, rows), computed inside the simulation's jit
+        for i, s_i in enumerate(seeds):
+            for j, m in enumerate(plan.names):
                 if i == 0:
-                    trajs[n] = tr
-                    rows += [dict(scenario=sc.name, controller=n, metric=m.metric, value=m.value, unit=m.unit)
-                             for m in values]
-                seed_rows += [dict(controller=n, seed=s_i, metric=m.metric, value=m.value, unit=m.unit)
-                              for m in values]
-            bar.advance(n)
+                    rows.append(dict(scenario=sc.name, controller=n, metric=m, value=float(values[0, j]),
+                                     unit=plan.units[m]))
+                seed_rows.append(dict(controller=n, seed=s_i, metric=m, value=float(values[i, j]), unit=plan.units[m]))
     df = pd.DataFrame(rows, columns=["scenario", "controller", "metric", "value", "unit"])
     result = RunResult(scenario=sc, seed=seed, trajectories=trajs, metrics=df, controllers=built, seeds=seeds,
                        seed_metrics=pd.DataFrame(seed_rows, columns=["controller", "seed", "metric", "value", "unit"]),
@@ -201,8 +204,20 @@ def run_scenario(
     return result
 
 
-def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_source: str | None = None):
-    """The traced closed loop of one controller over ``seeds`` (a batch), ready to lower.
+def _loop_and_metrics(plan, table):
+    """The closed loop of one run with its metric rows computed inside the same ``jit``, vmapped
+    over noise keys."""
+
+    def one(plant, controller, setup, key):
+        out = _sim._closed_loop(plant, controller, setup, key)
+        cols = log_columns(out["logs"], table, only=plan.needed, xp=jnp)
+        return dict(out, values=plan(out["logs"]["t"], cols))
+
+    return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0)))
+
+
+def _trace(sc: Scenario, plant, ctrl, setup, plan, table, seeds: list[int], device, gains_source: str | None = None):
+    """The traced closed loop (and metrics) of one controller over ``seeds``, ready to lower.
 
     Tracing evaluates the controller's ``init``/``step`` on abstract values, so a controller that
     cannot run this scenario (a reference signal it reads is missing, a gain of the wrong shape)
@@ -211,7 +226,7 @@ def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_sou
     keys = jax.vmap(jax.random.key)(jnp.asarray(seeds, dtype=jnp.int64))
     try:
         args = jax.device_put((plant, ctrl, setup, keys), device)
-        return _sim._batched(None, None, None).trace(*args), args
+        return _loop_and_metrics(plan, tuple(table)).trace(*args), args
     except (KeyError, TypeError, ValueError, IndexError) as e:
         given = f" with the gains of {gains_source}" if gains_source else ""
         raise ConfigError(f"controller {ctrl.name!r}{given} cannot run this scenario: {type(e).__name__}: {e}",
@@ -220,7 +235,7 @@ def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_sou
 
 def _compile_and_run(traced: dict, *, progress: bool, title: str) -> dict[str, dict]:
     """Lower, compile and run each traced closed loop; compilations run in parallel threads (XLA
-    releases the GIL), each on the device its arguments were put on. Returns host logs."""
+    releases the GIL), each on the device its arguments were put on. Returns host arrays."""
     from concurrent.futures import ThreadPoolExecutor
 
     from ..progress import progress_bar

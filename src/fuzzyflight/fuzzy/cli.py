@@ -1,7 +1,7 @@
-"""``fuzzyflight fis show FILE`` and ``fuzzyflight fis eval FILE [--input CSV | --grid]``.
-
-The main CLI (:mod:`fuzzyflight.cli`) calls :func:`add_parser`.
-FILE is a ``.fis``/``.toml`` path or the name of a built-in system (``tipping``, ``afflc_gamma``).
+"""``fuzzyflight fis show FILE`` and ``fuzzyflight fis eval FILE [--input CSV | --grid]``: the handlers
+(the main CLI, :mod:`fuzzyflight.cli`, defines their arguments and imports this module only to run them).
+FILE is a ``.fis``/``.toml`` path, the name of a built-in system (``tipping``) or of a system a
+plugin registered (``afflc_gamma``, from the quadrotor-position plugin).
 """
 
 from __future__ import annotations
@@ -22,6 +22,10 @@ def _load(spec: str):
         return load(spec)
     if spec in builtin_names():
         return load_builtin(spec)
+    from fuzzyflight import registry
+
+    if spec in registry.fuzzy_system_names():
+        return load(Path(str(registry.fuzzy_system_file(spec))))
     return load(spec)  # raises "no such file"
 
 
@@ -57,7 +61,8 @@ def _plot_path(path: str) -> Path:
     return p
 
 
-def _show(args) -> int:
+def show(args) -> int:
+    """``fis show``: print a summary (and plot the membership functions with ``--plot``)."""
     from ._plot import plot_memberships
 
     if args.plot:
@@ -102,7 +107,8 @@ def _read_csv(path: str, fis):
     return X
 
 
-def _eval(args) -> int:
+def evaluate(args) -> int:
+    """``fis eval``: evaluate on CSV inputs or a grid, write CSV."""
     from ._mamdani import evaluate
     from ._plot import grid_inputs, plot_control
 
@@ -136,22 +142,3 @@ def _eval(args) -> int:
         plot_control(fis, p, args.n)
         print(f"control {'curve' if len(fis.inputs) == 1 else 'surface'}: {p}", file=sys.stderr)
     return 0
-
-
-def add_parser(subparsers) -> None:
-    """Add the ``fis`` command (``show``, ``eval``) to an argparse subparsers object."""
-    fis = subparsers.add_parser("fis", help="inspect and evaluate fuzzy inference systems (.fis / .toml)")
-    sub = fis.add_subparsers(dest="fis_command", required=True)
-    show = sub.add_parser("show", help="print a summary (and plot the membership functions with --plot)")
-    show.add_argument("file", help=".fis or .toml file, or a built-in name (tipping, afflc_gamma)")
-    show.add_argument("--plot", help="PNG path for the membership plot (default: no plot)")
-    show.set_defaults(func=_show)
-    ev = sub.add_parser("eval", help="evaluate on CSV inputs or on a grid; writes CSV")
-    ev.add_argument("file", help=".fis or .toml file, or a built-in name")
-    g = ev.add_mutually_exclusive_group(required=True)
-    g.add_argument("--input", help="CSV of inputs (header with input names, or bare numeric columns)")
-    g.add_argument("--grid", action="store_true", help="sweep the (first two) inputs")
-    ev.add_argument("--n", type=int, default=41, help="grid points per swept input (default 41)")
-    ev.add_argument("--output", "-o", help="CSV output path (default stdout)")
-    ev.add_argument("--plot", help="with --grid: PNG path for the control curve/surface (default: no plot)")
-    ev.set_defaults(func=_eval)

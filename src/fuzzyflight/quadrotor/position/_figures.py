@@ -13,8 +13,9 @@ import jax.numpy as jnp
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..report.figures import colours_of
-from ..report.style import EVENT, REFERENCE, TRUTH, legend_above
+from fuzzyflight.report.figures import colours_of
+from fuzzyflight.report.style import EVENT, REFERENCE, TRUTH, legend_above
+
 from ._controllers import AFFLC
 from ._metrics import event_times
 
