@@ -4,6 +4,7 @@ traceback, nothing compiled or written. Run in-process through :func:`fuzzyfligh
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -277,3 +278,45 @@ def test_manifest_untouched_by_failed_run(tmp_path, capsys):
     (out / "manifest.json").write_text(json.dumps({"old": True}))
     fails(capsys, "run", scenario(tmp_path, OSC.replace("dt = 0.001", "dt = -1.0")), "--out", out)
     assert json.loads((out / "manifest.json").read_text()) == {"old": True}
+
+
+# -- the terminal ------------------------------------------------------------------------------
+def test_show_toml_round_trips_through_run(tmp_path, capsys):
+    """`show X --toml > my.toml` is a scenario file that loads to the same resolved scenario."""
+    from fuzzyflight.scenarios import builtin_names, load
+
+    for name in builtin_names():
+        assert main(["show", name, "--toml"]) == 0
+        f = tmp_path / f"{name}.toml"
+        f.write_text(capsys.readouterr().out)
+        assert load(str(f)).resolved() == load(name).resolved(), name
+    assert "--toml applies to scenarios" in fails(capsys, "show", "smc", "--toml")
+
+
+def test_wide_tables_are_stacked_at_80_columns_and_never_cut(monkeypatch, capsys):
+    import pandas as pd
+    from rich.console import Console
+
+    from fuzzyflight.cli import _print_table
+
+    ctrls = ["smc", "flc", "aflc", "afflc"]
+    df = pd.DataFrame([{"metric": "settling_time_payload_z", "unit": "s",
+                        **{c: v for c, v in zip(ctrls, (0.0, float("inf"), 1.2712345, 1.0912345))},
+                        **{f"{c} paper": p for c, p in zip(ctrls, (3.6, 5.8, 4.1, 2.6))}},
+                       {"metric": "peak_deviation_payload_z", "unit": "m",
+                        **{c: v for c, v in zip(ctrls, (0.006329, 0.9811, 0.1839, 0.1579))},
+                        **{f"{c} paper": p for c, p in zip(ctrls, (0.18, 0.32, 0.23, 0.14))}}])
+    df = df[["metric", "unit"] + [x for c in ctrls for x in (c, f"{c} paper")]]
+    df.attrs["notes"] = [(0, "smc", "0: the signal never left the settling band in this window")]
+    con = Console(width=80, record=True, force_terminal=False)
+    _print_table(con, df, "Table 2")
+    text = con.export_text()
+    assert all(len(line) <= 80 for line in text.splitlines())
+    assert "…" not in text and "Table 2 (1/" in text
+    for cell in ("settling_time_payload_z", "peak_deviation_payload_z", "0.006329", "0.9811", "1.271", "∞",
+                 "0 (a)", "(a) 0: the signal never left"):
+        assert cell in text, cell
+    # "flc" stays in the same part as "flc paper"
+    for part in text.split("Table 2 (")[1:]:
+        for c in ctrls:
+            assert bool(re.search(rf"┃ +{c} +┃", part)) == bool(re.search(rf"┃ +{c} paper +┃", part))

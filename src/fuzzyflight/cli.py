@@ -34,8 +34,8 @@ def _enable_compilation_cache() -> None:
 def _console():
     from rich.console import Console
 
-    # off a terminal (pipes, CI logs) rich would wrap tables at 80 columns
-    return Console(width=None if sys.stdout.isatty() else 160)
+    # off a terminal (pipes, CI logs) rich would assume 80 columns; COLUMNS sets the width
+    return Console(width=None if sys.stdout.isatty() or os.environ.get("COLUMNS") else 160)
 
 
 def _scenario_summary(name: str) -> tuple[str, str]:
@@ -99,9 +99,15 @@ def cmd_show(args: argparse.Namespace) -> int:
     name = args.name
     if name in builtin_names() or name.endswith(".toml"):
         sc = load(name)
+        text = tomli_w.dumps(_drop_none(sc.resolved()))
+        if args.toml:  # exactly a scenario file: `show X --toml > my.toml` then `run my.toml`
+            sys.stdout.write(f"# scenario {sc.name} ({sc.source}) with every default resolved\n{text}")
+            return 0
         con.print(f"[bold]scenario {sc.name}[/bold] ({sc.source})\n{sc.spec.description}\n")
-        con.print(tomli_w.dumps(_drop_none(sc.resolved())), markup=False, highlight=False)
+        con.print(text, markup=False, highlight=False, soft_wrap=True)
         return 0
+    if args.toml:
+        raise FuzzyflightError(f"--toml applies to scenarios; {name!r} is not one")
     plants, ctrls = registry.plants(), registry.controllers()
     if name in plants:
         cls = plants[name]
@@ -175,25 +181,52 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _print_result(con, result) -> None:
-    from rich.table import Table
-
-    wide = result.metrics_wide()
-    t = Table(title=f"{result.scenario.name} (seed {result.seed})")
-    for c in wide.columns:
-        t.add_column(str(c), justify="left" if c in ("metric", "unit") else "right")
-    for _, row in wide.iterrows():
-        t.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row.values])
-    con.print(t)
+    _print_table(con, result.metrics_table(), f"{result.scenario.name} (seed {result.seed})")
     for title, df in result.tables.items():
-        tt = Table(title=title)
-        for c in df.columns:
-            tt.add_column(str(c))
-        for _, row in df.iterrows():
-            tt.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row.values])
-        con.print(tt)
+        _print_table(con, df, title)
     for n, tr in result.trajectories.items():
         if not tr.completed:
             con.print(f"[red]warning[/red]: run {n!r} ended as {tr.status.name} at t = {tr.t_fail:.3f} s")
+
+
+def _column_groups(columns: list[str], keys: int) -> list[list[int]]:
+    """Value columns in groups that stay together ("flc" with "flc paper")."""
+    groups: list[list[int]] = []
+    for j, c in enumerate(columns[keys:], start=keys):
+        if groups and c.startswith(columns[groups[-1][0]] + " "):
+            groups[-1].append(j)
+        else:
+            groups.append([j])
+    return groups
+
+
+def _print_table(con, df, title: str, keys: int = 2) -> None:
+    """A table that fits the console: when too wide, its value columns are split over several
+    stacked tables, each repeating the first ``keys`` columns; cells are never cut."""
+    from rich.table import Table
+
+    from .report.tables import cells
+
+    head, body, foot = cells(df)
+    width = [max([len(head[j])] + [len(r[j]) for r in body]) + 3 for j in range(len(head))]
+    room = max(40, (con.width or 80) - 1 - sum(width[:keys]))
+    parts: list[list[int]] = [[]]
+    for g in _column_groups(head, keys):
+        need = sum(width[j] for j in g)
+        if parts[-1] and sum(width[j] for j in parts[-1]) + need > room:
+            parts.append([])
+        parts[-1] += g
+    for k, part in enumerate(parts):
+        cols = list(range(keys)) + part
+        t = Table(title=title + (f" ({k + 1}/{len(parts)})" if len(parts) > 1 else ""), title_justify="left")
+        for j in cols:
+            numeric = j >= keys
+            t.add_column(head[j], justify="right" if numeric else "left", no_wrap=True, min_width=width[j] - 3)
+        for r in body:
+            t.add_row(*[r[j] for j in cols])
+        con.print(t)
+    for f in foot:
+        con.print(f, markup=False, highlight=False)
 
 
 #: Optimisers of ``fuzzyflight tune --method`` (``fuzzyflight.tuning.METHODS``; kept here so that
@@ -259,6 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_list)
     s = sub.add_parser("show", help="show a scenario (resolved), a plant or a controller")
     s.add_argument("name")
+    s.add_argument("--toml", action="store_true", help="a scenario as a TOML file only (for `run`)")
     s.set_defaults(func=cmd_show)
     s = sub.add_parser("run", help="simulate a scenario and write a results folder")
     s.add_argument("scenario", help="built-in scenario name or path of a TOML file")

@@ -83,16 +83,23 @@ def test_table2_and_figures_from_the_payload_runs(payload):
     rows = [dict(scenario=sc.name, controller=n, metric=k, value=v, unit="")
             for n, (_, m) in payload.items() for k, v in m.items()]
     res = RunResult(scenario=sc, seed=0, trajectories={n: tr for n, (tr, _) in payload.items()},
-                    metrics=pd.DataFrame(rows))
+                    metrics=pd.DataFrame(rows), controllers={n: sc.controller(n) for n in payload})
     t = table2(res)
     assert list(t.metric[:4]) == ["settling time", "peak overshoot", "RMS tracking error", "rotor speed ripple"]
     assert t.loc[2, "afflc paper"] == 0.023
     assert t.loc[2, "afflc"] == pytest.approx(payload["afflc"][1]["rmse_3d"])
-    figs = quadrotor_figures(res, scatter_seeds=0)
-    for f in figs.values():
+    figs = quadrotor_figures(res)
+    for f, caption in figs.values():
         plt.close(f)
+        assert caption
     assert {"path_3d", "tracking_xyz", "rotor_speeds", "attitude", "gamma", "mass_estimate", "membership",
             "gamma_curve", "gamma_surface"} <= set(figs)
+    # figures only where they apply: γ and m̂ only for the adaptive controllers, no γ system without afflc
+    res.controllers.pop("afflc")
+    figs = quadrotor_figures(res)
+    for f, _ in figs.values():
+        plt.close(f)
+    assert not {"membership", "gamma_curve", "gamma_surface"} & set(figs)
 
 
 def test_mass_step_3_to_5_kg(qrun):

@@ -21,6 +21,7 @@ import os
 import platform
 import re
 import sys
+import time
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -53,6 +54,8 @@ class RunResult:
     seed_metrics: pd.DataFrame | None = None
     #: the gains file the ``gains`` came from, if any
     gains_source: str | None = None
+    #: wall-clock seconds of each phase (tracing, compiling and simulating, drawing, ...)
+    timings: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def gains(self) -> dict[str, dict[str, float | list]]:
         """The declared gains each controller actually ran with (JSON-compatible)."""
@@ -172,6 +175,7 @@ def run_scenario(
     built = {n: _build(sc, n, gains.get(n, {}), gains_source) for n in names}
     from ..progress import phase, progress_bar
 
+    t0 = time.perf_counter()
     with phase(f"tracing {len(built)} closed loop(s)", enabled=progress):
         devices = jax.local_devices()  # one run per device when there are several (CPU: one per core)
         traced = {}
@@ -180,8 +184,10 @@ def run_scenario(
             plan = _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table})
             traced[n] = (table, plan, *_trace(sc, plant, ctrl, setup, plan, table, seeds, devices[i % len(devices)],
                                               gains_source if n in gains else None))
+    t1 = time.perf_counter()
     outs = _compile_and_run({n: v[2:] for n, v in traced.items()}, progress=progress,
                             title=f"compiling and simulating {sc.name}")
+    t2 = time.perf_counter()
     trajs: dict[str, Trajectory] = {}
     rows, seed_rows = [], []
     for n, (table, plan, _, _) in traced.items():
@@ -201,6 +207,7 @@ def run_scenario(
                        gains_source=gains_source)
     for hook in _registry.table_hook(sc.spec.plant.name):
         result.tables.update(hook(result))
+    result.timings.update(trace=t1 - t0, compile_and_simulate=t2 - t1, metrics_and_tables=time.perf_counter() - t2)
     return result
 
 
@@ -423,6 +430,7 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
     try:
         (tmp / "figures").mkdir()
         figs = _draw_figures(result, tmp / "figures", fmts, dpi, progress) if figures else {}
+        t_files = time.perf_counter()
         with progress_bar(3 + len(result.tables), "writing results", enabled=progress) as bar:
             result.metrics.to_csv(tmp / "metrics.csv", index=False)
             records = [{**r, "value": _json_value(r["value"])} for r in result.metrics.to_dict(orient="records")]
@@ -443,8 +451,10 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
             from ..report import render_report
 
             render_report(result, figs, tmp / "report.html")
+            result.timings["write_files"] = time.perf_counter() - t_files
             (tmp / "manifest.json").write_text(json.dumps(
-                {**manifest(result, argv), "figures": {n: c for n, (_, c) in figs.items()},
+                {**manifest(result, argv), "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
+                 "figures": {n: c for n, (_, c) in figs.items()},
                  "files": sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())},
                 indent=1, default=str))
             bar.advance("report")
@@ -469,8 +479,10 @@ def _draw_figures(result: RunResult, folder: Path, formats: tuple[str, ...], dpi
     from ..progress import phase, progress_bar
     from ..report import default_figures
 
+    t0 = time.perf_counter()
     with phase("drawing figures", enabled=progress):
         made = default_figures(result)
+    t1 = time.perf_counter()
     files: dict[str, tuple[dict[str, Path], str]] = {}
     with progress_bar(len(made), "saving figures", enabled=progress) as bar:
         for name, (fig, caption) in made.items():
@@ -481,6 +493,7 @@ def _draw_figures(result: RunResult, folder: Path, formats: tuple[str, ...], dpi
             plt.close(fig)
             files[name] = (paths, caption)
             bar.advance(name)
+    result.timings.update(draw_figures=t1 - t0, save_figures=time.perf_counter() - t1)
     return files
 
 
