@@ -62,7 +62,7 @@ def _plot_path(path: str) -> Path:
 
 
 def show(args) -> int:
-    """``fis show``: print a summary (and plot the membership functions with ``--plot``)."""
+    """``fis show``: print a summary (and, with ``--plot``, the membership functions)."""
     from ._plot import plot_memberships
 
     if args.plot:
@@ -142,3 +142,4 @@ def evaluate(args) -> int:
         plot_control(fis, p, args.n)
         print(f"control {'curve' if len(fis.inputs) == 1 else 'surface'}: {p}", file=sys.stderr)
     return 0
+
