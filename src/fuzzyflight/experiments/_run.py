@@ -21,6 +21,7 @@ import os
 import platform
 import re
 import sys
+import time
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -33,7 +34,7 @@ from .. import __version__, metrics as _metrics, registry as _registry, sim as _
 from ..controller import Controller
 from ..errors import ConfigError
 from ..scenarios import Scenario, load
-from ..setup import signal_table
+from ..setup import log_columns, signal_table
 from ..trajectory import Trajectory, TrajectoryBatch, save_parquet
 
 @dataclasses.dataclass
@@ -53,6 +54,8 @@ class RunResult:
     seed_metrics: pd.DataFrame | None = None
     #: the gains file the ``gains`` came from, if any
     gains_source: str | None = None
+    #: wall-clock seconds of each phase (tracing, compiling and simulating, drawing, ...)
+    timings: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def gains(self) -> dict[str, dict[str, float | list]]:
         """The declared gains each controller actually ran with (JSON-compatible)."""
@@ -172,39 +175,56 @@ def run_scenario(
     built = {n: _build(sc, n, gains.get(n, {}), gains_source) for n in names}
     from ..progress import phase, progress_bar
 
+    t0 = time.perf_counter()
     with phase(f"tracing {len(built)} closed loop(s)", enabled=progress):
         devices = jax.local_devices()  # one run per device when there are several (CPU: one per core)
-        traced = {n: _trace(sc, plant, ctrl, setup, seeds, devices[i % len(devices)],
-                            gains_source if n in gains else None)
-                  for i, (n, ctrl) in enumerate(built.items())}
-    batches = _compile_and_run(traced, progress=progress, title=f"compiling and simulating {sc.name}")
+        traced = {}
+        for i, (n, ctrl) in enumerate(built.items()):
+            table = signal_table(plant, ctrl, setup)
+            plan = _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table})
+            traced[n] = (table, plan, *_trace(sc, plant, ctrl, setup, plan, table, seeds, devices[i % len(devices)],
+                                              gains_source if n in gains else None))
+    t1 = time.perf_counter()
+    outs = _compile_and_run({n: v[2:] for n, v in traced.items()}, progress=progress,
+                            title=f"compiling and simulating {sc.name}")
+    t2 = time.perf_counter()
     trajs: dict[str, Trajectory] = {}
     rows, seed_rows = [], []
-    with progress_bar(len(names), "computing metrics", enabled=progress) as bar:
-        for n, ctrl in built.items():
-            batch = TrajectoryBatch.from_run(batches[n], signal_table(plant, ctrl, setup), name=n,
-                                             meta={"plant": plant.name, "controller": ctrl.name})
-            for i, s_i in enumerate(seeds):
-                tr = dataclasses.replace(batch.run(i), name=n)
-                values = _metrics.evaluate(tr, sc.spec.metrics)
+    for n, (table, plan, _, _) in traced.items():
+        out = outs[n]
+        batch = TrajectoryBatch.from_run(out, table, name=n, meta={"plant": plant.name, "controller": n})
+        trajs[n] = dataclasses.replace(batch.run(0), name=n)
+        values = np.asarray(out["values"])  # (seeds, rows), computed inside the simulation's jit
+        for i, s_i in enumerate(seeds):
+            for j, m in enumerate(plan.names):
                 if i == 0:
-                    trajs[n] = tr
-                    rows += [dict(scenario=sc.name, controller=n, metric=m.metric, value=m.value, unit=m.unit)
-                             for m in values]
-                seed_rows += [dict(controller=n, seed=s_i, metric=m.metric, value=m.value, unit=m.unit)
-                              for m in values]
-            bar.advance(n)
+                    rows.append(dict(scenario=sc.name, controller=n, metric=m, value=float(values[0, j]),
+                                     unit=plan.units[m]))
+                seed_rows.append(dict(controller=n, seed=s_i, metric=m, value=float(values[i, j]), unit=plan.units[m]))
     df = pd.DataFrame(rows, columns=["scenario", "controller", "metric", "value", "unit"])
     result = RunResult(scenario=sc, seed=seed, trajectories=trajs, metrics=df, controllers=built, seeds=seeds,
                        seed_metrics=pd.DataFrame(seed_rows, columns=["controller", "seed", "metric", "value", "unit"]),
                        gains_source=gains_source)
     for hook in _registry.table_hook(sc.spec.plant.name):
         result.tables.update(hook(result))
+    result.timings.update(trace=t1 - t0, compile_and_simulate=t2 - t1, metrics_and_tables=time.perf_counter() - t2)
     return result
 
 
-def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_source: str | None = None):
-    """The traced closed loop of one controller over ``seeds`` (a batch), ready to lower.
+def _loop_and_metrics(plan, table):
+    """The closed loop of one run with its metric rows computed inside the same ``jit``, vmapped
+    over noise keys."""
+
+    def one(plant, controller, setup, key):
+        out = _sim._closed_loop(plant, controller, setup, key)
+        cols = log_columns(out["logs"], table, only=plan.needed, xp=jnp)
+        return dict(out, values=plan(out["logs"]["t"], cols))
+
+    return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0)))
+
+
+def _trace(sc: Scenario, plant, ctrl, setup, plan, table, seeds: list[int], device, gains_source: str | None = None):
+    """The traced closed loop (and metrics) of one controller over ``seeds``, ready to lower.
 
     Tracing evaluates the controller's ``init``/``step`` on abstract values, so a controller that
     cannot run this scenario (a reference signal it reads is missing, a gain of the wrong shape)
@@ -213,7 +233,7 @@ def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_sou
     keys = jax.vmap(jax.random.key)(jnp.asarray(seeds, dtype=jnp.int64))
     try:
         args = jax.device_put((plant, ctrl, setup, keys), device)
-        return _sim._batched(None, None, None).trace(*args), args
+        return _loop_and_metrics(plan, tuple(table)).trace(*args), args
     except (KeyError, TypeError, ValueError, IndexError) as e:
         given = f" with the gains of {gains_source}" if gains_source else ""
         raise ConfigError(f"controller {ctrl.name!r}{given} cannot run this scenario: {type(e).__name__}: {e}",
@@ -222,7 +242,7 @@ def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_sou
 
 def _compile_and_run(traced: dict, *, progress: bool, title: str) -> dict[str, dict]:
     """Lower, compile and run each traced closed loop; compilations run in parallel threads (XLA
-    releases the GIL), each on the device its arguments were put on. Returns host logs."""
+    releases the GIL), each on the device its arguments were put on. Returns host arrays."""
     from concurrent.futures import ThreadPoolExecutor
 
     from ..progress import progress_bar
@@ -410,6 +430,7 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
     try:
         (tmp / "figures").mkdir()
         figs = _draw_figures(result, tmp / "figures", fmts, dpi, progress) if figures else {}
+        t_files = time.perf_counter()
         with progress_bar(3 + len(result.tables), "writing results", enabled=progress) as bar:
             result.metrics.to_csv(tmp / "metrics.csv", index=False)
             records = [{**r, "value": _json_value(r["value"])} for r in result.metrics.to_dict(orient="records")]
@@ -430,8 +451,10 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
             from ..report import render_report
 
             render_report(result, figs, tmp / "report.html")
+            result.timings["write_files"] = time.perf_counter() - t_files
             (tmp / "manifest.json").write_text(json.dumps(
-                {**manifest(result, argv), "figures": {n: c for n, (_, c) in figs.items()},
+                {**manifest(result, argv), "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
+                 "figures": {n: c for n, (_, c) in figs.items()},
                  "files": sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())},
                 indent=1, default=str))
             bar.advance("report")
@@ -456,8 +479,10 @@ def _draw_figures(result: RunResult, folder: Path, formats: tuple[str, ...], dpi
     from ..progress import phase, progress_bar
     from ..report import default_figures
 
+    t0 = time.perf_counter()
     with phase("drawing figures", enabled=progress):
         made = default_figures(result)
+    t1 = time.perf_counter()
     files: dict[str, tuple[dict[str, Path], str]] = {}
     with progress_bar(len(made), "saving figures", enabled=progress) as bar:
         for name, (fig, caption) in made.items():
@@ -468,6 +493,7 @@ def _draw_figures(result: RunResult, folder: Path, formats: tuple[str, ...], dpi
             plt.close(fig)
             files[name] = (paths, caption)
             bar.advance(name)
+    result.timings.update(draw_figures=t1 - t0, save_figures=time.perf_counter() - t1)
     return files
 
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from fuzzyflight.report.figures import colours_of
 from fuzzyflight.report.style import EVENT, REFERENCE, TRUTH, legend_above
+
 from ._controllers import AFFLC
 from ._metrics import event_times
 
