@@ -1,0 +1,343 @@
+"""A validated campaign: scenarios × controllers × design, and the inputs of each chunk of runs.
+
+Run indices. Cases are (scenario, controller) pairs in the order of the spec; within a case, run
+``i`` is grid point ``i // R`` and replicate ``i % R``; the global run index is
+``case · (G·R) + i``.
+
+Parameter paths (validated in :meth:`Campaign.build`):
+
+``plant.<param>[idx]``
+    The simulated (true) plant only: model mismatch. Controllers are still built from the
+    nominal plant. Base value (for ``rel``): the scenario's true plant.
+``controller.<name>.<gain>[idx]``
+    A gain of controller ``<name>`` (applied to that controller's runs only; ``NaN`` in the
+    other runs' rows). Base value: the scenario's configured gain.
+``scenario.noise.<output>``
+    Measurement-noise standard deviation (declared range [0, ∞)).
+``scenario.initial_state.<state>``
+    Initial state component (range: the scenario's ``[bounds]`` for that state, if any).
+``scenario.events.<i>.value``
+    The value of the ``i``-th ``[[events]]`` entry (e.g. the payload mass added); for a ``set``
+    event the range is the parameter's declared range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import jax.numpy as jnp
+import numpy as np
+
+from .. import registry
+from ..errors import ConfigError
+from ..scenarios import Scenario, from_dict, load
+from ..signals import names
+from ._sampling import Design, Distribution, make_distribution
+from ._spec import CampaignSpec, load_spec, spec_from_dict, split_element, unknown_path
+
+__all__ = ["Campaign", "Target", "Case"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """Where a path's value goes: ``group`` (plant, controller, noise, initial_state, event),
+    the field name and element index, and (controller paths) the controller it belongs to."""
+
+    path: str
+    group: str
+    name: str
+    index: tuple[int, ...] | None = None
+    controller: str | None = None
+    slot: int = 0  # position in the Setup's vector (noise, x0, events)
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One (scenario, controller) pair: its compiled structure is shared by all its runs."""
+
+    index: int
+    scenario: int
+    controller: str
+
+
+def _with_element(base: Any, index: tuple[int, ...] | None, value: float) -> jnp.ndarray:
+    if index is None:
+        return jnp.asarray(value, dtype=float)
+    return jnp.asarray(base, dtype=float).at[index].set(value)
+
+
+def _base_value(base: Any, index: tuple[int, ...] | None, path: str, source: str | None) -> float:
+    arr = np.asarray(base, dtype=float)
+    if index is None:
+        if arr.ndim != 0:
+            raise ConfigError(f"{path!r} is an array of shape {arr.shape}; address one element, e.g. "
+                              f"{path}[{','.join('0' * 1 for _ in arr.shape)}]", source=source, key=f"params.{path}")
+        return float(arr)
+    if len(index) != arr.ndim or any(i >= n for i, n in zip(index, arr.shape)):
+        raise ConfigError(f"index {list(index)} is outside the shape {arr.shape} of {path.split('[')[0]!r}",
+                          source=source, key=f"params.{path}")
+    return float(arr[index])
+
+
+@dataclasses.dataclass
+class Campaign:
+    """A campaign whose every path, bound and name has been checked (see :meth:`build`).
+
+    Attributes
+    ----------
+    spec
+        The campaign specification.
+    scenarios
+        The validated scenarios, in spec order.
+    controllers
+        Controller names per scenario.
+    targets
+        Per scenario, ``{path: Target}``.
+    designs
+        Per scenario, the :class:`~fuzzyflight.campaign._sampling.Design` (``rel`` is relative to
+        that scenario's base values).
+    cases
+        Every (scenario, controller) pair.
+    """
+
+    spec: CampaignSpec
+    scenarios: list[Scenario]
+    controllers: list[list[str]]
+    targets: list[dict[str, Target]]
+    designs: list[Design]
+    cases: list[Case]
+    source: str | None = None
+
+    # -- construction ------------------------------------------------------------------
+    @classmethod
+    def load(cls, path: str | Path) -> "Campaign":
+        """Read and validate a campaign TOML file."""
+        return cls.build(load_spec(path), source=str(path))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: str = "<dict>") -> "Campaign":
+        """Validate a campaign given as a (TOML-shaped) dictionary."""
+        return cls.build(spec_from_dict(data, source=source), source=source)
+
+    @classmethod
+    def build(cls, spec: CampaignSpec, *, source: str | None = None,
+              scenarios: list[Scenario] | None = None) -> "Campaign":
+        """Check every name, path and bound of ``spec``; nothing is compiled.
+
+        Raises
+        ------
+        ConfigError
+            Unknown scenario, controller or path (with the closest known paths), impossible
+            bounds, values outside a parameter's declared range, zero runs.
+        """
+        if scenarios is None:
+            scenarios = []
+            for i, s in enumerate(spec.scenarios):
+                try:
+                    scenarios.append(load(s))
+                except ConfigError as e:
+                    raise (e if e.source else e.located(source, f"scenarios.{i}.")) from None
+        ctrls: list[list[str]] = []
+        for sc in scenarios:
+            names_ = list(spec.controllers) if spec.controllers is not None else list(sc.spec.controllers)
+            if not names_:
+                raise ConfigError("no controllers to run", source=source, key="controllers")
+            for j, n in enumerate(names_):
+                registry.controller(n, source=source, key=f"controllers.{j}")
+            ctrls.append(names_)
+        targets, designs = [], []
+        for si, sc in enumerate(scenarios):
+            t, d = _resolve_params(spec, sc, ctrls[si], source)
+            targets.append(t)
+            designs.append(d)
+        pairs = [(si, c) for si in range(len(scenarios)) for c in ctrls[si]]
+        cases = [Case(k, si, c) for k, (si, c) in enumerate(pairs)]
+        camp = cls(spec=spec, scenarios=scenarios, controllers=ctrls, targets=targets, designs=designs,
+                   cases=cases, source=source)
+        for case in camp.cases:  # every configured controller builds (gains, plant compatibility)
+            camp.base_controller(case)
+        return camp
+
+    # -- identity and size ---------------------------------------------------------------
+    @property
+    def per_case(self) -> int:
+        return self.designs[0].per_case
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.cases) * self.per_case
+
+    @property
+    def paths(self) -> list[str]:
+        return list(self.spec.params)
+
+    def digest(self) -> str:
+        """The spec's digest plus each scenario's (what determines the results)."""
+        import hashlib
+
+        h = hashlib.sha256(self.spec.digest().encode())
+        for sc in self.scenarios:
+            h.update(sc.digest().encode())
+        return h.hexdigest()
+
+    def payload(self) -> dict[str, Any]:
+        """Everything a worker needs to rebuild this campaign (JSON-compatible; scenarios inline)."""
+        return dict(digest=self.digest(), spec=self.spec.model_dump(mode="json"),
+                    scenarios=[dict(source=sc.source, data=sc.resolved()) for sc in self.scenarios])
+
+    @classmethod
+    def from_payload(cls, payload: dict[str, Any]) -> "Campaign":
+        spec = CampaignSpec.model_validate(payload["spec"])
+        scen = [from_dict(_drop_none(s["data"]), source=s["source"]) for s in payload["scenarios"]]
+        return cls.build(spec, scenarios=scen)
+
+    # -- run indices ---------------------------------------------------------------------
+    def locate(self, run: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(case, in-case index) of global run indices."""
+        return np.divmod(np.asarray(run, dtype=np.int64), self.per_case)
+
+    # -- building blocks of a chunk ----------------------------------------------------------
+    def base_controller(self, case: Case):
+        sc = self.scenarios[case.scenario]
+        return sc.controller(case.controller, sc.nominal_plant())
+
+    def recorded_values(self, case: Case, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The values of every path as recorded for ``case`` (``NaN`` for another controller's gains)."""
+        targets = self.targets[case.scenario]
+        return {p: (v if targets[p].group != "controller" or targets[p].controller == case.controller
+                    else np.full(len(v), np.nan)) for p, v in values.items()}
+
+    def inputs(self, case: Case, local: np.ndarray) -> dict[str, Any]:
+        """Plant, controller and setup of the runs ``local`` of ``case``, stacked where they vary,
+        with the noise seeds and the parameter values ``{path: (n,)}`` (``NaN`` where a path does
+        not apply to this case's controller)."""
+        from ..sim import stack
+
+        sc = self.scenarios[case.scenario]
+        design = self.designs[case.scenario]
+        targets = self.targets[case.scenario]
+        values = design.values(local)
+        n = len(local)
+        recorded = self.recorded_values(case, values)
+        plant = sc.true_plant()
+        setup = sc.setup(plant)
+        ctrl = self.base_controller(case)
+        by_group: dict[str, list[Target]] = {}
+        for t in targets.values():
+            if t.group != "controller" or t.controller == case.controller:
+                by_group.setdefault(t.group, []).append(t)
+        out: dict[str, Any] = dict(plant=plant, controller=ctrl, setup=setup, batched_plant=False,
+                                   batched_controller=False, batched_setup=False,
+                                   seeds=design.seeds(local), values=recorded)
+        if "plant" in by_group:
+            plants = []
+            for i in range(n):
+                ch = {}
+                for t in by_group["plant"]:
+                    ch[t.name] = _with_element(ch.get(t.name, getattr(plant, t.name)), t.index, values[t.path][i])
+                plants.append(dataclasses.replace(plant, **ch))
+            out.update(plant=stack(plants), batched_plant=True)
+        if "controller" in by_group:
+            ctrls = []
+            for i in range(n):
+                ch = {}
+                for t in by_group["controller"]:
+                    ch[t.name] = _with_element(ch.get(t.name, getattr(ctrl, t.name)), t.index, values[t.path][i])
+                ctrls.append(ctrl.with_gains(**ch))
+            out.update(controller=stack(ctrls), batched_controller=True)
+        scen = [t for g in ("noise", "initial_state", "event") for t in by_group.get(g, [])]
+        if scen:
+            setups = []
+            for i in range(n):
+                noise, x0, ev = np.array(setup.noise_std), np.array(setup.x0), np.array(setup.events.value)
+                for t in scen:
+                    {"noise": noise, "initial_state": x0, "event": ev}[t.group][t.slot] = values[t.path][i]
+                setups.append(dataclasses.replace(
+                    setup, noise_std=jnp.asarray(noise), x0=jnp.asarray(x0),
+                    events=dataclasses.replace(setup.events, value=jnp.asarray(ev)),
+                    has_noise=setup.has_noise or "noise" in by_group))
+            out.update(setup=stack(setups), batched_setup=True)
+        return out
+
+
+def _drop_none(d):
+    if isinstance(d, dict):
+        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    if isinstance(d, list):
+        return [_drop_none(v) for v in d]
+    return d
+
+
+def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
+                    source: str | None) -> tuple[dict[str, Target], Design]:
+    """Targets and distributions of every path for scenario ``sc``."""
+    pcls = sc.plant_class()
+    pinfo = pcls.parameters()
+    true = sc.true_plant()
+    nominal = sc.nominal_plant()
+    states, outputs = names(pcls.state_signals), names(pcls.output_signals)
+    known = ([f"plant.{p}" for p in pinfo] + [f"controller.{c}.{g}" for c in ctrls
+                                              for g in registry.controller(c).parameters()]
+             + [f"scenario.noise.{o}" for o in outputs] + [f"scenario.initial_state.{s}" for s in states]
+             + [f"scenario.events.{i}.value" for i in range(len(sc.spec.events))])
+    setup = sc.setup(true)
+    order = sorted(range(len(sc.spec.events)), key=lambda i: sc.spec.events[i].t)  # Setup sorts events by time
+    targets: dict[str, Target] = {}
+    rnd: list[Distribution] = []
+    grid: list[Distribution] = []
+    where = f"{source}" if len(spec.scenarios) == 1 or source is None else f"{source} (scenario {sc.name!r})"
+    for path, p in spec.params.items():
+        head, _, rest = path.partition(".")
+        if head == "plant":
+            name, idx = split_element(rest, source=where, key=f"params.{path}")
+            if name not in pinfo:
+                raise unknown_path(path, known, source=where)
+            info = pinfo[name]
+            base = _base_value(getattr(true, name), idx, path, where)
+            t = Target(path, "plant", name, idx)
+            bounds, unit = info.bounds, info.unit
+        elif head == "controller":
+            cname, _, gain = rest.rpartition(".")
+            gname, idx = split_element(gain, source=where, key=f"params.{path}")
+            if cname not in ctrls:
+                if cname in registry.controllers():
+                    raise ConfigError(f"controller {cname!r} is not run by this campaign (running: "
+                                      f"{', '.join(ctrls)})", source=where, key=f"params.{path}")
+                raise unknown_path(path, known, source=where)
+            cinfo = registry.controller(cname).parameters()
+            if gname not in cinfo:
+                raise unknown_path(path, known, source=where)
+            info = cinfo[gname]
+            base = _base_value(getattr(sc.controller(cname, nominal), gname), idx, path, where)
+            t = Target(path, "controller", gname, idx, controller=cname)
+            bounds, unit = info.bounds, info.unit
+        elif head == "scenario":
+            parts = rest.split(".")
+            if len(parts) == 2 and parts[0] == "noise" and parts[1] in outputs:
+                slot = outputs.index(parts[1])
+                t = Target(path, "noise", parts[1], slot=slot)
+                base, bounds, unit = float(setup.noise_std[slot]), (0.0, math.inf), pcls.output_signals[slot].unit
+            elif len(parts) == 2 and parts[0] == "initial_state" and parts[1] in states:
+                slot = states.index(parts[1])
+                t = Target(path, "initial_state", parts[1], slot=slot)
+                bounds = tuple(sc.spec.bounds.get(parts[1], (-math.inf, math.inf)))
+                base, unit = float(setup.x0[slot]), pcls.state_signals[slot].unit
+            elif (len(parts) == 3 and parts[0] == "events" and parts[2] == "value" and parts[1].isdigit()
+                  and int(parts[1]) < len(sc.spec.events)):
+                ev = sc.spec.events[int(parts[1])]
+                t = Target(path, "event", ev.param, slot=order.index(int(parts[1])))
+                base = ev.value
+                bounds = pinfo[ev.param].bounds if ev.op == "set" else (-math.inf, math.inf)
+                unit = pinfo[ev.param].unit if ev.op != "scale" else "-"
+            else:
+                raise unknown_path(path, known, source=where)
+        else:
+            raise unknown_path(path, known, source=where)
+        d = make_distribution(path, p, base, bounds, unit, source=where)
+        (grid if d.is_grid else rnd).append(d)
+        targets[path] = t
+    design = Design(seed=spec.seed, n_replicates=spec.runs, sampler=spec.sampler, random=tuple(rnd), grid=tuple(grid))
+    return targets, design

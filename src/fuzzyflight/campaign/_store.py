@@ -1,0 +1,145 @@
+"""The results store: a folder with a Parquet dataset of one row per run.
+
+Layout::
+
+    OUT/
+      campaign.json            spec, scenarios (resolved), digest, run count, columns, units, versions
+      runs/part-<first run>-<n runs>.parquet   one file per finished chunk
+      report/                  written by ``fuzzyflight campaign report``
+
+A chunk file is written to a hidden temporary name in ``runs/`` and renamed into place
+(``os.replace`` is atomic on POSIX), so a crash never leaves a half-written part: every part
+present is complete. A restarted campaign reads the run indices of the parts present and
+simulates only the missing runs. Parts whose every row has status ``error`` (the chunk raised
+an exception) are removed and rerun on restart.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ConfigError
+
+__all__ = ["Store", "load_results", "STATUS_ERROR"]
+
+STATUS_ERROR = "error"
+_TMP = ".tmp-"
+_UNITS = b"fuzzyflight.units"
+
+
+class Store:
+    """A campaign results folder (see the module docstring)."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+        self.runs_dir = self.root / "runs"
+
+    # -- metadata ------------------------------------------------------------------------
+    @property
+    def meta_file(self) -> Path:
+        return self.root / "campaign.json"
+
+    def meta(self) -> dict:
+        if not self.meta_file.is_file():
+            raise ConfigError("not a campaign results folder (no campaign.json)", source=str(self.root))
+        return json.loads(self.meta_file.read_text())
+
+    @classmethod
+    def open(cls, root: str | Path, campaign) -> "Store":
+        """Create the folder for ``campaign``, or reopen it if it holds the same campaign.
+
+        Raises
+        ------
+        ConfigError
+            If the folder holds a different campaign (another spec, seed or scenario).
+        """
+        store = cls(root)
+        store.runs_dir.mkdir(parents=True, exist_ok=True)
+        for f in store.runs_dir.glob(_TMP + "*"):  # leftovers of an interrupted write
+            f.unlink()
+        digest = campaign.digest()
+        if store.meta_file.is_file():
+            old = store.meta()
+            if old.get("digest") != digest:
+                raise ConfigError(f"this folder holds another campaign ({old.get('name')!r}, digest "
+                                  f"{str(old.get('digest'))[:12]}, not {digest[:12]}); use another --out",
+                                  source=str(store.root))
+            return store
+        from ..experiments._run import _versions
+
+        meta = dict(name=campaign.spec.name, n_runs=campaign.n_runs, per_case=campaign.per_case,
+                    cases=[dict(case=c.index, scenario=campaign.scenarios[c.scenario].name, controller=c.controller)
+                           for c in campaign.cases],
+                    params=campaign.paths, grid=[d.path for d in campaign.designs[0].grid],
+                    created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                    versions=_versions(), **campaign.payload())
+        _atomic_text(store.meta_file, json.dumps(meta, indent=1, default=float))
+        return store
+
+    # -- parts -----------------------------------------------------------------------------
+    def parts(self) -> list[Path]:
+        return sorted(p for p in self.runs_dir.glob("part-*.parquet"))
+
+    def done_runs(self) -> np.ndarray:
+        """Run indices already stored (parts of all-``error`` rows are removed: they will be rerun)."""
+        import pyarrow.parquet as pq
+
+        done = []
+        for p in self.parts():
+            t = pq.read_table(p, columns=["run", "status"])
+            status = t.column("status").to_pylist()
+            if status and all(s == STATUS_ERROR for s in status):
+                p.unlink()
+                continue
+            done.append(np.asarray(t.column("run")))
+        return np.concatenate(done) if done else np.zeros(0, dtype=np.int64)
+
+    def write(self, df: pd.DataFrame) -> Path:
+        """Write one chunk's rows atomically (temporary file, then rename)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        first, n = int(df["run"].min()), len(df)
+        final = self.runs_dir / f"part-{first:09d}-{n:06d}.parquet"
+        tmp = self.runs_dir / f"{_TMP}{uuid.uuid4().hex}.parquet"
+        table = pa.Table.from_pandas(df, preserve_index=False)
+        units = json.dumps(df.attrs.get("units", {})).encode()
+        pq.write_table(table.replace_schema_metadata({**(table.schema.metadata or {}), _UNITS: units}), tmp)
+        os.replace(tmp, final)
+        return final
+
+    def units(self) -> dict[str, str]:
+        """Units of the metrics, ``{metric: unit}`` (from the parts' schema metadata)."""
+        import pyarrow.parquet as pq
+
+        out: dict[str, str] = {}
+        for p in self.parts():
+            out.update(json.loads(pq.read_schema(p).metadata.get(_UNITS, b"{}")))
+        return out
+
+    def load(self) -> pd.DataFrame:
+        """Every stored run, one row per run, sorted by run index."""
+        parts = [pd.read_parquet(p) for p in self.parts()]
+        if not parts:
+            return pd.DataFrame(columns=["run"])
+        return pd.concat(parts, ignore_index=True).sort_values("run", kind="stable").reset_index(drop=True)
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f"{_TMP}{uuid.uuid4().hex}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def load_results(root: str | Path) -> pd.DataFrame:
+    """The runs of a campaign results folder as a DataFrame (one row per run)."""
+    store = Store(root)
+    store.meta()
+    return store.load()
