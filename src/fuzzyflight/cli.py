@@ -170,11 +170,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
     s.set_defaults(func=cmd_run)
+    from .campaign.cli import add_parser as add_campaign
     from .fuzzy.cli import add_parser as add_fis
     from .tuning.cli import add_parser as add_tune
 
     add_fis(sub)
     add_tune(sub)
+    add_campaign(sub)
     return p
 
 
