@@ -1,0 +1,123 @@
+"""Local execution: the parameters reach the simulation, results do not depend on the chunking,
+an interrupted campaign resumes to the same store, a diverging run keeps the others."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fuzzyflight import _toml
+from fuzzyflight.campaign import Campaign, Store, load_results, run_campaign
+from fuzzyflight.metrics import evaluate
+from fuzzyflight.scenarios import from_dict
+from fuzzyflight.sim import simulate
+
+from .conftest import SCENARIO, campaign_dict
+
+
+def test_each_row_is_the_single_run_with_its_parameters(reference_store):
+    """Rebuild two runs by hand (scenario file edited, one `simulate`) and compare every metric."""
+    _, df = reference_store
+    assert list(df.run) == list(range(12)) and set(df.status) == {"completed"}
+    base = _toml.parse(open(SCENARIO).read(), SCENARIO)
+    for i in (2, 9):
+        row = df.iloc[i]
+        d = copy.deepcopy(base)
+        d["plant"]["true_params"] = {"k": float(row["param.plant.k"])}
+        d["noise"] = {"q": float(row["param.scenario.noise.q"])}
+        d["events"][0]["add"] = float(row["param.scenario.events.0.value"])
+        d["controller"]["pd"]["kp"] = float(row["param.controller.pd.kp"])
+        sc = from_dict(d)
+        tr = simulate(sc.true_plant(), sc.controller("pd"), sc, seed=int(row["seed"]))
+        for m in evaluate(tr, sc.spec.metrics):
+            assert row[f"metric.{m.metric}"] == pytest.approx(m.value, rel=1e-9, abs=1e-12), m.metric
+    assert df.loc[df.grid == 0, "param.controller.pd.kp"].eq(10.0).all()
+    assert df.loc[df.grid == 1, "param.controller.pd.kp"].eq(20.0).all()
+    # the sampled stiffness matters: rows of one grid point differ in control energy
+    assert df.loc[df.grid == 0, "metric.control_energy_F"].std() > 0.01
+
+
+def test_same_store_whatever_the_chunk_size(reference_store, tmp_path):
+    ref_dir, ref = reference_store
+    run_campaign(Campaign.from_dict(campaign_dict()), tmp_path / "c5", chunk_size=5)
+    assert len(Store(tmp_path / "c5").parts()) == 3  # 12 runs of one case: 5, 5, 2
+    pd.testing.assert_frame_equal(load_results(tmp_path / "c5"), ref, check_exact=True)
+    assert Store(ref_dir).units() == {"rmse_q": "m", "control_energy_F": "(N)^2·s", "overshoot_q": "m"}
+
+
+class Interrupt(Exception):
+    pass
+
+
+def test_resumed_campaign_equals_an_uninterrupted_one(reference_store, tmp_path):
+    _, ref = reference_store
+    out = tmp_path / "resumed"
+    seen = []
+
+    def stop_after_two(runs, rows):
+        seen.append(len(rows))
+        if len(seen) == 2:
+            raise Interrupt
+
+    with pytest.raises(Interrupt):
+        run_campaign(Campaign.from_dict(campaign_dict()), out, on_chunk=stop_after_two)
+    store = Store(out)
+    assert len(store.parts()) == 2 and len(store.done_runs()) == 8
+    (store.runs_dir / ".tmp-deadbeef.parquet").write_bytes(b"half a file")  # a write cut by a crash
+    res = run_campaign(Campaign.from_dict(campaign_dict()), out)
+    assert (res.skipped, res.simulated) == (8, 4)
+    assert not list(store.runs_dir.glob(".tmp-*"))
+    pd.testing.assert_frame_equal(load_results(out), ref, check_exact=True)
+    again = run_campaign(Campaign.from_dict(campaign_dict()), out)  # nothing left to do
+    assert (again.skipped, again.simulated) == (12, 0)
+
+
+def test_a_store_refuses_another_campaign(reference_store):
+    from fuzzyflight.errors import ConfigError
+
+    out, _ = reference_store
+    with pytest.raises(ConfigError, match="holds another campaign"):
+        run_campaign(Campaign.from_dict(campaign_dict(seed=99)), out)
+
+
+def test_a_diverging_run_keeps_the_others(tmp_path):
+    """K[0,1] = -30 N·s/m is negative damping: without a force limit those runs leave the
+    bounds |q| <= 10 m."""
+    def camp(values):
+        return Campaign.from_dict(campaign_dict(controllers=["state-feedback"], runs=3, chunk_size=6, params={
+            "controller.state-feedback.K[0,1]": {"dist": "grid", "values": values},
+            "plant.k": {"dist": "uniform", "rel": 0.2}, "plant.u_max": {"dist": "choice", "values": [1e6]}}))
+
+    run_campaign(camp([6.0, -30.0]), tmp_path / "mixed")
+    run_campaign(camp([6.0, 5.0]), tmp_path / "stable")  # same batch shape: compiled once
+    mixed, stable = load_results(tmp_path / "mixed"), load_results(tmp_path / "stable")
+    assert len(mixed) == 6 and len(Store(tmp_path / "mixed").parts()) == 1  # one batch of six
+    bad = mixed[mixed.grid == 1]
+    assert set(bad.status) == {"out_of_bounds"}
+    assert bad.t_fail.between(0.0, 2.0).all() and bad["metric.rmse_q"].isna().all()
+    assert all(e.startswith("out_of_bounds at t = ") for e in bad.error)
+    good = mixed[mixed.grid == 0].reset_index(drop=True)
+    assert set(good.status) == {"completed"} and good.t_fail.isna().all() and (good.error == "").all()
+    cols = [c for c in stable.columns if c.startswith(("metric.", "param.")) or c == "seed"]
+    stable = stable[stable.grid == 0].reset_index(drop=True)
+    pd.testing.assert_frame_equal(good[cols], stable[cols], rtol=1e-12)
+
+
+def test_an_exception_in_a_chunk_is_recorded_then_retried(tmp_path, monkeypatch):
+    from fuzzyflight.campaign import _execute
+
+    def boom(inputs, specs):
+        raise RuntimeError("device lost")
+
+    camp = Campaign.from_dict(campaign_dict())
+    monkeypatch.setattr(_execute, "_simulate_chunk", boom)
+    res = run_campaign(camp, tmp_path / "e")
+    df = load_results(tmp_path / "e")
+    assert res.failed == 12 and set(df.status) == {"error"} and set(df.error) == {"RuntimeError: device lost"}
+    assert np.isfinite(df["param.plant.k"]).all()  # the sampled values are still recorded
+    monkeypatch.undo()
+    res = run_campaign(camp, tmp_path / "e")  # error parts are rerun
+    assert res.simulated == 12 and set(load_results(tmp_path / "e").status) == {"completed"}
