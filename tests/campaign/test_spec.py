@@ -109,3 +109,11 @@ def test_cli_rejects_a_bad_spec_in_one_line(tmp_path):
     assert p.returncode == 2
     assert "did you mean 'plant.m'" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_shipped_example_specs_validate():
+    from pathlib import Path
+
+    root = Path(__file__).parents[2] / "examples" / "campaigns"
+    sizes = {p.stem: Campaign.load(p).n_runs for p in sorted(root.glob("*.toml"))}
+    assert sizes == {"afflc-sensitivity": 120, "effort-accuracy": 800, "payload-mismatch": 400}

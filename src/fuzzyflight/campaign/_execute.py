@@ -151,6 +151,20 @@ def _place_devices(devices: int) -> None:
         os.environ["XLA_FLAGS"] = _xla_flags(devices)
 
 
+def _worker_env(devices: int) -> dict[str, str]:
+    """Environment of LocalCluster workers: their XLA host devices, one OpenMP thread, and this
+    process's persistent compilation cache (if one is set), so workers compile once between them."""
+    import jax
+
+    env = {"XLA_FLAGS": _xla_flags(devices), "OMP_NUM_THREADS": "1"}
+    cache = jax.config.jax_compilation_cache_dir
+    if cache:
+        env.update(JAX_COMPILATION_CACHE_DIR=str(cache),
+                   JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=str(jax.config.jax_persistent_cache_min_compile_time_secs),
+                   JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES=str(jax.config.jax_persistent_cache_min_entry_size_bytes))
+    return env
+
+
 _WORKER_CAMPAIGNS: dict[str, Campaign] = {}
 
 
@@ -184,20 +198,28 @@ class DaskBackend:
         self.devices = int(devices_per_worker)
         self.client = None
         self._cluster = None
+        self._depth = 0
 
     def __enter__(self) -> "DaskBackend":
+        """Start (or join) the cluster; nested ``with`` blocks share one cluster."""
+        self._depth += 1
+        if self.client is not None:
+            return self
         from distributed import Client, LocalCluster
 
         if self.scheduler is None:
             self._cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
                                          host="127.0.0.1", dashboard_address=None, silence_logs=40,
-                                         env={"XLA_FLAGS": _xla_flags(self.devices), "OMP_NUM_THREADS": "1"})
+                                         env=_worker_env(self.devices))
             self.client = Client(self._cluster)
         else:
             self.client = Client(self.scheduler)
         return self
 
     def __exit__(self, *exc) -> None:
+        self._depth -= 1
+        if self._depth > 0:
+            return
         if self.client is not None:
             self.client.close()
         if self._cluster is not None:
