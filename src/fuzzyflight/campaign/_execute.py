@@ -41,24 +41,17 @@ def _simulate_chunk(inputs: dict[str, Any], metric_specs) -> tuple[dict[str, np.
                                                                    np.ndarray, np.ndarray]:
     """Simulate one chunk and return ``(metrics {name: (B,)}, units {name: unit}, status (B,), t_fail (B,))``.
 
-    Adapter over the current simulator API: a full-log :func:`fuzzyflight.sim.simulate_batch`,
-    then :func:`fuzzyflight.metrics.evaluate` run by run. A metrics-only batch (logs never
-    copied to the host) replaces exactly this function.
+    The metrics-only batch of :func:`fuzzyflight.simulate_batch`: the metrics are reduced inside
+    the jitted simulation, so the chunk's logs never reach the host. The chunk is one call
+    (``chunk_size`` = its length), already padded by the caller to the case's chunk shape.
     """
-    from ..metrics import evaluate
     from ..sim import simulate_batch
 
-    tb = simulate_batch(inputs["plant"], inputs["controller"], inputs["setup"], inputs["seeds"],
+    bm = simulate_batch(inputs["plant"], inputs["controller"], inputs["setup"], inputs["seeds"],
                         batched_plant=inputs["batched_plant"], batched_controller=inputs["batched_controller"],
-                        batched_setup=inputs["batched_setup"])
-    B = len(tb)
-    metrics: dict[str, np.ndarray] = {}
-    units: dict[str, str] = {}
-    for i in range(B):
-        for m in evaluate(tb.run(i), metric_specs):
-            metrics.setdefault(m.metric, np.full(B, np.nan))[i] = m.value
-            units[m.metric] = m.unit
-    return metrics, units, np.asarray(tb.status), np.asarray(tb.t_fail, dtype=float)
+                        batched_setup=inputs["batched_setup"], metrics=metric_specs,
+                        chunk_size=len(inputs["seeds"]))
+    return dict(bm.values), dict(bm.units), np.asarray(bm.status), np.asarray(bm.t_fail, dtype=float)
 
 
 def simulate_runs(campaign: Campaign, runs: np.ndarray, pad_to: int | None = None) -> pd.DataFrame:
@@ -117,11 +110,22 @@ def plan_chunks(campaign: Campaign, done: np.ndarray, chunk_size: int) -> list[n
 
 # -- backends ---------------------------------------------------------------------------------
 class LocalBackend:
-    """Chunks run one after the other in this process, each spread over the host devices."""
+    """Chunks run one after the other in this process, each spread over the host devices.
+
+    Parameters
+    ----------
+    devices
+        XLA host devices to shard each batch over (default ``"cores"``: every core), set with
+        :func:`fuzzyflight.configure` unless JAX has already started in this process.
+    """
 
     name = "local"
 
+    def __init__(self, devices: int | str = "cores"):
+        self.devices = devices
+
     def __enter__(self) -> "LocalBackend":
+        _place_devices(self.devices)
         return self
 
     def __exit__(self, *exc) -> None:
@@ -140,15 +144,11 @@ def _xla_flags(devices: int) -> str:
     return f"{flags} --xla_force_host_platform_device_count={int(devices)}".strip()
 
 
-def _place_devices(devices: int) -> None:
-    """Give this (worker) process ``devices`` XLA host devices, if JAX has not started yet.
+def _place_devices(devices: int | str) -> None:
+    """Give this process ``devices`` XLA host devices if JAX has not started yet (else keep its count)."""
+    from .. import configure
 
-    Adapter: with an explicit device-placement call in the core this becomes that call.
-    """
-    from jax._src import xla_bridge
-
-    if not xla_bridge.backends_are_initialized():
-        os.environ["XLA_FLAGS"] = _xla_flags(devices)
+    configure(devices, strict=False)
 
 
 def _worker_env(devices: int) -> dict[str, str]:
