@@ -77,15 +77,15 @@ def goal_local(runs: int, chunk: int) -> None:
     sc = camp.scenarios[0]
     inp = camp.inputs(camp.cases[0], np.arange(chunk))
     t0 = time.perf_counter()
-    simulate_batch(inp["plant"], inp["controller"], inp["setup"], inp["seeds"])
+    simulate_batch(inp["plant"], inp["controller"], inp["setup"], inp["seeds"], metrics=sc.spec.metrics,
+                   chunk_size=chunk)
     t_sim = (time.perf_counter() - t0) * runs / chunk
     print(f"  warm-up chunk (compile + {chunk} runs): {t_first:.1f} s")
     print(f"  {runs} runs after compile: {wall:.1f} s = {steps / wall / 1e6:.2f} M vehicle-steps/s "
           f"(goal <= 15 s: {'met' if wall <= 15 else f'not met, {wall / 15:.1f}x over'}); failed {res.failed}")
-    print(f"  of which the batched simulation with full logs: {t_sim:.1f} s ({steps / t_sim / 1e6:.2f} M steps/s); "
-          f"metrics from the logs, rows and store: {wall - t_sim:.1f} s")
+    print(f"  of which the metrics-only batched simulation: {t_sim:.1f} s ({steps / t_sim / 1e6:.2f} M steps/s); "
+          f"campaign overhead (inputs, rows, Parquet): {wall - t_sim:.1f} s")
     print(f"  with the compile: {wall + t_first:.1f} s  [{load_note()}]\n")
-    del sc
 
 
 def numba_ratio(runs: int, duration: float) -> None:
@@ -95,7 +95,13 @@ def numba_ratio(runs: int, duration: float) -> None:
     from fuzzyflight.campaign import Campaign, CampaignSpec
     from sim_core import M, G, gain_matrix, make_numba, scenario
 
-    sc = scenario(duration, noise=1e-3)
+    from fuzzyflight.campaign._campaign import _drop_none
+    from fuzzyflight.scenarios import from_dict
+
+    d = _drop_none(scenario(duration, noise=1e-3).resolved())
+    d["metrics"] = [dict(kind="rmse", signals=["state.x", "state.y", "state.z"], references=["ref.x", "ref.y", "ref.z"],
+                         per_signal=False, aggregate="norm", aggregate_name="rmse_3d")]
+    sc = from_dict(d, source="bench-rigid-body + rmse")
     n = int(round(duration / 1e-3))
     spec = CampaignSpec(name="bench-rigid", scenarios=["bench-rigid-body"], controllers=["state-feedback"],
                         runs=runs, seed=0, chunk_size=min(runs, 250))
@@ -119,7 +125,7 @@ def numba_ratio(runs: int, duration: float) -> None:
     batch(2, K, u0, xref, 1e-3, out[:2])
     t_nb = min(_t(lambda: batch(runs, K, u0, xref, 1e-3, out)) for _ in range(3))
     steps = runs * n
-    print(f"  campaign (local, chunks of {spec.chunk_size}, no metrics in this scenario): {wall:.2f} s = "
+    print(f"  campaign (local, chunks of {spec.chunk_size}, metric rmse_3d): {wall:.2f} s = "
           f"{steps / wall / 1e6:.2f} M steps/s")
     print(f"  numba prange over the batch ({numba.get_num_threads()} threads): {t_nb:.3f} s = "
           f"{steps / t_nb / 1e6:.1f} M steps/s")

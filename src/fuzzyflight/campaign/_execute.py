@@ -4,8 +4,9 @@ finished chunk written to the store at once.
 Backends.
 
 ``LocalBackend``
-    In this process. A chunk is one batched simulation whose runs are split over the XLA host
-    devices (one per core by default), so every core is used.
+    In this process. A chunk is one metrics-only batched simulation whose runs are split over
+    the XLA host devices (``fuzzyflight.configure``: one per core by default), so every core is
+    used.
 ``DaskBackend``
     Chunks are Dask tasks. ``DaskBackend()`` starts a ``distributed.LocalCluster`` on the
     loopback interface (127.0.0.1; worker processes, one thread each, no dashboard);
@@ -47,6 +48,11 @@ def _simulate_chunk(inputs: dict[str, Any], metric_specs) -> tuple[dict[str, np.
     """
     from ..sim import simulate_batch
 
+    if not metric_specs:  # nothing to reduce: only the statuses are kept
+        tb = simulate_batch(inputs["plant"], inputs["controller"], inputs["setup"], inputs["seeds"],
+                            batched_plant=inputs["batched_plant"], batched_controller=inputs["batched_controller"],
+                            batched_setup=inputs["batched_setup"])
+        return {}, {}, np.asarray(tb.status), np.asarray(tb.t_fail, dtype=float)
     bm = simulate_batch(inputs["plant"], inputs["controller"], inputs["setup"], inputs["seeds"],
                         batched_plant=inputs["batched_plant"], batched_controller=inputs["batched_controller"],
                         batched_setup=inputs["batched_setup"], metrics=metric_specs,
