@@ -185,6 +185,7 @@ def main() -> None:
     ap.add_argument("--only", choices=["goal", "numba", "dask", "memory"])
     ap.add_argument("--memory-probe", nargs=2, type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    fuzzyflight.configure("cores")  # first, before JAX starts: batches over one host device per core
     if args.memory_probe:
         memory_probe(*args.memory_probe)
         return

@@ -6,13 +6,43 @@ report. See ``docs/campaigns.md``.
 >>> camp = Campaign.load("examples/campaigns/payload-mismatch.toml")   # validated, nothing compiled
 >>> run_campaign(camp, "results/payload-mismatch", progress=True)      # resumable
 >>> df = load_results("results/payload-mismatch")                      # one row per run
+
+The names are imported lazily (so that ``fuzzyflight --help``, which loads :mod:`.cli`, imports
+neither JAX nor pandas).
 """
 
-from ._campaign import Campaign
-from ._execute import CampaignRun, DaskBackend, LocalBackend, run_campaign
-from ._report import cvar, summary, write_report
-from ._spec import CampaignSpec, load_spec, spec_from_dict
-from ._store import Store, load_results
+from __future__ import annotations
 
-__all__ = ["Campaign", "CampaignSpec", "CampaignRun", "DaskBackend", "LocalBackend", "Store", "cvar", "load_results",
-           "load_spec", "run_campaign", "spec_from_dict", "summary", "write_report"]
+import importlib as _importlib
+
+#: public name -> (module, attribute)
+_LAZY = {
+    "Campaign": ("._campaign", "Campaign"),
+    "CampaignSpec": ("._spec", "CampaignSpec"),
+    "load_spec": ("._spec", "load_spec"),
+    "spec_from_dict": ("._spec", "spec_from_dict"),
+    "CampaignRun": ("._execute", "CampaignRun"),
+    "DaskBackend": ("._execute", "DaskBackend"),
+    "LocalBackend": ("._execute", "LocalBackend"),
+    "run_campaign": ("._execute", "run_campaign"),
+    "Store": ("._store", "Store"),
+    "load_results": ("._store", "load_results"),
+    "cvar": ("._report", "cvar"),
+    "summary": ("._report", "summary"),
+    "write_report": ("._report", "write_report"),
+}
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        module, attr = _LAZY[name]
+        value = getattr(_importlib.import_module(module, __name__), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'fuzzyflight.campaign' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

@@ -74,7 +74,7 @@ def _base_value(base: Any, index: tuple[int, ...] | None, path: str, source: str
     if index is None:
         if arr.ndim != 0:
             raise ConfigError(f"{path!r} is an array of shape {arr.shape}; address one element, e.g. "
-                              f"{path}[{','.join('0' * 1 for _ in arr.shape)}]", source=source, key=f"params.{path}")
+                              f"{path}[{','.join('0' for _ in arr.shape)}]", source=source, key=f"params.{path}")
         return float(arr)
     if len(index) != arr.ndim or any(i >= n for i, n in zip(index, arr.shape)):
         raise ConfigError(f"index {list(index)} is outside the shape {arr.shape} of {path.split('[')[0]!r}",
@@ -110,6 +110,7 @@ class Campaign:
     designs: list[Design]
     cases: list[Case]
     source: str | None = None
+    _bases: dict[int, tuple] = dataclasses.field(default_factory=dict, repr=False)
 
     # -- construction ------------------------------------------------------------------
     @classmethod
@@ -222,9 +223,10 @@ class Campaign:
         values = design.values(local)
         n = len(local)
         recorded = self.recorded_values(case, values)
-        plant = sc.true_plant()
-        setup = sc.setup(plant)
-        ctrl = self.base_controller(case)
+        if case.index not in self._bases:  # built once per case (AFFLC builds its γ table)
+            plant = sc.true_plant()
+            self._bases[case.index] = (plant, sc.setup(plant), self.base_controller(case))
+        plant, setup, ctrl = self._bases[case.index]
         by_group: dict[str, list[Target]] = {}
         for t in targets.values():
             if t.group != "controller" or t.controller == case.controller:
