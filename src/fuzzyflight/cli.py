@@ -309,6 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_run)
     _fis_parser(sub)
     _tune_parser(sub)
+    from .campaign.cli import add_parser as add_campaign  # a light module: imports no JAX or pandas
+
+    add_campaign(sub)
     return p
 
 
