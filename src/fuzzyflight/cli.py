@@ -274,6 +274,26 @@ def _fis_parser(sub) -> None:
     ev.set_defaults(func="fuzzyflight.fuzzy.cli:evaluate")
 
 
+def _campaign_parser(sub) -> None:
+    s = sub.add_parser("campaign", help="Monte Carlo and parameter sweeps (run, report)",
+                       description="Run a campaign spec into a resumable Parquet results folder, "
+                                   "or write the report of one.")
+    csub = s.add_subparsers(dest="campaign_command", required=True)
+    r = csub.add_parser("run", help="run or resume a campaign (runs already stored are skipped)")
+    r.add_argument("spec", help="campaign TOML file")
+    r.add_argument("--out", help="results folder (default results/campaign-NAME)")
+    r.add_argument("--chunk-size", type=int, help="runs per vmapped batch (default: the spec's chunk_size)")
+    r.add_argument("--dask", choices=["local"], help="start a Dask LocalCluster on 127.0.0.1")
+    r.add_argument("--scheduler", metavar="ADDRESS", help="join an existing Dask cluster (e.g. tcp://HOST:8786)")
+    r.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
+    r.add_argument("--devices-per-worker", type=int, default=1, help="XLA host devices per Dask worker (default 1)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func="fuzzyflight.campaign.cli:run")
+    p = csub.add_parser("report", help="summary statistics, figures and report.html of a results folder")
+    p.add_argument("dir", help="campaign results folder")
+    p.set_defaults(func="fuzzyflight.campaign.cli:report")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line (every subcommand), built without importing any of their code."""
     from . import __version__
@@ -309,9 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_run)
     _fis_parser(sub)
     _tune_parser(sub)
-    from .campaign.cli import add_parser as add_campaign  # a light module: imports no JAX or pandas
-
-    add_campaign(sub)
+    _campaign_parser(sub)
     return p
 
 

@@ -1,6 +1,7 @@
 """``fuzzyflight campaign run SPEC.toml --out DIR`` and ``fuzzyflight campaign report DIR``.
 
-The main CLI (:mod:`fuzzyflight.cli`) calls :func:`add_parser`.
+The handlers; the main CLI (:mod:`fuzzyflight.cli`) defines their arguments and imports this
+module only to run them.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 from fuzzyflight.errors import FuzzyflightError
 
 
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from . import Campaign, DaskBackend, LocalBackend, run_campaign
@@ -41,7 +42,7 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _report(args: argparse.Namespace) -> int:
+def report(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from . import write_report
@@ -50,24 +51,3 @@ def _report(args: argparse.Namespace) -> int:
     Console(highlight=False).print(f"report written to {page} (summary.csv, statuses.csv, figures/)")
     return 0
 
-
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``campaign`` subcommand (``run``, ``report``) to an ``argparse`` subparsers object."""
-    s = subparsers.add_parser("campaign", help="Monte Carlo and parameter sweeps (run, report)",
-                              description="Run a campaign spec into a resumable Parquet results folder, "
-                                          "or write the report of one.")
-    sub = s.add_subparsers(dest="campaign_command", required=True)
-    r = sub.add_parser("run", help="run or resume a campaign (runs already stored are skipped)")
-    r.add_argument("spec", help="campaign TOML file")
-    r.add_argument("--out", help="results folder (default results/campaign-NAME)")
-    r.add_argument("--chunk-size", type=int, help="runs per vmapped batch (default: the spec's chunk_size)")
-    r.add_argument("--dask", choices=["local"], help="start a Dask LocalCluster on 127.0.0.1")
-    r.add_argument("--scheduler", metavar="ADDRESS", help="join an existing Dask cluster (e.g. tcp://10.0.0.5:8786)")
-    r.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
-    r.add_argument("--devices-per-worker", type=int, default=1, help="XLA host devices per Dask worker (default 1)")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
-    r.set_defaults(func=_run)
-    p = sub.add_parser("report", help="summary statistics, figures and report.html of a results folder")
-    p.add_argument("dir", help="campaign results folder")
-    p.set_defaults(func=_report)
-    return s
