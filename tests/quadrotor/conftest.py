@@ -31,7 +31,7 @@ def run(scenario: str, controller: str, seed: int = 0):
 
 @pytest.fixture(scope="session")
 def payload():
-    return {c: run("quadrotor-payload", c) for c in ("smc", "flc", "aflc", "afflc")}
+    return {c: run("quadrotor-payload", c) for c in ("smc", "fl-nominal", "aflc", "afflc")}
 
 
 @pytest.fixture(scope="session")

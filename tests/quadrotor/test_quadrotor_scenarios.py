@@ -1,4 +1,4 @@
-"""Closed-loop scenario tests: tracking, adaptation, the FLC's steady-state altitude error,
+"""Closed-loop scenario tests: tracking, adaptation, nominal FL's steady-state altitude error,
 rotor limits and the payload-scenario rankings (with margins)."""
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def test_all_runs_complete_and_track_the_helix(payload):
         e = err3(tr)
         before = (tr.t >= 5.0) & (tr.t < T_ON)
         assert e[before].max() < 0.05, name
-        assert e[tr.t >= 5.0].max() < 1.2, name  # bounded, including flc's payload offset
+        assert e[tr.t >= 5.0].max() < 1.2, name  # bounded, including fl-nominal's payload offset
 
 
 def test_adaptive_mass_estimate_converges_after_each_event(payload):
@@ -45,8 +45,8 @@ def test_adaptive_mass_estimate_converges_after_each_event(payload):
         assert np.abs(tr["tel.e_z"][w]).mean() < 0.01, name
 
 
-def test_flc_shows_the_altitude_error_its_nominal_mass_implies(payload):
-    tr, _ = payload["flc"]
+def test_nominal_fl_shows_the_altitude_error_its_nominal_mass_implies(payload):
+    tr, _ = payload["fl-nominal"]
     assert np.all(tr["tel.m_hat"] == 2.0)
     kp, g, m, m0 = 10.0, 9.81, 4.0, 2.0
     e_ss = g * (m / m0 - 1.0) / kp  # (m0/m)(g + kp e) = g
@@ -66,7 +66,7 @@ def test_rotor_speeds_stay_inside_their_limits(payload):
 
 def test_payload_rankings_with_margins(payload):
     m = {n: v[1] for n, v in payload.items()}
-    assert m["afflc"]["rmse_3d"] < 0.6 * m["flc"]["rmse_3d"]
+    assert m["afflc"]["rmse_3d_payload"] < 0.6 * m["fl-nominal"]["rmse_3d_payload"]
     assert m["afflc"]["rotor_ripple"] < 0.5 * m["smc"]["rotor_ripple"]
 
 
@@ -85,9 +85,13 @@ def test_table2_and_figures_from_the_payload_runs(payload):
     res = RunResult(scenario=sc, seed=0, trajectories={n: tr for n, (tr, _) in payload.items()},
                     metrics=pd.DataFrame(rows), controllers={n: sc.controller(n) for n in payload})
     t = table2(res)
-    assert list(t.metric[:4]) == ["settling time", "peak overshoot", "RMS tracking error", "rotor speed ripple"]
-    assert t.loc[2, "afflc paper"] == 0.023
+    assert list(t.metric[:3]) == ["settling time", "peak overshoot", "RMS tracking error (whole run)"]
+    assert list(t.metric[3:8]) == ["RMS tracking error (t ≥ 5 s)", "RMS tracking error (30–40 s)",
+                                   "RMS tracking error (30–45 s)", "rotor speed ripple (high-pass RMS)",
+                                   "rotor speed ripple (peak-to-peak)"]
+    assert t.loc[2, "afflc paper"] == 0.023 and t.loc[4, "afflc paper"] == 0.023
     assert t.loc[2, "afflc"] == pytest.approx(payload["afflc"][1]["rmse_3d"])
+    assert t.loc[4, "afflc"] == pytest.approx(payload["afflc"][1]["rmse_3d_payload"])
     figs = quadrotor_figures(res)
     for f, caption in figs.values():
         plt.close(f)

@@ -67,7 +67,7 @@ def handler(args: argparse.Namespace) -> int:
 
         ctrls = tuple(args.controller.split(",")) if args.controller else ("smc", "flc", "aflc", "afflc")
         out = Path(args.out) if args.out else Path("results") / "table3"
-        table, _ = table3(args.scenario or "quadrotor-payload", ctrls, progress=_progress() and not args.quiet,
+        table, _ = table3(args.scenario or "quadrotor-payload-onpath", ctrls, progress=_progress() and not args.quiet,
                           out=out, **{k: v for k, v in common.items() if k != "bounds"})
         _print_df(con, table, "Table 3: LAHC tuning, ours vs the seed paper")
         con.print(f"written to {out}/ (table3.csv, table3.md, one folder per controller)")

@@ -2,7 +2,8 @@
 outer x/y sliding-mode loop and inner SMC / FLC / AFLC / AFFLC loops. See ``docs/quadrotor.md``.
 
 Its plugin hook :func:`register` (entry point ``fuzzyflight.plugins: quadrotor-position``) registers
-the plant ``quadrotor-6dof``, the controllers ``smc``, ``flc``, ``aflc`` and ``afflc``, the helix
+the plant ``quadrotor-6dof``, the controllers ``smc``, ``smc-sign``, ``fl-nominal``, ``flc``,
+``aflc`` and ``afflc``, the helix
 reference, the scenarios, metric kinds, the γ(Z) fuzzy system, figures (imported only when
 drawing) and the Table 2 hook. Importing the package registers nothing.
 """
@@ -11,10 +12,10 @@ from __future__ import annotations
 
 from importlib import resources as _resources
 
-from ._controllers import (AFFLC, AFLC, CONTROLLERS, FLC, SMC, AdaptiveFL, LyapunovFL, QuadBase, QuadController,
+from ._controllers import (AFFLC, AFLC, CONTROLLERS, FLC, SMC, FLNominal, SMCSign, SlidingMode, AdaptiveFL, LyapunovFL, QuadBase, QuadController,
                            QuadState, build_gamma_fis)
 from ._gamma import afflc_gamma
-from ._inner import AdaptGains, FLGains, SMCGains, fl_altitude, fl_attitude_accel, kyp_certificate, thrust_tilt
+from ._inner import AdaptGains, FLGains, FuzzyPIGains, SMCGains, fl_altitude, fl_attitude_accel, kyp_certificate, thrust_tilt
 from ._model import Quadrotor6DOF, allocation, inverse_allocation, residual_speed, rotor_speeds
 from ._outer import OuterGains
 from ._reference import Helix
@@ -35,7 +36,7 @@ def register(reg) -> None:
     reg.tables(Quadrotor6DOF.name, f"{__name__}._tables:tables")
 
 
-__all__ = ["register", "AFFLC", "AFLC", "FLC", "SMC", "AdaptGains", "AdaptiveFL", "FLGains", "Helix", "LyapunovFL",
+__all__ = ["register", "AFFLC", "AFLC", "FLC", "FLNominal", "SMC", "SMCSign", "SlidingMode", "AdaptGains", "AdaptiveFL", "FLGains", "FuzzyPIGains", "Helix", "LyapunovFL",
            "OuterGains", "QuadBase", "QuadController", "QuadState", "Quadrotor6DOF", "SMCGains", "afflc_gamma",
            "allocation", "build_gamma_fis", "fl_altitude", "fl_attitude_accel", "inverse_allocation", "kyp_certificate",
            "residual_speed", "rotor_speeds", "thrust_tilt"]

@@ -1,10 +1,12 @@
-"""The four position controllers of seed 000: ``smc``, ``flc``, ``aflc``, ``afflc``.
+"""The position controllers of seed 000: ``smc``, ``smc-sign``, ``fl-nominal``, ``flc``, ``aflc``, ``afflc``.
 
 All share the outer x/y sliding-mode loop (:mod:`._outer`), the attitude-command filter and the
 rotor-speed allocation (:class:`QuadController`, whose abstract hooks are the altitude channel and
 the attitude law); ``flc``/``aflc``/``afflc`` are one feedback-linearization implementation
-(:class:`AdaptiveFL`) composed with a mass law: the nominal mass (``flc``), or the Lyapunov/KYP law
-(:class:`LyapunovFL`) with a constant γ (``aflc``) or the fuzzy γ(Z) (``afflc``). Controllers are
+(:class:`AdaptiveFL`) composed with a mass law: the nominal mass (``fl-nominal``; ``flc`` adds an
+incremental fuzzy PI term), or the Lyapunov/KYP law (:class:`LyapunovFL`) with a constant γ
+(``aflc``) or the fuzzy γ(Z) (``afflc``). The two sliding-mode controllers (:class:`SlidingMode`)
+differ only in the switching function (boundary layer ``smc``, sign ``smc-sign``). Controllers are
 built from the *nominal* plant and never read the true mass.
 """
 
@@ -12,10 +14,12 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import functools
 from typing import Any, ClassVar
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from fuzzyflight._pytree import pytree_dataclass, static
 from fuzzyflight.controller import Controller
@@ -30,8 +34,8 @@ from ._outer import OuterGains, attitude_references, outer_smc
 # Sorted by name: jit returns dicts with sorted keys, and the contract compares the order.
 TELEMETRY = tuple(sorted((
     Signal("m_hat", "kg", "mass used by the controller (estimate, or nominal)"),
-    Signal("gamma", "-", "adaptation gain γ (0 for smc and flc)"),
-    Signal("Z", "m/s", "output error Z = c1 e_z + c2 ė_z (0 for smc and flc)"),
+    Signal("gamma", "-", "adaptation gain γ (0 for smc, fl-nominal and flc)"),
+    Signal("Z", "m/s", "output error Z = c1 e_z + c2 ė_z (0 for smc, fl-nominal and flc)"),
     Signal("e_z", "m", "altitude error z_d − z"),
     Signal("phi_d", "rad", "roll reference (outer loop)"),
     Signal("theta_d", "rad", "pitch reference (outer loop)"),
@@ -124,12 +128,13 @@ class QuadController(Controller):
         return QuadState(altitude=alt, omega=omega, filt=filt), omega, tel
 
 
-@pytree_dataclass
-class SMC(QuadController, QuadBase, OuterGains, inner.SMCGains):
-    """Sliding mode in all loops with the nominal mass."""
+class SlidingMode(QuadController):
+    """Sliding mode in the inner loops with the nominal mass; the switching function of s/Φ is the
+    hook :meth:`switch` (boundary layer or sign)."""
 
-    name: ClassVar = "smc"
-    description: ClassVar = "sliding mode in all loops (outer x/y SMC, inner z/φ/θ/ψ SMC), nominal mass"
+    @abc.abstractmethod
+    def switch(self, x):
+        """The switching function applied to s/Φ (dimensionless)."""
 
     def altitude_init(self):
         return ()
@@ -137,14 +142,43 @@ class SMC(QuadController, QuadBase, OuterGains, inner.SMCGains):
     def altitude_law(self, state, e, de, acc_ref, phi, theta):
         p = self.nominal
         U1, _ = inner.smc_altitude(self.lam_z, self.k_z, self.eta_in, self.phi_z, e, de, acc_ref, phi, theta,
-                                   p.m, p.g)
+                                   p.m, p.g, switch=self.switch)
         zero = 0.0 * U1
         return U1, p.m + zero, state, zero, zero
 
     def attitude_law(self, e, de, acc):
         lam = jnp.stack([self.lam_att, self.lam_att, self.lam_psi])
         k = jnp.stack([self.k_att, self.k_att, self.k_psi])
-        return inner.smc_attitude_accel(lam, k, self.eta_in, self.phi_att, e, de, acc)
+        return inner.smc_attitude_accel(lam, k, self.eta_in, self.phi_att, e, de, acc, switch=self.switch)
+
+
+@pytree_dataclass
+class SMC(SlidingMode, QuadBase, OuterGains, inner.SMCGains):
+    """Sliding mode in all loops, boundary layer sat(s/Φ) (a high-gain linear law inside |s| < Φ)."""
+
+    name: ClassVar = "smc"
+    description: ClassVar = "sliding mode in all loops, boundary layer sat(s/Φ) (outer x/y SMC), nominal mass"
+
+    def switch(self, x):
+        return inner.sat(x)
+
+
+@pytree_dataclass
+class SMCSign(SlidingMode, QuadBase, OuterGains, inner.SMCGains):
+    """Sliding mode with the discontinuous sign(s) in the inner loops (Φ unused there): chatters at
+    the control rate; the outer x/y loop keeps its boundary layer (shared by every controller)."""
+
+    name: ClassVar = "smc-sign"
+    description: ClassVar = "sliding mode, true sign(s) in the inner loops (chattering), nominal mass"
+    # k_z = 10 m/s² ≈ g would switch the thrust between ≈ 0 and 2 m̄ g, and at zero thrust the rotors
+    # (Ω² ≥ 0) lose all attitude authority; so k_z = 5 m/s² with the proportional reaching term
+    # η s (constant-plus-proportional reaching law, Gao & Hung 1993) carrying the payload.
+    k_z: jnp.ndarray = inner.gain(5.0, "m/s^2", "altitude switching gain k_z (sign law: < g)")
+    eta_in: jnp.ndarray = param(20.0, unit="1/s", doc="inner linear reaching gain η", bounds=(0.0, 1e4),
+                                tunable=True, scale="linear", tune_bounds=(0.0, 50.0))
+
+    def switch(self, x):
+        return inner.sign(x)
 
 
 class AdaptiveFL(QuadController):
@@ -186,14 +220,48 @@ class LyapunovFL(AdaptiveFL):
 
 
 @pytree_dataclass
-class FLC(AdaptiveFL, QuadBase, OuterGains, inner.FLGains):
-    """Feedback linearization with the nominal parameters (γ = 0: no adaptation)."""
+class FLNominal(AdaptiveFL, QuadBase, OuterGains, inner.FLGains):
+    """Feedback linearization with the nominal parameters (γ = 0: no adaptation, no integral action)."""
 
-    name: ClassVar = "flc"
-    description: ClassVar = "feedback linearization with nominal parameters (outer x/y SMC)"
+    name: ClassVar = "fl-nominal"
+    description: ClassVar = "feedback linearization with nominal parameters (outer x/y SMC); keeps a payload offset"
 
     def mass_law(self):
         return inner.NominalMass()
+
+
+@pytree_dataclass
+class FuzzyPIState:
+    """Altitude state of ``flc``: the (nominal) mass [kg] and the fuzzy PI term ξ [m/s²]."""
+
+    m_hat: jnp.ndarray
+    xi: jnp.ndarray
+
+
+@pytree_dataclass
+class FLC(AdaptiveFL, QuadBase, OuterGains, inner.FLGains, inner.FuzzyPIGains):
+    """Classical fuzzy linearization control: FL with the nominal mass plus an incremental fuzzy PI
+    term in the altitude channel, v_z = z̈_d + k_dz ė_z + k_pz e_z + ξ, dξ/dt = K_u F(e_z/E, ė_z/DE)
+    (:func:`._inner.fuzzy_pi_fis`); the integral action removes the payload's steady offset."""
+
+    name: ClassVar = "flc"
+    description: ClassVar = "fuzzy linearization: FL + incremental fuzzy PI (3×3 Sugeno) on the altitude error"
+
+    def mass_law(self):
+        return inner.NominalMass()
+
+    def altitude_init(self):
+        return FuzzyPIState(m_hat=super().altitude_init(), xi=jnp.zeros(()))
+
+    def altitude_law(self, state, e, de, acc_ref, phi, theta):
+        xi = inner.fuzzy_pi_step(_fuzzy_pi(), state.xi, e, de, self, self.dt)
+        U1, m_used, m_new, gamma, Z = super().altitude_law(state.m_hat, e, de, acc_ref + xi, phi, theta)
+        return U1, m_used, FuzzyPIState(m_hat=m_new, xi=xi), gamma, Z
+
+
+@functools.lru_cache(maxsize=1)
+def _fuzzy_pi():
+    return inner.fuzzy_pi_fis()
 
 
 @pytree_dataclass
@@ -209,14 +277,15 @@ class AFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
         return inner.ConstantGamma(self.gamma)
 
 
-_MF_KEYS = ("mf_centers", "mf_sigma", "out_S", "out_M", "out_B", "rule_table")
+_MF_KEYS = ("mf_centers", "mf_sigma", "out_S", "out_M", "out_B", "rule_table", "out_gauss", "gaussian_out")
 
 
-def build_gamma_fis(mf_centers, mf_sigma, out_S, out_M, out_B, rule_table):
+def build_gamma_fis(mf_centers, mf_sigma, out_S, out_M, out_B, rule_table, out_gauss, gaussian_out=1):
     """The normalised γ(Z) system of the controller's membership gains (input Z_n ∈ [−1, 1], output
     γ_n ∈ [0, 1]; see :func:`._gamma.afflc_gamma`)."""
     return afflc_gamma(centers=mf_centers, sigma=mf_sigma, small=out_S, medium=out_M, big=out_B,
-                       rule_table=rule_table)
+                       rule_table=rule_table, gauss=out_gauss,
+                       output_sets="gaussian" if int(np.asarray(gaussian_out)) == 1 else "piecewise")
 
 
 @pytree_dataclass
@@ -233,11 +302,16 @@ class AFFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
     mf_centers: jnp.ndarray = param((-1.0, -0.5, 0.0, 0.5, 1.0), doc="centres of NB NS Z PS PB (normalised Z)",
                                     bounds=(-10.0, 10.0))
     mf_sigma: jnp.ndarray = param(0.2, doc="width of the Gaussian input sets (normalised Z)", bounds=(1e-3, 10.0))
-    out_S: jnp.ndarray = param((0.0, 0.0, 0.1, 0.35), doc="S trapezoid (fraction of the γ range)", bounds=(0.0, 1.0))
+    out_S: jnp.ndarray = param((0.0, 0.0, 0.1, 0.35), doc="S trapezoid (fraction of the γ range; "
+                               "output_sets = 'piecewise')", bounds=(0.0, 1.0))
     out_M: jnp.ndarray = param((0.2, 0.45, 0.75), doc="M triangle (fraction of the γ range)", bounds=(0.0, 1.0))
     out_B: jnp.ndarray = param((0.55, 0.85, 1.0, 1.0), doc="B trapezoid (fraction of the γ range)", bounds=(0.0, 1.0))
     rule_table: jnp.ndarray = param((2, 1, 0, 1, 2), doc="consequent of NB NS Z PS PB (0=S, 1=M, 2=B)",
                                     bounds=(0, 2))
+    out_gauss: jnp.ndarray = param(((0.12, 0.0), (0.15, 0.4), (0.25, 1.0)),
+                                   doc="Gaussian S, M, B: rows (σ, centre), fractions of the γ range", bounds=(0.0, 10.0))
+    gaussian_out: jnp.ndarray = param(1, doc="output sets: 1 = Gaussian S, M, B (out_gauss, the paper's text); "
+                                      "0 = the piecewise sets out_S, out_M, out_B", bounds=(0, 1))
     fis: Any = None
     table: jnp.ndarray = None
     online_fis: bool = static(False)
@@ -266,6 +340,6 @@ class AFFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
         return jax.vmap(self.gamma_policy())(jnp.atleast_1d(jnp.asarray(Z, dtype=float)))
 
 
-CONTROLLERS = (SMC, FLC, AFLC, AFFLC)
-__all__ = ["SMC", "FLC", "AFLC", "AFFLC", "AdaptiveFL", "LyapunovFL", "QuadBase", "QuadController", "QuadState",
+CONTROLLERS = (SMC, SMCSign, FLNominal, FLC, AFLC, AFFLC)
+__all__ = ["SMC", "SMCSign", "SlidingMode", "FLNominal", "FLC", "FuzzyPIState", "AFLC", "AFFLC", "AdaptiveFL", "LyapunovFL", "QuadBase", "QuadController", "QuadState",
            "CONTROLLERS", "REFERENCES", "TELEMETRY", "build_gamma_fis"]

@@ -34,7 +34,7 @@ from ._outer import sat
 _G = dict(bounds=(0.0, 1e5), tunable=True, scale="log")
 
 
-def _gain(default, unit, doc, lo=0.1, hi=100.0):
+def gain(default, unit, doc, lo=0.1, hi=100.0):
     return param(default, unit=unit, doc=doc, tune_bounds=(lo, hi), **_G)
 
 
@@ -42,24 +42,24 @@ def _gain(default, unit, doc, lo=0.1, hi=100.0):
 class FLGains:
     """PD gains of the linearized channels (the seed's K1 = K2 = diag(10))."""
 
-    kp_z: jnp.ndarray = _gain(10.0, "1/s^2", "altitude proportional gain k_pz")
-    kd_z: jnp.ndarray = _gain(10.0, "1/s", "altitude derivative gain k_dz")
-    kp_att: jnp.ndarray = _gain(10.0, "1/s^2", "roll/pitch proportional gain k_pφ = k_pθ")
-    kd_att: jnp.ndarray = _gain(10.0, "1/s", "roll/pitch derivative gain k_dφ = k_dθ")
-    kp_psi: jnp.ndarray = _gain(10.0, "1/s^2", "yaw proportional gain k_pψ")
-    kd_psi: jnp.ndarray = _gain(10.0, "1/s", "yaw derivative gain k_dψ")
+    kp_z: jnp.ndarray = gain(10.0, "1/s^2", "altitude proportional gain k_pz")
+    kd_z: jnp.ndarray = gain(10.0, "1/s", "altitude derivative gain k_dz")
+    kp_att: jnp.ndarray = gain(10.0, "1/s^2", "roll/pitch proportional gain k_pφ = k_pθ")
+    kd_att: jnp.ndarray = gain(10.0, "1/s", "roll/pitch derivative gain k_dφ = k_dθ")
+    kp_psi: jnp.ndarray = gain(10.0, "1/s^2", "yaw proportional gain k_pψ")
+    kd_psi: jnp.ndarray = gain(10.0, "1/s", "yaw derivative gain k_dψ")
 
 
 @dataclasses.dataclass(frozen=True)
 class SMCGains:
     """Sliding-mode gains of the inner channels (the seed's "gains = 10")."""
 
-    lam_z: jnp.ndarray = _gain(10.0, "1/s", "altitude surface slope λ_z")
-    k_z: jnp.ndarray = _gain(10.0, "m/s^2", "altitude switching gain k_z")
-    lam_att: jnp.ndarray = _gain(10.0, "1/s", "roll/pitch surface slope λ_φ = λ_θ")
-    k_att: jnp.ndarray = _gain(10.0, "rad/s^2", "roll/pitch switching gain k_φ = k_θ")
-    lam_psi: jnp.ndarray = _gain(10.0, "1/s", "yaw surface slope λ_ψ")
-    k_psi: jnp.ndarray = _gain(10.0, "rad/s^2", "yaw switching gain k_ψ")
+    lam_z: jnp.ndarray = gain(10.0, "1/s", "altitude surface slope λ_z")
+    k_z: jnp.ndarray = gain(10.0, "m/s^2", "altitude switching gain k_z")
+    lam_att: jnp.ndarray = gain(10.0, "1/s", "roll/pitch surface slope λ_φ = λ_θ")
+    k_att: jnp.ndarray = gain(10.0, "rad/s^2", "roll/pitch switching gain k_φ = k_θ")
+    lam_psi: jnp.ndarray = gain(10.0, "1/s", "yaw surface slope λ_ψ")
+    k_psi: jnp.ndarray = gain(10.0, "rad/s^2", "yaw switching gain k_ψ")
     eta_in: jnp.ndarray = param(0.0, unit="1/s", doc="inner linear reaching gain η", bounds=(0.0, 1e4),
                                 tunable=True, scale="linear", tune_bounds=(0.0, 20.0))
     phi_z: jnp.ndarray = param(0.05, unit="m/s", doc="altitude boundary layer Φ_z", bounds=(1e-6, 1e3),
@@ -94,10 +94,11 @@ def fl_altitude(kp, kd, e, de, acc_ref, phi, theta, m_hat, grav):
     return jnp.maximum(m_hat * w / thrust_tilt(phi, theta), 0.0), w
 
 
-def smc_altitude(lam, k, eta, phi_bl, e, de, acc_ref, phi, theta, m0, grav):
-    """SMC thrust and the sliding variable ``s_z``."""
+def smc_altitude(lam, k, eta, phi_bl, e, de, acc_ref, phi, theta, m0, grav, switch=sat):
+    """SMC thrust and the sliding variable ``s_z``; ``switch`` is the switching function of s/Φ
+    (:func:`sat`: boundary layer; :func:`sign`: the discontinuous law)."""
     s = de + lam * e
-    w = grav + acc_ref + lam * de + k * sat(s / phi_bl) + eta * s
+    w = grav + acc_ref + lam * de + k * switch(s / phi_bl) + eta * s
     return jnp.maximum(m0 * w / thrust_tilt(phi, theta), 0.0), s
 
 
@@ -114,14 +115,19 @@ def fl_attitude_accel(kp, kd, e, de, acc_ref):
     return acc_ref + kd * de + kp * e
 
 
-def smc_attitude_accel(lam, k, eta, phi_bl, e, de, acc_ref):
+def smc_attitude_accel(lam, k, eta, phi_bl, e, de, acc_ref, switch=sat):
     s = de + lam * e
-    return acc_ref + lam * de + k * sat(s / phi_bl) + eta * s
+    return acc_ref + lam * de + k * switch(s / phi_bl) + eta * s
+
+
+def sign(x):
+    """The discontinuous switching function sign(x) (true sliding mode; chatters at the control rate)."""
+    return jnp.sign(x)
 
 
 @pytree_dataclass
 class NominalMass:
-    """No adaptation (FLC): m̂ stays at its initial (nominal) value; γ = Z = 0."""
+    """No adaptation (fl-nominal, flc): m̂ stays at its initial (nominal) value; γ = Z = 0."""
 
     def __call__(self, m_hat, e, de, w, dt, m0):
         zero = 0.0 * e
@@ -250,3 +256,39 @@ class FuzzyGamma:
 def gamma_table(fis, n: int = TABLE_NODES) -> jnp.ndarray:
     """The normalised FIS sampled on ``n`` evenly spaced points of [−1, 1]."""
     return jnp.asarray(fis(jnp.linspace(-1.0, 1.0, n)))
+
+
+# -- the classical fuzzy linearization controller (flc): FL plus a fuzzy PI term ----------------
+@dataclasses.dataclass(frozen=True)
+class FuzzyPIGains:
+    """Scalings of the incremental fuzzy PI term of ``flc`` (the paper gives none; docs/assumptions.md)."""
+
+    k_fi: jnp.ndarray = param(10.0, unit="m/s^3", doc="fuzzy PI output scaling K_u (dξ/dt = K_u F(e_n, ė_n))",
+                              bounds=(0.0, 1e4), tunable=True, scale="log", tune_bounds=(0.1, 100.0))
+    e_n: jnp.ndarray = param(0.5, unit="m", doc="fuzzy PI error normalisation E (e_n = clip(e_z/E, ±1))",
+                             bounds=(1e-6, 1e3), tunable=True, scale="log", tune_bounds=(0.01, 5.0))
+    de_n: jnp.ndarray = param(0.5, unit="m/s", doc="fuzzy PI error-rate normalisation DE (ė_n = clip(ė_z/DE, ±1))",
+                              bounds=(1e-6, 1e3), tunable=True, scale="log", tune_bounds=(0.01, 5.0))
+
+
+_PI_LEVELS = {-1.0: "NB", -0.5: "NS", 0.0: "ZE", 0.5: "PS", 1.0: "PB"}
+
+
+def fuzzy_pi_fis():
+    """The 3 × 3 MacVicar-Whelan rule base of the incremental fuzzy PI controller, as a zero-order
+    Sugeno system on the normalised (e_n, ė_n) ∈ [−1, 1]²: triangular sets N, Z, P on each input,
+    rule (i, j) → (i + j)/2 ∈ {−1, −½, 0, ½, 1}, product AND, weighted average. On [−1, 1]² this is
+    F = (e_n + ė_n)/2 exactly (bilinear interpolation of an additive table), saturating outside."""
+    from fuzzyflight.fuzzy import sugeno
+
+    sets = {"N": ("trimf", [-2.0, -1.0, 0.0]), "Z": ("trimf", [-1.0, 0.0, 1.0]), "P": ("trimf", [0.0, 1.0, 2.0])}
+    lv = {"N": -1.0, "Z": 0.0, "P": 1.0}
+    out = ("du", (-1.0, 1.0), {n: ("constant", [v]) for v, n in _PI_LEVELS.items()})
+    rules = [f"if e is {a} and de is {b} then du is {_PI_LEVELS[(lv[a] + lv[b]) / 2]}" for a in lv for b in lv]
+    return sugeno([("e", (-1.0, 1.0), sets), ("de", (-1.0, 1.0), sets)], [out], rules, name="flc_fuzzy_pi")
+
+
+def fuzzy_pi_step(fis, xi, e, de, g: FuzzyPIGains, dt):
+    """One step of the fuzzy PI state ``ξ ← ξ + T K_u F(clip(e/E), clip(ė/DE))`` [m/s²]."""
+    x = jnp.stack([jnp.clip(e / g.e_n, -1.0, 1.0), jnp.clip(de / g.de_n, -1.0, 1.0)])
+    return xi + dt * g.k_fi * jnp.reshape(fis(x), ())

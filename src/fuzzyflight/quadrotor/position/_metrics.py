@@ -2,6 +2,14 @@
 registered by the quadrotor plugin.
 
 ``rotor_ripple``
+    The ripple of a signal (a rotor speed Ω_i): the RMS of its high-passed part
+    ``u_hp = u − MA_T(u)``, ``MA_T`` the centred moving average over ``cutoff_window`` = T seconds
+    of the log grid (:func:`fuzzyflight.metrics.moving_average`; its −3 dB cut-off is
+    f_c ≈ 0.443/T, 0.89 Hz for the default T = 0.5 s; the sample rate is the log rate, 100 Hz in the
+    seed-000 scenarios), over ``[t_start, t_end]`` without the samples from T/2 before each parameter
+    event (a change of any logged ``param.*`` signal, e.g. the payload) to ``window`` seconds after
+    it. The same kind is the tuning cost's ripple term. Unit: the signal's.
+``rotor_ripple_ptp``
     Peak-to-peak of a signal (a rotor speed Ω_i) *after transients*: the run is cut into
     segments at every parameter event (a change of any logged ``param.*`` signal, e.g. the
     payload) strictly inside the window; each segment starts ``window`` seconds after its event
@@ -10,6 +18,9 @@ registered by the quadrotor plugin.
     all are empty). Unit: the signal's.
 ``peak_deviation``
     max |y − r| over ``[t_start, t_end]`` (e.g. the altitude dip after a payload is applied).
+``signal_std``
+    Standard deviation of a signal over ``[t_start, t_end]`` (e.g. the steady-state jitter of
+    the mass estimate m̂). Unit: the signal's.
 """
 
 from __future__ import annotations
@@ -21,15 +32,24 @@ import jax.numpy as jnp
 import numpy as np
 from pydantic import Field
 
-from fuzzyflight.metrics import MetricOptions, _mask, metric_kind
+from fuzzyflight.metrics import MetricOptions, _mask, metric_kind, moving_average
 
 _KINDS: dict = {}
 
 
 class RotorRippleOptions(MetricOptions):
-    """``rotor_ripple``: ``window`` is the transient [s] skipped after each event."""
+    """``rotor_ripple``: ``window`` is the transient [s] skipped after each event, ``cutoff_window``
+    the moving-average length T [s] of the high-pass (cut-off ≈ 0.443/T Hz)."""
 
     kind: Literal["rotor_ripple"] = "rotor_ripple"
+    window: float = Field(default=1.0, ge=0, description="transient skipped after each event [s]")
+    cutoff_window: float = Field(default=0.5, gt=0, description="high-pass moving-average length T [s]")
+
+
+class RotorRipplePtpOptions(MetricOptions):
+    """``rotor_ripple_ptp``: ``window`` is the transient [s] skipped after each event."""
+
+    kind: Literal["rotor_ripple_ptp"] = "rotor_ripple_ptp"
     window: float = Field(default=1.0, ge=0, description="transient skipped after each event [s]")
 
 
@@ -43,18 +63,42 @@ def event_times(traj) -> list[float]:
     return sorted(out)
 
 
-def rotor_ripple(t, u, params=(), *, transient=1.0, t_start=0.0, t_end=None):
+def _event_changes(t, params):
+    change = jnp.zeros(t.shape[0], dtype=bool)
+    for p in params:
+        p = jnp.asarray(p)
+        change = change | jnp.concatenate([jnp.zeros(1, dtype=bool), p[1:] != p[:-1]])
+    return change
+
+
+def rotor_ripple(t, u, params=(), *, transient=1.0, cutoff_window=0.5, t_start=0.0, t_end=None):
+    """RMS of the high-passed ``u − MA_T(u)`` (T = ``cutoff_window``) over the window, without the
+    samples from T/2 before to ``transient`` seconds after each event of ``params`` (module
+    docstring). ``nan`` if no sample is left. Pure JAX."""
+    t, u = jnp.asarray(t), jnp.asarray(u)
+    n = t.shape[0]
+    hp = u - moving_average(t, u, cutoff_window)
+    change = _event_changes(t, params)
+    k = jnp.arange(n)
+    big = jnp.asarray(jnp.inf)
+    last = jax.lax.cummax(jnp.where(change, k, -1))  # latest event at or before k
+    nxt = jax.lax.cummin(jnp.where(change, k, n), reverse=True)  # next event at or after k
+    t_last = jnp.where(last >= 0, t[jnp.maximum(last, 0)], -big)
+    t_next = jnp.where(nxt < n, t[jnp.minimum(nxt, n - 1)], big)
+    keep = _mask(t, t_start, t_end) & (t >= t_last + transient - 1e-12) & (t < t_next - 0.5 * cutoff_window - 1e-12)
+    cnt = jnp.sum(keep)
+    ms = jnp.sum(jnp.where(keep, hp * hp, 0.0)) / jnp.maximum(cnt, 1)
+    return jnp.where(cnt > 0, jnp.sqrt(ms), jnp.nan)
+
+
+def rotor_ripple_ptp(t, u, params=(), *, transient=1.0, t_start=0.0, t_end=None):
     """Largest peak-to-peak of ``u`` over the event-free segments, each starting ``transient``
     seconds after its event (see the module docstring). ``params``: the ``param.*`` signals
     whose changes are the events. Pure JAX."""
     t, u = jnp.asarray(t), jnp.asarray(u)
     n = t.shape[0]
     te = t[-1] if t_end is None else t_end
-    change = jnp.zeros(n, dtype=bool)
-    for p in params:
-        p = jnp.asarray(p)
-        change = change | jnp.concatenate([jnp.zeros(1, dtype=bool), p[1:] != p[:-1]])
-    change = change & (t > t_start) & (t < te)  # events that cut the window
+    change = _event_changes(t, params) & (t > t_start) & (t < te)  # events that cut the window
     k = jnp.arange(n)
     last = jax.lax.cummax(jnp.where(change, k, -1))  # index of the latest event at or before k
     start = jnp.where(last >= 0, t[jnp.maximum(last, 0)] + transient, t_start)
@@ -73,7 +117,12 @@ def _params(o, signal: str, known: tuple[str, ...]) -> tuple[str, ...]:
 
 @metric_kind("rotor_ripple", options=RotorRippleOptions, extra=_params, into=_KINDS)
 def _rotor_ripple(t, y, r, extra, o):
-    return rotor_ripple(t, y, extra, transient=o.window, **o.window_kw)
+    return rotor_ripple(t, y, extra, transient=o.window, cutoff_window=o.cutoff_window, **o.window_kw)
+
+
+@metric_kind("rotor_ripple_ptp", options=RotorRipplePtpOptions, extra=_params, into=_KINDS)
+def _rotor_ripple_ptp(t, y, r, extra, o):
+    return rotor_ripple_ptp(t, y, extra, transient=o.window, **o.window_kw)
 
 
 def peak_deviation(t, y, r, *, t_start=0.0, t_end=None):
@@ -85,6 +134,20 @@ def peak_deviation(t, y, r, *, t_start=0.0, t_end=None):
 @metric_kind("peak_deviation", tracking=True, into=_KINDS)
 def _peak_deviation(t, y, r, extra, o):
     return peak_deviation(t, y, r, **o.window_kw)
+
+
+def signal_std(t, u, *, t_start=0.0, t_end=None):
+    """Standard deviation of ``u`` over the window (population form, 1/N). Pure JAX."""
+    m = _mask(jnp.asarray(t), t_start, t_end)
+    u = jnp.asarray(u)
+    cnt = jnp.maximum(jnp.sum(m), 1)
+    mu = jnp.sum(jnp.where(m, u, 0.0)) / cnt
+    return jnp.sqrt(jnp.sum(jnp.where(m, (u - mu) ** 2, 0.0)) / cnt)
+
+
+@metric_kind("signal_std", into=_KINDS)
+def _signal_std(t, y, r, extra, o):
+    return signal_std(t, y, **o.window_kw)
 
 
 def register(reg) -> None:

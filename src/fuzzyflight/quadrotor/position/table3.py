@@ -1,10 +1,11 @@
 """Reproduction of the seed paper's Table 3: LAHC tuning of ``smc``, ``flc``, ``aflc``, ``afflc``
-on the payload scenario under one budget and one cost, reported next to the paper's values.
+on the on-path payload scenario under one budget and one cost that excludes the start-up
+transient, reported next to the paper's values.
 
 The paper's columns are RMS error [m], execution time [s] and convergence iterations. Ours:
 
-* ``rms_tuned``: 3-D position RMS error of the best gains (the cost's zero-weight ``rmse``
-  term, from the same simulation that scored them);
+* ``rms_tuned``: 3-D position RMS error (t ≥ 5 s) of the best gains (the cost's zero-weight
+  ``rmse`` term, from the same simulation that scored them);
 * ``wall_time_s``: wall time of the whole tuning run on this machine (the paper does not say
   what its execution time measures);
 * ``iters_to_95``: LAHC iterations until the best cost first reached 95 % of its final
@@ -33,16 +34,22 @@ _ROTORS_CMD = tuple(f"cmd.Omega{i}" for i in range(1, 5))
 _ROTORS = tuple(f"input.Omega{i}" for i in range(1, 5))
 
 
+#: Start of every cost window [s]: the start-up transient is excluded from the cost.
+T_COST = 5.0
+#: The ripple term's options: the same as the scenarios' ``rotor_ripple`` metric entry.
+RIPPLE = dict(t_start=10.0, window=3.0, cutoff_window=0.5)
+
+
 def table3_cost() -> CostSpec:
-    """The cost used for Table 3 (see ``docs/assumptions.md``): ISE of the 3-D
-    position error + 0.1·overshoot (x, z, before the payload) + 0.01·rotor saturation time +
-    1e-4·rotor ripple (after 10 s); the RMS error is a zero-weight term (reported, not optimised)."""
+    """The cost used for Table 3 and the shipped tuned gains (see ``docs/assumptions.md``): ISE of the
+    3-D position error for t ≥ 5 s + 0.01·rotor saturation time + 1e-4·Σ rotor ripple
+    (``rotor_ripple``, the scenarios' definition); the RMS error (t ≥ 5 s) is a zero-weight term
+    (reported, not optimised)."""
     return CostSpec(terms=(
-        CostTerm("ise", _POS, weight=1.0),
-        CostTerm("overshoot", ("state.x", "state.z"), weight=0.1, t_end=29.99),
-        CostTerm("saturation_time", _ROTORS_CMD, weight=0.01),
-        CostTerm("ripple", _ROTORS, weight=1e-4, t_start=10.0, window=3.0),
-        CostTerm("rmse", _POS, weight=0.0),
+        CostTerm("ise", _POS, weight=1.0, t_start=T_COST),
+        CostTerm("saturation_time", _ROTORS_CMD, weight=0.01, t_start=T_COST),
+        CostTerm("rotor_ripple", _ROTORS, weight=1e-4, **RIPPLE),
+        CostTerm("rmse", _POS, weight=0.0, t_start=T_COST),
     ), divergence_penalty=1.0e3)
 
 
@@ -51,7 +58,7 @@ def _rms(res: TuneResult, row: int) -> float:
 
 
 def table3(
-    scenario: str = "quadrotor-payload",
+    scenario: str = "quadrotor-payload-onpath",
     controllers: tuple[str, ...] = ("smc", "flc", "aflc", "afflc"),
     *,
     budget: int = 200,

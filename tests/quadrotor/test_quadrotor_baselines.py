@@ -1,0 +1,85 @@
+"""Seed 000, second pass: the paper's baselines and the metric definitions, on shortened copies
+of the on-path payload scenario (payload on [2 s, 12 s), see ``_short.py``)."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+from fuzzyflight import metrics as fm
+from fuzzyflight.quadrotor.position.table3 import table3_cost
+from fuzzyflight.sim import simulate
+from fuzzyflight.tuning import evaluate_cost
+
+from ._short import T_OFF, T_ON, short_payload
+from .conftest import rolled
+
+
+@functools.lru_cache(maxsize=None)
+def run(controller: str, noise: bool = True, duration: float = 14.0):
+    sc = short_payload(duration=duration, noise=noise)
+    plant = sc.true_plant()
+    tr = simulate(plant, sc.controller(controller), rolled(sc.setup(plant)), 0)
+    return tr, {m.metric: m.value for m in fm.evaluate(tr, sc.spec.metrics)}
+
+
+def test_payload_window_rms_ranks_afflc_aflc_fl_nominal_with_margins():
+    rms = {c: run(c)[1]["rmse_3d_payload"] for c in ("afflc", "aflc", "fl-nominal")}
+    assert rms["afflc"] < 0.9 * rms["aflc"], rms
+    assert rms["aflc"] < 0.5 * rms["fl-nominal"], rms
+
+
+def test_fuzzy_linearization_settles_under_the_payload_and_nominal_fl_does_not():
+    tr_f, m_f = run("flc")
+    tr_n, m_n = run("fl-nominal")
+    assert np.isfinite(m_f["settling_time_payload_z"]) and m_f["settling_time_payload_z"] < 0.8 * (T_OFF - T_ON)
+    assert m_n["settling_time_payload_z"] == np.inf
+    # nominal FL keeps e = g (m − m̄)/(m̄ k_pz) = 0.98 m; the fuzzy PI term removes it
+    w = (tr_n.t >= T_OFF - 1.0) & (tr_n.t < T_OFF)
+    assert tr_n["tel.e_z"][w].mean() == pytest.approx(9.81 * 2.0 / (2.0 * 10.0), rel=0.03)
+    assert abs(tr_f["tel.e_z"][w].mean()) < 0.02
+
+
+def test_sign_smc_chatters_at_least_ten_times_the_boundary_layer_smc_noise_free():
+    bl = run("smc", noise=False, duration=6.0)[1]["rotor_ripple"]
+    sg = run("smc-sign", noise=False, duration=6.0)[1]["rotor_ripple"]
+    assert sg >= 10.0 * bl, (sg, bl)
+
+
+def test_ripple_metric_and_tuning_cost_term_agree_on_one_trajectory():
+    tr, m = run("afflc")
+    spec = table3_cost()
+    sc = short_payload()
+    # the cost's ripple term with the short scenario's windows, as the scenario's metric entry has them
+    entry = next(e for e in sc.spec.metrics if e.kind == "rotor_ripple")
+    term = next(t for t in spec.terms if t.kind == "rotor_ripple")
+    import dataclasses
+
+    term = type(term)("rotor_ripple", term.signals, weight=1.0, t_start=entry.t_start, window=entry.window,
+                      cutoff_window=entry.cutoff_window)
+    spec = dataclasses.replace(spec, terms=(term,))
+    names = list(tr.signals)
+    res = spec.resolved(names)
+    sig = {k: np.asarray(v)[None, :] for k, v in tr.signals.items()}
+    cost, terms = evaluate_cost(res, tr.t, sig, np.zeros(1, dtype=np.int32), np.full(1, np.nan), 14.0)
+    per_rotor = sum(m[f"rotor_ripple_Omega{i}"] for i in range(1, 5))
+    assert float(terms[0, 0]) == pytest.approx(per_rotor, rel=1e-9)
+    assert max(m[f"rotor_ripple_Omega{i}"] for i in range(1, 5)) == pytest.approx(m["rotor_ripple"], rel=1e-12)
+
+
+def test_rotor_ripple_is_the_rms_of_the_high_passed_signal_without_events():
+    from fuzzyflight.quadrotor.position._metrics import rotor_ripple, rotor_ripple_ptp
+
+    t = np.arange(0.0, 20.0, 0.01)
+    A = 3.0
+    payload = np.where(t >= 10.0, 2.0, 0.0)
+    u = 400.0 + 5.0 * t + 60.0 * (payload > 0) + A * np.sin(2 * np.pi * 10.0 * t)  # trend + jump + 10 Hz ripple
+    v = float(rotor_ripple(t, u, (payload,), transient=1.0, cutoff_window=0.5, t_start=1.0))
+    assert v == pytest.approx(A / np.sqrt(2.0), rel=1e-3)  # the jump at 10 s and the trend are removed
+    # the peak-to-peak variant sees 2A in each event-free segment
+    assert float(rotor_ripple_ptp(t, u - 5.0 * t, (payload,), transient=1.0, t_start=1.0)) == pytest.approx(2 * A,
+                                                                                                            rel=1e-3)
+    # without the event list the jump leaks into the high-passed signal
+    assert float(rotor_ripple(t, u, (), transient=1.0, cutoff_window=0.5, t_start=1.0)) > 2.0 * v
