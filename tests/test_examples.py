@@ -30,11 +30,11 @@ def test_example_plugin_runs_and_tunes_from_the_cli(tmp_path):
     cache = tmp_path / "jax-cache"
     cli("run", "payload-short.toml", "--out", str(tmp_path / "run"), cache=cache)
     m = pd.read_csv(tmp_path / "run" / "metrics.csv").pivot(index="metric", columns="controller", values="value")
-    # flc keeps the payload's steady altitude error e = g (m − m̄)/(m̄ k_pz) = 9.81·2/(2·10) m ...
-    assert m.loc["steady_state_error_z", "flc"] == pytest.approx(9.81 * 2.0 / (2.0 * 10.0), rel=0.03)
+    # fl-nominal keeps the payload's steady altitude error e = g (m − m̄)/(m̄ k_pz) = 9.81·2/(2·10) m ...
+    assert m.loc["steady_state_error_z", "fl-nominal"] == pytest.approx(9.81 * 2.0 / (2.0 * 10.0), rel=0.03)
     # ... which the plugin's integral action removes
-    assert m.loc["steady_state_error_z", "fl-pid"] < 0.1 * m.loc["steady_state_error_z", "flc"]
-    assert m.loc["rmse_z", "fl-pid"] < 0.7 * m.loc["rmse_z", "flc"]
+    assert m.loc["steady_state_error_z", "fl-pid"] < 0.1 * m.loc["steady_state_error_z", "fl-nominal"]
+    assert m.loc["rmse_z", "fl-pid"] < 0.7 * m.loc["rmse_z", "fl-nominal"]
 
     tune_out = tmp_path / "tune"
     cli("tune", "fl-pid", "--scenario", "payload-short.toml", "--bounds", "bounds.toml", "--budget", "4",

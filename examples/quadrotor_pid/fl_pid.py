@@ -1,6 +1,6 @@
 """A user's own quadrotor controller, kept outside fuzzyflight and loaded as a plugin.
 
-``fl-pid``: feedback linearization in every inner loop (as ``flc``), but the altitude channel
+``fl-pid``: feedback linearization in every inner loop (as ``fl-nominal``), but the altitude channel
 gets integral action instead of a mass estimate::
 
     I ← I + T e_z                                       (∫ e_z dt, the channel's state [m·s])
@@ -8,7 +8,7 @@ gets integral action instead of a mass estimate::
 
 With the nominal mass m̄ and a true mass m, the closed loop is e⃛ + k_dz ë + k_pz ė + k_iz e = 0
 (ideal FL), stable for k_iz < k_pz k_dz (Routh), and a payload leaves no steady altitude error
-(``flc`` keeps e_z = g (m − m̄)/(m̄ k_pz) instead). Everything else (outer x/y sliding mode,
+(``fl-nominal`` keeps e_z = g (m − m̄)/(m̄ k_pz) instead). Everything else (outer x/y sliding mode,
 attitude-command filter, rotor allocation, telemetry) is the quadrotor package's
 ``QuadController``; the class only fills its three hooks and composes the gain mixins.
 

@@ -239,7 +239,7 @@ def _tune_parser(sub) -> None:
                        description="Tune the declared tunable gains of CONTROLLER on a scenario. Writes "
                                    "best_gains.toml (for `run --gains`), history.parquet, convergence.png.")
     s.add_argument("controller", nargs="?", help="controller name (with --table3: optional comma-separated list)")
-    s.add_argument("--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload)")
+    s.add_argument("--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload-onpath)")
     s.add_argument("--method", default="lahc", choices=TUNE_METHODS, help="optimiser (default lahc)")
     s.add_argument("--budget", type=int, default=200, help="candidate evaluations after the start (default 200)")
     s.add_argument("--history", type=int, default=20, help="LAHC history length L (default 20)")

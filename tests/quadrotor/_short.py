@@ -1,39 +1,14 @@
-"""Shortened copies of the seed-000 on-path payload scenario, for fast tests: the same plant,
-reference, initial state, noise and metric definitions, with the payload applied at ``T_ON`` and
-removed at ``T_OFF`` (instead of 30 s and 40 s) and the run ending at ``duration``."""
+"""Test helpers: the shortened on-path payload scenario and a rolled inner scan."""
 
 from __future__ import annotations
 
-import copy
-import functools
-import tomllib
-from importlib import resources
+import dataclasses
 
-from fuzzyflight.scenarios import from_dict
+from fuzzyflight.quadrotor.position.short import T_OFF, T_ON, short_payload
 
-T_ON, T_OFF = 2.0, 12.0
+__all__ = ["T_OFF", "T_ON", "rolled", "short_payload"]
 
 
-def onpath_dict() -> dict:
-    f = resources.files("fuzzyflight.quadrotor.position") / "scenarios" / "quadrotor-payload-onpath.toml"
-    return tomllib.loads(f.read_text(encoding="utf-8"))
-
-
-@functools.lru_cache(maxsize=None)
-def short_payload(duration: float = 14.0, noise: bool = True, t_on: float = T_ON, t_off: float = T_OFF):
-    """The on-path payload scenario compressed to ``duration`` seconds (payload on [t_on, t_off))."""
-    d = copy.deepcopy(onpath_dict())
-    d["name"] = "short-payload"
-    d["time"]["duration"] = duration
-    d["events"] = [dict(t=t_on, param="m", add=2.0), dict(t=t_off, param="m", add=-2.0)]
-    if not noise:
-        d.pop("noise")
-    shift = {30.0: t_on, 40.0: t_off, 39.99: t_off - 0.01, 45.0: min(t_off + 5.0, duration), 10.0: 1.0,
-             20.0: t_on - 1.0, 29.99: t_on - 0.01}
-    for m in d["metrics"]:
-        for k in ("t_start", "t_end"):
-            if k in m:
-                m[k] = shift.get(m[k], m[k])
-        if m["kind"] in ("rotor_ripple", "rotor_ripple_ptp"):
-            m["window"] = 1.0
-    return from_dict(d, source="<short-payload>")
+def rolled(setup):
+    """The setup with a rolled inner scan (short compile times; identical results)."""
+    return dataclasses.replace(setup, timing=dataclasses.replace(setup.timing, unroll=1))

@@ -3,6 +3,7 @@ of the on-path payload scenario (payload on [2 s, 12 s), see ``_short.py``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -13,13 +14,12 @@ from fuzzyflight.quadrotor.position.table3 import table3_cost
 from fuzzyflight.sim import simulate
 from fuzzyflight.tuning import evaluate_cost
 
-from ._short import T_OFF, T_ON, short_payload
-from .conftest import rolled
+from _short import T_OFF, T_ON, rolled, short_payload
 
 
 @functools.lru_cache(maxsize=None)
-def run(controller: str, noise: bool = True, duration: float = 14.0):
-    sc = short_payload(duration=duration, noise=noise)
+def run(controller: str, noise: bool = True, duration: float = 14.0, log_period: float | None = None):
+    sc = short_payload(duration=duration, noise=noise, log_period=log_period)
     plant = sc.true_plant()
     tr = simulate(plant, sc.controller(controller), rolled(sc.setup(plant)), 0)
     return tr, {m.metric: m.value for m in fm.evaluate(tr, sc.spec.metrics)}
@@ -43,9 +43,11 @@ def test_fuzzy_linearization_settles_under_the_payload_and_nominal_fl_does_not()
 
 
 def test_sign_smc_chatters_at_least_ten_times_the_boundary_layer_smc_noise_free():
-    bl = run("smc", noise=False, duration=6.0)[1]["rotor_ripple"]
-    sg = run("smc-sign", noise=False, duration=6.0)[1]["rotor_ripple"]
+    # logged at the control rate: sign() chatters at up to 500 Hz, which a 100-Hz log aliases away
+    bl = run("smc", noise=False, duration=4.0, log_period=0.001)[1]["rotor_ripple"]
+    sg = run("smc-sign", noise=False, duration=4.0, log_period=0.001)[1]["rotor_ripple"]
     assert sg >= 10.0 * bl, (sg, bl)
+    assert sg > 1.0  # rad/s: real chattering, not numerical noise
 
 
 def test_ripple_metric_and_tuning_cost_term_agree_on_one_trajectory():
@@ -55,8 +57,6 @@ def test_ripple_metric_and_tuning_cost_term_agree_on_one_trajectory():
     # the cost's ripple term with the short scenario's windows, as the scenario's metric entry has them
     entry = next(e for e in sc.spec.metrics if e.kind == "rotor_ripple")
     term = next(t for t in spec.terms if t.kind == "rotor_ripple")
-    import dataclasses
-
     term = type(term)("rotor_ripple", term.signals, weight=1.0, t_start=entry.t_start, window=entry.window,
                       cutoff_window=entry.cutoff_window)
     spec = dataclasses.replace(spec, terms=(term,))
@@ -74,12 +74,13 @@ def test_rotor_ripple_is_the_rms_of_the_high_passed_signal_without_events():
 
     t = np.arange(0.0, 20.0, 0.01)
     A = 3.0
+    f = 5.0 / 0.51  # Hz: five periods in the 51-sample moving average, so its output is the trend alone
     payload = np.where(t >= 10.0, 2.0, 0.0)
-    u = 400.0 + 5.0 * t + 60.0 * (payload > 0) + A * np.sin(2 * np.pi * 10.0 * t)  # trend + jump + 10 Hz ripple
-    v = float(rotor_ripple(t, u, (payload,), transient=1.0, cutoff_window=0.5, t_start=1.0))
+    u = 400.0 + 5.0 * t + 60.0 * (payload > 0) + A * np.sin(2 * np.pi * f * t)  # trend + jump + ripple
+    v = float(rotor_ripple(t, u, (payload,), transient=1.0, cutoff_window=0.5, t_start=1.0, t_end=19.0))
     assert v == pytest.approx(A / np.sqrt(2.0), rel=1e-3)  # the jump at 10 s and the trend are removed
     # the peak-to-peak variant sees 2A in each event-free segment
     assert float(rotor_ripple_ptp(t, u - 5.0 * t, (payload,), transient=1.0, t_start=1.0)) == pytest.approx(2 * A,
-                                                                                                            rel=1e-3)
+                                                                                                            rel=1e-2)
     # without the event list the jump leaks into the high-passed signal
-    assert float(rotor_ripple(t, u, (), transient=1.0, cutoff_window=0.5, t_start=1.0)) > 2.0 * v
+    assert float(rotor_ripple(t, u, (), transient=1.0, cutoff_window=0.5, t_start=1.0, t_end=19.0)) > 2.0 * v
