@@ -78,8 +78,9 @@ def figure_style() -> Iterator[None]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from cycler import cycler
 
-    with plt.rc_context(RC):
+    with plt.rc_context({**RC, "axes.prop_cycle": cycler(color=PALETTE)}):  # other lines: the same palette
         yield
 
 
