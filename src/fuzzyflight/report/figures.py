@@ -29,7 +29,7 @@ def plot_signals(trajectories, signals, *, ax=None, reference=True, title=None, 
     with figure_style():
         if ax is None:
             fig, axes = plt.subplots(len(signals), 1, sharex=True, figsize=(6.4, 1.7 * len(signals) + 0.9),
-                                     squeeze=False, layout="constrained")
+                                     squeeze=False)
             axes = list(axes[:, 0])
         else:
             fig, axes = ax.figure, [ax] * len(signals)
@@ -67,7 +67,7 @@ def effort_accuracy(result, colours: Colours, accuracy: str, effort: str):
 
     df = result.seed_metrics
     with figure_style():
-        fig, ax = plt.subplots(figsize=(5.4, 3.8), layout="constrained")
+        fig, ax = plt.subplots(figsize=(5.4, 3.8))
         for name in result.trajectories:
             sel = df[df.controller == name]
             xs = sel[sel.metric == effort].sort_values("seed").value.to_numpy(dtype=float)

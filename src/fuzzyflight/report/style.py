@@ -84,6 +84,20 @@ def figure_style() -> Iterator[None]:
         yield
 
 
+#: Fixed figure margins [in] (left, right, bottom; top without and with a legend row). A fixed
+#: layout instead of matplotlib's constrained layout: that solver cost ≈ 40 % of saving a figure.
+MARGINS = {"left": 0.8, "right": 0.2, "bottom": 0.55, "top": 0.2, "top_legend": 0.5}
+
+
+def fixed_layout(fig, *, legend: bool = False, top: float | None = None, wspace: float = 0.3,
+                 hspace: float = 0.25) -> None:
+    """Place the axes of ``fig`` with the fixed :data:`MARGINS` (room for a legend row on top)."""
+    w, h = fig.get_size_inches()
+    t = top if top is not None else MARGINS["top_legend" if legend else "top"]
+    fig.subplots_adjust(left=MARGINS["left"] / w, right=1 - MARGINS["right"] / w, bottom=MARGINS["bottom"] / h,
+                        top=1 - t / h, wspace=wspace, hspace=hspace)
+
+
 def legend_above(fig, axes, ncol: int | None = None) -> None:
     """One legend for the figure, above the top axes (outside the data area)."""
     handles, labels = [], []
@@ -93,4 +107,5 @@ def legend_above(fig, axes, ncol: int | None = None) -> None:
                 handles.append(h)
                 labels.append(lab)
     if handles:
-        fig.legend(handles, labels, loc="outside upper center", ncol=ncol or min(len(labels), 5))
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1.0), ncol=ncol or min(len(labels), 5))
+    fixed_layout(fig, legend=bool(handles))

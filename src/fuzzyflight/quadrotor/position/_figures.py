@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from fuzzyflight.report.figures import colours_of
-from fuzzyflight.report.style import EVENT, REFERENCE, TRUTH, legend_above
+from fuzzyflight.report.style import EVENT, REFERENCE, TRUTH, fixed_layout, legend_above
 
 from ._controllers import AFFLC
 from ._metrics import event_times
@@ -28,7 +28,7 @@ def _events(trajs):
 
 
 def fig_path_3d(trajs, col):
-    fig = plt.figure(figsize=(6.0, 5.0), layout="constrained")
+    fig = plt.figure(figsize=(6.0, 5.0))
     ax = fig.add_subplot(projection="3d")
     first = trajs[0]
     for tr in trajs:
@@ -42,7 +42,7 @@ def fig_path_3d(trajs, col):
 def fig_tracking(trajs, col):
     ev = _events(trajs)
     ncol = 2 if ev else 1
-    fig, axes = plt.subplots(3, ncol, figsize=(6.4 * ncol / 1.3, 6.4), squeeze=False, layout="constrained",
+    fig, axes = plt.subplots(3, ncol, figsize=(6.4 * ncol / 1.3, 6.4), squeeze=False,
                              gridspec_kw={"width_ratios": [2, 1]} if ev else None)
     first = trajs[0]
     zoom = (ev[0] - 1.0, min(ev[-1] + 6.0, first.t[-1])) if ev else None
@@ -60,7 +60,6 @@ def fig_tracking(trajs, col):
                 ax.set_ylim(vals.min() - pad, vals.max() + pad)
                 for e in ev:
                     ax.axvline(e, **EVENT)
-                ax.set_title("payload window" if i == 0 else "")
             else:
                 ax.set_ylabel(f"{a} [m]")
         axes[-1, 0].set_xlabel("t [s]")
@@ -69,8 +68,7 @@ def fig_tracking(trajs, col):
 
 
 def _stack_plot(trajs, sigs, labels, col):
-    fig, axes = plt.subplots(len(sigs), 1, sharex=True, figsize=(6.4, 1.6 * len(sigs) + 0.9), squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(len(sigs), 1, sharex=True, figsize=(6.4, 1.6 * len(sigs) + 0.9), squeeze=False)
     for ax, s, lab in zip(axes[:, 0], sigs, labels):
         for tr in trajs:
             if s in tr.signals:
@@ -82,7 +80,7 @@ def _stack_plot(trajs, sigs, labels, col):
 
 
 def fig_mass(trajs, col):
-    fig, ax = plt.subplots(figsize=(6.4, 3.0), layout="constrained")
+    fig, ax = plt.subplots(figsize=(6.4, 3.0))
     first = trajs[0]
     for tr in trajs:
         ax.plot(tr.t, tr["tel.m_hat"], **col.line(tr.name, lw=1.0))
@@ -115,7 +113,7 @@ def _gamma_data(ctrl):
 
 def fig_membership(ctrl, data):
     fis = ctrl.fis
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.0, 3.0), layout="constrained")
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.0, 3.0))
     zmax, g0, g1 = float(ctrl.z_max), float(ctrl.gamma_min), float(ctrl.gamma_max)
     for name, mu in zip(fis.inputs[0].term_names, data["mf_in"]):
         a1.plot(_ZN * zmax, mu, label=name)
@@ -125,21 +123,24 @@ def fig_membership(ctrl, data):
         a2.plot(g0 + (g1 - g0) * _YN, mu, label=name)
     a2.set_xlabel("γ"), a2.set_title("output sets")
     a2.legend(loc="lower center", bbox_to_anchor=(0.5, 1.08), ncol=3)
+    fixed_layout(fig, top=0.65)
     return fig
 
 
 def fig_gamma_curve(ctrl, data, col):
-    fig, ax = plt.subplots(figsize=(5.0, 3.0), layout="constrained")
+    fig, ax = plt.subplots(figsize=(5.0, 3.0))
     ax.plot(_ZC * float(ctrl.z_max), data["curve"], color=col(ctrl.name))
     ax.set_xlabel("Z [m/s]"), ax.set_ylabel("γ")
+    fixed_layout(fig)
     return fig
 
 
 def fig_gamma_surface(data):
-    fig = plt.figure(figsize=(6.0, 4.6), layout="constrained")
+    fig = plt.figure(figsize=(6.0, 4.6))
     ax = fig.add_subplot(projection="3d")
     ax.plot_surface(data["E"], data["D"], data["G"], cmap="viridis", lw=0)
     ax.set_xlabel("e_z [m]"), ax.set_ylabel("ė_z [m/s]"), ax.set_zlabel("γ")
+    fig.subplots_adjust(left=0.0, right=0.95, bottom=0.02, top=0.98)
     return fig
 
 

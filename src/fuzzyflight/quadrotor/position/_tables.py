@@ -50,7 +50,18 @@ def table2(result) -> pd.DataFrame | None:
                 row[f"{c} paper"] = PAPER_TABLE2[label].get(c, "")
         rows.append(row)
     cols = ["metric", "unit"] + [x for c in ctrls for x in (c, f"{c} paper")]
-    return pd.DataFrame(rows).reindex(columns=cols).astype(object).fillna("")
+    df = pd.DataFrame(rows).reindex(columns=cols).astype(object).fillna("")
+    # settling times of 0 and ∞ are valid values that need a note (see fuzzyflight.report.tables)
+    settling = {"settling time", "Ts start (3-D)", "m̂ settling, on", "m̂ settling, off"}
+    notes = []
+    for i, row in df.iterrows():
+        for c in ctrls if row["metric"] in settling else ():
+            if row[c] == 0:
+                notes.append((i, c, "0: never left the ±0.05 band (m̂: ±5 %) in this window"))
+            elif row[c] == float("inf"):
+                notes.append((i, c, "∞: did not settle in the band within this window"))
+    df.attrs["notes"] = notes
+    return df
 
 
 def tables(result) -> dict[str, pd.DataFrame]:
