@@ -19,6 +19,13 @@ state, command or telemetry sets ``non_finite``; a state outside the scenario's
 bounds sets ``out_of_bounds``; ``t_fail`` is the end of the block in which it
 happened. The run is then frozen at the start of that block, so the logs never
 contain NaN and the other runs of a batch are unaffected.
+
+Batches (:func:`simulate_batch`) ``vmap`` this function over a leading batch axis of seeds (and
+optionally of plants, controllers or setups) and shard that axis over the local devices (see
+:func:`fuzzyflight.configure`). With ``metrics=...`` the metrics of each run are computed inside
+the same ``jit`` (:class:`fuzzyflight.metrics.MetricPlan`) and runs are processed ``chunk_size``
+at a time: only a :class:`~fuzzyflight.metrics.BatchMetrics` reaches the host, and at most one
+chunk of logs exists at once.
 """
 
 from __future__ import annotations
@@ -266,7 +273,11 @@ def simulate_batch(
         raise ConfigError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     plan = None
     if metrics is not None:
-        plan = metrics if isinstance(metrics, MetricPlan) else MetricPlan(metrics, {f"{g}.{n}": u for g, n, u, _ in table})
+        units = {f"{g}.{n}": u for g, n, u, _ in table}
+        plan = metrics if isinstance(metrics, MetricPlan) else MetricPlan(metrics, units)
+        missing = [s for s in plan.needed if s not in units]
+        if missing:
+            raise ConfigError(f"the metric plan reads signals this run does not log: {', '.join(missing)}")
     axes = (0 if batched_plant else None, 0 if batched_controller else None, 0 if batched_setup else None)
     flags = (batched_plant, batched_controller, batched_setup, True)
     args = (plant, controller, setup, keys)
