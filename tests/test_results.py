@@ -57,9 +57,6 @@ signals = ["input.F"]
 def run(tmp_path_factory):
     """One run with a gains file for pd, PNG+SVG+PDF at 100 dpi, into a folder holding a previous
     run's manifest and a stale file."""
-    import os
-
-    os.environ["FUZZYFLIGHT_JAX_CACHE"] = "0"
     tmp = tmp_path_factory.mktemp("res")
     sc = tmp / "osc.toml"
     sc.write_text(OSC)
@@ -69,8 +66,10 @@ def run(tmp_path_factory):
     out.mkdir()
     (out / "manifest.json").write_text("{}")
     (out / "stale_figure.png").write_text("old")
-    rc = main(["run", str(sc), "--gains", str(gains), "--controllers", "state-feedback,pd", "--out", str(out),
-               "--formats", "png,svg,pdf", "--dpi", "100", "--noise-seeds", "3"])
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("FUZZYFLIGHT_JAX_CACHE", "0")
+        rc = main(["run", str(sc), "--gains", str(gains), "--controllers", "state-feedback,pd", "--out", str(out),
+                   "--formats", "png,svg,pdf", "--dpi", "100", "--noise-seeds", "3"])
     assert rc == 0
     return sc, gains, out
 
@@ -118,8 +117,8 @@ def _png_width(path) -> int:
     return struct.unpack(">I", path.read_bytes()[16:20])[0]
 
 
-def test_dpi_sets_the_png_size(run, tmp_path):
-    sc, _, out = run
+def test_dpi_sets_the_png_size(run):
+    _, _, out = run
     # a figure 6.4 in wide at --dpi 100 is 640 px wide
     assert _png_width(out / "figures" / "tracking.png") == 640
 
