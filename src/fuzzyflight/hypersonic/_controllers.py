@@ -208,7 +208,7 @@ class _AFCBase:
     nominal_fraction: jax.Array = _g(1.0, "-", "fraction of the nominal model used as known part of F_V, F_h",
                                      bounds=(0.0, 1.0))
     diff_eps: float = static(0.04)
-    diff_alpha: float = static(0.95)
+    diff_alpha: float = static(1.0)
     diff_substeps: int = static(2)
 
 
