@@ -205,6 +205,7 @@ class _AFCBase:
     Q_centers: tuple = param((-0.05, 0.0, 0.05), unit="rad/s", doc="fuzzy centres on Q (altitude FLS)")
     Q_sigma: jax.Array = _g(0.05, "rad/s", "fuzzy width on Q")
     # known part of the lumped functions and the differentiator
+    lead_Q: jax.Array = _g(1.0, "-", "weight of the pitch-rate lead in z1 = γ − r Q (0: z1 = γ)", bounds=(0.0, 2.0))
     nominal_fraction: jax.Array = _g(1.0, "-", "fraction of the nominal model used as known part of F_V, F_h",
                                      bounds=(0.0, 1.0))
     diff_eps: float = static(0.04)
@@ -259,21 +260,28 @@ class FahvAFC(Controller):
         x = jnp.concatenate([y[:5], jnp.zeros(6)])
         return p.rigid_flex_rates(x, u[0], u[1])[:5]
 
-    def _gamma_dddot(self, y, u):
-        """γ⃛ of the nominal rigid model (Lie derivatives along the dynamics, inputs held)."""
-        f = lambda x: self._rigid(jnp.concatenate([x, y[5:]]), u)  # noqa: E731
-        g1 = lambda x: f(x)[2]  # noqa: E731
-        g2 = lambda x: jax.jvp(g1, (x,), (f(x),))[1]  # noqa: E731
-        x = y[:5]
-        return jax.jvp(g2, (x,), (f(x),))[1]
-
-    def _gains(self, y):
+    def _lead(self, y):
+        """r = b_L/c_M: the elevator's direct lift b_L = q̄ S C_L^δe/(m V) over its pitch effect
+        c_M = q̄ S c̄ c_e/I_yy [s], times ``lead_Q``; the output γ − r Q has no δe feed-through."""
         p = self.nominal
-        V, h, alpha = y[0], y[1], y[5]
-        g_V = p.thrust_gain(alpha) * jnp.cos(alpha) / p.m
+        V, h = y[0], y[1]
         qS = p.qbar(V, h) * p.S
-        _, _, _, T = p.forces(V, h, alpha, 0.0, 0.0, jnp.zeros(3))
-        G_h = (qS * p.C_L_a + T * jnp.cos(alpha)) / (p.m * V) * qS * p.cbar * p.c_e / p.Iyy
+        return self.lead_Q * (qS * p.C_L_de / (p.m * V)) / (qS * p.cbar * p.c_e / p.Iyy)
+
+    def _z1_derivatives(self, y, u, r):
+        """(ż1, z̈1, z⃛1) of z1 = γ − r Q along the nominal rigid model with ``u`` held (Lie derivatives)."""
+        f = lambda x: self._rigid(jnp.concatenate([x, y[5:]]), u)  # noqa: E731
+        g1 = lambda x: f(x)[2] - r * f(x)[4]  # noqa: E731
+        g2 = lambda x: jax.jvp(g1, (x,), (f(x),))[1]  # noqa: E731
+        g3 = lambda x: jax.jvp(g2, (x,), (f(x),))[1]  # noqa: E731
+        return g3(y[:5])
+
+    def _gains(self, y, u, r):
+        """g_V of eq. (9) and G_h = ∂z⃛1/∂δe of eq. (35), both from the nominal model."""
+        p = self.nominal
+        alpha = y[5]
+        g_V = p.thrust_gain(alpha) * jnp.cos(alpha) / p.m
+        G_h = jax.grad(lambda de: self._z1_derivatives(y, jnp.stack([u[0], de]), r))(u[1])
         return g_V, G_h
 
     # -- contract ----------------------------------------------------------------------------------
@@ -291,7 +299,8 @@ class FahvAFC(Controller):
         V, h, gam, alpha, Q = y[0], y[1], y[2], y[5], y[4]
         h_d, dh_d = state.ref.h[0], state.ref.h[1]
         V_d, dV_d = state.ref.V[0], state.ref.V[1]
-        g_V, G_h = self._gains(y)
+        r_lead = self._lead(y)
+        g_V, G_h = self._gains(y, state.u_prev, r_lead)
         chi, chi_V = state.aux.chi, state.aux.chi_V
         kV_aux, kh_aux = comp.psi_terms(chi, chi_V)
         nom = self._rigid(y, state.u_prev)
@@ -304,15 +313,15 @@ class FahvAFC(Controller):
         # altitude subsystem, eq. (30)-(52)
         e_h = h - h_d
         gamma_d = jnp.arcsin(jnp.clip((-self.k_h * e_h + dh_d) / V, -jnp.sin(self.gamma_max), jnp.sin(self.gamma_max)))
-        xg = ft_diff_step(self.diff, state.diff_gamma, gam, dt)
+        xg = ft_diff_step(self.diff, state.diff_gamma, gam - r_lead * Q, dt)
         xd = ft_diff_step(self.diff, state.diff_gamma_d, gamma_d, dt)
         d1, d2 = comp.chi1_derivatives(chi)
-        e0 = gam - gamma_d - chi[0]
+        e0 = gam - r_lead * Q - gamma_d - chi[0]
         e1 = xg[1] - xd[1] - d1
         e2 = xg[2] - xd[2] - d2
         Z_h = e2 + 2.0 * self.mu * e1 + self.mu**2 * e0
         k_h = fuzzy.xi_sq_norm(self.fb_h, jnp.stack([alpha, Q])) / (2.0 * self.a_h**2)
-        F_h = self.nominal_fraction * (self._gamma_dddot(y, state.u_prev) - G_h * state.u_prev[1])
+        F_h = self.nominal_fraction * (self._z1_derivatives(y, state.u_prev, r_lead) - G_h * state.u_prev[1])
         Psi = -xd[3] + kh_aux + 2.0 * self.mu * e2 + self.mu**2 * e1
         de_c = (-self.c_h * Z_h - Z_h * state.vartheta_h * k_h - F_h - Psi) / G_h
         # saturation, auxiliary systems, adaptive laws (Euler over one control period)
