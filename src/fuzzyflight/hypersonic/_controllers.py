@@ -276,13 +276,9 @@ class FahvAFC(Controller):
         g3 = lambda x: jax.jvp(g2, (x,), (f(x),))[1]  # noqa: E731
         return g3(y[:5])
 
-    def _gains(self, y, u, r):
-        """g_V of eq. (9) and G_h = ∂z⃛1/∂δe of eq. (35), both from the nominal model."""
-        p = self.nominal
-        alpha = y[5]
-        g_V = p.thrust_gain(alpha) * jnp.cos(alpha) / p.m
-        G_h = jax.grad(lambda de: self._z1_derivatives(y, jnp.stack([u[0], de]), r))(u[1])
-        return g_V, G_h
+    def _elevator_gain(self, y, u, r):
+        """G_h = ∂z⃛1/∂δe of eq. (35), from the nominal model."""
+        return jax.grad(lambda de: self._z1_derivatives(y, jnp.stack([u[0], de]), r))(u[1])
 
     # -- contract ----------------------------------------------------------------------------------
     def init(self, y0, r0):
@@ -300,7 +296,7 @@ class FahvAFC(Controller):
         h_d, dh_d = state.ref.h[0], state.ref.h[1]
         V_d, dV_d = state.ref.V[0], state.ref.V[1]
         r_lead = self._lead(y)
-        g_V, G_h = self._gains(y, state.u_prev, r_lead)
+        g_V = p.thrust_gain(alpha) * jnp.cos(alpha) / p.m
         chi, chi_V = state.aux.chi, state.aux.chi_V
         kV_aux, kh_aux = comp.psi_terms(chi, chi_V)
         nom = self._rigid(y, state.u_prev)
@@ -310,7 +306,9 @@ class FahvAFC(Controller):
         k_V = fuzzy.xi_sq_norm(self.fb_V, jnp.stack([V, alpha])) / (2.0 * self.a_V**2)
         F_V = self.nominal_fraction * (nom[0] - g_V * state.u_prev[0])
         Phi_c = (-self.c_V * Z_V - Z_V * state.vartheta_V * k_V - F_V + dV_d - kV_aux) / g_V
-        # altitude subsystem, eq. (30)-(52)
+        # altitude subsystem, eq. (30)-(52); its model terms use this step's Φ (sequential decoupling)
+        u_h = jnp.stack([p.saturate(jnp.stack([Phi_c, state.u_prev[1]]))[0], state.u_prev[1]])
+        G_h = self._elevator_gain(y, u_h, r_lead)
         e_h = h - h_d
         gamma_d = jnp.arcsin(jnp.clip((-self.k_h * e_h + dh_d) / V, -jnp.sin(self.gamma_max), jnp.sin(self.gamma_max)))
         xg = ft_diff_step(self.diff, state.diff_gamma, gam - r_lead * Q, dt)
@@ -321,7 +319,7 @@ class FahvAFC(Controller):
         e2 = xg[2] - xd[2] - d2
         Z_h = e2 + 2.0 * self.mu * e1 + self.mu**2 * e0
         k_h = fuzzy.xi_sq_norm(self.fb_h, jnp.stack([alpha, Q])) / (2.0 * self.a_h**2)
-        F_h = self.nominal_fraction * (self._z1_derivatives(y, state.u_prev, r_lead) - G_h * state.u_prev[1])
+        F_h = self.nominal_fraction * (self._z1_derivatives(y, u_h, r_lead) - G_h * u_h[1])
         Psi = -xd[3] + kh_aux + 2.0 * self.mu * e2 + self.mu**2 * e1
         de_c = (-self.c_h * Z_h - Z_h * state.vartheta_h * k_h - F_h - Psi) / G_h
         # saturation, auxiliary systems, adaptive laws (Euler over one control period)
