@@ -57,6 +57,9 @@ def trim_state(p: FAHV, V, h):
     return jnp.concatenate([x, jnp.stack([Phi, de])])
 
 
+_trim_state_jit = jax.jit(trim_state)
+
+
 @dataclasses.dataclass(frozen=True)
 class Trim:
     """A level-flight trim point (ft, rad, slug units).
@@ -96,7 +99,7 @@ def trim(p: FAHV, V=None, h=None) -> Trim:
     """Level-flight trim at (V, h) (defaults: the plant's ``V_trim``, ``h_trim``)."""
     V = float(p.V_trim if V is None else V)
     h = float(p.h_trim if h is None else h)
-    x = np.asarray(jax.jit(trim_state)(p, V, h))
+    x = np.asarray(_trim_state_jit(p, V, h))
     Phi, de = x[IX["Phi_a"]], x[IX["delta_e_a"]]
     res = np.asarray(p.rigid_flex_rates(jnp.asarray(x), Phi, de))
     return Trim(V=V, h=h, alpha=float(x[3] - x[2]), Phi=float(Phi), delta_e=float(de), eta=x[5:11:2].copy(),
