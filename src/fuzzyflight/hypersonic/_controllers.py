@@ -17,16 +17,17 @@ Velocity (affine in Φ, eq. 9–20)::
 Altitude (γ command, output-feedback form without back-stepping, eq. 30–52)::
 
     γ_d = arcsin((−k_h (h − h_d) + ḣ_d)/V)                                          (30)
-    z1 = γ, z2 = γ̇, z3 = γ̈,  ż3 = F_h + G_h δe                                       (35)
-    G_h = (q̄ S C_L^α + T cos α)/(m V) · q̄ S c̄ c_e / I_yy   (nominal, dominant path)
+    z1 = γ − r Q, z2 = ż1, z3 = z̈1,  ż3 = F_h + G_h δe                               (35)
+    r = (q̄ S C_L^δe/(m V)) / (q̄ S c̄ c_e/I_yy)   (removes the elevator's direct lift)
+    G_h = ∂z⃛1/∂δe of the nominal rigid model (forward-mode differentiation)
     χ̇1 = −k1 χ1 + χ2,  χ̇2 = −k2 χ2 + χ3,  χ̇3 = −k3 χ3 + G_h Δδe                      (41)
-    ẽ = γ − γ_d − χ1,  Z_h = ẽ̈ + 2μ ẽ̇ + μ² ẽ     (R of eq. 36, compensated; eq. 42)
+    ẽ = z1 − γ_d − χ1,  Z_h = ẽ̈ + 2μ ẽ̇ + μ² ẽ    (R of eq. 36, compensated; eq. 42)
     δe_c = [−c_h Z_h − Z_h ϑ̂_h k_h − F̂_h − Ψ] / G_h                                  (51)
     Ψ = −γ⃛_d + k3χ3 + k2(χ3 − k2χ2) + k1χ̈1 + 2μ ẽ̈ + μ² ẽ̇
     dϑ̂_h/dt = r_h Z_h² k_h − σ_h ϑ̂_h                                                (52)
 
-γ̇, γ̈ and γ_d's derivatives up to γ⃛_d come from two 4th-order Wang–Shirinzadeh
-differentiators fed with γ and γ_d. F̂ is the known part ``nominal_fraction`` × (the nominal
+ż1, z̈1 and γ_d's derivatives up to γ⃛_d come from two 4th-order Wang–Shirinzadeh
+differentiators fed with z1 and γ_d. F̂ is the known part ``nominal_fraction`` × (the nominal
 rigid model's value); the fuzzy MLP term covers the rest (the lumped uncertainty). Both
 commands come through 2nd-order reference pre-filters ω²/(s² + 2ζωs + ω²).
 ``fahv-afc-noaux`` is the same controller with the auxiliary systems replaced by a no-op part
@@ -138,14 +139,12 @@ class AuxiliarySystems(Compensation):
         return self.k0 * chi_V, self.k3 * chi[2] + self.k2 * (chi[2] - self.k2 * chi[1]) + self.k1 * d2
 
     def step(self, aux, dPhi, g_V, dde, G_h, dt):
-        # exact for the held input (the systems are linear)
+        # χ_V exactly for the held input; the chain by one RK4 step (linear, |k dt| ≪ 1)
         eV = jnp.exp(-self.k0 * dt)
         chi_V = eV * aux.chi_V + (1.0 - eV) / self.k0 * g_V * dPhi
         k = jnp.stack([self.k1, self.k2, self.k3])
-        A = jnp.diag(-k) + jnp.diag(jnp.ones(2), 1)
-        b = jnp.zeros(3).at[2].set(G_h * dde)
-        M = jax.scipy.linalg.expm(jnp.block([[A, b[:, None]], [jnp.zeros((1, 4))]]) * dt)
-        chi = M[:3, :3] @ aux.chi + M[:3, 3]
+        b = G_h * dde
+        chi = _rk4(lambda c: -k * c + jnp.stack([c[1], c[2], b]), aux.chi, dt)
         return AuxState(chi_V=chi_V, chi=chi)
 
 
@@ -221,12 +220,17 @@ class _AuxGains:
     k3: jax.Array = _g(2.0, "1/s", "k3, eq. (41)")
 
 
+def _rk4(f, x, dt):
+    k1 = f(x)
+    k2 = f(x + 0.5 * dt * k1)
+    k3 = f(x + 0.5 * dt * k2)
+    k4 = f(x + dt * k3)
+    return x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
 def _prefilter(x, r, wn, zeta, dt):
-    """Exact step of ẍ_d = ω²(r − x_d) − 2ζω ẋ_d over ``dt`` with ``r`` held."""
-    A = jnp.array([[0.0, 1.0], [0.0, 0.0]]) + jnp.array([[0.0, 0.0], [-1.0, 0.0]]) * wn**2 \
-        + jnp.array([[0.0, 0.0], [0.0, -1.0]]) * 2.0 * zeta * wn
-    M = jax.scipy.linalg.expm(jnp.block([[A, jnp.stack([0.0, wn**2 * r])[:, None]], [jnp.zeros((1, 3))]]) * dt)
-    return M[:2, :2] @ x + M[:2, 2]
+    """One RK4 step of ẍ_d = ω²(r − x_d) − 2ζω ẋ_d over ``dt`` with ``r`` held (ω dt ≪ 1)."""
+    return _rk4(lambda z: jnp.stack([z[1], wn**2 * (r - z[0]) - 2.0 * zeta * wn * z[1]]), x, dt)
 
 
 class FahvAFC(Controller):
@@ -276,9 +280,9 @@ class FahvAFC(Controller):
         g3 = lambda x: jax.jvp(g2, (x,), (f(x),))[1]  # noqa: E731
         return g3(y[:5])
 
-    def _elevator_gain(self, y, u, r):
-        """G_h = ∂z⃛1/∂δe of eq. (35), from the nominal model."""
-        return jax.grad(lambda de: self._z1_derivatives(y, jnp.stack([u[0], de]), r))(u[1])
+    def _altitude_model(self, y, u, r):
+        """(z⃛1, G_h = ∂z⃛1/∂δe) of eq. (35) from the nominal model, in one forward-mode pass."""
+        return jax.jvp(lambda de: self._z1_derivatives(y, jnp.stack([u[0], de]), r), (u[1],), (jnp.ones_like(u[1]),))
 
     # -- contract ----------------------------------------------------------------------------------
     def init(self, y0, r0):
@@ -308,7 +312,7 @@ class FahvAFC(Controller):
         Phi_c = (-self.c_V * Z_V - Z_V * state.vartheta_V * k_V - F_V + dV_d - kV_aux) / g_V
         # altitude subsystem, eq. (30)-(52); its model terms use this step's Φ (sequential decoupling)
         u_h = jnp.stack([p.saturate(jnp.stack([Phi_c, state.u_prev[1]]))[0], state.u_prev[1]])
-        G_h = self._elevator_gain(y, u_h, r_lead)
+        z3_nom, G_h = self._altitude_model(y, u_h, r_lead)
         e_h = h - h_d
         gamma_d = jnp.arcsin(jnp.clip((-self.k_h * e_h + dh_d) / V, -jnp.sin(self.gamma_max), jnp.sin(self.gamma_max)))
         xg = ft_diff_step(self.diff, state.diff_gamma, gam - r_lead * Q, dt)
@@ -319,7 +323,7 @@ class FahvAFC(Controller):
         e2 = xg[2] - xd[2] - d2
         Z_h = e2 + 2.0 * self.mu * e1 + self.mu**2 * e0
         k_h = fuzzy.xi_sq_norm(self.fb_h, jnp.stack([alpha, Q])) / (2.0 * self.a_h**2)
-        F_h = self.nominal_fraction * (self._z1_derivatives(y, u_h, r_lead) - G_h * u_h[1])
+        F_h = self.nominal_fraction * (z3_nom - G_h * u_h[1])
         Psi = -xd[3] + kh_aux + 2.0 * self.mu * e2 + self.mu**2 * e1
         de_c = (-self.c_h * Z_h - Z_h * state.vartheta_h * k_h - F_h - Psi) / G_h
         # saturation, auxiliary systems, adaptive laws (Euler over one control period)
