@@ -77,3 +77,25 @@ def test_noaux_is_the_same_controller_without_saturation(small_step):
     for s in ("state.h", "state.V", "cmd.delta_e", "cmd.Phi", "tel.vartheta_h"):
         np.testing.assert_allclose(a[s], b[s], rtol=0, atol=1e-9 * (1 + np.max(np.abs(a[s]))))
     assert set(summary(a, small_step[0])) >= {"rms_e_V", "final_e_h", "sat_time_Phi", "sat_time_delta_e"}
+
+
+@pytest.mark.slow
+def test_figures_and_table_hooks(small_step):
+    import types
+
+    from fuzzyflight import registry
+
+    plant, runs = small_step
+    sc = types.SimpleNamespace(true_plant=lambda: plant)
+    result = types.SimpleNamespace(trajectories=runs, scenario=sc)
+    (fig_hook,) = registry.figure_hook("fahv")
+    figs = fig_hook(result)
+    assert set(figs) == {"inputs", "velocity", "altitude", "angles", "flexible", "auxiliary", "adaptive"}
+    # the input figure shows both limits of both actuators (dashed lines at the plant's bounds)
+    ax_phi = figs["inputs"].axes[0]
+    ys = sorted(float(line.get_ydata()[0]) for line in ax_phi.lines if line.get_linestyle() == "--")
+    assert ys == pytest.approx([float(plant.Phi_min), float(plant.Phi_max)])
+    (table_hook,) = registry.table_hook("fahv")
+    (df,) = table_hook(result).values()
+    assert list(df.index) == ["fahv-afc", "fahv-afc-noaux"]
+    assert df.loc["fahv-afc", "sat_time_Phi"] == 0.0

@@ -177,14 +177,17 @@ class _AFCBase:
     diff: Any = None
     dt: float = static(0.01)
     # pre-filters
-    wn_V: jax.Array = _g(0.1, "rad/s", "velocity pre-filter natural frequency", tunable=True, scale="log")
+    wn_V: jax.Array = _g(0.1, "rad/s", "velocity pre-filter natural frequency", tunable=True, scale="log",
+                         tune_bounds=(0.02, 1.0))
     zeta_V: jax.Array = _g(1.0, "-", "velocity pre-filter damping")
-    wn_h: jax.Array = _g(0.2, "rad/s", "altitude pre-filter natural frequency", tunable=True, scale="log")
+    wn_h: jax.Array = _g(0.2, "rad/s", "altitude pre-filter natural frequency", tunable=True, scale="log",
+                         tune_bounds=(0.05, 1.0))
     zeta_h: jax.Array = _g(1.0, "-", "altitude pre-filter damping")
     # velocity subsystem
-    c_V: jax.Array = _g(0.5, "1/s", "c_V, eq. (19)", tunable=True, scale="log")
+    c_V: jax.Array = _g(0.5, "1/s", "c_V, eq. (19)", tunable=True, scale="log", tune_bounds=(0.05, 5.0))
     a_V: jax.Array = _g(0.5, "-", "a_V, MLP design constant, eq. (19)-(20)")
-    r_V: jax.Array = _g(1.0, "1/s", "r_V, adaptation gain, eq. (20)", tunable=True, scale="log")
+    r_V: jax.Array = _g(1.0, "1/s", "r_V, adaptation gain, eq. (20)", tunable=True, scale="log",
+                      tune_bounds=(0.01, 100.0))
     sigma_V: jax.Array = _g(0.01, "1/s", "σ_V, leakage, eq. (20)", bounds=(0.0, 1e6))
     vartheta_V0: jax.Array = _g(0.0, "-", "initial ϑ̂_V", bounds=(0.0, 1e6))
     V_centers: tuple = param((7400.0, 7900.0, 8400.0), unit="ft/s", doc="fuzzy centres on V (velocity FLS)")
@@ -192,12 +195,14 @@ class _AFCBase:
     alphaV_centers: tuple = param((-0.02, 0.02, 0.06), unit="rad", doc="fuzzy centres on α (velocity FLS)")
     alpha_sigma: jax.Array = _g(0.04, "rad", "fuzzy width on α (both FLSs)")
     # altitude subsystem
-    k_h: jax.Array = _g(0.2, "1/s", "k_h, altitude-error gain of the γ command, eq. (30)", tunable=True)
+    k_h: jax.Array = _g(0.2, "1/s", "k_h, altitude-error gain of the γ command, eq. (30)", tunable=True,
+                      tune_bounds=(0.05, 1.0))
     gamma_max: jax.Array = _g(0.1, "rad", "limit on |γ_d|")
-    mu: jax.Array = _g(0.7, "1/s", "μ, filtered-error constant, eq. (36)", tunable=True)
-    c_h: jax.Array = _g(1.5, "1/s", "c_h, eq. (51)", tunable=True, scale="log")
+    mu: jax.Array = _g(0.7, "1/s", "μ, filtered-error constant, eq. (36)", tunable=True, tune_bounds=(0.2, 3.0))
+    c_h: jax.Array = _g(1.5, "1/s", "c_h, eq. (51)", tunable=True, scale="log", tune_bounds=(0.2, 5.0))
     a_h: jax.Array = _g(0.5, "-", "a_h, MLP design constant, eq. (51)-(52)")
-    r_h: jax.Array = _g(2000.0, "1/s", "r_h, adaptation gain, eq. (52)", tunable=True, scale="log")
+    r_h: jax.Array = _g(2000.0, "1/s", "r_h, adaptation gain, eq. (52)", tunable=True, scale="log",
+                      tune_bounds=(10.0, 1e5))
     sigma_h: jax.Array = _g(0.01, "1/s", "σ_h, leakage, eq. (52)", bounds=(0.0, 1e6))
     vartheta_h0: jax.Array = _g(0.0, "-", "initial ϑ̂_h", bounds=(0.0, 1e6))
     alphah_centers: tuple = param((-0.02, 0.02, 0.06), unit="rad", doc="fuzzy centres on α (altitude FLS)")
