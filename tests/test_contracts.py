@@ -1,11 +1,13 @@
 """Contract every registered controller (and plant) obeys: jit, vmap, telemetry names,
 finite commands, unknown gains rejected, no access to the true plant, a typed state, a batch of
 controllers with different gains vmapped like one, and a non-stochastic controller ignoring its
-key. Parametrized over the registry, so every plugin's controllers are held to it."""
+key. Parametrized over the registry, so every plugin's controllers are held to it, the worked
+example's plugin (examples/quadrotor_pid) included."""
 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -31,6 +33,7 @@ def _scenario_for(controller_cls):
     raise AssertionError(f"no built-in scenario runs controller {controller_cls.name!r}")
 
 
+registry.load_plugin(str(Path(__file__).resolve().parents[1] / "examples" / "quadrotor_pid" / "fl_pid.py"))
 CONTROLLERS = sorted(registry.controllers())
 
 
