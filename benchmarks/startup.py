@@ -42,9 +42,10 @@ def _time(code: str, env: dict) -> float:
 
 def _heavy(code: str, env: dict) -> list[str]:
     probe = (f"import sys\ntry:\n    {code}\nexcept SystemExit:\n    pass\n"
-             f"print(' '.join(h for h in {HEAVY!r} if any(m == h or m.startswith(h + '.') for m in sys.modules)))")
+             f"print('HEAVY:', *(h for h in {HEAVY!r} if any(m == h or m.startswith(h + '.') for m in sys.modules)))")
     p = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True)
-    return p.stdout.strip().splitlines()[-1].split() if p.stdout.strip() else []
+    line = [ln for ln in p.stdout.splitlines() if ln.startswith("HEAVY:")]
+    return line[-1].split()[1:] if line else []
 
 
 def main() -> None:
