@@ -100,9 +100,7 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from fuzzyflight._pytree import pytree_dataclass
-from fuzzyflight.controller import Controller
-from fuzzyflight.params import param
+from fuzzyflight import Controller, param, pytree_dataclass
 
 
 @pytree_dataclass
@@ -222,13 +220,15 @@ def test_a_bad_plugin_exits_2_with_one_line(tmp_path, source, expect):
 
 
 def test_help_imports_no_subcommand_code():
-    """`fuzzyflight --help` builds every subcommand's parser without importing their modules."""
+    """`fuzzyflight --help` builds every subcommand's parser without importing their code or JAX."""
+    heavy = ("jax", "numpy", "matplotlib", "pandas", "pydantic", "fuzzyflight.fuzzy", "fuzzyflight.tuning",
+             "fuzzyflight.quadrotor", "fuzzyflight.experiments", "fuzzyflight.registry")
     code = ("import sys; from fuzzyflight import cli; p = cli.build_parser(); "
             "p.parse_args(['tune', 'pd', '--method', 'lahc']); p.parse_args(['fis', 'show', 'tipping']); "
-            "print(sorted(m for m in sys.modules if m.startswith('fuzzyflight')))")
+            f"print(sorted(m for m in sys.modules if m.startswith({heavy!r})))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    assert p.stdout.strip() == str(sorted(["fuzzyflight", "fuzzyflight.cli", "fuzzyflight.errors"]))
+    assert p.stdout.strip() == "[]"
 
 
 def test_tune_method_choices_match_the_optimisers():

@@ -24,8 +24,7 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from fuzzyflight._pytree import pytree_dataclass
-from fuzzyflight.params import param
+from fuzzyflight import param, pytree_dataclass
 from fuzzyflight.quadrotor.position import (FLGains, OuterGains, QuadBase, QuadController, fl_altitude,
                                             fl_attitude_accel)
 

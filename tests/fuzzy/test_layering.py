@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fuzzyflight import fuzzy as fz
-from fuzzyflight._pytree import pytree_dataclass, static
+from fuzzyflight import pytree_dataclass, static
 
 PKG = Path(fz.__file__).parent
 
