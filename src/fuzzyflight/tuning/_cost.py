@@ -56,6 +56,7 @@ __all__ = ["CostTerm", "CostSpec", "cost_from_dict", "load_cost", "default_cost"
 
 DEFAULT_PENALTY = 1.0e6
 _COMMON = ("kind", "signals", "references", "weight")
+_RESERVED = ("per_signal", "aggregate", "aggregate_name", "name")  # set by the term itself
 
 
 @dataclasses.dataclass(frozen=True, init=False)
@@ -71,6 +72,10 @@ class CostTerm:
 
     def __init__(self, kind: str, signals: tuple[str, ...] | list[str], references: tuple[str, ...] | list[str] = (),
                  weight: float = 1.0, **options: Any):
+        reserved = sorted(set(options) & set(_RESERVED))
+        if reserved:
+            raise ConfigError("unknown key (a cost term is one value: its signals are combined)",
+                              key=f"cost.terms.{reserved[0]}")
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "signals", tuple(signals))
         object.__setattr__(self, "references", tuple(references))
@@ -88,12 +93,7 @@ class CostTerm:
                      aggregate_name=name or self.label, **dict(self.options))
         if self.references:
             entry["references"] = list(self.references)
-        try:
-            return parse_metric(entry, key=key)
-        except ConfigError as e:
-            if e.key and e.key.endswith((".per_signal", ".aggregate", ".aggregate_name", ".name")):
-                raise ConfigError(e.detail.replace("'aggregate'", "the term"), key=key) from None
-            raise
+        return parse_metric(entry, key=key)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -222,7 +222,7 @@ def cost_from_dict(data: Mapping[str, Any], *, source: str | None = None) -> Cos
         if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w >= 0):
             raise err(f"weight must be a finite number >= 0, got {w!r}", f"{key}.weight")
         options = {k: v for k, v in t.items() if k not in _COMMON}
-        for k in ("per_signal", "aggregate", "aggregate_name", "name"):
+        for k in _RESERVED:
             if k in options:
                 raise err("unknown key (a cost term is one value: its signals are combined)", f"{key}.{k}")
         term = CostTerm(kind, tuple(sigs), tuple(refs), float(w), **options)
