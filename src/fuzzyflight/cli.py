@@ -1,7 +1,12 @@
 """The ``fuzzyflight`` command: a thin layer over the Python API.
 
-User errors (bad scenario files, unknown names, out-of-range values) are printed in one
-or two lines and exit with status 2; no traceback.
+User errors (bad scenario files, unknown names, out-of-range values, a plugin that cannot be
+loaded) are printed in one or two lines and exit with status 2; no traceback.
+
+The parser is built from this module alone: ``fuzzyflight --help`` imports no JAX, no vehicle and
+no subcommand module. Each subcommand names its handler as ``"module:function"``, imported only
+when that subcommand runs; plugins (``--plugin MODULE``, repeatable, and the environment variable
+``FUZZYFLIGHT_PLUGINS``) are loaded after parsing, before the handler.
 """
 
 from __future__ import annotations
@@ -29,24 +34,33 @@ def _enable_compilation_cache() -> None:
 def _console():
     from rich.console import Console
 
-    # off a terminal (pipes, CI logs) rich would wrap tables at 80 columns
-    return Console(width=None if sys.stdout.isatty() else 160)
+    # off a terminal (pipes, CI logs) rich would assume 80 columns; COLUMNS sets the width
+    return Console(width=None if sys.stdout.isatty() or os.environ.get("COLUMNS") else 160)
+
+
+def _scenario_summary(name: str) -> tuple[str, str]:
+    """``(plant, controllers)`` of a registered scenario, read from its file (nothing validated or
+    built: listing compiles nothing)."""
+    from . import _toml, registry
+
+    f = registry.scenario_file(name)
+    d = _toml.parse(f.read_text(encoding="utf-8"), str(f))
+    plant = d.get("plant", {})
+    return str(plant.get("name", "?") if isinstance(plant, dict) else "?"), ", ".join(map(str, d.get("controllers", [])))
 
 
 def cmd_list(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     from . import registry
-    from .scenarios import builtin_names, load
 
     con = _console()
     t = Table(title="scenarios")
     t.add_column("name")
     t.add_column("plant")
     t.add_column("controllers")
-    for n in builtin_names():
-        sc = load(n)
-        t.add_row(n, sc.spec.plant.name, ", ".join(sc.spec.controllers))
+    for n in registry.scenario_names():
+        t.add_row(n, *_scenario_summary(n))
     con.print(t)
     for title, items in (("plants", registry.plants()), ("controllers", registry.controllers())):
         t = Table(title=title)
@@ -55,6 +69,9 @@ def cmd_list(args: argparse.Namespace) -> int:
         for n, cls in sorted(items.items()):
             t.add_row(n, cls.description)
         con.print(t)
+    plugins = registry.loaded_plugins()
+    if plugins:
+        con.print("plugins loaded: " + ", ".join(plugins), markup=False, highlight=False)
     return 0
 
 
@@ -82,9 +99,15 @@ def cmd_show(args: argparse.Namespace) -> int:
     name = args.name
     if name in builtin_names() or name.endswith(".toml"):
         sc = load(name)
+        text = tomli_w.dumps(_drop_none(sc.resolved()))
+        if args.toml:  # exactly a scenario file: `show X --toml > my.toml` then `run my.toml`
+            sys.stdout.write(f"# scenario {sc.name} ({sc.source}) with every default resolved\n{text}")
+            return 0
         con.print(f"[bold]scenario {sc.name}[/bold] ({sc.source})\n{sc.spec.description}\n")
-        con.print(tomli_w.dumps(_drop_none(sc.resolved())), markup=False, highlight=False)
+        con.print(text, markup=False, highlight=False, soft_wrap=True)
         return 0
+    if args.toml:
+        raise FuzzyflightError(f"--toml applies to scenarios; {name!r} is not one")
     plants, ctrls = registry.plants(), registry.controllers()
     if name in plants:
         cls = plants[name]
@@ -114,54 +137,162 @@ def _drop_none(d):
     return d
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from rich.table import Table
+def _controller_list(text: str | None) -> list[str] | None:
+    """``--controllers a,b``: names in order; an empty list or an empty name is an error."""
+    if text is None:
+        return None
+    names = [c.strip() for c in text.split(",")]
+    if not any(names):
+        raise FuzzyflightError("--controllers is empty; give comma-separated names (or leave the option out "
+                               "for the scenario's controllers)")
+    if not all(names):
+        raise FuzzyflightError(f"--controllers {text!r} has an empty name")
+    return names
 
-    from .experiments import load_gains, run_scenario, write_results
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .experiments import check_formats, check_output_folder, load_gains, run_scenario, write_results
     from .scenarios import load
 
+    ctrls = _controller_list(args.controllers)
+    formats = check_formats(args.formats, args.dpi)
+    if not 0 <= args.noise_seeds <= 64:
+        raise FuzzyflightError(f"--noise-seeds must be in [0, 64], got {args.noise_seeds}")
+    if args.seed is not None and not 0 <= args.seed < 2**63:
+        raise FuzzyflightError(f"--seed must be in [0, 2**63), got {args.seed}")
     sc = load(args.scenario)
-    ctrls = [c.strip() for c in args.controllers.split(",") if c.strip()] if args.controllers else None
-    if args.seed is not None and args.seed < 0:
-        raise FuzzyflightError(f"--seed must be >= 0, got {args.seed}")
+    out = check_output_folder(args.out if args.out else Path("results") / sc.name)
     gains = load_gains(args.gains) if args.gains else None
+    con = _console()
     if gains and ctrls is None:
         ctrls = [c for c in sc.spec.controllers if c in gains] or list(gains)
-    result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, progress=sys.stderr.isatty())
-    con = _console()
-    wide = result.metrics_wide()
-    t = Table(title=f"{sc.name} (seed {result.seed})")
-    for c in wide.columns:
-        t.add_column(str(c), justify="left" if c in ("metric", "unit") else "right")
-    for _, row in wide.iterrows():
-        t.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row.values])
-    con.print(t)
-    for title, df in result.tables.items():
-        tt = Table(title=title)
-        for c in df.columns:
-            tt.add_column(str(c))
-        for _, row in df.iterrows():
-            tt.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row.values])
-        con.print(tt)
-    for n, tr in result.trajectories.items():
-        if not tr.completed:
-            con.print(f"[red]warning[/red]: run {n!r} ended as {tr.status.name} at t = {tr.t_fail:.3f} s")
-    out = Path(args.out) if args.out else Path("results") / sc.name
-    write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]])
-    con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)")
+        if ctrls != list(sc.spec.controllers):
+            con.print(f"note: running only {', '.join(ctrls)} (the controllers in {args.gains}); "
+                      f"use --controllers to run others with their scenario gains", markup=False, highlight=False)
+    result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, gains_source=args.gains,
+                          noise_seeds=args.noise_seeds, progress=sys.stderr.isatty())
+    _print_result(con, result)
+    replaced = out.is_dir() and any(out.iterdir())
+    write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]], formats=formats, dpi=args.dpi,
+                  figures=not args.no_figures, progress=sys.stderr.isatty())
+    con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)"
+              + (" — replacing the previous results there" if replaced else ""), markup=False, highlight=False)
     return 0
 
 
+def _print_result(con, result) -> None:
+    _print_table(con, result.metrics_table(), f"{result.scenario.name} (seed {result.seed})")
+    for title, df in result.tables.items():
+        _print_table(con, df, title)
+    for n, tr in result.trajectories.items():
+        if not tr.completed:
+            con.print(f"[red]warning[/red]: run {n!r} ended as {tr.status.name} at t = {tr.t_fail:.3f} s")
+
+
+def _column_groups(columns: list[str], keys: int) -> list[list[int]]:
+    """Value columns in groups that stay together ("flc" with "flc paper")."""
+    groups: list[list[int]] = []
+    for j, c in enumerate(columns[keys:], start=keys):
+        if groups and c.startswith(columns[groups[-1][0]] + " "):
+            groups[-1].append(j)
+        else:
+            groups.append([j])
+    return groups
+
+
+def _print_table(con, df, title: str, keys: int = 2) -> None:
+    """A table that fits the console: when too wide, its value columns are split over several
+    stacked tables, each repeating the first ``keys`` columns; cells are never cut."""
+    from rich.table import Table
+
+    from .report.tables import cells
+
+    head, body, foot = cells(df)
+    width = [max([len(head[j])] + [len(r[j]) for r in body]) + 3 for j in range(len(head))]
+    room = max(40, (con.width or 80) - 1 - sum(width[:keys]))
+    parts: list[list[int]] = [[]]
+    for g in _column_groups(head, keys):
+        need = sum(width[j] for j in g)
+        if parts[-1] and sum(width[j] for j in parts[-1]) + need > room:
+            parts.append([])
+        parts[-1] += g
+    for k, part in enumerate(parts):
+        cols = list(range(keys)) + part
+        t = Table(title=title + (f" ({k + 1}/{len(parts)})" if len(parts) > 1 else ""), title_justify="left")
+        for j in cols:
+            numeric = j >= keys
+            t.add_column(head[j], justify="right" if numeric else "left", no_wrap=True, min_width=width[j] - 3)
+        for r in body:
+            t.add_row(*[r[j] for j in cols])
+        con.print(t)
+    for f in foot:
+        con.print(f, markup=False, highlight=False)
+
+
+#: Optimisers of ``fuzzyflight tune --method`` (``fuzzyflight.tuning.METHODS``; kept here so that
+#: building the parser imports no tuning code; ``tests/test_cli.py`` checks they agree).
+TUNE_METHODS = ("cma", "lahc", "random", "tpe")
+
+
+def _tune_parser(sub) -> None:
+    s = sub.add_parser("tune", help="tune a controller's gains (LAHC, random search, CMA-ES, TPE)",
+                       description="Tune the declared tunable gains of CONTROLLER on a scenario. Writes "
+                                   "best_gains.toml (for `run --gains`), history.parquet, convergence.png.")
+    s.add_argument("controller", nargs="?", help="controller name (with --table3: optional comma-separated list)")
+    s.add_argument("--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload)")
+    s.add_argument("--method", default="lahc", choices=TUNE_METHODS, help="optimiser (default lahc)")
+    s.add_argument("--budget", type=int, default=200, help="candidate evaluations after the start (default 200)")
+    s.add_argument("--history", type=int, default=20, help="LAHC history length L (default 20)")
+    s.add_argument("--chains", type=int, default=1,
+                   help="LAHC chains / candidates simulated together in one batch (default 1)")
+    s.add_argument("--seed", type=int, default=0, help="optimiser seed (default 0)")
+    s.add_argument("--cost", help="cost file (TOML with a [cost] table; default: ISE of the tracked signals)")
+    s.add_argument("--bounds", help="bounds file (TOML: only/exclude lists and a [bounds] table)")
+    s.add_argument("--out", help="output folder (default results/tune-CONTROLLER-SCENARIO)")
+    s.add_argument("--compare", metavar="METHODS", help="comma-separated methods to compare on the same budget")
+    s.add_argument("--table3", action="store_true",
+                   help="reproduce the seed's Table 3 (LAHC on smc, flc, aflc, afflc; payload scenario)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func="fuzzyflight.tuning.cli:handler")
+
+
+def _fis_parser(sub) -> None:
+    fis = sub.add_parser("fis", help="inspect and evaluate fuzzy inference systems (.fis / .toml)")
+    fsub = fis.add_subparsers(dest="fis_command", required=True)
+    show = fsub.add_parser("show", help="print a summary (and plot the membership functions with --plot)")
+    show.add_argument("file", help=".fis or .toml file, or a built-in / registered name (tipping, afflc_gamma)")
+    show.add_argument("--plot", help="PNG path for the membership plot (default: no plot)")
+    show.set_defaults(func="fuzzyflight.fuzzy.cli:show")
+    ev = fsub.add_parser("eval", help="evaluate on CSV inputs or on a grid; writes CSV")
+    ev.add_argument("file", help=".fis or .toml file, or a built-in / registered name")
+    g = ev.add_mutually_exclusive_group(required=True)
+    g.add_argument("--input", help="CSV of inputs (header with input names, or bare numeric columns)")
+    g.add_argument("--grid", action="store_true", help="sweep the (first two) inputs")
+    ev.add_argument("--n", type=int, default=41, help="grid points per swept input (default 41)")
+    ev.add_argument("--output", "-o", help="CSV output path (default stdout)")
+    ev.add_argument("--plot", help="with --grid: PNG path for the control curve/surface (default: no plot)")
+    ev.set_defaults(func="fuzzyflight.fuzzy.cli:evaluate")
+
+
 def build_parser() -> argparse.ArgumentParser:
+    """The whole command line (every subcommand), built without importing any of their code."""
     from . import __version__
 
-    p = argparse.ArgumentParser(prog="fuzzyflight", description="Adaptive fuzzy flight control: simulate, compare, tune.")
+    p = argparse.ArgumentParser(
+        prog="fuzzyflight", description="Adaptive fuzzy flight control: simulate, compare, tune.",
+        epilog="Plugins add plants, controllers, references, metrics and scenarios: "
+               "`fuzzyflight --plugin my_controller run my.toml` (see docs/extending.md).")
     p.add_argument("--version", action="version", version=f"fuzzyflight {__version__}")
+    p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
+                   help="load a plugin before the command: a module name (on PYTHONPATH or installed), "
+                        "MODULE:FUNCTION or a .py file, defining register(reg); repeatable; also the "
+                        "FUZZYFLIGHT_PLUGINS environment variable (comma-separated)")
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("list", help="list built-in scenarios, plants and controllers")
+    s = sub.add_parser("list", help="list scenarios, plants and controllers (every plugin's)")
     s.set_defaults(func=cmd_list)
     s = sub.add_parser("show", help="show a scenario (resolved), a plant or a controller")
     s.add_argument("name")
+    s.add_argument("--toml", action="store_true", help="a scenario as a TOML file only (for `run`)")
     s.set_defaults(func=cmd_show)
     s = sub.add_parser("run", help="simulate a scenario and write a results folder")
     s.add_argument("scenario", help="built-in scenario name or path of a TOML file")
@@ -169,13 +300,29 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="results folder (default results/<scenario>)")
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
+    s.add_argument("--noise-seeds", type=int, default=3, metavar="N",
+                   help="extra sensor-noise seeds simulated in the same batch, for the effort-accuracy "
+                        "figure (default 3; 0: none; ignored without noise)")
+    s.add_argument("--formats", default="png", help="figure formats, comma-separated: png, svg, pdf (default png)")
+    s.add_argument("--dpi", type=int, default=200, help="PNG resolution (default 200)")
+    s.add_argument("--no-figures", action="store_true", help="write no figures")
     s.set_defaults(func=cmd_run)
-    from .fuzzy.cli import add_parser as add_fis
-    from .tuning.cli import add_parser as add_tune
+    _fis_parser(sub)
+    _tune_parser(sub)
+    from .campaign.cli import add_parser as add_campaign  # a light module: imports no JAX or pandas
 
-    add_fis(sub)
-    add_tune(sub)
+    add_campaign(sub)
     return p
+
+
+def _handler(func):
+    """A subcommand's handler: a function, or ``"module:function"`` imported now."""
+    if callable(func):
+        return func
+    import importlib
+
+    mod, _, name = func.partition(":")
+    return getattr(importlib.import_module(mod), name)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -186,8 +333,12 @@ def main(argv: list[str] | None = None) -> int:
         from ._devices import DEVICES_ENV, configure
 
         configure(os.environ.get(DEVICES_ENV, "cores"), strict=False)  # batches use every core
+        from . import registry
+
+        for spec in args.plugin:
+            registry.load_plugin(spec)
         _enable_compilation_cache()
-        return int(args.func(args) or 0)
+        return int(_handler(args.func)(args) or 0)
     except FuzzyflightError as e:
         print(f"fuzzyflight: error: {e}", file=sys.stderr)
         return 2

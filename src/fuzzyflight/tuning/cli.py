@@ -1,6 +1,5 @@
-"""``fuzzyflight tune CONTROLLER --scenario S [...]`` and ``fuzzyflight tune --table3``.
-
-The main CLI (:mod:`fuzzyflight.cli`) calls :func:`add_parser`.
+"""``fuzzyflight tune CONTROLLER --scenario S [...]`` and ``fuzzyflight tune --table3``: the handler
+(the main CLI, :mod:`fuzzyflight.cli`, defines the arguments and imports this module only to run it).
 """
 
 from __future__ import annotations
@@ -46,14 +45,25 @@ def handler(args: argparse.Namespace) -> int:
     import pandas as pd
 
     con = _console()
-    for flag in ("budget", "chains", "history", "seed"):
+    for flag, least in (("budget", 1), ("chains", 1), ("history", 1), ("seed", 0)):
         v = getattr(args, flag)
-        if v is not None and v < (1 if flag in ("chains", "history") else 0):
-            raise FuzzyflightError(f"--{flag} must be >= {1 if flag in ('chains', 'history') else 0}, got {v}")
+        if v is not None and v < least:
+            raise FuzzyflightError(f"--{flag} must be >= {least}, got {v}")
+    if args.budget < args.chains:
+        raise FuzzyflightError(f"--budget ({args.budget}) must be at least --chains ({args.chains}): each round "
+                               f"evaluates one candidate per chain")
+    if args.compare is not None and not any(m.strip() for m in args.compare.split(",")):
+        raise FuzzyflightError("--compare is empty; give comma-separated methods")
+    if args.controller is not None and not all(c.strip() for c in args.controller.split(",")):
+        raise FuzzyflightError(f"controller {args.controller!r} has an empty name")
+    if args.out:
+        from ..experiments import check_output_folder
+
+        check_output_folder(args.out, results=False)
     common = dict(budget=args.budget, chains=args.chains, history_length=args.history, seed=args.seed,
                   cost=args.cost, bounds=args.bounds)
     if args.table3:
-        from ._table3 import table3
+        from fuzzyflight.quadrotor.position.table3 import table3
 
         ctrls = tuple(args.controller.split(",")) if args.controller else ("smc", "flc", "aflc", "afflc")
         out = Path(args.out) if args.out else Path("results") / "table3"
@@ -98,29 +108,3 @@ def handler(args: argparse.Namespace) -> int:
     con.print(f"written to {out}/ (best_gains.toml, history.parquet, convergence.png, summary.json); "
               f"use: fuzzyflight run {args.scenario} --gains {out / 'best_gains.toml'}")
     return 130 if res.interrupted else 0
-
-
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``tune`` subcommand to an ``argparse`` subparsers object."""
-    from ._optimizers import METHODS
-
-    s = subparsers.add_parser("tune", help="tune a controller's gains (LAHC, random search, CMA-ES, TPE)",
-                              description="Tune the declared tunable gains of CONTROLLER on a scenario. Writes "
-                                          "best_gains.toml (for `run --gains`), history.parquet, convergence.png.")
-    s.add_argument("controller", nargs="?", help="controller name (with --table3: optional comma-separated list)")
-    s.add_argument("--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload)")
-    s.add_argument("--method", default="lahc", choices=sorted(METHODS), help="optimiser (default lahc)")
-    s.add_argument("--budget", type=int, default=200, help="candidate evaluations after the start (default 200)")
-    s.add_argument("--history", type=int, default=20, help="LAHC history length L (default 20)")
-    s.add_argument("--chains", type=int, default=1,
-                   help="LAHC chains / candidates simulated together in one batch (default 1)")
-    s.add_argument("--seed", type=int, default=0, help="optimiser seed (default 0)")
-    s.add_argument("--cost", help="cost file (TOML with a [cost] table; default: ISE of the tracked signals)")
-    s.add_argument("--bounds", help="bounds file (TOML: only/exclude lists and a [bounds] table)")
-    s.add_argument("--out", help="output folder (default results/tune-CONTROLLER-SCENARIO)")
-    s.add_argument("--compare", metavar="METHODS", help="comma-separated methods to compare on the same budget")
-    s.add_argument("--table3", action="store_true",
-                   help="reproduce the seed's Table 3 (LAHC on smc, flc, aflc, afflc; payload scenario)")
-    s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.set_defaults(func=handler)
-    return s

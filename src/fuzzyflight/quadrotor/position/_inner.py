@@ -1,5 +1,6 @@
 """Inner loops (altitude + attitude): sliding mode, and ONE adaptive feedback linearization
-composed with an adaptation-gain policy γ (zero → FLC, constant → AFLC, fuzzy γ(Z) → AFFLC).
+composed with a mass law (nominal mass → FLC; Lyapunov/KYP law with a constant γ → AFLC, with a
+fuzzy γ(Z) → AFFLC).
 
 Feedback linearization (reference sheet ``quadrotor.md`` §2.2–2.3), e = ref − measured::
 
@@ -23,9 +24,11 @@ from __future__ import annotations
 import dataclasses
 
 import jax.numpy as jnp
+import numpy as np
 
-from .._pytree import pytree_dataclass, static
-from ..params import param
+from fuzzyflight._pytree import pytree_dataclass, static
+from fuzzyflight.errors import ConfigError
+from fuzzyflight.params import param
 from ._outer import sat
 
 _G = dict(bounds=(0.0, 1e5), tunable=True, scale="log")
@@ -116,10 +119,72 @@ def smc_attitude_accel(lam, k, eta, phi_bl, e, de, acc_ref):
     return acc_ref + lam * de + k * sat(s / phi_bl) + eta * s
 
 
-def adapt_mass(m_hat, gamma, Z, w, dt, m0, a: AdaptGains):
-    """One explicit-Euler step of dm̂/dt = γ Z w − σ γ (m̂ − m0), projected onto [m_min, m_max]."""
-    dm = gamma * (Z * w - a.sigma_mod * (m_hat - m0))
-    return jnp.clip(m_hat + dt * dm, a.m_min, a.m_max)
+@pytree_dataclass
+class NominalMass:
+    """No adaptation (FLC): m̂ stays at its initial (nominal) value; γ = Z = 0."""
+
+    def __call__(self, m_hat, e, de, w, dt, m0):
+        zero = 0.0 * e
+        return m_hat + zero, zero, zero
+
+
+@pytree_dataclass
+class LyapunovMass:
+    """The Lyapunov/KYP mass law (AFLC, AFFLC) with an adaptation-gain policy ``gamma`` (``Z -> γ``).
+
+    One explicit-Euler step of dm̂/dt = γ(Z) (Z w − σ (m̂ − m0)), Z = c1 e_z + c2 ė_z, projected onto
+    [m_min, m_max]; returns ``(m̂_next, γ, Z)``.
+    """
+
+    c1: jnp.ndarray = None
+    c2: jnp.ndarray = None
+    sigma_mod: jnp.ndarray = None
+    m_min: jnp.ndarray = None
+    m_max: jnp.ndarray = None
+    gamma: object = None
+
+    @classmethod
+    def of(cls, a: AdaptGains, gamma) -> "LyapunovMass":
+        return cls(c1=a.c1, c2=a.c2, sigma_mod=a.sigma_mod, m_min=a.m_min, m_max=a.m_max, gamma=gamma)
+
+    def __call__(self, m_hat, e, de, w, dt, m0):
+        Z = self.c1 * e + self.c2 * de
+        gamma = self.gamma(Z)
+        dm = gamma * (Z * w - self.sigma_mod * (m_hat - m0))
+        return jnp.clip(m_hat + dt * dm, self.m_min, self.m_max), gamma, Z
+
+
+def kyp_certificate(kp, kd, c1, c2):
+    """Lyapunov certificate of the adaptive altitude loop (KYP lemma), in closed form.
+
+    Error dynamics Ė = A E − B (m̃/m) w, E = (e_z, ė_z), A = [[0, 1], [−k_p, −k_d]], B = (0, 1)ᵀ, with
+    the output Z = C E, C = (c1, c2). G(s) = C (sI − A)⁻¹ B = (c2 s + c1)/(s² + k_d s + k_p) is strictly
+    positive real iff k_p, k_d, c1, c2 > 0 and c1 < k_d c2; then::
+
+        P = [[c1 k_d + c2 k_p, c1], [c1, c2]],   Q = diag(2 c1 k_p, 2 (c2 k_d − c1))
+
+    satisfy P = Pᵀ > 0, AᵀP + PA = −Q < 0 and PB = Cᵀ, so V = EᵀPE + m̃²/(γ m) has V̇ = −EᵀQE under the
+    law dm̂/dt = γ Z w (constant γ).
+
+    Returns
+    -------
+    (A, B, C, P, Q) as NumPy arrays.
+
+    Raises
+    ------
+    ConfigError
+        When G(s) is not SPR (no such certificate exists).
+    """
+    kp, kd, c1, c2 = (float(np.asarray(v)) for v in (kp, kd, c1, c2))
+    if not (kp > 0 and kd > 0 and c1 > 0 and c2 > 0 and c1 < kd * c2):
+        raise ConfigError(f"G(s) = (c2 s + c1)/(s² + k_d s + k_p) is not SPR: needs k_p, k_d, c1, c2 > 0 and "
+                          f"c1 < k_d c2, got k_p={kp:g}, k_d={kd:g}, c1={c1:g}, c2={c2:g}")
+    A = np.array([[0.0, 1.0], [-kp, -kd]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[c1, c2]])
+    P = np.array([[c1 * kd + c2 * kp, c1], [c1, c2]])
+    Q = np.diag([2.0 * c1 * kp, 2.0 * (c2 * kd - c1)])
+    return A, B, C, P, Q
 
 
 # -- reference filter for the attitude commands ----------------------------------------------------
@@ -136,14 +201,6 @@ def filter_step(state, target, wn, dt):
 
 
 # -- adaptation-gain policies -------------------------------------------------------------------
-@pytree_dataclass
-class ZeroGamma:
-    """γ = 0: m̂ stays at the nominal mass (FLC)."""
-
-    def __call__(self, Z):
-        return 0.0 * Z
-
-
 @pytree_dataclass
 class ConstantGamma:
     """γ constant (AFLC)."""

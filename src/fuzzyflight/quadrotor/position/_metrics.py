@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 from pydantic import Field
 
-from ..metrics import MetricOptions, _mask, metric_kind
+from fuzzyflight.metrics import MetricOptions, _mask, metric_kind
 
 _KINDS: dict = {}
 
