@@ -193,7 +193,8 @@ def main() -> None:
     nb_compile = time.perf_counter() - t0
     t_nb, x_nb = best_of(lambda: nb(n_steps, K, u0, xref, 1e-3))
     err = np.max(np.abs(x_nb - tr.x_final))
-    assert np.max(np.abs(tr.x_final[:3] - xref[:3])) < 1e-2, "benchmark loop did not converge to the set-point"
+    if duration >= 10.0:  # (the 2-s --quick run has not settled yet)
+        assert np.max(np.abs(tr.x_final[:3] - xref[:3])) < 1e-2, "benchmark loop did not converge to the set-point"
     per = {"jax": t_jax / n_steps * 1e6, "numpy": t_np / n_np * 1e6, "numba": t_nb / n_steps * 1e6}
     print("single run, per RK4 step (control + integration + logging):")
     print(f"  fuzzyflight (jit nested scan): {per['jax']:8.3f} µs   (through simulate(), with the Trajectory: "
