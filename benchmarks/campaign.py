@@ -168,11 +168,18 @@ def memory(cases: list[tuple[int, int]]) -> None:
     print()
 
 
+def _peak_rss_mib() -> float:
+    """High-water resident set size of this process (VmHWM: reset by exec, unlike ru_maxrss)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def memory_probe(runs: int, chunk: int) -> None:
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    base = _peak_rss_mib()
     wall, _ = timed_campaign(payload_campaign(runs, chunk))
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    print(f"peak RSS {peak / 1024:.0f} MiB (after imports {base / 1024:.0f} MiB), {wall:.1f} s")
+    print(f"peak RSS {_peak_rss_mib():.0f} MiB (after imports {base:.0f} MiB), {wall:.1f} s")
 
 
 def main() -> None:
@@ -197,7 +204,7 @@ def main() -> None:
     if args.only in (None, "dask"):
         dask_vs_local(args.dask_runs, min(args.chunk, 50), list(range(1, (os.cpu_count() or 1) + 1)))
     if args.only in (None, "memory") and not args.skip_memory:
-        memory([(50, 25), (200, 25), (200, 50)])
+        memory([(40, 20), (160, 20), (160, 40)])
 
 
 if __name__ == "__main__":
