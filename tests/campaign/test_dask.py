@@ -32,8 +32,11 @@ def test_dask_store_equals_local_store(reference_store, tmp_path, backend):
     pd.testing.assert_frame_equal(load_results(tmp_path / "dask"), ref, check_exact=True)
 
 
-def test_killed_worker_still_completes_every_run_once(reference_store, tmp_path, backend):
-    _, ref = reference_store
+def test_killed_worker_still_completes_every_run_once(tmp_path, backend):
+    """60 runs in 30 chunks of 2: after the first chunk is written, a worker with chunks in flight
+    is killed (SIGKILL); Dask reruns its chunks on the other worker or on the restarted one."""
+    camp = campaign_dict(runs=30)
+    run_campaign(Campaign.from_dict(camp), tmp_path / "local", chunk_size=4)
     killed = []
 
     def kill_a_busy_worker(runs, rows):
@@ -45,10 +48,10 @@ def test_killed_worker_still_completes_every_run_once(reference_store, tmp_path,
         os.kill(pid, signal.SIGKILL)
         killed.append(pid)
 
-    res = run_campaign(Campaign.from_dict(campaign_dict()), tmp_path / "killed", backend=backend, chunk_size=3,
+    res = run_campaign(Campaign.from_dict(camp), tmp_path / "killed", backend=backend, chunk_size=2,
                        on_chunk=kill_a_busy_worker)
-    assert killed and res.simulated == 12
+    assert killed and res.simulated == 60
     assert killed[0] not in backend.client.run(os.getpid).values()  # the nanny started a new worker
     df = load_results(tmp_path / "killed")
-    np.testing.assert_array_equal(df.run, np.arange(12))  # every run, once
-    pd.testing.assert_frame_equal(df, ref, check_exact=True)
+    np.testing.assert_array_equal(df.run, np.arange(60))  # every run, once
+    pd.testing.assert_frame_equal(df, load_results(tmp_path / "local"), check_exact=True)
