@@ -31,6 +31,8 @@ from .errors import ConfigError
 from .plant import Plant
 from .signals import Signal
 
+__all__ = ["Controller", "Telemetry"]
+
 Telemetry = dict[str, jnp.ndarray]
 
 

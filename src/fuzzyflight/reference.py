@@ -17,6 +17,8 @@ import jax.numpy as jnp
 from ._pytree import pytree_dataclass, static
 from .signals import Signal, Waveform
 
+__all__ = ["Reference", "Setpoint", "WaveformReference", "derivative_name"]
+
 
 def derivative_name(name: str, k: int) -> str:
     """Name of the ``k``-th time derivative of signal ``name``."""

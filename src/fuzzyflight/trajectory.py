@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, ClassVar, Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -55,13 +55,16 @@ class _SignalAccess:
         key = self.resolve(name)
         return "s" if key == "t" else self.units[key]
 
+    #: ``metrics.evaluate`` for one run, ``metrics.evaluate_batch`` for a batch (set by each class).
+    _evaluator: str
+
     def metrics(self, specs: Sequence[Any]):
         """The metrics of ``specs`` (:class:`~fuzzyflight.metrics.MetricOptions` or dicts): a list of
         :class:`~fuzzyflight.metrics.MetricValue` for a trajectory, a
         :class:`~fuzzyflight.metrics.BatchMetrics` for a batch."""
         from . import metrics
 
-        return metrics.evaluate(self, specs) if isinstance(self, Trajectory) else metrics.evaluate_batch(self, specs)
+        return getattr(metrics, self._evaluator)(self, specs)
 
 
 def _tables(table: SignalTable) -> tuple[dict[str, str], dict[str, str]]:
@@ -99,6 +102,7 @@ class Trajectory(_SignalAccess):
     t_fail: float
     x_final: np.ndarray
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+    _evaluator: ClassVar[str] = "evaluate"
 
     @classmethod
     def from_run(cls, out: Mapping, table: SignalTable, *, name: str, meta: dict | None = None) -> "Trajectory":
@@ -179,6 +183,7 @@ class TrajectoryBatch(_SignalAccess):
     t_fail: np.ndarray
     x_final: np.ndarray
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+    _evaluator: ClassVar[str] = "evaluate_batch"
 
     @classmethod
     def from_run(cls, out: Mapping, table: SignalTable, *, name: str, meta: dict | None = None) -> "TrajectoryBatch":
