@@ -320,9 +320,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="results folder (default results/<scenario>)")
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
-    s.add_argument("--noise-seeds", type=int, default=3, metavar="N",
+    s.add_argument("--noise-seeds", type=int, default=7, metavar="N",
                    help="extra sensor-noise seeds simulated in the same batch, for the effort-accuracy "
-                        "figure (default 3; 0: none; ignored without noise)")
+                        "figure and the seed-000 Table 2 medians (default 7: 8 seeds in all; 0: none; "
+                        "ignored without noise)")
     s.add_argument("--formats", default="png", help="figure formats, comma-separated: png, svg, pdf (default png)")
     s.add_argument("--dpi", type=int, default=200, help="PNG resolution (default 200)")
     s.add_argument("--no-figures", action="store_true", help="write no figures")

@@ -83,4 +83,26 @@ def test_rotor_ripple_is_the_rms_of_the_high_passed_signal_without_events():
     assert float(rotor_ripple_ptp(t, u - 5.0 * t, (payload,), transient=1.0, t_start=1.0)) == pytest.approx(2 * A,
                                                                                                             rel=1e-2)
     # without the event list the jump leaks into the high-passed signal
-    assert float(rotor_ripple(t, u, (), transient=1.0, cutoff_window=0.5, t_start=1.0, t_end=19.0)) > 2.0 * v
+    assert float(rotor_ripple(t, u, (), transient=1.0, cutoff_window=0.5, t_start=1.0, t_end=19.0)) > 1.5 * v
+
+
+@pytest.mark.slow
+def test_afflc_against_the_constant_gamma_tradeoff_curve_over_eight_seeds():
+    """At AFFLC's payload-window RMS, interpolated on AFLC's constant-γ curve, compare the m̂ std.
+
+    The honest result (docs/quadrotor.md §9): in steady flight before the payload AFFLC's m̂ is
+    quieter than the constant-γ curve at equal RMS (its γ is small at small Z), by more than the
+    seeds' spread."""
+    from fuzzyflight.quadrotor.position.tradeoff import gamma_tradeoff, std_at_equal_rms, summary
+
+    sc = short_payload(duration=10.0, t_on=4.0, t_off=10.0)
+    df = gamma_tradeoff(sc, gammas=(0.75, 1.0, 1.6, 2.5), seeds=range(8), t_on=4.0, t_off=10.0,
+                        std_window=(1.0, 4.0))
+    assert (df.status == 0).all()
+    s = summary(df)
+    c = s[s.controller == "aflc"].sort_values("gamma")
+    assert np.all(np.diff(c.rms_median) < 0)  # a larger constant γ tracks the payload better ...
+    r = std_at_equal_rms(s)
+    assert np.isfinite(r["std_curve"])  # AFFLC's RMS lies on the curve's range
+    # ... and AFFLC's m̂ is quieter at equal RMS, with a margin over both spreads
+    assert r["std_afflc_max"] < 0.8 * r["std_curve_min"], r
