@@ -83,3 +83,29 @@ def std_at_equal_rms(summ: pd.DataFrame) -> dict[str, float]:
                 std_curve=float(np.interp(f.rms_median, x, y)) if inside else float("nan"),
                 std_curve_min=float(np.interp(f.rms_median, x, lo)) if inside else float("nan"),
                 std_curve_max=float(np.interp(f.rms_median, x, hi)) if inside else float("nan"))
+
+
+def tradeoff_figure(summ: pd.DataFrame, *, title: str = "AFLC constant γ vs AFFLC"):
+    """Payload-window RMS against the m̂ std: the constant-γ curve (medians, seed ranges as error
+    bars, γ labels) and AFFLC's point. Imports matplotlib only when called."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    c = summ[summ.controller == "aflc"].sort_values("gamma")
+    ax.errorbar(c.rms_median, c.std_median, xerr=[c.rms_median - c.rms_min, c.rms_max - c.rms_median],
+                yerr=[c.std_median - c.std_min, c.std_max - c.std_median], fmt="o-", color="tab:red",
+                label="aflc, constant γ")
+    for r in c.itertuples():
+        ax.annotate(f"γ={r.gamma:g}", (r.rms_median, r.std_median), textcoords="offset points", xytext=(4, 4),
+                    fontsize=8)
+    f = summ[summ.controller == "afflc"]
+    ax.errorbar(f.rms_median, f.std_median, xerr=[f.rms_median - f.rms_min, f.rms_max - f.rms_median],
+                yerr=[f.std_median - f.std_min, f.std_max - f.std_median], fmt="s", color="tab:blue", ms=8,
+                label="afflc, fuzzy γ(Z)")
+    ax.set_xlabel("payload-window RMS [m]")
+    ax.set_ylabel("std of m̂ [kg]")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return fig
