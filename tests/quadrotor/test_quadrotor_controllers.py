@@ -75,8 +75,9 @@ def test_kyp_certificate_of_the_controllers_own_gains(name):
         c.with_gains(c1=2.0 * 3.0 * 1.5).kyp_certificate()  # c1 > k_d c2
 
 
-def _gamma_reference(z, z_max=0.5, g_max=2.0, n=201):
-    """Independent numpy Mamdani (min, clip, max, discrete centroid) of quadrotor.md §2.4."""
+def _gamma_reference(z, z_max=0.5, g_max=2.0, n=201, gaussian=True):
+    """Independent numpy Mamdani (min, clip, max, discrete centroid) of quadrotor.md §2.4; output sets
+    Gaussian (σ, c) = (0.12, 0), (0.15, 0.4), (0.25, 1) or the piecewise trapezoid/triangle/trapezoid."""
     zn = np.clip(z / z_max, -1, 1)
     mu_in = np.exp(-((zn - np.array([-1, -0.5, 0, 0.5, 1])) ** 2) / (2 * 0.2**2))
     y = np.linspace(0, 1, n)
@@ -85,16 +86,19 @@ def _gamma_reference(z, z_max=0.5, g_max=2.0, n=201):
     S = np.where(y <= 0.1, 1.0, np.clip((0.35 - y) / 0.25, 0, 1))
     M = np.clip(np.minimum((y - 0.2) / 0.25, (0.75 - y) / 0.30), 0, 1)
     B = trap(0.55, 0.85, 1.0, 1.0)
+    if gaussian:
+        S, M, B = (np.exp(-((y - c) ** 2) / (2 * sg**2)) for sg, c in ((0.12, 0.0), (0.15, 0.4), (0.25, 1.0)))
     level = {"S": mu_in[2], "M": max(mu_in[1], mu_in[3]), "B": max(mu_in[0], mu_in[4])}
     agg = np.maximum.reduce([np.minimum(level[k], v) for k, v in (("S", S), ("M", M), ("B", B))])
     return g_max * float(np.sum(y * agg) / np.sum(agg))
 
 
-def test_fuzzy_gamma_matches_independent_mamdani_and_its_table():
-    c = from_dict(BASE).controller("afflc")
+@pytest.mark.parametrize("gaussian", [1, 0])
+def test_fuzzy_gamma_matches_independent_mamdani_and_its_table(gaussian):
+    c = from_dict(BASE).controller("afflc").with_gains(gaussian_out=gaussian)
     z = np.linspace(-0.8, 0.8, 41)
     got = np.asarray(c.gamma_of(z))
-    want = np.array([_gamma_reference(v) for v in z])
+    want = np.array([_gamma_reference(v, gaussian=bool(gaussian)) for v in z])
     np.testing.assert_allclose(got, want, atol=2e-5)
     online = AFFLC(**{**c.__dict__, "online_fis": True})
     np.testing.assert_allclose(np.asarray(online.gamma_of(z)), want, atol=1e-10)

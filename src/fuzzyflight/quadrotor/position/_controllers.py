@@ -261,7 +261,9 @@ class FLC(AdaptiveFL, QuadBase, OuterGains, inner.FLGains, inner.FuzzyPIGains):
 
 @functools.lru_cache(maxsize=1)
 def _fuzzy_pi():
-    return inner.fuzzy_pi_fis()
+    # built once, eagerly even when first called inside a trace (its arrays are constants, not tracers)
+    with jax.ensure_compile_time_eval():
+        return inner.fuzzy_pi_fis()
 
 
 @pytree_dataclass
