@@ -123,6 +123,15 @@ def _np_rotor_ripple(u, p, transient):
     return best
 
 
+def _np_rotor_ripple_hp(u, p, transient, T):
+    """RMS of u − MA_T(u) without [event − T/2, event + transient] around every parameter change."""
+    hp = u - _np_moving_average(u, T)
+    keep = _win().copy()
+    for i in np.flatnonzero(np.diff(p) != 0) + 1:
+        keep &= ~((TT >= TT[i] - T / 2 - 1e-12) & (TT < TT[i] + transient - 1e-12))
+    return np.sqrt(np.mean(hp[keep] ** 2))
+
+
 def _sat(u, lo, hi):
     return np.sum(((u < lo) | (u > hi)) & _win()) * 0.01
 
@@ -143,7 +152,10 @@ CASES = {
     "ripple": ({"window": 0.3}, lambda y, r, u, ua, p: np.ptp((u - _np_moving_average(u, 0.3))[_win()])),
     "peak_to_peak": ({}, lambda y, r, u, ua, p: np.ptp(u[_win()])),
     "saturation_time": ({"lower": -0.8, "upper": 0.9}, lambda y, r, u, ua, p: _sat(u, -0.8, 0.9)),
-    "rotor_ripple": ({"window": 0.3}, lambda y, r, u, ua, p: _np_rotor_ripple(u, p, 0.3)),
+    "rotor_ripple": ({"window": 0.3, "cutoff_window": 0.2},
+                     lambda y, r, u, ua, p: _np_rotor_ripple_hp(u, p, 0.3, 0.2)),
+    "rotor_ripple_ptp": ({"window": 0.3}, lambda y, r, u, ua, p: _np_rotor_ripple(u, p, 0.3)),
+    "signal_std": ({}, lambda y, r, u, ua, p: np.std(u[_win()])),
     "peak_deviation": ({}, lambda y, r, u, ua, p: np.max(np.abs(y - r)[_win()])),
 }
 
