@@ -112,7 +112,7 @@ def test_random_dense_qps_with_rate_structure_match_daqp():
         ls.append(np.concatenate([-umax, -dmax + e]))
         us.append(np.concatenate([umax, dmax + e]))
         x0s.append(np.tile(up, 3))
-    solve = jax.jit(jax.vmap(lambda H, q, l, u, x0: qp_solve(qp_prepare(H, C), q, l, u, x_feasible=x0)))
+    solve = jax.jit(jax.vmap(lambda H, q, l, u, x0: qp_solve(qp_prepare(H, C), q, l, u)))
     sol = solve(*(jnp.asarray(np.array(a)) for a in (Hs, qs, ls, us, x0s)))
     assert np.all(np.asarray(sol.status) == QP_OPTIMAL)
     assert np.max(np.asarray(sol.max_violation)) < 1e-9

@@ -360,7 +360,7 @@ def mpc_unconstrained(mpc: CondensedMPC, x0, u_prev, ref, c=None, Np=None) -> ja
 
 
 def mpc_solve(mpc: CondensedMPC, x0, u_prev, ref, c=None, Np=None, warm: MPCSolution | None = None,
-              max_iter: int = 10, max_iter_fallback: int | None = None) -> MPCSolution:
+              max_iter: int = 10, max_iter_dual: int | None = None) -> MPCSolution:
     """Solve one MPC step (jittable, vmappable).
 
     Parameters
@@ -387,8 +387,7 @@ def mpc_solve(mpc: CondensedMPC, x0, u_prev, ref, c=None, Np=None, warm: MPCSolu
     U_feas, feasible = _feasible_point(mpc, u_prev)
     wu = None if warm is None else warm.active_upper
     wl = None if warm is None else warm.active_lower
-    sol = qp_solve_free(st, Uf, l, u, wu, wl, max_iter=max_iter, x_feasible=U_feas,
-                        max_iter_fallback=max_iter_fallback)
+    sol = qp_solve_free(st, Uf, l, u, wu, wl, max_iter=max_iter, max_iter_dual=max_iter_dual)
     status = jnp.where(feasible, sol.status, QP_INFEASIBLE).astype(jnp.int32)
     U = jnp.where(feasible, sol.x, U_feas)
     H = mpc.H[h]

@@ -4,29 +4,35 @@ Problem::
 
     minimise ½ xᵀ H x + qᵀ x   subject to   l ≤ C x ≤ u,        H ≻ 0 (n × n), C (m × n)
 
-Method: primal–dual active set (Hintermüller, Ito & Kunisch, SIAM J. Optim.
-13(3):865–888, 2003; Bergounioux, Ito & Kunisch 1999), written on the dual Schur
-complement so that everything that depends on (H, C) only is computed once
-(:func:`qp_prepare`): ``G = H⁻¹Cᵀ`` and ``M = C H⁻¹ Cᵀ``. With the signed multiplier
-λ (λᵢ > 0 at an upper bound, λᵢ < 0 at a lower bound) the KKT conditions are
-``x = x_f − G λ`` with the unconstrained minimiser ``x_f = −H⁻¹ q``, ``s = C x``, and
-complementarity. One iteration, for the active set A with bound values b_A, solves
-``M_AA λ_A = s_f,A − b_A`` (λ = 0 off A) and takes as next active set
-``{i: λᵢ + c(sᵢ − uᵢ) > 0}`` (upper) and ``{i: λᵢ + c(sᵢ − lᵢ) < 0}`` (lower); on A the
-residual is zero and off A λ is zero, so c > 0 does not matter. An unchanged active set is
-a KKT point, i.e. the exact optimum (up to the linear solve). The iteration is
-warm-started from a previous active set (MPC: the last step's) and runs at most
-``max_iter`` times inside ``lax.while_loop``.
+Everything that depends on (H, C) only is computed once (:func:`qp_prepare`):
+``G = H⁻¹Cᵀ`` and the dual Schur complement ``M = C H⁻¹ Cᵀ``. With the signed multiplier
+λ (λᵢ > 0 at an upper bound, λᵢ < 0 at a lower bound) every iterate is
+``x = x_f − G λ`` with the unconstrained minimiser ``x_f = −H⁻¹ q`` and ``s = C x = s_f − M λ``.
 
-PDAS can cycle on degenerate problems (many rows active at a vertex). When it has not
-settled after ``max_iter`` iterations and a feasible point is known (MPC always has one),
-a primal active-set method (Nocedal & Wright, *Numerical Optimization*, 2nd ed., 2006,
-Alg. 16.3) takes over from that point: it changes one working-set row per iteration and
-keeps the working set linearly independent, so it terminates.
+Two stages:
 
-Status: ``QP_OPTIMAL`` (0), ``QP_MAX_ITER`` (1, neither method settled within its
-iteration limit; the returned point is the last iterate — check ``max_violation``),
-``QP_INFEASIBLE`` (2, some ``l_i > u_i``; the structural check for MPC is in ``_mpc``).
+1. **Primal–dual active set** (Hintermüller, Ito & Kunisch, SIAM J. Optim. 13(3):865–888,
+   2003), warm-started from a previous active set (MPC: the last step's). For the active set
+   A with bound values b_A it solves ``M_AA λ_A = s_f,A − b_A`` (λ = 0 off A) and takes as next
+   active set the rows whose multiplier has the right sign or whose bound is violated. A
+   block-principal-pivoting safeguard (Júdice & Pires 1994) flips only one row when the
+   number of changes stops falling. At most ``max_iter`` iterations.
+2. **Verification, then the dual method of Goldfarb & Idnani** (Math. Programming 27:1–33,
+   1983) when the first stage did not end at a verified KKT point. The PDAS result is
+   accepted only if its active set is unchanged *and* it is primal feasible and its
+   active rows sit on their bounds within ``tol`` (a regularised solve on linearly
+   dependent active rows can "converge" to an infeasible point). Goldfarb–Idnani starts
+   from the unconstrained minimum (no feasible point needed), adds the most violated
+   constraint, drops rows whose multiplier would turn negative, and keeps the active rows
+   linearly independent. It terminates finitely, and it proves infeasibility: a violated
+   row whose normal is a combination of the active normals with no multiplier able to
+   decrease (no dual step direction) certifies an empty feasible set.
+
+Status: ``QP_OPTIMAL`` (0: KKT verified: primal violation ≤ tol·scale),
+``QP_MAX_ITER`` (1: neither stage finished within its iteration limit; the point is the
+last iterate — check ``max_violation``), ``QP_INFEASIBLE`` (2: some ``l_i > u_i``, or a
+Goldfarb–Idnani infeasibility certificate). The status is never optimal while a
+constraint is violated beyond the tolerance.
 """
 
 from __future__ import annotations
@@ -101,28 +107,23 @@ class QPSolution:
     max_violation: jax.Array
 
 
-def _solve_active(M, rhs, a, reg):
-    """Solve (M_AA + reg I) λ_A = rhs_A with λ = 0 off A, as one fixed-size SPD system."""
+def _masked_cholesky(M, a, reg):
+    """Cholesky factor of M restricted to the rows ``a`` (identity elsewhere)."""
     af = a.astype(M.dtype)
     Ma = M * (af[:, None] * af[None, :]) + jnp.diag(1.0 - af + reg * af)
-    Lc = jnp.linalg.cholesky(Ma)
-    return jax.scipy.linalg.cho_solve((Lc, True), rhs * af)
+    return jnp.linalg.cholesky(Ma)
 
 
-def qp_solve_free(struct: QPStructure, x_free: jax.Array, l: jax.Array, u: jax.Array,
-                  warm_upper: jax.Array | None = None, warm_lower: jax.Array | None = None,
-                  max_iter: int = 10, tol: float = 1e-9, x_feasible: jax.Array | None = None,
-                  max_iter_fallback: int | None = None) -> QPSolution:
-    """PDAS from the unconstrained minimiser ``x_free = −H⁻¹q`` (see module docstring),
-    with the primal active-set fallback from ``x_feasible`` when PDAS does not settle."""
+def _solve_active(M, rhs, a, reg):
+    """Solve (M_AA + reg I) λ_A = rhs_A with λ = 0 off A, as one fixed-size SPD system."""
+    Lc = _masked_cholesky(M, a, reg)
+    return jax.scipy.linalg.cho_solve((Lc, True), rhs * a.astype(M.dtype))
+
+
+def _pdas(struct, s_f, l, u, au0, al0, max_iter, feas_tol, reg):
+    """Primal–dual active set iteration; returns (λ, s, upper, lower, iterations, converged)."""
     m = struct.M.shape[0]
-    s_f = struct.C @ x_free
-    if warm_upper is None:
-        warm_upper = s_f > u
-        warm_lower = s_f < l
-    reg = 1e-13 * jnp.max(jnp.abs(jnp.diagonal(struct.M)))
-    scale = 1.0 + jnp.max(jnp.abs(jnp.where(jnp.isfinite(u), u, 0.0))) + jnp.max(jnp.abs(jnp.where(jnp.isfinite(l), l, 0.0)))
-    feas_tol = tol * scale
+    n_retry = 3
 
     def iterate(au, al):
         b = jnp.where(au, u, jnp.where(al, l, 0.0))
@@ -137,7 +138,7 @@ def qp_solve_free(struct: QPStructure, x_free: jax.Array, l: jax.Array, u: jax.A
     def cond(c):
         k, au, al, nu, nl, lam, s, best, p = c
         changed = jnp.any(au != nu) | jnp.any(al != nl)
-        return (k < max_iter) & ((k == 0) | changed)
+        return (k < max_iter) & changed
 
     def body(c):
         k, au0, al0, nu, nl, _, _, best, p = c
@@ -147,91 +148,151 @@ def qp_solve_free(struct: QPStructure, x_free: jax.Array, l: jax.Array, u: jax.A
         delta = (au0 != nu) | (al0 != nl)
         ninf = jnp.sum(delta)
         improve = ninf < best
-        full = (k == 0) | improve | (p > 0)
+        full = improve | (p > 0)
         first = jax.nn.one_hot(jnp.argmax(delta), m, dtype=bool)
         take = jnp.where(full, delta, first & delta)
         au = jnp.where(take, nu, au0)
         al = jnp.where(take, nl, al0)
         best = jnp.where(improve, ninf, best)
-        p = jnp.where(improve, n_retry, jnp.where(full & (k > 0), p - 1, p))
+        p = jnp.where(improve, n_retry, jnp.where(full, p - 1, p))
         lam, s, nu2, nl2 = iterate(au, al)
         return k + 1, au, al, nu2, nl2, lam, s, best, p
 
-    au0 = warm_upper & jnp.isfinite(u)
-    al0 = warm_lower & jnp.isfinite(l) & ~au0
     lam0, s0, nu0, nl0 = iterate(au0, al0)
-    n_retry = 3
     init = (jnp.ones((), jnp.int32), au0, al0, nu0, nl0, lam0, s0, jnp.asarray(m + 1), jnp.asarray(n_retry))
     k, au, al, nu, nl, lam, s, _, _ = jax.lax.while_loop(cond, body, init)
     converged = ~(jnp.any(au != nu) | jnp.any(al != nl))
-    x = x_free - struct.G @ lam
-    if x_feasible is not None:
-        n_fb = 3 * m + 10 if max_iter_fallback is None else max_iter_fallback
-
-        def fallback(_):
-            xp, lp, wu, wl, kp, done = _primal_active_set(struct, x_free, x_feasible, l, u,
-                                                          n_fb, feas_tol, reg)
-            return xp, lp, wu, wl, k + kp, done, struct.C @ xp
-
-        def keep(_):
-            return x, lam, au, al, k, converged, s
-
-        x, lam, au, al, k, converged, s = jax.lax.cond(converged, keep, fallback, None)
-    viol = jnp.maximum(0.0, jnp.maximum(jnp.max(s - u), jnp.max(l - s)))
-    infeasible = jnp.any(l > u)
-    status = jnp.where(infeasible, QP_INFEASIBLE, jnp.where(converged, QP_OPTIMAL, QP_MAX_ITER)).astype(jnp.int32)
-    return QPSolution(x=x, lam=lam, status=status, active_upper=au, active_lower=al, iterations=k, max_violation=viol)
+    return lam, s, au, al, k, converged
 
 
-def _primal_active_set(struct: QPStructure, x_free, x0, l, u, max_iter, feas_tol, reg):
-    """Primal active-set method (Nocedal & Wright 2006, Alg. 16.3) from a feasible ``x0``
-    with an empty working set, in the same Schur-complement form: the equality-constrained
-    minimiser on the working set W is ``x_f − G λ`` with ``M_WW λ_W = s_f,W − b_W``.
-    Rows enter one at a time (the blocking row), so W stays linearly independent."""
-    m = struct.M.shape[0]
-    s_f = struct.C @ x_free
-    ptol = 1e-12 * (1.0 + jnp.max(jnp.abs(x_free)))
+def _kkt_ok(s, lam, au, al, l, u, feas_tol):
+    """Primal feasibility, active rows on their bounds, multiplier signs (stationarity and
+    complementarity off the active set hold by construction: x = x_f − Gλ, λ = 0 off A)."""
+    b = jnp.where(au, u, jnp.where(al, l, s))
+    viol = jnp.maximum(jnp.max(s - u), jnp.max(l - s))
+    on_bound = jnp.max(jnp.abs(s - b))
+    signs = jnp.all(jnp.where(au, lam >= 0, True) & jnp.where(al, lam <= 0, True) & jnp.where(au | al, True, lam == 0))
+    return (viol <= feas_tol) & (on_bound <= feas_tol) & signs & jnp.all(jnp.isfinite(s)) & jnp.all(jnp.isfinite(lam))
+
+
+def _goldfarb_idnani(struct, s_f, l, u, max_iter, feas_tol, reg, skip):
+    """Dual active-set method of Goldfarb & Idnani (1983) in the Schur-complement form.
+
+    Constraint i on side σ ∈ {+1 (Cᵢx ≤ uᵢ), −1 (Cᵢx ≥ lᵢ)} has violation
+    ``σ sᵢ − bᵢ^σ`` and multiplier μᵢ = σλᵢ ≥ 0. Adding t of μ_p while keeping the active rows
+    on their bounds changes λ_A by ``−σ_p t w`` with ``M_AA w = M_Ap``; the violation of p falls by
+    ``t z`` with ``z = M_pp − M_pA w = dᵀHd`` (d the primal step direction; z = 0: p depends
+    linearly on the active rows) and the
+    active multipliers fall by ``t r``, ``r_j = σ_j σ_p w_j``. The step is the smaller of the
+    full step v/z and the largest dual step min μ_j/r_j (r_j > 0); a partial step drops that
+    row, a full step adds p. No full and no dual step means the problem is infeasible.
+    Returns (λ, upper, lower, iterations, status).
+    """
+    M = struct.M
+    m = M.shape[0]
+    dM = jnp.diagonal(M)
+    rownorm = jnp.sqrt(jnp.maximum(dM, 1e-300))
+    z_tol = 1e-12 * dM
+
+    def violations(s):
+        return (s - u) / rownorm, (l - s) / rownorm
+
+    # state: k, act (int8: +1 upper, -1 lower, 0 inactive), lam, s, p (-1 none), sigma_p, status (-1 running)
+    def cond(c):
+        k, act, lam, s, p, sp, status = c
+        return (k < max_iter) & (status < 0)
 
     def body(c):
-        k, x, wu, wl, lam, done = c
-        w = wu | wl
-        b = jnp.where(wu, u, jnp.where(wl, l, 0.0))
-        lam = _solve_active(struct.M, s_f - b, w, reg)
-        xs = x_free - struct.G @ lam
-        p = xs - x
-        small = jnp.max(jnp.abs(p)) <= ptol
-        # multipliers of wrong sign: upper rows need λ ≥ 0, lower rows λ ≤ 0
-        wrong = jnp.where(wu, -lam, jnp.where(wl, lam, -jnp.inf))
-        j_drop = jnp.argmax(wrong)
-        optimal = small & (wrong[j_drop] <= 1e-12 * (1.0 + jnp.max(jnp.abs(lam))))
-        sx = struct.C @ x
-        cp = struct.C @ p
-        ratio_u = jnp.where(~w & (cp > 1e-15), (u - sx) / jnp.where(cp > 1e-15, cp, 1.0), jnp.inf)
-        ratio_l = jnp.where(~w & (cp < -1e-15), (l - sx) / jnp.where(cp < -1e-15, cp, 1.0), jnp.inf)
-        ratio = jnp.maximum(jnp.minimum(ratio_u, ratio_l), 0.0)
-        j_add = jnp.argmin(ratio)
-        alpha = jnp.minimum(1.0, ratio[j_add])
-        blocked = alpha < 1.0
-        x_new = jnp.where(small, x, x + alpha * p)
-        add = ~small & blocked
-        onehot_add = jax.nn.one_hot(j_add, m, dtype=bool) & add
-        onehot_drop = jax.nn.one_hot(j_drop, m, dtype=bool) & small & ~optimal
-        wu_new = (wu | (onehot_add & (ratio_u <= ratio_l))) & ~onehot_drop
-        wl_new = (wl | (onehot_add & (ratio_l < ratio_u))) & ~onehot_drop
-        return k + 1, x_new, wu_new, wl_new, lam, optimal
+        k, act, lam, s, p, sp, status = c
+        a = act != 0
+        vu, vl = violations(s)
+        vu = jnp.where(a | ~jnp.isfinite(u), -jnp.inf, vu)
+        vl = jnp.where(a | ~jnp.isfinite(l), -jnp.inf, vl)
+        need = p < 0
+        i_u, i_l = jnp.argmax(vu), jnp.argmax(vl)
+        upper_first = vu[i_u] >= vl[i_l]
+        p_new = jnp.where(upper_first, i_u, i_l)
+        v_new = jnp.maximum(vu[i_u], vl[i_l]) * rownorm[p_new]
+        done = need & ~(v_new > feas_tol)
+        p = jnp.where(need, p_new, p)
+        sp = jnp.where(need, jnp.where(upper_first, 1.0, -1.0), sp)
+        b_p = jnp.where(sp > 0, u[p], -l[p])
+        v = sp * s[p] - b_p
+        Lc = _masked_cholesky(M, a, reg)
+        af = a.astype(M.dtype)
+        w = jax.scipy.linalg.cho_solve((Lc, True), M[:, p] * af) * af
+        # z = M_pp − M_pA w computed as ‖L_Hᵀ d‖² with the primal direction d = H⁻¹(C_p − C_Aᵀw)ᵀ:
+        # no cancellation of two O(M_pp) numbers, so linear dependence is detected reliably
+        d = struct.G[:, p] - struct.G @ w
+        z = jnp.sum((struct.LH.T @ d) ** 2)
+        sig = act.astype(M.dtype)
+        r = sig * sp * w
+        mu = sig * lam
+        dependent = z <= z_tol[p]
+        t_full = jnp.where(dependent, jnp.inf, v / jnp.where(dependent, 1.0, z))
+        ratios = jnp.where(a & (r > 1e-14 * (1.0 + jnp.max(jnp.abs(w)))), mu / jnp.where(r > 0, r, 1.0), jnp.inf)
+        j = jnp.argmin(ratios)
+        t_dual = ratios[j]
+        infeasible = ~done & jnp.isinf(t_full) & jnp.isinf(t_dual)
+        partial = t_dual < t_full
+        t = jnp.where(infeasible | done, 0.0, jnp.minimum(t_full, t_dual))
+        t = jnp.maximum(t, 0.0)
+        lam = lam - sp * t * w
+        lam = lam.at[p].add(sp * t)
+        onehot_j = jax.nn.one_hot(j, m, dtype=bool) & partial & ~infeasible & ~done
+        lam = jnp.where(onehot_j, 0.0, lam)
+        act = jnp.where(onehot_j, jnp.int8(0), act)
+        add = ~partial & ~infeasible & ~done
+        act = jnp.where(jax.nn.one_hot(p, m, dtype=bool) & add, jnp.where(sp > 0, jnp.int8(1), jnp.int8(-1)), act)
+        s = s_f - M @ lam
+        p = jnp.where(add | done, -1, p)
+        status = jnp.where(done, QP_OPTIMAL, jnp.where(infeasible, QP_INFEASIBLE, -1)).astype(jnp.int32)
+        return k + 1, act, lam, s, p, sp, status
 
-    def cond(c):
-        return (c[0] < max_iter) & ~c[5]
+    init = (jnp.zeros((), jnp.int32), jnp.zeros(m, jnp.int8), jnp.zeros(m), s_f, jnp.asarray(-1),
+            jnp.asarray(1.0), jnp.where(skip, QP_OPTIMAL, -1).astype(jnp.int32))
+    k, act, lam, s, p, sp, status = jax.lax.while_loop(cond, body, init)
+    status = jnp.where(status < 0, QP_MAX_ITER, status).astype(jnp.int32)
+    return lam, act > 0, act < 0, k, status
 
-    init = (jnp.zeros((), jnp.int32), x0, jnp.zeros(m, bool), jnp.zeros(m, bool), jnp.zeros(m), jnp.asarray(False))
-    k, x, wu, wl, lam, done = jax.lax.while_loop(cond, body, init)
-    return x, lam, wu, wl, k, done
+
+def qp_solve_free(struct: QPStructure, x_free: jax.Array, l: jax.Array, u: jax.Array,
+                  warm_upper: jax.Array | None = None, warm_lower: jax.Array | None = None,
+                  max_iter: int = 10, tol: float = 1e-9, max_iter_dual: int | None = None) -> QPSolution:
+    """Solve from the unconstrained minimiser ``x_free = −H⁻¹q`` (see the module docstring):
+    PDAS from the warm active set, verified; Goldfarb–Idnani when not verified."""
+    m, n = struct.C.shape
+    s_f = struct.C @ x_free
+    if warm_upper is None:
+        warm_upper = s_f > u
+        warm_lower = s_f < l
+    reg = 1e-13 * jnp.max(jnp.abs(jnp.diagonal(struct.M)))
+    finite = lambda b: jnp.where(jnp.isfinite(b), b, 0.0)  # noqa: E731
+    scale = 1.0 + jnp.max(jnp.abs(finite(u))) + jnp.max(jnp.abs(finite(l))) + jnp.max(jnp.abs(s_f))
+    feas_tol = tol * scale
+    au0 = warm_upper & jnp.isfinite(u)
+    al0 = warm_lower & jnp.isfinite(l) & ~au0
+    lam_p, s_p, au_p, al_p, k_p, conv = _pdas(struct, s_f, l, u, au0, al0, max_iter, feas_tol, reg)
+    verified = conv & _kkt_ok(s_p, lam_p, au_p, al_p, l, u, feas_tol)
+    n_dual = 4 * m + 2 * n + 10 if max_iter_dual is None else max_iter_dual
+    lam_d, au_d, al_d, k_d, st_d = _goldfarb_idnani(struct, s_f, l, u, n_dual, feas_tol, reg, verified)
+    lam = jnp.where(verified, lam_p, lam_d)
+    au = jnp.where(verified, au_p, au_d)
+    al = jnp.where(verified, al_p, al_d)
+    x = x_free - struct.G @ lam
+    s = struct.C @ x
+    viol = jnp.maximum(0.0, jnp.maximum(jnp.max(s - u), jnp.max(l - s)))
+    status = jnp.where(verified, QP_OPTIMAL, st_d)
+    # final guard: never "optimal" with a violated constraint (round-off in the last step)
+    status = jnp.where((status == QP_OPTIMAL) & ~(viol <= 10.0 * feas_tol), QP_MAX_ITER, status)
+    status = jnp.where(jnp.any(l > u), QP_INFEASIBLE, status).astype(jnp.int32)
+    return QPSolution(x=x, lam=lam, status=status, active_upper=au, active_lower=al, iterations=k_p + k_d,
+                      max_violation=viol)
 
 
 def qp_solve(struct: QPStructure, q: jax.Array, l: jax.Array, u: jax.Array,
              warm_upper: jax.Array | None = None, warm_lower: jax.Array | None = None,
-             max_iter: int = 10, tol: float = 1e-9, x_feasible: jax.Array | None = None,
-             max_iter_fallback: int | None = None) -> QPSolution:
+             max_iter: int = 10, tol: float = 1e-9, max_iter_dual: int | None = None) -> QPSolution:
     """Solve ``min ½xᵀHx + qᵀx s.t. l ≤ Cx ≤ u`` with the structure from :func:`qp_prepare`.
 
     Parameters
@@ -241,21 +302,17 @@ def qp_solve(struct: QPStructure, q: jax.Array, l: jax.Array, u: jax.Array,
     l, u : float64 (m,)
         Bounds; ±inf allowed (such a side never becomes active).
     warm_upper, warm_lower : bool (m,), optional
-        Initial active set (e.g. the previous solution's).
+        Initial active set of the PDAS stage (e.g. the previous solution's).
     max_iter : int
         Maximum PDAS iterations.
     tol : float
-        Relative primal feasibility tolerance for entering the active set.
-    x_feasible : float64 (n,), optional
-        A feasible point. If given and PDAS has not settled after ``max_iter``
-        iterations, the primal active-set method restarts from it (finite, one
-        working-set change per iteration, at most ``max_iter_fallback`` iterations,
-        default 3m + 10).
+        Relative primal feasibility tolerance (scaled by 1 + max|bounds| + max|C x_free|).
+    max_iter_dual : int, optional
+        Iteration limit of the Goldfarb–Idnani stage (default 4m + 2n + 10).
 
     Returns
     -------
     QPSolution
     """
     x_free = -jax.scipy.linalg.cho_solve((struct.LH, True), q)
-    return qp_solve_free(struct, x_free, l, u, warm_upper, warm_lower, max_iter, tol, x_feasible,
-                         max_iter_fallback)
+    return qp_solve_free(struct, x_free, l, u, warm_upper, warm_lower, max_iter, tol, max_iter_dual)
