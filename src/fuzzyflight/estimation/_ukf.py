@@ -230,8 +230,8 @@ def ukf_init(x0, P0, pts: SigmaPoints, dim_z: int) -> UKFState:
         raise ConfigError(f"x0 must be ({n},) and P0 ({n}, {n}); got {x0.shape} and {P0.shape}")
     if int(dim_z) != dim_z or dim_z < 1:
         raise ConfigError(f"dim_z must be a positive integer, got {dim_z!r}")
-    L = jnp.linalg.cholesky(symmetrise(P0))  # validation only (eager)
-    if not bool(jnp.all(jnp.isfinite(L))):
+    L = jnp.linalg.cholesky(symmetrise(P0))  # validated when eager; under jit (a controller's init) it cannot be
+    if not isinstance(L, jax.core.Tracer) and not bool(jnp.all(jnp.isfinite(L))):
         raise ConfigError("P0 must be symmetric positive definite")
     m = int(dim_z)
     return UKFState(

@@ -10,6 +10,7 @@ from fuzzyflight.optim._mpc import (
     mpc_qp,
     mpc_set_weights,
     mpc_solve,
+    mpc_solve_tv,
     mpc_unconstrained,
 )
 from fuzzyflight.optim._qlearning import (
@@ -61,6 +62,7 @@ __all__ = [
     "mpc_qp",
     "mpc_set_weights",
     "mpc_solve",
+    "mpc_solve_tv",
     "mpc_unconstrained",
     "qp_prepare",
     "qp_solve",

@@ -29,10 +29,10 @@ import numpy as np
 
 from fuzzyflight._pytree import pytree_dataclass, replace, static
 from fuzzyflight.errors import ConfigError
-from fuzzyflight.optim._qp import QP_INFEASIBLE, QPStructure, qp_prepare, qp_solve_free
+from fuzzyflight.optim._qp import QP_INFEASIBLE, QPStructure, qp_prepare, qp_solve, qp_solve_free
 
 __all__ = ["CondensedMPC", "MPCSolution", "mpc_build", "mpc_prediction_matrices", "mpc_qp", "mpc_solve",
-           "mpc_unconstrained", "mpc_set_weights"]
+           "mpc_solve_tv", "mpc_unconstrained", "mpc_set_weights"]
 
 
 def mpc_prediction_matrices(A, B, Cy, Np: int, Nc: int):
@@ -53,22 +53,26 @@ def mpc_prediction_matrices(A, B, Cy, Np: int, Nc: int):
     A, B, Cy = xp.asarray(A), xp.asarray(B), xp.asarray(Cy)
     nx, nu = B.shape
     ny = Cy.shape[0]
-    powers = [xp.eye(nx)]
-    for _ in range(Np):
-        powers.append(powers[-1] @ A)
-    Phi = xp.concatenate([Cy @ powers[k] for k in range(1, Np + 1)], axis=0)
-    sums = [xp.zeros((nx, nx))]
-    for k in range(Np):
-        sums.append(sums[-1] + powers[k])
-    Gamma_c = xp.concatenate([Cy @ sums[k] for k in range(1, Np + 1)], axis=0)
-    rows = []
+    if xp is np:
+        powers = [np.eye(nx)]
+        for _ in range(Np):
+            powers.append(powers[-1] @ A)
+        powers = np.stack(powers)
+    else:  # one scan: a small graph whatever Np (compile time)
+        def nxt(P, _):
+            P = P @ A
+            return P, P
+        powers = jnp.concatenate([jnp.eye(nx)[None], jax.lax.scan(nxt, jnp.eye(nx), None, length=Np)[1]])
+    CP = xp.einsum("ij,kjl->kil", Cy, powers)                   # C_y A^k, k = 0..Np
+    Phi = CP[1:].reshape(Np * ny, nx)
+    Gamma_c = xp.cumsum(CP[:-1], axis=0).reshape(Np * ny, nx)   # C_y Σ_{i<k} A^i
+    CAB = xp.einsum("kil,lj->kij", CP[:-1], B)                  # C_y A^m B, m = 0..Np−1
+    # u_i acts on y_k (k = 1..Np) through C_y A^{k−1−i} B and is the block min(i, Nc−1) of U
+    T = np.zeros((Np, Nc, Np))
     for k in range(1, Np + 1):
-        blocks = [xp.zeros((ny, nu)) for _ in range(Nc)]
-        for j in range(k):  # u_j acts on y_k through C A^{k-1-j} B
-            jb = min(j, Nc - 1)
-            blocks[jb] = blocks[jb] + Cy @ powers[k - 1 - j] @ B
-        rows.append(xp.concatenate(blocks, axis=1))
-    G = xp.concatenate(rows, axis=0)
+        for i in range(k):
+            T[k - 1, min(i, Nc - 1), k - 1 - i] += 1.0
+    G = xp.einsum("kjm,mab->kajb", xp.asarray(T), CAB).reshape(Np * ny, Nc * nu)
     D = xp.eye(Nc * nu) - xp.eye(Nc * nu, k=-nu)
     E = xp.concatenate([xp.eye(nu), xp.zeros(((Nc - 1) * nu, nu))], axis=0)
     return Phi, Gamma_c, G, D, E
@@ -396,3 +400,52 @@ def mpc_solve(mpc: CondensedMPC, x0, u_prev, ref, c=None, Np=None, warm: MPCSolu
                        active_upper=sol.active_upper, active_lower=sol.active_lower,
                        iterations=sol.iterations, max_violation=sol.max_violation, cost=cost)
 
+
+
+def mpc_solve_tv(A, B, c, x0, u_prev, ref, *, Q, W, S, Nc: int, Np_max: int, Np, u_min, u_max, du_min, du_max,
+                 Cy=None, warm: MPCSolution | None = None, max_iter: int = 10) -> tuple[MPCSolution, tuple]:
+    """One step of a time-varying MPC: condense the model of *this* step and solve (jittable).
+
+    For models that change every step (a T-S blend A(k), B(k), c(k), frozen over the
+    horizon) and weights that change at run time (Q-learning of Q). Same cost and
+    constraints as :func:`mpc_solve`; the prediction matrices are built for ``Np_max`` and the
+    output weights of steps k > Np are zeroed. No validation (build-time checks are the
+    caller's). Returns the solution and the QP ``(H, q, C, l, u)`` it solved.
+
+    Parameters
+    ----------
+    A (nx, nx), B (nx, nu), c (nx,) : model of this step
+    x0 (nx,), u_prev (nu,), ref (ny,) or (Np_max, ny)
+    Q (ny, ny), W (nu, nu), S (nu, nu) : weights per step
+    Nc, Np_max : static ints; Np : int array, clipped to [Nc, Np_max]
+    u_min, u_max, du_min, du_max : (nu,) bounds (may change per step)
+    """
+    A, B = jnp.asarray(A), jnp.asarray(B)
+    nx, nu = B.shape
+    Cy = jnp.eye(nx) if Cy is None else jnp.asarray(Cy)
+    ny = Cy.shape[0]
+    Phi, Gamma_c, G, D, E = mpc_prediction_matrices(A, B, Cy, Np_max, Nc)
+    mask = jnp.repeat((jnp.arange(Np_max) < jnp.clip(Np, Nc, Np_max)).astype(jnp.float64), ny)
+    Qbar = jnp.kron(jnp.eye(Np_max), Q) * mask[:, None] * mask[None, :]
+    Sbar = jnp.kron(jnp.eye(Nc), S)
+    GtQ = G.T @ Qbar
+    H = 2.0 * (GtQ @ G + jnp.kron(jnp.eye(Nc), W) + D.T @ Sbar @ D)
+    H = 0.5 * (H + H.T)
+    ref = jnp.asarray(ref, dtype=jnp.float64)
+    if ref.ndim == 1:
+        ref = jnp.broadcast_to(ref, (Np_max, ny))
+    u_prev = jnp.asarray(u_prev, dtype=jnp.float64)
+    q = 2.0 * (GtQ @ (Phi @ x0 + Gamma_c @ c - ref.reshape(-1)) - D.T @ Sbar @ E @ u_prev)
+    Cc = jnp.concatenate([jnp.eye(Nc * nu), D], axis=0)
+    l = jnp.concatenate([jnp.tile(u_min, Nc), jnp.tile(du_min, Nc) + E @ u_prev])
+    u = jnp.concatenate([jnp.tile(u_max, Nc), jnp.tile(du_max, Nc) + E @ u_prev])
+    st = qp_prepare(H, Cc)
+    wu = None if warm is None else warm.active_upper
+    wl = None if warm is None else warm.active_lower
+    sol = qp_solve(st, q, l, u, wu, wl, max_iter=max_iter)
+    U = sol.x
+    cost = 0.5 * U @ H @ U + q @ U
+    out = MPCSolution(u=U[:nu], U=U.reshape(Nc, nu), status=sol.status, active_upper=sol.active_upper,
+                      active_lower=sol.active_lower, iterations=sol.iterations, max_violation=sol.max_violation,
+                      cost=cost)
+    return out, (H, q, Cc, l, u)
