@@ -12,6 +12,8 @@ from __future__ import annotations
 from importlib import resources as _resources
 
 from ._controllers import AFSMPC, CONTROLLERS, DOAFSMPC, SMPC, AttitudeMPC
+from ._experiments import (ABLATIONS, PAPER_TABLE4, ablations, horizon_comparison, mismatch_plants,
+                           mismatch_summary, rmse_axes, run_batch, sensitivity, table4)
 from ._model import QuadrotorAttitude, attitude_rhs, euler_rate_matrix, rk4_flow
 from ._ts import TSModel, local_model, ts_model
 
@@ -26,5 +28,6 @@ def register(reg) -> None:
     reg.tables(QuadrotorAttitude.name, "fuzzyflight.quadrotor.attitude._experiments:tables")
 
 
-__all__ = ["register", "AFSMPC", "DOAFSMPC", "SMPC", "AttitudeMPC", "QuadrotorAttitude", "TSModel", "attitude_rhs",
+__all__ = ["register", "ABLATIONS", "PAPER_TABLE4", "ablations", "horizon_comparison", "mismatch_plants",
+           "mismatch_summary", "rmse_axes", "run_batch", "sensitivity", "table4", "AFSMPC", "DOAFSMPC", "SMPC", "AttitudeMPC", "QuadrotorAttitude", "TSModel", "attitude_rhs",
            "euler_rate_matrix", "local_model", "rk4_flow", "ts_model"]

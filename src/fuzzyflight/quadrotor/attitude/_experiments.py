@@ -1,0 +1,141 @@
+"""Seed-001 experiments as plain functions: Table 4, the fixed-horizon comparison, the
+mismatch family, the ablations and the α × γ sensitivity. Each returns a pandas DataFrame
+(tests call them with short durations; docs/attitude.md gives the full-length commands)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+
+from ... import scenarios
+from ...sim import simulate_batch, stack
+
+AXES = ("phi", "theta", "psi")
+CONTROLLERS = ("smpc", "afsmpc", "do-afsmpc")
+
+#: Seed 001, Table 4: RMSE [rad] per axis, as printed.
+PAPER_TABLE4 = {"smpc": (0.0412, 0.0518, 0.0453), "afsmpc": (0.0307, 0.0377, 0.0326),
+                "do-afsmpc": (0.0269, 0.0291, 0.0301)}
+
+
+def _scenario(name, duration):
+    sc = scenarios.load(name)
+    if duration is not None:
+        data = sc.spec.model_dump()
+        data["time"]["duration"] = float(duration)
+        sc = scenarios.from_dict(data, source=f"{name} (duration {duration} s)")
+    return sc
+
+
+def rmse_axes(batch) -> np.ndarray:
+    """Per-run, per-axis RMSE [rad] of a :class:`~fuzzyflight.trajectory.TrajectoryBatch`, (B, 3)."""
+    return np.stack([np.sqrt(np.mean((batch[f"state.{a}"] - batch[f"ref.{a}"]) ** 2, axis=1)) for a in AXES], axis=1)
+
+
+def run_batch(scenario: str, controller: str, seeds, *, duration=None, plants=None, **gains):
+    """Simulate ``controller`` on ``scenario`` for ``seeds`` (noise seeds); ``plants`` is an
+    optional stacked batch of true plants (one per seed)."""
+    sc = _scenario(scenario, duration)
+    ctrl = sc.controller(controller, **gains)
+    if plants is None:
+        plant = sc.true_plant()
+        return simulate_batch(plant, ctrl, sc.setup(plant), seeds)
+    return simulate_batch(plants, ctrl, sc.setup(sc.true_plant()), seeds, batched_plant=True)
+
+
+def table4(scenario: str = "attitude-disturbance", seeds: int = 10, duration=None) -> pd.DataFrame:
+    """Median (min–max) per-axis RMSE over noise seeds for the three controllers, next to Table 4."""
+    rows = []
+    for c in CONTROLLERS:
+        r = rmse_axes(run_batch(scenario, c, seeds, duration=duration))
+        for i, a in enumerate(AXES):
+            rows.append(dict(controller=c, axis=a, median=np.median(r[:, i]), min=r[:, i].min(), max=r[:, i].max(),
+                             paper=PAPER_TABLE4[c][i]))
+    return pd.DataFrame(rows)
+
+
+def horizon_comparison(seeds: int = 5, duration=None, horizons=(3, 6, 10, 15)) -> pd.DataFrame:
+    """attitude-tracking: ``smpc`` with fixed N_p against the adaptive horizon of ``afsmpc``."""
+    rows = []
+    for Np in horizons:
+        r = rmse_axes(run_batch("attitude-tracking", "smpc", seeds, duration=duration, Np=float(Np)))
+        rows.append(dict(horizon=f"fixed {Np}", **{a: np.median(r[:, i]) for i, a in enumerate(AXES)}))
+    r = rmse_axes(run_batch("attitude-tracking", "afsmpc", seeds, duration=duration))
+    rows.append(dict(horizon="adaptive (afsmpc)", **{a: np.median(r[:, i]) for i, a in enumerate(AXES)}))
+    return pd.DataFrame(rows)
+
+
+def mismatch_plants(n: int, seed: int = 0, spread: float = 0.2, scenario: str = "attitude-mismatch"):
+    """``n`` true plants with Jxx, Jyy, Jzz each scaled by U[1 − spread, 1 + spread] (stacked)."""
+    sc = scenarios.load(scenario)
+    base = sc.true_plant()
+    rng = np.random.default_rng(seed)
+    f = rng.uniform(1.0 - spread, 1.0 + spread, (n, 3))
+    return stack([dataclasses.replace(base, Jxx=base.Jxx * a, Jyy=base.Jyy * b, Jzz=base.Jzz * c) for a, b, c in f])
+
+
+def mismatch_summary(n: int = 50, seed: int = 0, duration=None) -> pd.DataFrame:
+    """Median and quartiles of the per-axis RMSE over ``n`` inertia draws (one batch per controller)."""
+    plants = mismatch_plants(n, seed)
+    rows = []
+    for c in CONTROLLERS:
+        r = rmse_axes(run_batch("attitude-mismatch", c, np.arange(n), duration=duration, plants=plants))
+        for i, a in enumerate(AXES):
+            rows.append(dict(controller=c, axis=a, median=np.median(r[:, i]), q25=np.quantile(r[:, i], 0.25),
+                             q75=np.quantile(r[:, i], 0.75), n=n))
+    return pd.DataFrame(rows)
+
+
+#: Ablations of do-afsmpc: gains that switch one ingredient off.
+ABLATIONS = {
+    "full": {},
+    "no Q-learning (W fixed)": {"beta": 0.0, "epsilon": 0.0, "eps_min": 0.0},
+    "no r_t (w1 = 0)": {"w1": 0.0},
+    "no r_s (w2 = 0)": {"w2": 0.0},
+    "no r_i (w3 = 0)": {"w3": 0.0},
+    "no r_v (c_v = 0)": {"c_v": 0.0},
+    "no r_p (c_p = 0)": {"c_p": 0.0},
+}
+
+
+def ablations(seeds: int = 5, duration=None, scenario: str = "attitude-disturbance") -> pd.DataFrame:
+    """Median per-axis RMSE of do-afsmpc with each ablation of :data:`ABLATIONS`."""
+    rows = []
+    for label, gains in ABLATIONS.items():
+        r = rmse_axes(run_batch(scenario, "do-afsmpc", seeds, duration=duration, **gains))
+        rows.append(dict(variant=label, **{a: np.median(r[:, i]) for i, a in enumerate(AXES)},
+                         total=np.median(np.linalg.norm(r, axis=1))))
+    return pd.DataFrame(rows)
+
+
+def sensitivity(alphas=(0.1, 0.3, 0.5, 0.7, 0.9), gammas=(0.3, 0.45, 0.6, 0.75, 0.9), seeds: int = 3,
+                duration=None, scenario: str = "attitude-disturbance") -> pd.DataFrame:
+    """Median total RMSE (‖per-axis RMSE‖) of do-afsmpc over an α × γ grid, one batched run
+    (controllers with different gains vmapped together). Rows α, columns γ."""
+    sc = _scenario(scenario, duration)
+    grid = [(a, g) for a in alphas for g in gammas]
+    ctrls = [sc.controller("do-afsmpc", alpha=a, gamma=g) for a, g in grid for _ in range(seeds)]
+    plant = sc.true_plant()
+    seed_ids = np.tile(np.arange(seeds), len(grid))
+    batch = simulate_batch(plant, stack(ctrls), sc.setup(plant), seed_ids, batched_controller=True)
+    tot = np.linalg.norm(rmse_axes(batch), axis=1).reshape(len(grid), seeds)
+    med = np.median(tot, axis=1).reshape(len(alphas), len(gammas))
+    return pd.DataFrame(med, index=pd.Index(alphas, name="alpha"), columns=pd.Index(gammas, name="gamma"))
+
+
+def tables(result) -> dict:
+    """Report hook: per-axis RMSE of the runs in ``result`` next to Table 4."""
+    rows = []
+    for name, traj in result.trajectories.items():
+        if name not in PAPER_TABLE4:
+            continue
+        for i, a in enumerate(AXES):
+            e = np.asarray(traj[f"state.{a}"]) - np.asarray(traj[f"ref.{a}"])
+            rows.append(dict(controller=name, axis=a, rmse=float(np.sqrt(np.mean(e**2))), paper=PAPER_TABLE4[name][i]))
+    return {"Table 4: RMSE [rad], ours vs paper": pd.DataFrame(rows)} if rows else {}
+
+
+__all__ = ["ABLATIONS", "PAPER_TABLE4", "ablations", "horizon_comparison", "mismatch_plants", "mismatch_summary",
+           "rmse_axes", "run_batch", "sensitivity", "table4", "tables"]
