@@ -1,0 +1,60 @@
+"""Seed-001 closed loops: ranking under attitude-disturbance, every input and rate bound
+over whole trajectories, and the mismatch family over 50 batched inertia draws.
+Short runs (20 s / 10 s at t_s = 0.2 s) and few seeds; full-length experiments are the
+functions of fuzzyflight.quadrotor.attitude (docs/attitude.md)."""
+
+import numpy as np
+import pytest
+
+from fuzzyflight.quadrotor.attitude import QuadrotorAttitude, mismatch_plants, rmse_axes, run_batch
+
+INPUTS = ("tau_phi", "tau_theta", "tau_psi")
+
+
+@pytest.fixture(scope="module")
+def disturbance_runs():
+    return {c: run_batch("attitude-disturbance", c, 2, duration=20.0) for c in ("smpc", "afsmpc", "do-afsmpc")}
+
+
+@pytest.mark.slow
+def test_do_afsmpc_lowest_rmse_on_every_axis_under_disturbance(disturbance_runs):
+    med = {c: np.median(rmse_axes(b), axis=0) for c, b in disturbance_runs.items()}
+    for c, b in disturbance_runs.items():
+        assert np.all(b.status == 0), c
+    # do-afsmpc beats both others by at least 10 % on every axis
+    assert np.all(med["do-afsmpc"] < 0.9 * med["afsmpc"])
+    assert np.all(med["do-afsmpc"] < 0.9 * med["smpc"])
+    # smpc is the worst on roll and pitch (by ≥ 3 %); on yaw afsmpc and smpc tie within 3 %
+    # (not the seed's ordering: the yaw torque limit, 0.131 N·m, leaves little room; docs/attitude.md)
+    assert np.all(med["smpc"][:2] > 1.03 * med["afsmpc"][:2])
+    assert abs(med["smpc"][2] - med["afsmpc"][2]) < 0.03 * med["smpc"][2]
+
+
+@pytest.mark.slow
+def test_qp_respects_every_input_and_rate_bound_over_whole_trajectories(disturbance_runs):
+    p = QuadrotorAttitude.from_config()
+    u_max = np.asarray(p.torque_limits())
+    du_max = np.array([0.709, 0.709, 0.709])
+    for c, b in disturbance_runs.items():
+        u = np.stack([b[f"cmd.{s}"] for s in INPUTS], axis=-1)  # (B, N, 3), one sample per control period
+        assert np.all(np.abs(u) <= u_max + 1e-9), c
+        du = np.diff(np.concatenate([np.zeros_like(u[:, :1]), u], axis=1), axis=1)
+        assert np.all(np.abs(du) <= du_max + 1e-9), c
+        assert np.all(b["tel.qp_status"] == 0), c
+        # the bounds were really reached: the checks are not vacuous
+        assert np.max(np.abs(u[..., 2])) > 0.99 * u_max[2]
+
+
+@pytest.mark.slow
+def test_mismatch_family_50_draws_do_afsmpc_ahead_on_median():
+    n = 50
+    plants = mismatch_plants(n, seed=0)
+    J = np.stack([np.asarray(plants.Jxx), np.asarray(plants.Jyy), np.asarray(plants.Jzz)], axis=1)
+    assert J.shape == (n, 3) and np.all(J / np.array([0.029, 0.029, 0.055]) >= 0.8 - 1e-12)
+    assert np.all(J / np.array([0.029, 0.029, 0.055]) <= 1.2 + 1e-12)
+    med = {}
+    for c in ("smpc", "do-afsmpc"):
+        b = run_batch("attitude-mismatch", c, np.arange(n), duration=10.0, plants=plants)
+        assert len(b) == n and np.all(b.status == 0)
+        med[c] = np.median(rmse_axes(b), axis=0)
+    assert np.all(med["do-afsmpc"] < 0.9 * med["smpc"])
