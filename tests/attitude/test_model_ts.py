@@ -68,3 +68,16 @@ def test_ts_blend_equals_nonlinear_model_at_each_operating_point():
     wide = ts_model(J, TS, float(np.pi / 8))
     for z in np.random.default_rng(0).uniform(-1.2, 1.2, (20, 2)):
         assert abs(float(jnp.sum(wide.weights(jnp.array([z[0], z[1], 0, 0, 0, 0])))) - 1) < 1e-12
+
+
+def test_bad_controller_configuration_is_a_config_error_before_compiling():
+    from fuzzyflight.scenarios import load
+
+    sc = load("attitude-tracking")
+    with pytest.raises(ConfigError):
+        sc.controller("smpc", Np=2.0)  # below N_c = 3
+    with pytest.raises(ConfigError):
+        sc.controller("do-afsmpc", ell=1.5)  # observer gain outside (0, 1]
+    with pytest.raises(ConfigError):
+        sc.controller("afsmpc", no_such_gain=1.0)
+    assert set(sc.spec.controllers) == {"smpc", "afsmpc", "do-afsmpc"}

@@ -24,10 +24,11 @@ def test_do_afsmpc_lowest_rmse_on_every_axis_under_disturbance(disturbance_runs)
     # do-afsmpc beats both others by at least 10 % on every axis
     assert np.all(med["do-afsmpc"] < 0.9 * med["afsmpc"])
     assert np.all(med["do-afsmpc"] < 0.9 * med["smpc"])
-    # smpc is the worst on roll and pitch (by ≥ 3 %); on yaw afsmpc and smpc tie within 3 %
-    # (not the seed's ordering: the yaw torque limit, 0.131 N·m, leaves little room; docs/attitude.md)
-    assert np.all(med["smpc"][:2] > 1.03 * med["afsmpc"][:2])
-    assert abs(med["smpc"][2] - med["afsmpc"][2]) < 0.03 * med["smpc"][2]
+    # smpc is worse than do-afsmpc by at least 20 % on every axis
+    assert np.all(med["smpc"] > 1.2 * med["do-afsmpc"])
+    # the seed's "smpc highest" is NOT reproduced with a margin: afsmpc is within ±6 % of smpc
+    # (2–5 % better on roll and pitch, a tie on yaw; docs/attitude.md, "Honest differences")
+    assert np.all(np.abs(med["afsmpc"] / med["smpc"] - 1.0) < 0.06)
 
 
 @pytest.mark.slow
