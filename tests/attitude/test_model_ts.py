@@ -14,6 +14,7 @@ from fuzzyflight.quadrotor.attitude import QuadrotorAttitude, rk4_flow, ts_model
 from fuzzyflight.quadrotor.attitude._ts import OPERATING_VALUES
 
 TS = 0.2
+_flow40 = jax.jit(lambda x, u, J: rk4_flow(x, u, J, TS, n_sub=40))
 
 
 def test_torque_limits_from_motor_range():
@@ -31,6 +32,7 @@ def test_bad_plant_parameter_is_a_config_error():
         QuadrotorAttitude.from_config(Jxx=-1.0)
 
 
+@jax.jit
 def _flow_jacobians(phi, theta, J):
     x0 = jnp.array([phi, theta, 0.3, 0.0, 0.0, 0.0])
     f = lambda x, u: rk4_flow(x, u, J, TS, n_sub=40)  # noqa: E731
@@ -61,7 +63,7 @@ def test_ts_blend_equals_nonlinear_model_at_each_operating_point():
         assert abs(float(jnp.sum(h)) - 1.0) < 1e-14 and float(jnp.max(h)) > 1 - 1e-12
         A, B, R = m.blended(x)
         ts_next = A @ x + B @ u + R
-        nl_next = rk4_flow(x, u, J, TS, n_sub=40)
+        nl_next = _flow40(x, u, J)
         # linear in u; the nonlinear flow differs at second order in the induced rates (≈1e-7 rad)
         np.testing.assert_allclose(np.asarray(ts_next), np.asarray(nl_next), atol=1e-6)
     # the Table-3 width blends neighbours: the weights still sum to one everywhere

@@ -21,15 +21,17 @@ def test_disturbance_observer_converges_to_a_constant_disturbance():
     x = jnp.array([0.1, -0.05, 0.2, 0.0, 0.0, 0.0])
     st = obs.init(x)
     fx = lambda x, tau: rk4_flow(x, tau, J, TS)  # noqa: E731
-    errs = []
-    for k in range(40):
+
+    def one(carry, _):
+        st, x = carry
         d_hat = obs.estimate(st, x)
-        errs.append(float(jnp.max(jnp.abs(d - d_hat))))
         u = -d_hat  # compensation keeps the state near rest
         _, B, _ = model.blended(x)
         st = obs.advance(st, fx(x, u + d_hat), B, d_hat)
-        x = fx(x, u + d)
-    errs = np.array(errs)
+        return (st, fx(x, u + d)), jnp.max(jnp.abs(d - d_hat))
+
+    _, errs = jax.jit(lambda c: jax.lax.scan(one, c, None, length=40))((st, x))
+    errs = np.asarray(errs)
     # e(k) = (1 − ℓ) e(k−1): geometric decay from the second sample on, to round-off
     bound = np.max(np.abs(d)) * (1 - ell) ** (np.arange(40) - 1.0)
     assert np.all(errs[1:] <= 1.05 * bound[1:] + 1e-9)
@@ -52,11 +54,12 @@ def test_q_learning_update_matches_hand_computation():
         (np.array([0.04, 0.0, 0.0]), np.array([0.3, 0.0, 0.0]), True),
     ]
     st = agent.init()
+    step = jax.jit(agent.step)
     Q = np.zeros((12, 3))
     W = 2.0
     prev = None
     for k, (e, du, act) in enumerate(episode):
-        st, W_new = agent.step(st, jnp.asarray(e), jnp.asarray(du), jnp.asarray(act), jax.random.key(k))
+        st, W_new = step(st, jnp.asarray(e), jnp.asarray(du), jnp.asarray(act), jax.random.key(k))
         en = float(np.linalg.norm(e))
         # hand computation: bins of ‖e‖ and of δ = ‖e_k‖ − ‖e_{k−1}‖ (row-major state index)
         e_prev = en if prev is None else prev[2]
