@@ -26,7 +26,7 @@ from fuzzyflight.scenarios import load
 from fuzzyflight.sim import _batched, _key, _run, _shard
 
 CONTROLLERS = ("smc", "flc", "aflc", "afflc")
-DESIGN_ROTORPY_US = 2066.0  # /work/shared/DESIGN.md, "RotorPy 3.0 ... for scale"
+DESIGN_ROTORPY_US = 2066.0  # RotorPy 3.0 per-step cost measured when the design was sketched (docs/performance.md)
 
 
 def best_of(fn, n):

@@ -1,7 +1,7 @@
 """Bouabdallah-style 6-DOF quadrotor with rotor speeds as the actuated quantity.
 
-Equations: Bouabdallah & Siegwart (ICRA 2005, IROS 2007), as recovered in the project's
-reference sheet ``shared/reference/quadrotor.md`` §1 (the seed paper lost its equations).
+Equations: Bouabdallah & Siegwart (ICRA 2005, IROS 2007); the seed paper lost its equations,
+so the standard form is used (see ``docs/quadrotor.md``, model section).
 
 Frame: inertial ENU, z up. State
 ``(x, y, z, φ, θ, ψ, ẋ, ẏ, ż, φ̇, θ̇, ψ̇, Ω1, Ω2, Ω3, Ω4)``; body rates are identified with
