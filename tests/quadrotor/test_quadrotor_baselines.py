@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -106,3 +107,19 @@ def test_afflc_against_the_constant_gamma_tradeoff_curve_over_eight_seeds():
     assert np.isfinite(r["std_curve"])  # AFFLC's RMS lies on the curve's range
     # ... and AFFLC's m̂ is quieter at equal RMS, with a margin over both spreads
     assert r["std_afflc_max"] < 0.8 * r["std_curve_min"], r
+
+
+def test_text_scenario_has_the_payload_torque_profile_and_the_yaw_reference():
+    from fuzzyflight.scenarios import load
+
+    sc = load("quadrotor-payload-text")
+    plant = sc.true_plant()
+    setup = sc.setup(plant)
+    tau = 2.0 * 9.81 * 0.02  # m_p g r [N·m]
+    for t, want in ((29.0, 0.0), (35.0, tau), (41.0, tau / 2), (41.5, tau / 4), (43.0, 0.0), (55.0, 0.0)):
+        d = np.asarray(setup.d_dynamics(jnp.asarray(t)))
+        assert d[4] == pytest.approx(want, abs=1e-9), t  # tau_theta
+        assert np.all(d[[0, 1, 2, 3, 5]] == 0.0)
+    assert float(setup.x0[5]) == 0.5 and float(sc.reference()(0.0)["psi"]) == 0.5
+    steps = [e for e in sc.spec.events if e.t >= 40.0]
+    assert len(steps) == 10 and sum(e.add for e in steps) == pytest.approx(-2.0)
