@@ -16,9 +16,10 @@ imported (through ``JAX_ENABLE_X64`` if JAX is not imported yet, otherwise direc
 
 from __future__ import annotations
 
-import importlib as _importlib
 import os as _os
 import sys as _sys
+
+from ._lazy import lazy_namespace as _lazy_namespace
 
 if "jax" in _sys.modules:
     _sys.modules["jax"].config.update("jax_enable_x64", True)
@@ -62,14 +63,4 @@ _LAZY = {
 __all__ = ["__version__", *_LAZY]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        module, attr = _LAZY[name]
-        value = getattr(_importlib.import_module(module, __name__), attr)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'fuzzyflight' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = _lazy_namespace(__name__, _LAZY, globals())

@@ -1,4 +1,4 @@
-"""Reading TOML input files with errors that name the file."""
+"""Reading TOML input files with errors that name the file (and preparing data for writing TOML)."""
 
 from __future__ import annotations
 
@@ -34,3 +34,12 @@ def read_text(path: str | Path, what: str) -> str:
 def read(path: str | Path, what: str) -> dict[str, Any]:
     """Read and parse a TOML file (``what``, e.g. ``"gains file"``, names it in errors)."""
     return parse(read_text(path, what), str(path))
+
+
+def drop_none(d: Any) -> Any:
+    """``d`` without ``None`` values at any depth (TOML has no null)."""
+    if isinstance(d, dict):
+        return {k: drop_none(v) for k, v in d.items() if v is not None}
+    if isinstance(d, list):
+        return [drop_none(v) for v in d]
+    return d

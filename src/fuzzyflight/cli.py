@@ -99,7 +99,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     name = args.name
     if name in builtin_names() or name.endswith(".toml"):
         sc = load(name)
-        text = tomli_w.dumps(_drop_none(sc.resolved()))
+        text = tomli_w.dumps(_toml.drop_none(sc.resolved()))
         if args.toml:  # exactly a scenario file: `show X --toml > my.toml` then `run my.toml`
             sys.stdout.write(f"# scenario {sc.name} ({sc.source}) with every default resolved\n{text}")
             return 0
@@ -127,14 +127,6 @@ def cmd_show(args: argparse.Namespace) -> int:
         con.print(_param_table("gains", cls.parameters()))
         return 0
     raise UnknownNameError("scenario, plant or controller", name, builtin_names() + list(plants) + list(ctrls))
-
-
-def _drop_none(d):
-    if isinstance(d, dict):
-        return {k: _drop_none(v) for k, v in d.items() if v is not None}
-    if isinstance(d, list):
-        return [_drop_none(v) for v in d]
-    return d
 
 
 def _controller_list(text: str | None) -> list[str] | None:

@@ -13,7 +13,7 @@ neither JAX nor pandas).
 
 from __future__ import annotations
 
-import importlib as _importlib
+from fuzzyflight._lazy import lazy_namespace as _lazy_namespace
 
 #: public name -> (module, attribute)
 _LAZY = {
@@ -35,14 +35,4 @@ _LAZY = {
 __all__ = list(_LAZY)
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        module, attr = _LAZY[name]
-        value = getattr(_importlib.import_module(module, __name__), attr)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'fuzzyflight.campaign' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = _lazy_namespace(__name__, _LAZY, globals())

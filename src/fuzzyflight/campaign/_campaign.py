@@ -31,7 +31,7 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
-from .. import registry
+from .. import _toml, registry
 from ..errors import ConfigError
 from ..scenarios import Scenario, from_dict, load
 from ..signals import names
@@ -192,7 +192,7 @@ class Campaign:
     @classmethod
     def from_payload(cls, payload: dict[str, Any]) -> "Campaign":
         spec = CampaignSpec.model_validate(payload["spec"])
-        scen = [from_dict(_drop_none(s["data"]), source=s["source"]) for s in payload["scenarios"]]
+        scen = [from_dict(_toml.drop_none(s["data"]), source=s["source"]) for s in payload["scenarios"]]
         return cls.build(spec, scenarios=scen)
 
     # -- run indices ---------------------------------------------------------------------
@@ -263,14 +263,6 @@ class Campaign:
                     has_noise=setup.has_noise or "noise" in by_group))
             out.update(setup=stack(setups), batched_setup=True)
         return out
-
-
-def _drop_none(d):
-    if isinstance(d, dict):
-        return {k: _drop_none(v) for k, v in d.items() if v is not None}
-    if isinstance(d, list):
-        return [_drop_none(v) for v in d]
-    return d
 
 
 def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
