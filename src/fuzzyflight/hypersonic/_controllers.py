@@ -19,7 +19,7 @@ Altitude (γ command, output-feedback form without back-stepping, eq. 30–52)::
     γ_d = arcsin((−k_h (h − h_d) + ḣ_d)/V)                                          (30)
     z1 = γ − r Q, z2 = ż1, z3 = z̈1,  ż3 = F_h + G_h δe                               (35)
     r = (q̄ S C_L^δe/(m V)) / (q̄ S c̄ c_e/I_yy)   (removes the elevator's direct lift)
-    G_h = ∂z⃛1/∂δe of the nominal rigid model (forward-mode differentiation)
+    G_h = ∂z⃛1/∂δe of the nominal rigid model (Taylor mode + one forward-mode pass)
     χ̇1 = −k1 χ1 + χ2,  χ̇2 = −k2 χ2 + χ3,  χ̇3 = −k3 χ3 + G_h Δδe                      (41)
     ẽ = z1 − γ_d − χ1,  Z_h = ẽ̈ + 2μ ẽ̇ + μ² ẽ    (R of eq. 36, compensated; eq. 42)
     δe_c = [−c_h Z_h − Z_h ϑ̂_h k_h − F̂_h − Ψ] / G_h                                  (51)
@@ -29,7 +29,7 @@ Altitude (γ command, output-feedback form without back-stepping, eq. 30–52)::
 ż1, z̈1 and γ_d's derivatives up to γ⃛_d come from two 4th-order Wang–Shirinzadeh
 differentiators fed with z1 and γ_d. F̂ is the known part ``nominal_fraction`` × (the nominal
 rigid model's value); the fuzzy MLP term covers the rest (the lumped uncertainty). Both
-commands come through 2nd-order reference pre-filters ω²/(s² + 2ζωs + ω²).
+commands come through 4th-order reference pre-filters (ω²/(s² + 2ζωs + ω²))².
 ``fahv-afc-noaux`` is the same controller with the auxiliary systems replaced by a no-op part
 (χ ≡ 0), the seed's case 3.
 """
@@ -42,6 +42,7 @@ from typing import Any, ClassVar
 
 import jax
 import jax.numpy as jnp
+from jax.experimental.jet import jet
 
 from .. import fuzzy
 from .._pytree import pytree_dataclass, static
@@ -75,7 +76,8 @@ TELEMETRY = tuple(sorted((
 # -- typed controller state ------------------------------------------------------------------------
 @pytree_dataclass
 class PrefilterState:
-    """Second-order reference pre-filters: (h_d [ft], ḣ_d [ft/s]) and (V_d [ft/s], V̇_d [ft/s²])."""
+    """Fourth-order reference pre-filters, two cascaded 2nd-order sections each:
+    (h_1, ḣ_1, h_d, ḣ_d) [ft, ft/s] and (V_1, V̇_1, V_d, V̇_d) [ft/s, ft/s²]."""
 
     h: jax.Array
     V: jax.Array
@@ -225,6 +227,21 @@ class _AuxGains:
     k3: jax.Array = _g(2.0, "1/s", "k3, eq. (41)")
 
 
+def _rigid_rates(p, x, Phi, delta_e):
+    """Rates of (V, h, γ, θ, Q), eq. (1a)–(1e), of the rigid nominal model (no η terms)."""
+    V, h, gam, Q = x[0], x[1], x[2], x[4]
+    a = x[3] - gam
+    qS = p.qbar(V, h) * p.S
+    T = ((p.beta1 * Phi + p.beta2) * a + p.beta3 * Phi + p.beta4) * a * a + (p.beta5 * Phi + p.beta6) * a \
+        + p.beta7 * Phi + p.beta8
+    L = qS * (p.C_L_a * a + p.C_L_de * delta_e + p.C_L_0)
+    D = qS * ((p.C_D_a2 * a + p.C_D_a) * a + (p.C_D_de2 * delta_e + p.C_D_de) * delta_e + p.C_D_0)
+    M = p.z_T * T + qS * p.cbar * ((p.C_M_a2 * a + p.C_M_a) * a + p.C_M_0 + p.c_e * delta_e)
+    ca, sa = jnp.cos(a), jnp.sin(a)
+    return jnp.stack([(T * ca - D) / p.m - p.g * jnp.sin(gam), V * jnp.sin(gam),
+                      (L + T * sa) / (p.m * V) - p.g * jnp.cos(gam) / V, Q, M / p.Iyy])
+
+
 def _rk4(f, x, dt):
     k1 = f(x)
     k2 = f(x + 0.5 * dt * k1)
@@ -234,8 +251,13 @@ def _rk4(f, x, dt):
 
 
 def _prefilter(x, r, wn, zeta, dt):
-    """One RK4 step of ẍ_d = ω²(r − x_d) − 2ζω ẋ_d over ``dt`` with ``r`` held (ω dt ≪ 1)."""
-    return _rk4(lambda z: jnp.stack([z[1], wn**2 * (r - z[0]) - 2.0 * zeta * wn * z[1]]), x, dt)
+    """One RK4 step over ``dt`` (``r`` held, ω dt ≪ 1) of the 4th-order pre-filter
+    (ω²/(s² + 2ζωs + ω²))²: ẍ_1 = ω²(r − x_1) − 2ζω ẋ_1, ẍ_d = ω²(x_1 − x_d) − 2ζω ẋ_d. The
+    command x_d is smooth to its 3rd derivative, as the relative-degree-3 altitude loop needs."""
+    def f(z):
+        return jnp.stack([z[1], wn**2 * (r - z[0]) - 2.0 * zeta * wn * z[1],
+                          z[3], wn**2 * (z[0] - z[2]) - 2.0 * zeta * wn * z[3]])
+    return _rk4(f, x, dt)
 
 
 class FahvAFC(Controller):
@@ -263,12 +285,6 @@ class FahvAFC(Controller):
         return cls(nominal=plant, fb_V=fb_V, fb_h=fb_h, diff=diff, dt=float(control_period), **gains)
 
     # -- nominal model terms ---------------------------------------------------------------------
-    def _rigid(self, y, u):
-        """Nominal rigid-body rates (V̇, ḣ, γ̇, θ̇, Q̇) at measured y, inputs u, no flexible coupling."""
-        p = dataclasses.replace(self.nominal, flex_coupling=jnp.asarray(0.0))
-        x = jnp.concatenate([y[:5], jnp.zeros(6)])
-        return p.rigid_flex_rates(x, u[0], u[1])[:5]
-
     def _lead(self, y):
         """r = b_L/c_M: the elevator's direct lift b_L = q̄ S C_L^δe/(m V) over its pitch effect
         c_M = q̄ S c̄ c_e/I_yy [s], times ``lead_Q``; the output γ − r Q has no δe feed-through."""
@@ -277,23 +293,25 @@ class FahvAFC(Controller):
         qS = p.qbar(V, h) * p.S
         return self.lead_Q * (qS * p.C_L_de / (p.m * V)) / (qS * p.cbar * p.c_e / p.Iyy)
 
-    def _z1_derivatives(self, y, u, r):
-        """(ż1, z̈1, z⃛1) of z1 = γ − r Q along the nominal rigid model with ``u`` held (Lie derivatives)."""
-        f = lambda x: self._rigid(jnp.concatenate([x, y[5:]]), u)  # noqa: E731
-        g1 = lambda x: f(x)[2] - r * f(x)[4]  # noqa: E731
-        g2 = lambda x: jax.jvp(g1, (x,), (f(x),))[1]  # noqa: E731
-        g3 = lambda x: jax.jvp(g2, (x,), (f(x),))[1]  # noqa: E731
-        return g3(y[:5])
+    def _z1_jerk(self, y, Phi, delta_e, r):
+        """z⃛1 of z1 = γ − r Q along the nominal rigid model with the inputs held: the third
+        Taylor coefficient of the trajectory from two Taylor-mode (``jet``) passes of the rates."""
+        f = lambda x: _rigid_rates(self.nominal, x, Phi, delta_e)  # noqa: E731
+        x0 = y[:5]
+        x1 = f(x0)
+        _, (x2,) = jet(f, (x0,), ((x1,),))
+        _, (_, x3) = jet(f, (x0,), ((x1, x2),))
+        return x3[2] - r * x3[4]
 
     def _altitude_model(self, y, u, r):
-        """(z⃛1, G_h = ∂z⃛1/∂δe) of eq. (35) from the nominal model, in one forward-mode pass."""
-        return jax.jvp(lambda de: self._z1_derivatives(y, jnp.stack([u[0], de]), r), (u[1],), (jnp.ones_like(u[1]),))
+        """(z⃛1, G_h = ∂z⃛1/∂δe) of eq. (35) from the nominal model, one forward-mode pass over δe."""
+        return jax.jvp(lambda de: self._z1_jerk(y, u[0], de, r), (u[1],), (jnp.ones_like(u[1]),))
 
     # -- contract ----------------------------------------------------------------------------------
     def init(self, y0, r0):
         z = solve_trim(self.nominal, y0[0], y0[1])
         return AFCState(
-            ref=PrefilterState(h=jnp.stack([y0[1], 0.0]), V=jnp.stack([y0[0], 0.0])),
+            ref=PrefilterState(h=jnp.stack([y0[1], 0.0, y0[1], 0.0]), V=jnp.stack([y0[0], 0.0, y0[0], 0.0])),
             aux=AuxState(chi_V=jnp.asarray(0.0), chi=jnp.zeros(3)),
             vartheta_V=jnp.asarray(self.vartheta_V0, dtype=float), vartheta_h=jnp.asarray(self.vartheta_h0, dtype=float),
             diff_gamma=ft_diff_init(self.diff, y0[2]), diff_gamma_d=ft_diff_init(self.diff, 0.0 * y0[2]),
@@ -302,13 +320,13 @@ class FahvAFC(Controller):
     def step(self, state: AFCState, t, y, r, key):
         p, dt, comp = self.nominal, self.dt, self.compensation()
         V, h, gam, alpha, Q = y[0], y[1], y[2], y[5], y[4]
-        h_d, dh_d = state.ref.h[0], state.ref.h[1]
-        V_d, dV_d = state.ref.V[0], state.ref.V[1]
+        h_d, dh_d = state.ref.h[2], state.ref.h[3]
+        V_d, dV_d = state.ref.V[2], state.ref.V[3]
         r_lead = self._lead(y)
         g_V = p.thrust_gain(alpha) * jnp.cos(alpha) / p.m
         chi, chi_V = state.aux.chi, state.aux.chi_V
         kV_aux, kh_aux = comp.psi_terms(chi, chi_V)
-        nom = self._rigid(y, state.u_prev)
+        nom = _rigid_rates(p, y, state.u_prev[0], state.u_prev[1])
         # velocity subsystem, eq. (10)-(20)
         e_V = V - V_d
         Z_V = e_V - chi_V
