@@ -16,7 +16,7 @@ Velocity (affine in Φ, eq. 9–20)::
 
 Altitude (γ command, output-feedback form without back-stepping, eq. 30–52)::
 
-    γ_d = arcsin((−k_h (h − h_d) + ḣ_d)/V)                                          (30)
+    γ_d = arcsin((−k_h (h − h_d) − k_Ih ∫(h − h_d) dt + ḣ_d)/V)                    (30')
     z1 = γ − r Q, z2 = ż1, z3 = z̈1,  ż3 = F_h + G_h δe                               (35)
     r = (q̄ S C_L^δe/(m V)) / (q̄ S c̄ c_e/I_yy)   (removes the elevator's direct lift)
     G_h = ∂z⃛1/∂δe of the nominal rigid model (Taylor mode + one forward-mode pass)
@@ -100,6 +100,7 @@ class AFCState:
     aux: AuxState
     vartheta_V: jax.Array
     vartheta_h: jax.Array
+    int_e_h: jax.Array
     diff_gamma: jax.Array
     diff_gamma_d: jax.Array
     u_prev: jax.Array
@@ -199,6 +200,8 @@ class _AFCBase:
     # altitude subsystem
     k_h: jax.Array = _g(0.2, "1/s", "k_h, altitude-error gain of the γ command, eq. (30)", tunable=True,
                       tune_bounds=(0.05, 1.0))
+    k_Ih: jax.Array = _g(0.004, "1/s^2", "integral gain on the altitude error in the γ command, eq. (30')",
+                       bounds=(0.0, 1e3))
     gamma_max: jax.Array = _g(0.1, "rad", "limit on |γ_d|")
     mu: jax.Array = _g(0.7, "1/s", "μ, filtered-error constant, eq. (36)", tunable=True, tune_bounds=(0.2, 3.0))
     c_h: jax.Array = _g(1.5, "1/s", "c_h, eq. (51)", tunable=True, scale="log", tune_bounds=(0.2, 5.0))
@@ -314,6 +317,7 @@ class FahvAFC(Controller):
             ref=PrefilterState(h=jnp.stack([y0[1], 0.0, y0[1], 0.0]), V=jnp.stack([y0[0], 0.0, y0[0], 0.0])),
             aux=AuxState(chi_V=jnp.asarray(0.0), chi=jnp.zeros(3)),
             vartheta_V=jnp.asarray(self.vartheta_V0, dtype=float), vartheta_h=jnp.asarray(self.vartheta_h0, dtype=float),
+            int_e_h=jnp.asarray(0.0),
             diff_gamma=ft_diff_init(self.diff, y0[2]), diff_gamma_d=ft_diff_init(self.diff, 0.0 * y0[2]),
             u_prev=jnp.stack([z[1], z[2]]))
 
@@ -337,7 +341,7 @@ class FahvAFC(Controller):
         u_h = jnp.stack([p.saturate(jnp.stack([Phi_c, state.u_prev[1]]))[0], state.u_prev[1]])
         z3_nom, G_h = self._altitude_model(y, u_h, r_lead)
         e_h = h - h_d
-        gamma_d = jnp.arcsin(jnp.clip((-self.k_h * e_h + dh_d) / V, -jnp.sin(self.gamma_max), jnp.sin(self.gamma_max)))
+        gamma_d = jnp.arcsin(jnp.clip((-self.k_h * e_h - self.k_Ih * state.int_e_h + dh_d) / V, -jnp.sin(self.gamma_max), jnp.sin(self.gamma_max)))
         xg = ft_diff_step(self.diff, state.diff_gamma, gam - r_lead * Q, dt)
         xd = ft_diff_step(self.diff, state.diff_gamma_d, gamma_d, dt)
         d1, d2 = comp.chi1_derivatives(chi)
@@ -357,7 +361,7 @@ class FahvAFC(Controller):
         vh = state.vartheta_h + dt * (self.r_h * Z_h**2 * k_h - self.sigma_h * state.vartheta_h)
         ref = PrefilterState(h=_prefilter(state.ref.h, r["h"], self.wn_h, self.zeta_h, dt),
                              V=_prefilter(state.ref.V, r["V"], self.wn_V, self.zeta_V, dt))
-        new = AFCState(ref=ref, aux=aux, vartheta_V=vV, vartheta_h=vh, diff_gamma=xg, diff_gamma_d=xd, u_prev=u_s)
+        new = AFCState(ref=ref, aux=aux, vartheta_V=vV, vartheta_h=vh, int_e_h=state.int_e_h + dt * e_h, diff_gamma=xg, diff_gamma_d=xd, u_prev=u_s)
         tel = dict(V_d=V_d, dV_d=dV_d, h_d=h_d, dh_d=dh_d, gamma_d=gamma_d, e_V=e_V, e_h=e_h, Z_V=Z_V, Z_h=Z_h,
                    chi_V=chi_V, chi_1=chi[0], chi_2=chi[1], chi_3=chi[2], vartheta_V=state.vartheta_V,
                    vartheta_h=state.vartheta_h, Phi_c=Phi_c, delta_e_c=de_c, dgamma_hat=xg[1], d2gamma_hat=xg[2])
