@@ -5,9 +5,11 @@
 2. The integration step: the same closed loop on 60 s at dt = 5 ms and at dt = 0.5 ms (10×
    finer, same control period); maximum differences of V, h, γ, η1 and of the commands.
 3. 100 runs of ``hypersonic-step`` (300 s) with the aerodynamic coefficients of each simulated
-   vehicle drawn uniformly within ±10 % of nominal, as one ``vmap``-ed batch (goal ≤ 20 s).
+   vehicle drawn uniformly within ±10 % of nominal, as one metrics-only ``simulate_batch``
+   sharded over the host devices (goal ≤ 20 s).
 
-    taskset -c 0 python benchmarks/hypersonic.py [--batch 100] [--repeats 3]
+    taskset -c 0 python benchmarks/hypersonic.py --skip batch --devices 1   # one core: goals 1, 2
+    python benchmarks/hypersonic.py --skip single step                    # all cores: goal 3
 """
 
 from __future__ import annotations
@@ -19,12 +21,11 @@ import platform
 import time
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 import fuzzyflight  # noqa: F401  (x64)
 from fuzzyflight import scenarios, sim
-from fuzzyflight.sim import _batched, _key, _run, _shard
+from fuzzyflight.sim import _key, _run
 
 PERTURBED = ("C_L_a", "C_L_0", "C_D_a2", "C_D_a", "C_D_0", "C_M_a2", "C_M_a", "C_M_0", "c_e")
 
@@ -73,7 +74,8 @@ def step_check(T=60.0):
 
 
 def batch(B, repeats):
-    sc = scenarios.load("hypersonic-step")
+    d = scenarios.load("hypersonic-step").resolved()
+    sc = scenarios.from_dict(d)
     nominal = sc.true_plant()
     ctrl = sc.controller("fahv-afc")
     rng = np.random.default_rng(0)
@@ -81,18 +83,19 @@ def batch(B, repeats):
               for _ in range(B)]
     stacked = sim.stack(plants)
     setup = sc.setup(nominal)
-    keys = jax.vmap(jax.random.key)(jnp.arange(B))
-    fn = _batched(0, None, None)
-    args = _shard((stacked, ctrl, setup, keys), (True, False, False, True), B)
-    t_c, _ = timed(lambda: fn(*args))
-    t_r, out = timed(lambda: fn(*args), repeats)
-    st = np.asarray(out["status"])[:B]
-    xf = np.asarray(out["x_final"])[:B]
-    ok = st == 0
-    print(f"batch of {B} perturbed hypersonic-step runs (300 s): compile+first {t_c:.1f} s, after compile {t_r:.2f} s "
-          f"on {len(jax.local_devices())} device(s); completed {ok.sum()}/{B}; "
-          f"final |V − 8200| median {np.median(np.abs(xf[ok, 0] - 8200.0)):.3g} ft/s, "
-          f"final |h − 87000| median {np.median(np.abs(xf[ok, 1] - 87000.0)):.3g} ft")
+
+    def run():
+        return sim.simulate_batch(stacked, ctrl, setup, B, batched_plant=True, metrics=d["metrics"], keep_logs=False)
+
+    t_c, _ = timed(run)
+    t_r, out = timed(run, repeats)
+    ok = np.asarray(out.completed)
+    print(f"batch of {B} perturbed hypersonic-step runs (300 s, metrics only): compile+first {t_c:.1f} s, "
+          f"after compile {t_r:.2f} s on {len(jax.local_devices())} device(s); completed {ok.sum()}/{B}")
+    for name in out.names:
+        v = np.asarray(out.values[name])[ok]
+        if v.size:
+            print(f"  {name}: median {np.median(v):.4g}, max {np.max(v):.4g} {out.units.get(name, '')}")
 
 
 def main():
@@ -100,7 +103,9 @@ def main():
     ap.add_argument("--batch", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--skip", nargs="*", default=[], choices=["single", "step", "batch"])
+    ap.add_argument("--devices", default="cores", help="host devices for the batch (fuzzyflight.configure)")
     a = ap.parse_args()
+    fuzzyflight.configure(devices=int(a.devices) if a.devices.isdigit() else a.devices)
     print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores visible, "
           f"affinity {len(os.sched_getaffinity(0))}, jax {jax.__version__}, load {os.getloadavg()[0]:.1f}")
     if "single" not in a.skip:

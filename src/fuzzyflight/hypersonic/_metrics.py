@@ -8,6 +8,7 @@ mean |e| over the last ``final_window`` seconds)::
 
     rms   = √(mean e²)       peak = max |e|       final = mean_{t ≥ t_end − window} |e|
     saturation time of u = Σ Δt over samples with u_cmd ∉ [u_min, u_max]
+    excess of u = max |u_cmd − clip(u_cmd, u_min, u_max)|
 """
 
 from __future__ import annotations
@@ -51,9 +52,20 @@ def saturation_times(traj, plant) -> dict[str, float]:
     return out
 
 
+def command_excess(traj, plant) -> dict[str, float]:
+    """Peak distance [-, rad] of each actuator's command from its limits, max |u_cmd − sat(u_cmd)|
+    (how far the desired control law winds up beyond what the actuator can deliver)."""
+    out = {}
+    for u, lo, hi in _ACTUATORS:
+        c = np.asarray(traj[f"cmd.{u}"])
+        out[f"excess_{u}"] = float(np.max(np.abs(c - np.clip(c, float(getattr(plant, lo)), float(getattr(plant, hi))))))
+    return out
+
+
 def summary(traj, plant, **kw) -> dict[str, float]:
     """Everything above in one dictionary."""
-    return {**tracking_errors(traj, **kw), **command_errors(traj), **saturation_times(traj, plant)}
+    return {**tracking_errors(traj, **kw), **command_errors(traj), **saturation_times(traj, plant),
+            **command_excess(traj, plant)}
 
 
 def tables(result) -> dict:
