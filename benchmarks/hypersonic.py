@@ -92,6 +92,13 @@ def batch(B, repeats):
     ok = np.asarray(out.completed)
     print(f"batch of {B} perturbed hypersonic-step runs (300 s, metrics only): compile+first {t_c:.1f} s, "
           f"after compile {t_r:.2f} s on {len(jax.local_devices())} device(s); completed {ok.sum()}/{B}")
+    if (~ok).any():
+        tf = np.asarray(out.t_fail)[~ok]
+        print(f"  failed runs: t_fail median {np.median(tf):.1f} s (min {tf.min():.1f}, max {tf.max():.1f}); "
+              "mean perturbation (failed − completed):")
+        for k in PERTURBED:
+            v = np.array([float(getattr(pl, k)) / float(getattr(nominal, k)) - 1.0 for pl in plants])
+            print(f"    {k}: {np.mean(v[~ok]) - np.mean(v[ok]):+.3f}")
     for name in out.names:
         v = np.asarray(out.values[name])[ok]
         if v.size:
