@@ -93,8 +93,9 @@ class AuxState:
 
 @pytree_dataclass
 class AFCState:
-    """State of ``fahv-afc``: pre-filters, auxiliary systems, the two MLP parameters, the two
-    differentiators (of γ and γ_d) and the last applied (saturated) input."""
+    """State of ``fahv-afc``: pre-filters, auxiliary systems, the two MLP parameters, the
+    altitude-error integral ∫(h − h_d) dt [ft·s] of (30'), the two differentiators (of z1 and
+    γ_d) and the last applied (saturated) input."""
 
     ref: PrefilterState
     aux: AuxState
@@ -341,7 +342,8 @@ class FahvAFC(Controller):
         u_h = jnp.stack([p.saturate(jnp.stack([Phi_c, state.u_prev[1]]))[0], state.u_prev[1]])
         z3_nom, G_h = self._altitude_model(y, u_h, r_lead)
         e_h = h - h_d
-        gamma_d = jnp.arcsin(jnp.clip((-self.k_h * e_h - self.k_Ih * state.int_e_h + dh_d) / V, -jnp.sin(self.gamma_max), jnp.sin(self.gamma_max)))
+        s_max = jnp.sin(self.gamma_max)
+        gamma_d = jnp.arcsin(jnp.clip((-self.k_h * e_h - self.k_Ih * state.int_e_h + dh_d) / V, -s_max, s_max))
         xg = ft_diff_step(self.diff, state.diff_gamma, gam - r_lead * Q, dt)
         xd = ft_diff_step(self.diff, state.diff_gamma_d, gamma_d, dt)
         d1, d2 = comp.chi1_derivatives(chi)
@@ -361,7 +363,8 @@ class FahvAFC(Controller):
         vh = state.vartheta_h + dt * (self.r_h * Z_h**2 * k_h - self.sigma_h * state.vartheta_h)
         ref = PrefilterState(h=_prefilter(state.ref.h, r["h"], self.wn_h, self.zeta_h, dt),
                              V=_prefilter(state.ref.V, r["V"], self.wn_V, self.zeta_V, dt))
-        new = AFCState(ref=ref, aux=aux, vartheta_V=vV, vartheta_h=vh, int_e_h=state.int_e_h + dt * e_h, diff_gamma=xg, diff_gamma_d=xd, u_prev=u_s)
+        new = AFCState(ref=ref, aux=aux, vartheta_V=vV, vartheta_h=vh, int_e_h=state.int_e_h + dt * e_h,
+                       diff_gamma=xg, diff_gamma_d=xd, u_prev=u_s)
         tel = dict(V_d=V_d, dV_d=dV_d, h_d=h_d, dh_d=dh_d, gamma_d=gamma_d, e_V=e_V, e_h=e_h, Z_V=Z_V, Z_h=Z_h,
                    chi_V=chi_V, chi_1=chi[0], chi_2=chi[1], chi_3=chi[2], vartheta_V=state.vartheta_V,
                    vartheta_h=state.vartheta_h, Phi_c=Phi_c, delta_e_c=de_c, dgamma_hat=xg[1], d2gamma_hat=xg[2])
