@@ -76,7 +76,7 @@ def step_check(T=60.0):
 def batch(B, repeats):
     d = scenarios.load("hypersonic-step").resolved()
     sc = scenarios.from_dict(d)
-    nominal = sc.true_plant()
+    nominal = sc.nominal_plant()  # C0: what the controller knows; each vehicle is C0 (1 + Δ)
     ctrl = sc.controller("fahv-afc")
     rng = np.random.default_rng(0)
     plants = [dataclasses.replace(nominal, **{k: getattr(nominal, k) * (1.0 + rng.uniform(-0.1, 0.1)) for k in PERTURBED})
