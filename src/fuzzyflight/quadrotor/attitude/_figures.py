@@ -29,7 +29,7 @@ def _grid(trajs, rows, title):
 def figures(result) -> dict:
     """Report hook: ``{name: Figure}`` for the runs of ``result``."""
     trajs = list(result.trajectories.values())
-    lims = trajs[0].meta.get("torque_limits") if trajs and hasattr(trajs[0], "meta") else None
+    lims = np.asarray(result.scenario.true_plant().torque_limits())  # N·m, the simulated airframe
 
     def line(sig, ref=None):
         def draw(ax, tr):
@@ -47,8 +47,7 @@ def figures(result) -> dict:
         "ukf": _grid(trajs, [(f"{s}", line(f"tel.x_hat_{s}", f"state.{s}")) for s in ("phi", "p", "q", "r")],
                      "UKF estimates (dashed: truth of the first run)"),
     }
-    if lims is not None:
-        for ax, lim in zip(out["torques"].axes, lims):
-            ax.axhline(lim, color="k", ls="--", lw=0.8)
-            ax.axhline(-lim, color="k", ls="--", lw=0.8)
+    for ax, lim in zip(out["torques"].axes, lims):
+        ax.axhline(lim, color="k", ls="--", lw=0.8)
+        ax.axhline(-lim, color="k", ls="--", lw=0.8)
     return out

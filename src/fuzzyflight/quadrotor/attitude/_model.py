@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+import jax
 import jax.numpy as jnp
 
 from ..._pytree import pytree_dataclass
@@ -48,15 +49,18 @@ def attitude_rhs(x, tau, J):
 
 
 def rk4_flow(x, tau, J, ts, n_sub: int = 4):
-    """State after ``ts`` seconds with ``tau`` held (RK4, ``n_sub`` sub-steps)."""
+    """State after ``ts`` seconds with ``tau`` held (RK4, ``n_sub`` sub-steps, one
+    ``fori_loop`` body: the graph holds one RK4 stage set, not ``n_sub``)."""
     h = ts / n_sub
-    for _ in range(n_sub):
+
+    def sub(_, x):
         k1 = attitude_rhs(x, tau, J)
         k2 = attitude_rhs(x + 0.5 * h * k1, tau, J)
         k3 = attitude_rhs(x + 0.5 * h * k2, tau, J)
         k4 = attitude_rhs(x + h * k3, tau, J)
-        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x
+        return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    return jax.lax.fori_loop(0, n_sub, sub, x)
 
 
 @pytree_dataclass

@@ -70,6 +70,5 @@ def ts_model(J, ts: float, sigma: float) -> TSModel:
     centers = _GRID.centers
     grid = OperatingPointGrid(centers=centers, sigmas=jnp.stack([sigma, sigma]) + 0.0 * centers[0])
     J = jnp.asarray(J, dtype=jnp.float64)
-    mats = [local_model(c[0], c[1], J, ts) for c in np.asarray(centers)]
-    A, B, R = (jnp.stack([m[i] for m in mats]) for i in range(3))
+    A, B, R = jax.vmap(local_model, in_axes=(0, 0, None, None))(centers[:, 0], centers[:, 1], J, ts)
     return TSModel(grid=grid, A=A, B=B, R=R)
