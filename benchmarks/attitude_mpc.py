@@ -1,10 +1,11 @@
 """Seed-001 speed goals: one jitted do-afsmpc control step, the compile time of a closed
 loop, and 100 mismatch draws of a 60-s run in one batch.
 
-    python benchmarks/attitude_mpc.py [--draws 100] [--duration 60]
+    python benchmarks/attitude_mpc.py [--draws 100] [--duration 60] [--parts]
 
 Prints µs per control step (median of repeated calls, one core), compile time [s] and
-batch wall time after compile [s]. Goals: ≤ 50 µs, ≤ 5 s, ≤ 5 s."""
+batch wall time after compile [s]. Goals: ≤ 50 µs, ≤ 5 s, ≤ 5 s. ``--parts`` first prints
+the compile time (process CPU seconds, lowering included) of each part of one step."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import jax
 import numpy as np
 
 from fuzzyflight import scenarios
+from fuzzyflight.optim import mpc_solve_tv, qp_prepare, qp_solve
 from fuzzyflight.quadrotor.attitude import mismatch_plants
 from fuzzyflight.sim import simulate_batch
 
@@ -39,6 +41,46 @@ def step_time(n_rep: int = 300) -> tuple[float, float]:
     return float(np.median(ts) * 1e6), t_compile
 
 
+def _compile_cpu(f, *args) -> float:
+    t0 = time.process_time()
+    jax.jit(f).lower(*args).compile()
+    return time.process_time() - t0
+
+
+def compile_parts() -> dict[str, float]:
+    """CPU seconds to lower and compile each part of one do-afsmpc step, and the whole step."""
+    jnp = jax.numpy
+    sc = scenarios.load("attitude-disturbance")
+    ctrl = sc.controller("do-afsmpc")
+    r0 = sc.reference()(0.0)
+    st = ctrl.init(jnp.zeros(3), r0)
+    est, obs, hor, wgt = ctrl.parts()
+    u_max, du_max = ctrl._limits()
+    A, B, R = ctrl.ts_model().blended(jnp.zeros(6))
+
+    def mpc(A, B, R, x, up, ref, Np):
+        return mpc_solve_tv(A, B, R, x, up, ref, Q=jnp.eye(3), W=jnp.eye(3) * ctrl.r_u, Cy=jnp.eye(3, 6),
+                            S=jnp.eye(3) * ctrl.r_du, Nc=ctrl.Nc, Np_max=ctrl.Np_max, Np=Np, u_min=-u_max,
+                            u_max=u_max, du_min=-du_max, du_max=du_max, warm=st.warm)
+
+    n, m = 3 * ctrl.Nc, 6 * ctrl.Nc
+    C = jnp.concatenate([jnp.eye(n), jnp.eye(n)])
+    z3 = jnp.zeros(3)
+    return {
+        "T-S blend": _compile_cpu(lambda x: ctrl.ts_model().blended(x), jnp.zeros(6)),
+        "RK4 flow (one state)": _compile_cpu(ctrl._fx, jnp.zeros(6), z3),
+        "AUKF step": _compile_cpu(lambda s, y, u: est.step(s, y, ctrl._fx, ctrl._hx, u), st.est, z3, z3),
+        "Q-learning step": _compile_cpu(lambda s, e, du, k: wgt.step(s, e, du, jnp.asarray(True), k), st.weight,
+                                        z3, z3, jax.random.key(0)),
+        "QP alone (PDAS + Goldfarb–Idnani)": _compile_cpu(
+            lambda q, l, u: qp_solve(qp_prepare(2.0 * jnp.eye(n), C), q, l, u), jnp.zeros(n), -jnp.ones(m),
+            jnp.ones(m)),
+        "MPC (prediction + QP)": _compile_cpu(mpc, A, B, R, jnp.zeros(6), z3, jnp.zeros((ctrl.Np_max, 3)),
+                                              jnp.asarray(6)),
+        "whole step": _compile_cpu(ctrl.step, st, 0.0, z3, r0, jax.random.key(0)),
+    }
+
+
 def batch_time(draws: int, duration: float) -> tuple[float, float]:
     sc = scenarios.load("attitude-mismatch")
     data = sc.spec.model_dump()
@@ -58,7 +100,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--draws", type=int, default=100)
     ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--parts", action="store_true", help="print the compile time of each part first")
     a = ap.parse_args()
+    if a.parts:
+        for k, v in compile_parts().items():
+            print(f"compile {k:36s} {v:6.2f} s CPU")
     us, tc = step_time()
     print(f"do-afsmpc control step (jitted, one call): {us:.1f} µs   (goal ≤ 50 µs); step compile {tc:.1f} s")
     first, again = batch_time(a.draws, a.duration)
