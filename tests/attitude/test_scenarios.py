@@ -1,19 +1,31 @@
 """Seed-001 closed loops: ranking under attitude-disturbance, every input and rate bound
 over whole trajectories, and the mismatch family over 50 batched inertia draws.
-Short runs (20 s / 10 s at t_s = 0.2 s) and few seeds; full-length experiments are the
-functions of fuzzyflight.quadrotor.attitude (docs/attitude.md)."""
+Short runs (20 s at t_s = 0.2 s) and few seeds; full-length experiments are the functions
+of fuzzyflight.quadrotor.attitude (docs/attitude.md).
+
+Compile time dominates these tests, so every run goes through one compiled closed loop per
+controller: attitude-mismatch is attitude-disturbance with batched true plants, so the
+disturbance runs use the same path (a batch of copies of the nominal plant, numerically the
+same runs) with the same duration and chunk size."""
 
 import numpy as np
 import pytest
 
+from fuzzyflight import scenarios
 from fuzzyflight.quadrotor.attitude import QuadrotorAttitude, mismatch_plants, rmse_axes, run_batch
+from fuzzyflight.sim import stack
 
 INPUTS = ("tau_phi", "tau_theta", "tau_psi")
+DURATION = 20.0  # s
+CHUNK = 10  # runs per compiled chunk (shared by every batch below)
 
 
 @pytest.fixture(scope="module")
 def disturbance_runs():
-    return {c: run_batch("attitude-disturbance", c, 2, duration=20.0) for c in ("smpc", "afsmpc", "do-afsmpc")}
+    nominal = scenarios.load("attitude-disturbance").true_plant()
+    plants = stack([nominal, nominal])
+    return {c: run_batch("attitude-disturbance", c, np.arange(2), duration=DURATION, plants=plants, chunk_size=CHUNK)
+            for c in ("smpc", "afsmpc", "do-afsmpc")}
 
 
 @pytest.mark.slow
@@ -55,7 +67,7 @@ def test_mismatch_family_50_draws_do_afsmpc_ahead_on_median():
     assert np.all(J / np.array([0.029, 0.029, 0.055]) <= 1.2 + 1e-12)
     med, done = {}, {}
     for c in ("smpc", "do-afsmpc"):
-        b = run_batch("attitude-mismatch", c, np.arange(n), duration=10.0, plants=plants)
+        b = run_batch("attitude-mismatch", c, np.arange(n), duration=DURATION, plants=plants, chunk_size=CHUNK)
         assert len(b) == n
         done[c] = int(np.sum(b.status == 0))
         # a run that left its bounds is frozen there: its large RMSE counts against it

@@ -34,15 +34,17 @@ def rmse_axes(batch) -> np.ndarray:
     return np.stack([np.sqrt(np.mean((batch[f"state.{a}"] - batch[f"ref.{a}"]) ** 2, axis=1)) for a in AXES], axis=1)
 
 
-def run_batch(scenario: str, controller: str, seeds, *, duration=None, plants=None, **gains):
+def run_batch(scenario: str, controller: str, seeds, *, duration=None, plants=None, chunk_size=None, **gains):
     """Simulate ``controller`` on ``scenario`` for ``seeds`` (noise seeds); ``plants`` is an
-    optional stacked batch of true plants (one per seed)."""
+    optional stacked batch of true plants (one per seed). ``chunk_size`` runs the batch in
+    padded chunks of that many runs: batches of any size (and scenarios that differ only in
+    values) then share one compiled closed loop."""
     sc = _scenario(scenario, duration)
     ctrl = sc.controller(controller, **gains)
     if plants is None:
         plant = sc.true_plant()
-        return simulate_batch(plant, ctrl, sc.setup(plant), seeds)
-    return simulate_batch(plants, ctrl, sc.setup(sc.true_plant()), seeds, batched_plant=True)
+        return simulate_batch(plant, ctrl, sc.setup(plant), seeds, chunk_size=chunk_size)
+    return simulate_batch(plants, ctrl, sc.setup(sc.true_plant()), seeds, batched_plant=True, chunk_size=chunk_size)
 
 
 def table4(scenario: str = "attitude-disturbance", seeds: int = 10, duration=None) -> pd.DataFrame:
