@@ -51,3 +51,21 @@ def figures(result) -> dict:
         ax.axhline(lim, color="k", ls="--", lw=0.8)
         ax.axhline(-lim, color="k", ls="--", lw=0.8)
     return out
+
+
+def sensitivity_heatmap(df):
+    """Heatmap of the α × γ sensitivity (:func:`~fuzzyflight.quadrotor.attitude.sensitivity`'s
+    DataFrame: rows α, columns γ, median total RMSE [rad]), each cell labelled."""
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    z = df.to_numpy(dtype=float)
+    im = ax.imshow(z, origin="lower", cmap="viridis", aspect="auto")
+    ax.set_xticks(range(z.shape[1]), [f"{g:g}" for g in df.columns])
+    ax.set_yticks(range(z.shape[0]), [f"{a:g}" for a in df.index])
+    ax.set_xlabel("discount γ")
+    ax.set_ylabel("learning rate α")
+    for (i, j), v in np.ndenumerate(z):
+        ax.text(j, i, f"{v:.3f}", ha="center", va="center", fontsize=7, color="w")
+    fig.colorbar(im, ax=ax, label="median total RMSE [rad]")
+    ax.set_title("do-afsmpc: sensitivity to α and γ")
+    fig.tight_layout()
+    return fig
