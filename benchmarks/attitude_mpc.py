@@ -41,6 +41,33 @@ def step_time(n_rep: int = 300) -> tuple[float, float]:
     return float(np.median(ts) * 1e6), t_compile
 
 
+def step_time_in_graph(n_steps: int = 200, n_rep: int = 5) -> float:
+    """µs per do-afsmpc step inside one jitted ``lax.scan`` of ``n_steps`` steps (no per-call
+    dispatch of the controller-state pytree, as in a closed loop)."""
+    jnp = jax.numpy
+    sc = scenarios.load("attitude-disturbance")
+    ctrl = sc.controller("do-afsmpc")
+    r = sc.reference()
+    r1 = r(1.0)
+    st = ctrl.init(jnp.zeros(3), r(0.0))
+
+    @jax.jit
+    def many(st, y, key):
+        def body(s, k):
+            s2, u, _ = ctrl.step(s, 1.0, y, r1, jax.random.fold_in(key, k))
+            return s2, u
+        return jax.lax.scan(body, st, jnp.arange(n_steps))
+
+    y, key = jnp.array([0.1, -0.1, 0.05]), jax.random.key(1)
+    jax.block_until_ready(many(st, y, key))
+    ts = []
+    for _ in range(n_rep):
+        t0 = time.perf_counter()
+        jax.block_until_ready(many(st, y, key))
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts) / n_steps * 1e6)
+
+
 def _compile_cpu(f, *args) -> float:
     t0 = time.process_time()
     jax.jit(f).lower(*args).compile()
@@ -107,6 +134,7 @@ def main() -> None:
             print(f"compile {k:36s} {v:6.2f} s CPU")
     us, tc = step_time()
     print(f"do-afsmpc control step (jitted, one call): {us:.1f} µs   (goal ≤ 50 µs); step compile {tc:.1f} s")
+    print(f"do-afsmpc control step inside a jitted scan: {step_time_in_graph():.1f} µs   (goal ≤ 50 µs)")
     first, again = batch_time(a.draws, a.duration)
     print(f"{a.draws} mismatch draws × {a.duration:.0f} s batched: first call {first:.1f} s (compile + run), "
           f"after compile {again:.2f} s   (goals: compile ≤ 5 s, run ≤ 5 s)")
