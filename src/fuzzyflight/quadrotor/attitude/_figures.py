@@ -29,7 +29,7 @@ def _grid(trajs, rows, title):
 def figures(result) -> dict:
     """Report hook: ``{name: Figure}`` for the runs of ``result``."""
     trajs = list(result.trajectories.values())
-    lims = trajs[0].meta.get("torque_limits") if trajs and hasattr(trajs[0], "meta") else None
+    lims = np.asarray(result.scenario.true_plant().torque_limits())  # N·m, the simulated airframe
 
     def line(sig, ref=None):
         def draw(ax, tr):
@@ -47,8 +47,25 @@ def figures(result) -> dict:
         "ukf": _grid(trajs, [(f"{s}", line(f"tel.x_hat_{s}", f"state.{s}")) for s in ("phi", "p", "q", "r")],
                      "UKF estimates (dashed: truth of the first run)"),
     }
-    if lims is not None:
-        for ax, lim in zip(out["torques"].axes, lims):
-            ax.axhline(lim, color="k", ls="--", lw=0.8)
-            ax.axhline(-lim, color="k", ls="--", lw=0.8)
+    for ax, lim in zip(out["torques"].axes, lims):
+        ax.axhline(lim, color="k", ls="--", lw=0.8)
+        ax.axhline(-lim, color="k", ls="--", lw=0.8)
     return out
+
+
+def sensitivity_heatmap(df):
+    """Heatmap of the α × γ sensitivity (:func:`~fuzzyflight.quadrotor.attitude.sensitivity`'s
+    DataFrame: rows α, columns γ, median total RMSE [rad]), each cell labelled."""
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    z = df.to_numpy(dtype=float)
+    im = ax.imshow(z, origin="lower", cmap="viridis", aspect="auto")
+    ax.set_xticks(range(z.shape[1]), [f"{g:g}" for g in df.columns])
+    ax.set_yticks(range(z.shape[0]), [f"{a:g}" for a in df.index])
+    ax.set_xlabel("discount γ")
+    ax.set_ylabel("learning rate α")
+    for (i, j), v in np.ndenumerate(z):
+        ax.text(j, i, f"{v:.3f}", ha="center", va="center", fontsize=7, color="w")
+    fig.colorbar(im, ax=ax, label="median total RMSE [rad]")
+    ax.set_title("do-afsmpc: sensitivity to α and γ")
+    fig.tight_layout()
+    return fig
