@@ -160,7 +160,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         ctrls = [c for c in sc.spec.controllers if c in gains] or list(gains)
         if ctrls != list(sc.spec.controllers):
             con.print(f"note: running only {', '.join(ctrls)} (the controllers in {args.gains}); "
-                      f"use --controllers to run others with their scenario gains", markup=False, highlight=False)
+                      f"use --controllers to run others with their scenario gains", markup=False, highlight=False, soft_wrap=True)
     result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, gains_source=args.gains,
                           noise_seeds=args.noise_seeds, progress=sys.stderr.isatty())
     _print_result(con, result)
