@@ -91,7 +91,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     import tomli_w
     from rich.markup import escape
 
-    from . import registry
+    from . import _toml, registry
     from .errors import UnknownNameError
     from .scenarios import builtin_names, load
 
