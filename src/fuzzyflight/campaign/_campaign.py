@@ -235,21 +235,11 @@ class Campaign:
                                    batched_controller=False, batched_setup=False,
                                    seeds=design.seeds(local), values=recorded)
         if "plant" in by_group:
-            plants = []
-            for i in range(n):
-                ch = {}
-                for t in by_group["plant"]:
-                    ch[t.name] = _with_element(ch.get(t.name, getattr(plant, t.name)), t.index, values[t.path][i])
-                plants.append(dataclasses.replace(plant, **ch))
-            out.update(plant=stack(plants), batched_plant=True)
+            out.update(plant=_vary(plant, by_group["plant"], values, n, lambda p, ch: dataclasses.replace(p, **ch)),
+                       batched_plant=True)
         if "controller" in by_group:
-            ctrls = []
-            for i in range(n):
-                ch = {}
-                for t in by_group["controller"]:
-                    ch[t.name] = _with_element(ch.get(t.name, getattr(ctrl, t.name)), t.index, values[t.path][i])
-                ctrls.append(ctrl.with_gains(**ch))
-            out.update(controller=stack(ctrls), batched_controller=True)
+            out.update(controller=_vary(ctrl, by_group["controller"], values, n, lambda c, ch: c.with_gains(**ch)),
+                       batched_controller=True)
         scen = [t for g in ("noise", "initial_state", "event") for t in by_group.get(g, [])]
         if scen:
             setups = []
@@ -264,6 +254,20 @@ class Campaign:
             out.update(setup=stack(setups), batched_setup=True)
         return out
 
+
+
+def _vary(base, targets, values, n: int, rebuild):
+    """``n`` copies of ``base`` (a plant or controller) with the sampled values of ``targets``
+    written in by ``rebuild(base, changes)``, stacked along a leading batch axis."""
+    from ..sim import stack
+
+    copies = []
+    for i in range(n):
+        ch: dict[str, Any] = {}
+        for t in targets:
+            ch[t.name] = _with_element(ch.get(t.name, getattr(base, t.name)), t.index, values[t.path][i])
+        copies.append(rebuild(base, ch))
+    return stack(copies)
 
 def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
                     source: str | None) -> tuple[dict[str, Target], Design]:

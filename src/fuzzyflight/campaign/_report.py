@@ -112,9 +112,7 @@ def write_report(root: str | Path) -> Path:
             ax.set_title(f"{sc}: {m}", fontsize=9)
             ax.grid(alpha=0.3)
             f = figs / f"box-{sc}-{m}.png"
-            fig.tight_layout()
-            fig.savefig(f, dpi=110)
-            plt.close(fig)
+            _save(fig, f)
             files[f"{sc}: {m} per controller (completed runs)"] = f
         acc = _pick(metrics, rep.get("accuracy"), metrics[:1], "accuracy")
         eff = _pick(metrics, rep.get("effort"), [m for m in metrics if "energy" in m or "effort" in m], "effort")
@@ -129,9 +127,7 @@ def write_report(root: str | Path) -> Path:
             ax.legend(fontsize=8)
             ax.grid(alpha=0.3)
             f = figs / f"scatter-{sc}.png"
-            fig.tight_layout()
-            fig.savefig(f, dpi=110)
-            plt.close(fig)
+            _save(fig, f)
             files[f"{sc}: effort ({eff}) against accuracy ({acc})"] = f
         grid = meta.get("grid", [])
         if len(grid) == 2 and acc:
@@ -151,9 +147,7 @@ def write_report(root: str | Path) -> Path:
                 ax.set_title(f"{c}: mean {acc}", fontsize=9)
                 fig.colorbar(im, ax=ax)
             f = figs / f"heatmap-{sc}.png"
-            fig.tight_layout()
-            fig.savefig(f, dpi=110)
-            plt.close(fig)
+            _save(fig, f)
             files[f"{sc}: mean {acc} over the {grid[0]} × {grid[1]} grid"] = f
     spec = meta["spec"]
     intro = [f"<p>{html.escape(spec.get('description', ''))}</p>",
@@ -169,3 +163,12 @@ def write_report(root: str | Path) -> Path:
     page = out / "report.html"
     page.write_text(html_page(f"fuzzyflight campaign — {meta['name']}", intro, tables, files), encoding="utf-8")
     return page
+
+
+def _save(fig, path) -> None:
+    """Write a report figure (PNG, 110 dpi) and free it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
