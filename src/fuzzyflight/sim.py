@@ -3,10 +3,10 @@ integration sub-steps.
 
 Structure of one run (all inside one ``jit``)::
 
-    for each chunk of C log samples (outer scan):           noise for the chunk drawn at once
+    for each chunk of C log samples (outer scan):           controller keys for the chunk split at once
       for each log sample i (scan, C):                      t = i * log_period
         for each control period k in the sample (n_cpl):    t_k = k * control_period
-            y_k   = h(x_k) + d_out(t_k) + noise             measurement
+            y_k   = h(x_k) + d_out(t_k) + σ·n_k             measurement, n_k from fuzzyflight._noise
             u_k   = controller.step(state, t_k, y_k, r(t_k))
             x_k+1 = n_sub fixed steps (RK4 or Euler) of dx/dt = f(x, sat(u_k) + d_in(t), d(t))
                     with u_k held (zero-order hold); the sub-steps are unrolled
@@ -37,6 +37,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import _noise
 from .controller import Controller
 from .errors import ConfigError
 from .metrics import DEFAULT_CHUNK_BYTES, BatchMetrics, MetricOptions, MetricPlan
@@ -94,47 +95,43 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
             return x
         return jax.lax.fori_loop(0, T.n_sub, one, x, unroll=8)
 
-    def control(carry, noise, k_ctrl):
+    k_noise_root, k_ctrl_root = jax.random.split(key)
+    seed = _noise.noise_seed(k_noise_root)
+    channel = jnp.arange(n_y, dtype=jnp.uint64)
+
+    def control(carry, k_ctrl):
         x, cstate, k = carry
         t = k * Tc
         p = setup.events.apply(plant, t)
         y = p.output(x) + setup.d_output(t)
-        if setup.has_noise:
-            y = y + setup.noise_std * noise
+        if setup.has_noise:  # numbers k·n_y … k·n_y + n_y − 1 of the run's stream
+            y = y + setup.noise_std * _noise.standard_normal(seed, k.astype(jnp.uint64) * n_y + channel)
         r = setup.reference(t)
         cstate, u_cmd, tel = controller.step(cstate, t, y, r, k_ctrl)
         record = dict(t=t, x=x, y=y, u_cmd=u_cmd, u=applied(p, t, u_cmd), r=r, tel=tel,
                       param={n: getattr(p, n) for n in set(setup.events.params)})
         return (integrate(x, k, u_cmd), cstate, k + 1), record
 
-    k_noise_root, k_ctrl_root = jax.random.split(key)
-
-    # random numbers are drawn for a chunk of C log blocks at once: one PRNG call per chunk
-    # (per-call cost dominates for the few numbers a control period needs)
+    # controller keys are split for a chunk of C log blocks at once: one PRNG call per chunk
+    # (per-call cost dominates for the few keys a control period needs)
     C = max(c for c in range(1, min(T.n_log, max(1, 1024 // T.n_cpl)) + 1) if T.n_log % c == 0)
 
-    def chunk_randomness(chunk):
-        """Noise ``(C, n_cpl, n_y)`` and controller keys ``(C, n_cpl)`` for one chunk of log blocks."""
-        noise = (jax.random.normal(jax.random.fold_in(k_noise_root, chunk), (C, T.n_cpl, n_y))
-                 if setup.has_noise else jnp.zeros((C, T.n_cpl, 0)))
-        keys = (jax.random.split(jax.random.fold_in(k_ctrl_root, chunk), (C, T.n_cpl))
+    def chunk_keys(chunk):
+        """Controller keys ``(C, n_cpl)`` for one chunk of log blocks."""
+        return (jax.random.split(jax.random.fold_in(k_ctrl_root, chunk), (C, T.n_cpl))
                 if controller.stochastic else jnp.broadcast_to(key, (C, T.n_cpl)))
-        return noise, keys
 
     def _sum(tree):
         return sum(jnp.sum(leaf) for leaf in jax.tree.leaves(tree) if jnp.issubdtype(jnp.result_type(leaf), jnp.floating))
 
-    def log_block(carry, randomness):
+    def log_block(carry, keys):
         """n_cpl control periods; the run status is checked once, at the end of the block."""
         (x, cstate, k), status, t_fail = carry
-        noise, keys = randomness
-        inner, record = control((x, cstate, k), noise[0], keys[0])
-        if T.n_cpl - 1 <= T.unroll:  # straight-line code: no loop overhead between control steps
-            for j in range(1, T.n_cpl):
-                inner = control(inner, noise[j], keys[j])[0]
-        else:
-            inner, _ = jax.lax.scan(lambda c, nk: (control(c, *nk)[0], None), inner, (noise[1:], keys[1:]),
-                                    unroll=T.unroll)
+        # ONE copy of the control period in the program; the record of the first period is
+        # kept (tracing it separately, for the logged period and the others, doubled compile time)
+        inner, records = jax.lax.scan(control, (x, cstate, k), keys,
+                                      unroll=T.unroll)
+        record = jax.tree.map(lambda a: a[0], records)
         x_new, cstate_new, k_new = inner
         # one reduction: a sum is finite iff every term is (NaN/inf propagate)
         finite = jnp.isfinite(x_new.sum() + _sum(cstate_new) + record["u_cmd"].sum() + _sum(record["tel"]))
@@ -156,7 +153,7 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     carry0 = ((x0, cstate0, jnp.asarray(0, dtype=jnp.int64)), jnp.asarray(RunStatus.completed, dtype=jnp.int32),
               jnp.asarray(jnp.nan))
     def chunk(carry, c):
-        return jax.lax.scan(log_block, carry, chunk_randomness(c))
+        return jax.lax.scan(log_block, carry, chunk_keys(c))
 
     ((x_final, _, _), status, t_fail), logs = jax.lax.scan(chunk, carry0, jnp.arange(T.n_log // C))
     logs = jax.tree.map(lambda a: a.reshape((T.n_log,) + a.shape[2:]), logs)

@@ -182,19 +182,20 @@ def run_scenario(
         for i, (n, ctrl) in enumerate(built.items()):
             table = signal_table(plant, ctrl, setup)
             plan = _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table})
-            traced[n] = (table, plan, *_trace(sc, plant, ctrl, setup, plan, table, seeds, devices[i % len(devices)],
+            traced[n] = (table, plan, *_trace(sc, plant, ctrl, setup, seeds, devices[i % len(devices)],
                                               gains_source if n in gains else None))
     t1 = time.perf_counter()
     outs = _compile_and_run({n: v[2:] for n, v in traced.items()}, progress=progress,
                             title=f"compiling and simulating {sc.name}")
     t2 = time.perf_counter()
+    values_of = _metric_values({n: (plan, table, outs[n]) for n, (table, plan, _, _) in traced.items()})
     trajs: dict[str, Trajectory] = {}
     rows, seed_rows = [], []
     for n, (table, plan, _, _) in traced.items():
         out = outs[n]
         batch = TrajectoryBatch.from_run(out, table, name=n, meta={"plant": plant.name, "controller": n})
         trajs[n] = dataclasses.replace(batch.run(0), name=n)
-        values = np.asarray(out["values"])  # (seeds, rows), computed inside the simulation's jit
+        values = values_of[n]  # (seeds, rows)
         for i, s_i in enumerate(seeds):
             for j, m in enumerate(plan.names):
                 if i == 0:
@@ -211,20 +212,33 @@ def run_scenario(
     return result
 
 
-def _loop_and_metrics(plan, table):
-    """The closed loop of one run with its metric rows computed inside the same ``jit``, vmapped
-    over noise keys."""
-
-    def one(plant, controller, setup, key):
-        out = _sim._closed_loop(plant, controller, setup, key)
-        cols = log_columns(out["logs"], table, only=plan.needed, xp=jnp)
-        return dict(out, values=plan(out["logs"]["t"], cols))
-
-    return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0)))
+#: The batched closed loop of one controller over noise keys (compiled once per controller).
+_loop = jax.jit(jax.vmap(_sim._closed_loop, in_axes=(None, None, None, 0)))
 
 
-def _trace(sc: Scenario, plant, ctrl, setup, plan, table, seeds: list[int], device, gains_source: str | None = None):
-    """The traced closed loop (and metrics) of one controller over ``seeds``, ready to lower.
+def _metric_values(runs: dict[str, tuple]) -> dict[str, np.ndarray]:
+    """Metric rows ``(seeds, rows)`` of every controller's batch, ``runs = {name: (plan, table, logs)}``.
+
+    Controllers whose plans and logged signals agree (the position controllers share one
+    telemetry set) are evaluated in ONE vmapped call over all their runs, so the metrics are
+    compiled once per distinct plan, not once per controller.
+    """
+    groups: dict[tuple, list[str]] = {}
+    for n, (plan, table, _) in runs.items():
+        groups.setdefault((plan, table), []).append(n)
+    out: dict[str, np.ndarray] = {}
+    for (plan, table), names in groups.items():
+        cols = [log_columns(runs[n][2]["logs"], table, only=plan.needed) for n in names]
+        t = runs[names[0]][2]["logs"]["t"][0]
+        sizes = [len(runs[n][2]["status"]) for n in names]
+        values = plan.batch(t, {k: np.concatenate([c[k] for c in cols]) for k in plan.needed})
+        for n, part in zip(names, np.split(values, np.cumsum(sizes)[:-1])):
+            out[n] = part
+    return out
+
+
+def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_source: str | None = None):
+    """The traced closed loop of one controller over ``seeds``, ready to lower.
 
     Tracing evaluates the controller's ``init``/``step`` on abstract values, so a controller that
     cannot run this scenario (a reference signal it reads is missing, a gain of the wrong shape)
@@ -233,7 +247,7 @@ def _trace(sc: Scenario, plant, ctrl, setup, plan, table, seeds: list[int], devi
     keys = jax.vmap(jax.random.key)(jnp.asarray(seeds, dtype=jnp.int64))
     try:
         args = jax.device_put((plant, ctrl, setup, keys), device)
-        return _loop_and_metrics(plan, tuple(table)).trace(*args), args
+        return _loop.trace(*args), args
     except (KeyError, TypeError, ValueError, IndexError) as e:
         given = f" with the gains of {gains_source}" if gains_source else ""
         raise ConfigError(f"controller {ctrl.name!r}{given} cannot run this scenario: {type(e).__name__}: {e}",
