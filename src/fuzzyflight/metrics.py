@@ -145,18 +145,47 @@ def itae(t, y, r, *, t_start=0.0, t_end=None):
     return jnp.sum(jnp.where(_mask(t, t_start, t_end), w, 0.0)) * _dt(t)
 
 
+def first_index(mask):
+    """Index of the first ``True`` of a 1-D ``mask`` (0 if none, as ``argmax``). A plain
+    reduction: XLA compiles it several times faster than ``argmax``'s (value, index) reduction."""
+    n = mask.shape[0]
+    k = jnp.arange(n)
+    return jnp.where(jnp.any(mask), jnp.min(jnp.where(mask, k, n)), 0)
+
+
+def last_index(mask):
+    """Index of the last ``True`` of a 1-D ``mask`` (``n − 1`` if none)."""
+    n = mask.shape[0]
+    k = jnp.arange(n)
+    return jnp.where(jnp.any(mask), jnp.max(jnp.where(mask, k, -1)), n - 1)
+
+
+def cumulative(op, x, *, reverse: bool = False):
+    """Inclusive running ``op`` (``jnp.add``, ``jnp.maximum``, ``jnp.minimum``) of a 1-D ``x``,
+    from the end if ``reverse``, as a sequential ``lax.scan``. On CPU ``jnp.cumsum``/``cummax``
+    lower to a log-depth associative scan whose unrolled levels were most of the metrics' XLA
+    compile time; the sequential scan is a few kernels, and its cost (one pass) is negligible
+    next to the simulation that produced ``x``."""
+    x = jnp.asarray(x)
+
+    def step(c, v):
+        c = op(c, v)
+        return c, c
+
+    return jax.lax.scan(step, x[-1] if reverse else x[0], x, reverse=reverse)[1]
+
+
 def settling_time(t, y, r, *, band=0.02, relative=True, t_start=0.0, t_end=None):
     """Time [s] after ``t_start`` from which ``|y − r|`` stays inside the band; ``inf`` if it never does."""
     t, y, r = jnp.asarray(t), jnp.asarray(y), jnp.asarray(r)
     n = t.shape[0]
     m = _mask(t, t_start, t_end)
-    i0 = jnp.argmax(m)
-    i1 = n - 1 - jnp.argmax(m[::-1])
+    i0, i1 = first_index(m), last_index(m)
     width = band * jnp.abs(r[i1] - y[i0]) if relative else band
     width = jnp.maximum(width, 1e-15)
     outside = (jnp.abs(y - r) > width) & m
     any_out = jnp.any(outside)
-    last_out = n - 1 - jnp.argmax(outside[::-1])
+    last_out = last_index(outside)
     settled = last_out < i1
     ts = jnp.where(any_out, t[jnp.minimum(last_out + 1, n - 1)] - t[i0], 0.0)
     return jnp.where(settled | ~any_out, ts, jnp.inf)
@@ -166,7 +195,7 @@ def overshoot(t, y, r, *, t_start=0.0, t_end=None):
     """Largest exceedance of the reference in the direction of the initial error (≥ 0)."""
     t, y, r = jnp.asarray(t), jnp.asarray(y), jnp.asarray(r)
     m = _mask(t, t_start, t_end)
-    i0 = jnp.argmax(m)
+    i0 = first_index(m)
     s = jnp.sign(r[i0] - y[i0])
     s = jnp.where(s == 0, 1.0, s)
     return jnp.maximum(jnp.max(jnp.where(m, s * (y - r), -jnp.inf)), 0.0)
@@ -205,7 +234,7 @@ def moving_average(t, u, window):
     t, u = jnp.asarray(t), jnp.asarray(u)
     n = u.shape[0]
     h = jnp.round(window / (2.0 * _dt(t))).astype(jnp.int32)
-    c = jnp.concatenate([jnp.zeros(1), jnp.cumsum(u)])
+    c = jnp.concatenate([jnp.zeros(1), cumulative(jnp.add, u)])
     k = jnp.arange(n)
     lo, hi = jnp.maximum(k - h, 0), jnp.minimum(k + h + 1, n)
     return (c[hi] - c[lo]) / (hi - lo)
@@ -541,10 +570,23 @@ class MetricPlan:
         t = jnp.asarray(t)
         out = []
         for e in self._entries:
-            per = [jnp.asarray(e.kind.fn(t, jnp.asarray(signals[s]), None if r is None else jnp.asarray(signals[r]),
-                                         tuple(jnp.asarray(signals[x]) for x in xs), e.options.for_signal(j)),
-                               dtype=float)
-                   for j, (s, r, xs) in enumerate(zip(e.signals, e.references, e.extra))]
+            n = len(e.signals)
+            if n > 1 and all(e.options.for_signal(j) is e.options for j in range(n)):
+                # one options object for every signal: the metric vmapped over the stacked signals,
+                # so the program holds one copy of it per entry instead of one per signal
+                def fn(s, r, xs, e=e):
+                    return jnp.asarray(e.kind.fn(t, s, r, xs, e.options), dtype=float)
+
+                stacked = lambda names: jnp.stack([jnp.asarray(signals[x]) for x in names])  # noqa: E731
+                refs = None if e.references[0] is None else stacked(e.references)
+                xs = tuple(stacked([x[i] for x in e.extra]) for i in range(len(e.extra[0])))
+                vals = jax.vmap(fn, in_axes=(0, None if refs is None else 0, 0))(stacked(e.signals), refs, xs)
+                per = list(vals)
+            else:
+                per = [jnp.asarray(e.kind.fn(t, jnp.asarray(signals[s]), None if r is None else jnp.asarray(signals[r]),
+                                             tuple(jnp.asarray(signals[x]) for x in xs), e.options.for_signal(j)),
+                                   dtype=float)
+                       for j, (s, r, xs) in enumerate(zip(e.signals, e.references, e.extra))]
             if e.options.per_signal:
                 out += per
             if e.options.aggregate is not None:

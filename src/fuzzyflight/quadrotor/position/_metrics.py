@@ -32,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 from pydantic import Field
 
-from fuzzyflight.metrics import MetricOptions, _mask, metric_kind, moving_average
+from fuzzyflight.metrics import MetricOptions, _mask, cumulative, metric_kind, moving_average
 
 _KINDS: dict = {}
 
@@ -81,8 +81,8 @@ def rotor_ripple(t, u, params=(), *, transient=1.0, cutoff_window=0.5, t_start=0
     change = _event_changes(t, params)
     k = jnp.arange(n)
     big = jnp.asarray(jnp.inf)
-    last = jax.lax.cummax(jnp.where(change, k, -1))  # latest event at or before k
-    nxt = jax.lax.cummin(jnp.where(change, k, n), reverse=True)  # next event at or after k
+    last = cumulative(jnp.maximum, jnp.where(change, k, -1))  # latest event at or before k
+    nxt = cumulative(jnp.minimum, jnp.where(change, k, n), reverse=True)  # next event at or after k
     t_last = jnp.where(last >= 0, t[jnp.maximum(last, 0)], -big)
     t_next = jnp.where(nxt < n, t[jnp.minimum(nxt, n - 1)], big)
     keep = _mask(t, t_start, t_end) & (t >= t_last + transient - 1e-12) & (t < t_next - 0.5 * cutoff_window - 1e-12)
@@ -100,10 +100,10 @@ def rotor_ripple_ptp(t, u, params=(), *, transient=1.0, t_start=0.0, t_end=None)
     te = t[-1] if t_end is None else t_end
     change = _event_changes(t, params) & (t > t_start) & (t < te)  # events that cut the window
     k = jnp.arange(n)
-    last = jax.lax.cummax(jnp.where(change, k, -1))  # index of the latest event at or before k
+    last = cumulative(jnp.maximum, jnp.where(change, k, -1))  # index of the latest event at or before k
     start = jnp.where(last >= 0, t[jnp.maximum(last, 0)] + transient, t_start)
     m = _mask(t, t_start, t_end) & (t >= start - 1e-12)
-    seg = jnp.cumsum(change)
+    seg = cumulative(jnp.add, change.astype(jnp.int32))
     hi = jax.ops.segment_max(jnp.where(m, u, -jnp.inf), seg, num_segments=n)
     lo = jax.ops.segment_min(jnp.where(m, u, jnp.inf), seg, num_segments=n)
     ptp = jnp.where(hi >= lo, hi - lo, -jnp.inf)
