@@ -127,11 +127,18 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     def log_block(carry, keys):
         """n_cpl control periods; the run status is checked once, at the end of the block."""
         (x, cstate, k), status, t_fail = carry
-        # ONE copy of the control period in the program; the record of the first period is
-        # kept (tracing it separately, for the logged period and the others, doubled compile time)
-        inner, records = jax.lax.scan(control, (x, cstate, k), keys,
-                                      unroll=T.unroll)
-        record = jax.tree.map(lambda a: a[0], records)
+        # ONE copy of the control period in the program (tracing the logged period separately
+        # doubled compile time); the first period's record is selected into the carry, which
+        # runs faster than stacking every period's record as scan outputs
+        def period(c, k_ctrl):
+            inner, rec = c
+            inner, new = control(inner, k_ctrl)
+            first = inner[2] == k + 1
+            return (inner, jax.tree.map(lambda a, b: jnp.where(first, a, b), new, rec)), None
+
+        rec0 = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype),
+                            jax.eval_shape(lambda: control((x, cstate, k), keys[0])[1]))
+        (inner, record), _ = jax.lax.scan(period, ((x, cstate, k), rec0), keys, unroll=T.unroll)
         x_new, cstate_new, k_new = inner
         # one reduction: a sum is finite iff every term is (NaN/inf propagate)
         finite = jnp.isfinite(x_new.sum() + _sum(cstate_new) + record["u_cmd"].sum() + _sum(record["tel"]))
