@@ -16,7 +16,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import FuzzyflightError
+from .errors import ConfigError, FuzzyflightError
 
 
 def _enable_compilation_cache() -> None:
@@ -152,8 +152,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise FuzzyflightError(f"--noise-seeds must be in [0, 64], got {args.noise_seeds}")
     if args.seed is not None and not 0 <= args.seed < 2**63:
         raise FuzzyflightError(f"--seed must be in [0, 2**63), got {args.seed}")
+    if args.tuned and args.gains:
+        raise ConfigError("--tuned and --gains exclude each other: --tuned uses the gains file registered "
+                               "for the scenario's plant")
     sc = load(args.scenario)
     out = check_output_folder(args.out if args.out else Path("results") / sc.name)
+    if args.tuned:
+        from . import registry
+
+        args.gains = str(registry.tuned_gains_file(sc.spec.plant.name))
     gains = load_gains(args.gains) if args.gains else None
     con = _console()
     if gains and ctrls is None:
@@ -286,6 +293,22 @@ def _campaign_parser(sub) -> None:
     p.set_defaults(func="fuzzyflight.campaign.cli:report")
 
 
+def _experiment_parser(sub) -> None:
+    s = sub.add_parser("experiment", help="named experiments that write a report (list, run)",
+                       description="Run an experiment a plugin registers (sweeps with their own simulations) into "
+                                   "a results folder: report.html, figures/, tables as CSV/Markdown/LaTeX.")
+    esub = s.add_subparsers(dest="experiment_command", required=True)
+    ls = esub.add_parser("list", help="registered experiments, their options and defaults")
+    ls.set_defaults(func="fuzzyflight.experiments._experiment:cmd_list")
+    r = esub.add_parser("run", help="run one experiment and write its results folder")
+    r.add_argument("name", help="experiment name (see `fuzzyflight experiment list`)")
+    r.add_argument("--out", help="results folder (default results/experiment-NAME)")
+    r.add_argument("--seeds", type=int, help="noise seeds per configuration (default: the experiment's)")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="an experiment option, VALUE as TOML (e.g. --set 'gammas=[0.5, 1.0]'); repeatable")
+    r.set_defaults(func="fuzzyflight.experiments._experiment:cmd_run")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line (every subcommand), built without importing any of their code."""
     from . import __version__
@@ -312,6 +335,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="results folder (default results/<scenario>)")
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
+    s.add_argument("--tuned", action="store_true",
+                   help="use the tuned gains the scenario's plant ships (registered by its plugin; not with --gains)")
     s.add_argument("--noise-seeds", type=int, default=7, metavar="N",
                    help="extra sensor-noise seeds simulated in the same batch, for the effort-accuracy "
                         "figure and the seed-000 Table 2 medians (default 7: 8 seeds in all; 0: none; "
@@ -323,6 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     _fis_parser(sub)
     _tune_parser(sub)
     _campaign_parser(sub)
+    _experiment_parser(sub)
     return p
 
 

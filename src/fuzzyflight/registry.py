@@ -19,8 +19,12 @@ A plugin module names its hook ``register``::
         reg.scenarios(importlib.resources.files(__name__) / "scenarios")
         reg.figures("my-plant", "my_package._figures:figures")   # imported only when drawing
 
-Figure and table hooks may be given as ``"module:function"`` strings so that their module
-(and matplotlib) is imported only when a report is drawn.
+Figure, table and experiment hooks may be given as ``"module:function"`` strings so that their
+module (and matplotlib) is imported only when a report is drawn or the experiment is run. A plugin
+may also ship tuned gains for a plant (``reg.tuned_gains("my-plant", "my_package:tuned.toml")``,
+what ``fuzzyflight run --tuned`` uses) and named experiments
+(``reg.experiment("my-sweep", "my_package._exp:sweep", "what it shows")``, what
+``fuzzyflight experiment run`` runs).
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ __all__ = [
     "Registry", "ENTRY_POINT_GROUP", "ENV_VAR", "load_plugin", "get",
     "plant", "controller", "reference", "metric_kind", "plants", "controllers", "references",
     "metric_kinds", "scenario_names", "scenario_file", "fuzzy_system_names", "fuzzy_system_file", "figure_hook",
-    "table_hook", "loaded_plugins",
+    "table_hook", "loaded_plugins", "tuned_gains_file", "experiments", "experiment_hook",
 ]
 
 ENTRY_POINT_GROUP = "fuzzyflight.plugins"
@@ -69,6 +73,8 @@ class Registry:
     _figures: dict[str, list[Hook]] = dataclasses.field(default_factory=dict)
     _tables: dict[str, list[Hook]] = dataclasses.field(default_factory=dict)
     _fuzzy_systems: dict[str, Any] = dataclasses.field(default_factory=dict)  # name -> .fis/.toml file
+    _tuned_gains: dict[str, Any] = dataclasses.field(default_factory=dict)  # plant -> gains file
+    _experiments: dict[str, tuple[Hook, str]] = dataclasses.field(default_factory=dict)  # name -> (hook, doc)
     _origin: dict[tuple[str, str], str] = dataclasses.field(default_factory=dict)
     _current: str = "<user>"
 
@@ -138,6 +144,18 @@ class Registry:
     def tables(self, plant_name: str, hook: Hook) -> None:
         """Register result tables for a plant: ``fn(result) -> {title: DataFrame}`` or ``"module:fn"``."""
         self._tables.setdefault(plant_name, []).append(hook)
+
+    def tuned_gains(self, plant_name: str, where: Any) -> None:
+        """Register the shipped tuned-gains file of a plant (what ``fuzzyflight run --tuned`` uses): a
+        ``[controller.NAME]`` TOML given as a path, an ``importlib.resources`` traversable or
+        ``"package:resource"`` (resolved when used)."""
+        self._put(self._tuned_gains, "tuned gains for plant", plant_name, where)
+
+    def experiment(self, name: str, hook: Hook, description: str) -> None:
+        """Register a named experiment (``fuzzyflight experiment run NAME``): ``hook`` is
+        ``fn(**options) -> fuzzyflight.experiments.ExperimentReport`` or ``"module:fn"``; its
+        keyword-only parameters are the experiment's options."""
+        self._put(self._experiments, "experiment", name, (hook, description))
 
     # -- plugin loading ---------------------------------------------------------------
     def run_plugin(self, register: Callable[["Registry"], None], origin: str) -> None:
@@ -314,6 +332,35 @@ def figure_hook(plant_name: str) -> list[Callable[..., Any]]:
 
 def table_hook(plant_name: str) -> list[Callable[..., Any]]:
     return [_resolve_hook(h) for h in get()._tables.get(plant_name, [])]
+
+
+def tuned_gains_file(plant_name: str) -> Path:
+    """The tuned-gains file registered for a plant; :class:`ConfigError` when none is."""
+    table = get()._tuned_gains
+    if plant_name not in table:
+        have = ", ".join(sorted(table)) or "none"
+        raise ConfigError(f"no tuned gains are registered for plant {plant_name!r} (plants with tuned gains: "
+                          f"{have}); give a gains file with --gains FILE instead")
+    where = table[plant_name]
+    if isinstance(where, str) and ":" in where and not Path(where).is_file():
+        pkg, _, res = where.partition(":")
+        from importlib import resources
+
+        where = resources.files(pkg) / res
+    path = Path(str(where))
+    if not path.is_file():
+        raise ConfigError(f"the tuned gains registered for plant {plant_name!r} ({where}) are not a file")
+    return path
+
+
+def experiments() -> dict[str, str]:
+    """Registered experiments: ``{name: description}``."""
+    return {n: doc for n, (_, doc) in sorted(get()._experiments.items())}
+
+
+def experiment_hook(name: str) -> Callable[..., Any]:
+    """The function of a registered experiment, imported now."""
+    return _resolve_hook(_lookup("_experiments", "experiment", name)[0])
 
 
 def loaded_plugins() -> Iterable[str]:

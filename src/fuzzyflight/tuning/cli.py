@@ -70,7 +70,7 @@ def handler(args: argparse.Namespace) -> int:
         table, _ = table3(args.scenario or "quadrotor-payload-onpath", ctrls, progress=_progress() and not args.quiet,
                           out=out, **{k: v for k, v in common.items() if k != "bounds"})
         _print_df(con, table, "Table 3: LAHC tuning, ours vs the seed paper")
-        con.print(f"written to {out}/ (table3.csv, table3.md, one folder per controller)")
+        con.print(f"written to {out}/ (table3.csv, table3.md, tuned_gains.toml, one folder per controller)")
         return 0
     if not args.controller:
         raise FuzzyflightError("give a CONTROLLER (or --table3)")

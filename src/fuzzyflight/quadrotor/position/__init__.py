@@ -5,7 +5,8 @@ Its plugin hook :func:`register` (entry point ``fuzzyflight.plugins: quadrotor-p
 the plant ``quadrotor-6dof``, the controllers ``smc``, ``smc-sign``, ``fl-nominal``, ``flc``,
 ``aflc`` and ``afflc``, the helix
 reference, the scenarios, metric kinds, the γ(Z) fuzzy system, figures (imported only when
-drawing) and the Table 2 hook. Importing the package registers nothing.
+drawing), the Table 2 hook, the shipped tuned gains (``tuned_gains.toml``, for ``run --tuned``)
+and the ``gamma-tradeoff`` experiment (``fuzzyflight experiment run gamma-tradeoff``). Importing the package registers nothing.
 """
 
 from __future__ import annotations
@@ -34,6 +35,10 @@ def register(reg) -> None:
     _metrics.register(reg)
     reg.figures(Quadrotor6DOF.name, f"{__name__}._figures:quadrotor_figures")
     reg.tables(Quadrotor6DOF.name, f"{__name__}._tables:tables")
+    reg.tuned_gains(Quadrotor6DOF.name, f"{__name__}:tuned_gains.toml")
+    reg.experiment("gamma-tradeoff", f"{__name__}.tradeoff:experiment",
+                   "seed 000: AFLC's constant γ swept against AFFLC's fuzzy γ(Z): payload-window RMS vs the "
+                   "std of m̂, medians and ranges over noise seeds (shortened on-path payload scenario)")
 
 
 __all__ = ["register", "AFFLC", "AFLC", "FLC", "FLNominal", "SMC", "SMCSign", "SlidingMode", "AdaptGains", "AdaptiveFL", "FLGains", "FuzzyPIGains", "Helix", "LyapunovFL",

@@ -57,9 +57,14 @@ def _rms(res: TuneResult, row: int) -> float:
     return float(res.history[f"term.{CostTerm('rmse', _POS).label}"].iloc[row])
 
 
+#: The scenario and controllers of ``fuzzyflight tune --table3`` without arguments.
+DEFAULT_SCENARIO = "quadrotor-payload-onpath"
+DEFAULT_CONTROLLERS = ("smc", "flc", "aflc", "afflc")
+
+
 def table3(
-    scenario: str = "quadrotor-payload-onpath",
-    controllers: tuple[str, ...] = ("smc", "flc", "aflc", "afflc"),
+    scenario: str = DEFAULT_SCENARIO,
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS,
     *,
     budget: int = 200,
     chains: int = 1,
@@ -72,8 +77,8 @@ def table3(
     """Tune each controller with LAHC (same budget, cost, seed) and tabulate ours vs the paper.
 
     Returns the table and the :class:`TuneResult` of each controller; with ``out``, writes
-    ``table3.csv``, ``table3.md``, a self-contained ``report.html`` (table and convergence plots)
-    and one tuning folder per controller.
+    ``table3.csv``, ``table3.md``, a self-contained ``report.html`` (table and convergence plots),
+    ``tuned_gains.toml`` (:func:`write_tuned_gains`) and one tuning folder per controller.
     """
     spec = cost if cost is not None else table3_cost()
     rows, results = [], {}
@@ -103,6 +108,7 @@ def table3(
         out.mkdir(parents=True, exist_ok=True)
         table.to_csv(out / "table3.csv", index=False)
         (out / "table3.md").write_text(to_markdown(table, budget=budget, chains=chains, L=history_length, seed=seed))
+        write_tuned_gains(out)
         from fuzzyflight.report import html_page
 
         intro = [f"<p>LAHC on <code>{scenario}</code>: budget {budget}, chains {chains}, L = {history_length}, "
@@ -113,6 +119,57 @@ def table3(
                          {"Table 3": table}, figs)
         (out / "report.html").write_text(page, encoding="utf-8")
     return table, results
+
+
+def table3_command(scenario: str, controllers: tuple[str, ...], *, budget: int, chains: int, history_length: int,
+                   seed: int, out: str | Path) -> str:
+    """The ``fuzzyflight tune --table3`` command line that reproduces these settings."""
+    parts = ["fuzzyflight tune --table3"]
+    if tuple(controllers) != DEFAULT_CONTROLLERS:
+        parts.append(",".join(controllers))
+    if scenario != DEFAULT_SCENARIO:
+        parts.append(f"--scenario {scenario}")
+    parts.append(f"--budget {budget} --chains {chains} --history {history_length}")
+    if seed:
+        parts.append(f"--seed {seed}")
+    parts.append(f"--out {out}")
+    return " ".join(parts)
+
+
+def _term_text(t: dict) -> str:
+    window = (f"t >= {t['t_start']:g} s" if "t_start" in t else "whole run") + (
+        f" to {t['t_end']:g} s" if t.get("t_end") is not None else "")
+    return f"{t.get('weight', 1.0):g} x {t['kind']}({window})"
+
+
+def write_tuned_gains(out: str | Path) -> Path:
+    """Write ``OUT/tuned_gains.toml`` from a Table 3 folder (``table3.csv`` and each controller's
+    ``summary.json``): the file shipped as the package's tuned gains. Its header holds the exact
+    ``fuzzyflight tune --table3`` command (rebuilt from the recorded settings) and the cost; then one
+    ``[controller.NAME]`` table of best gains per controller, what ``--gains`` / ``--tuned`` read."""
+    import json
+
+    import tomli_w
+
+    out = Path(out)
+    names = tuple(pd.read_csv(out / "table3.csv").controller)
+    summ = {n: json.loads((out / n / "summary.json").read_text()) for n in names}
+    st = summ[names[0]]["settings"]
+    scenario = summ[names[0]]["scenario"]
+    cmd = table3_command(scenario, names, budget=st["budget"], chains=st["chains"],
+                         history_length=st["history_length"], seed=st["seed"], out=out)
+    lines = ["# LAHC-tuned gains of seed 000 (Table 3 on equal terms; see docs/tuning.md), written by",
+             f"#   {cmd}",
+             f"# on {scenario}; the same budget, seed and cost for every controller; the cost (table3_cost()",
+             "# unless --cost was given; weight x term over its window, signals in summary.json):",
+             "#   " + " + ".join(_term_text(t) for t in summ[names[0]]["cost"]["terms"]),
+             "# Use with: fuzzyflight run quadrotor-payload-onpath --tuned (or --gains THIS_FILE).", ""]
+    for n, sm in summ.items():
+        lines.append(f"# {n}: cost {sm['initial_cost']:.4g} -> {sm['best_cost']:.4g} in {sm['evaluations']} evaluations")
+        lines += [tomli_w.dumps({"controller": {n: sm["best_gains"]}}).strip(), ""]
+    path = out / "tuned_gains.toml"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path
 
 
 def _has_rms(res: TuneResult) -> bool:

@@ -102,10 +102,77 @@ def tradeoff_figure(summ: pd.DataFrame, *, title: str = "AFLC constant γ vs AFF
     ax.errorbar(f.rms_median, f.std_median, xerr=[f.rms_median - f.rms_min, f.rms_max - f.rms_median],
                 yerr=[f.std_median - f.std_min, f.std_max - f.std_median], fmt="s", color="tab:blue", ms=8,
                 label="afflc, fuzzy γ(Z)")
-    ax.set_xlabel("payload-window RMS [m]")
-    ax.set_ylabel("std of m̂ [kg]")
+    ax.set_xlabel("payload-window RMS (m)")
+    ax.set_ylabel("std of m̂ (kg)")
     ax.set_title(title, fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.tight_layout()
     return fig
+
+
+def experiment(*, seeds: int = 8, gammas: Sequence[float] = GAMMAS, duration: float = 20.0, t_on: float = 8.0,
+               t_off: float = 18.0, std_window: Sequence[float] = (2.0, 8.0)):
+    """The registered experiment ``gamma-tradeoff`` (``fuzzyflight experiment run gamma-tradeoff``).
+
+    The on-path payload scenario shortened to ``duration`` s (:func:`~.short.short_payload`: payload
+    on [``t_on``, ``t_off``)), default gains; AFLC at each constant γ of ``gammas`` and AFFLC, each
+    over noise seeds ``0 … seeds−1``; m̂'s std over ``std_window`` [s] (steady flight before the
+    payload by default). Every option is checked before anything is simulated.
+    """
+    from fuzzyflight.errors import ConfigError
+    from fuzzyflight.experiments import ExperimentReport
+
+    from ._controllers import AFLC
+    from .short import short_payload
+
+    def number(name, v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ConfigError(f"experiment gamma-tradeoff: {name} must be a number, got {v!r}")
+        return float(v)
+
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= 64:
+        raise ConfigError(f"experiment gamma-tradeoff: seeds must be an integer in [1, 64], got {seeds!r}")
+    if isinstance(gammas, (str, bytes)) or not isinstance(gammas, Sequence) or not gammas:
+        raise ConfigError(f"experiment gamma-tradeoff: gammas must be a non-empty list of numbers, got {gammas!r}")
+    info = AFLC.parameters()["gamma"]
+    gammas = tuple(number("each of gammas", g) for g in gammas)
+    for g in gammas:
+        info.check(g, source="experiment gamma-tradeoff", key="gammas")
+    duration, t_on, t_off = number("duration", duration), number("t_on", t_on), number("t_off", t_off)
+    if not 0.0 < t_on < t_off <= duration <= 600.0:
+        raise ConfigError(f"experiment gamma-tradeoff: need 0 < t_on < t_off <= duration <= 600 s, got t_on = "
+                          f"{t_on:g}, t_off = {t_off:g}, duration = {duration:g}")
+    if isinstance(std_window, (str, bytes)) or not isinstance(std_window, Sequence) or len(std_window) != 2:
+        raise ConfigError(f"experiment gamma-tradeoff: std_window must be [start, end] in s, got {std_window!r}")
+    w = (number("std_window[0]", std_window[0]), number("std_window[1]", std_window[1]))
+    if not 0.0 <= w[0] < w[1] <= duration:
+        raise ConfigError(f"experiment gamma-tradeoff: need 0 <= std_window[0] < std_window[1] <= duration, got {w}")
+
+    sc = short_payload(duration=duration, t_on=t_on, t_off=t_off)
+    df = gamma_tradeoff(sc, gammas=gammas, seeds=range(seeds), t_on=t_on, t_off=t_off, std_window=w)
+    summ = summary(df)
+    eq = std_at_equal_rms(summ)
+    curve = summ.rename(columns={
+        "gamma": "γ", "rms_median": "RMS median (m)", "rms_min": "RMS min (m)", "rms_max": "RMS max (m)",
+        "std_median": "std m̂ median (kg)", "std_min": "std m̂ min (kg)", "std_max": "std m̂ max (kg)"})
+    curve["γ"] = [("γ(Z)" if np.isnan(g) else g) for g in summ.gamma]
+    at = pd.DataFrame([{
+        "AFFLC RMS median (m)": eq["rms_afflc"], "AFFLC std m̂ median (kg)": eq["std_afflc"],
+        "AFFLC std m̂ max (kg)": eq["std_afflc_max"], "curve std m̂ at that RMS (kg)": eq["std_curve"],
+        "curve std m̂ min (kg)": eq["std_curve_min"], "ratio curve / AFFLC": eq["std_curve"] / eq["std_afflc"]}])
+    if not np.isfinite(eq["std_curve"]):
+        at.attrs["notes"] = [(0, "curve std m̂ at that RMS (kg)",
+                              "AFFLC's RMS lies outside the constant-γ curve: widen gammas")]
+    failed = int((df.status != 0).sum())
+    desc = (f"AFLC's constant γ ({', '.join(f'{g:g}' for g in gammas)}) against AFFLC's fuzzy γ(Z) on the on-path "
+            f"payload scenario shortened to {duration:g} s (payload +2 kg on [{t_on:g}, {t_off:g}) s), default "
+            f"gains, noise seeds 0–{seeds - 1}: payload-window RMS of the 3-D error against the std of the mass "
+            f"estimate m̂ over {w[0]:g}–{w[1]:g} s; medians with [min, max] over the seeds."
+            + (f" {failed} run(s) did not complete." if failed else ""))
+    return ExperimentReport(
+        title="seed 000 — AFLC constant γ against AFFLC (trade-off)", description=desc,
+        tables={"Trade-off curve": curve, "At equal payload-window RMS": at},
+        figures={"gamma_tradeoff": (tradeoff_figure(summ), "Payload-window RMS against the std of m̂: constant-γ "
+                                    "AFLC (medians, seed ranges as bars) and AFFLC's point.")},
+        data={"runs": df})

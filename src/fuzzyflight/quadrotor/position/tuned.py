@@ -1,9 +1,7 @@
 """Where the shipped LAHC-tuned gains of seed 000 are (``tuned_gains.toml``, written by
-``fuzzyflight tune --table3``; the command and cost are in the file's header).
-
-``python -m fuzzyflight.quadrotor.position.tuned`` prints the path, so::
-
-    fuzzyflight run quadrotor-payload-onpath --gains "$(python -m fuzzyflight.quadrotor.position.tuned)"
+``fuzzyflight tune --table3`` as ``OUT/tuned_gains.toml``; the command and cost are in the file's
+header). The plugin registers it for the plant, so ``fuzzyflight run quadrotor-payload-onpath --tuned``
+uses it; ``python -m fuzzyflight.quadrotor.position.tuned`` prints the path.
 """
 
 from __future__ import annotations
