@@ -108,7 +108,7 @@ def table3(
         out.mkdir(parents=True, exist_ok=True)
         table.to_csv(out / "table3.csv", index=False)
         (out / "table3.md").write_text(to_markdown(table, budget=budget, chains=chains, L=history_length, seed=seed))
-        write_tuned_gains(out)
+        write_tuned_gains(out, str(scenario))
         from fuzzyflight.report import html_page
 
         intro = [f"<p>LAHC on <code>{scenario}</code>: budget {budget}, chains {chains}, L = {history_length}, "
@@ -142,11 +142,12 @@ def _term_text(t: dict) -> str:
     return f"{t.get('weight', 1.0):g} x {t['kind']}({window})"
 
 
-def write_tuned_gains(out: str | Path) -> Path:
+def write_tuned_gains(out: str | Path, scenario: str | None = None) -> Path:
     """Write ``OUT/tuned_gains.toml`` from a Table 3 folder (``table3.csv`` and each controller's
     ``summary.json``): the file shipped as the package's tuned gains. Its header holds the exact
     ``fuzzyflight tune --table3`` command (rebuilt from the recorded settings) and the cost; then one
-    ``[controller.NAME]`` table of best gains per controller, what ``--gains`` / ``--tuned`` read."""
+    ``[controller.NAME]`` table of best gains per controller, what ``--gains`` / ``--tuned`` read.
+    ``scenario``: as given to the command (a name or a TOML path; default the recorded name)."""
     import json
 
     import tomli_w
@@ -155,7 +156,7 @@ def write_tuned_gains(out: str | Path) -> Path:
     names = tuple(pd.read_csv(out / "table3.csv").controller)
     summ = {n: json.loads((out / n / "summary.json").read_text()) for n in names}
     st = summ[names[0]]["settings"]
-    scenario = summ[names[0]]["scenario"]
+    scenario = scenario if scenario is not None else summ[names[0]]["scenario"]
     cmd = table3_command(scenario, names, budget=st["budget"], chains=st["chains"],
                          history_length=st["history_length"], seed=st["seed"], out=out)
     lines = ["# LAHC-tuned gains of seed 000 (Table 3 on equal terms; see docs/tuning.md), written by",
