@@ -1,0 +1,84 @@
+"""Measurement noise: the simulator's counter-based stream against ``jax.random``'s Threefry normals.
+
+Prints, in this process, for 12 noise channels per control step (the quadrotor's):
+
+1. bulk cost per standard normal (6 M numbers, one call);
+2. cost per vehicle-step inside a ``scan`` over 60 000 steps for a batch of 100 runs, drawn as
+   the simulator does it now (inline, per step) and as it did before (Threefry, one
+   ``normal(fold_in(key, chunk), (100, 10, 12))`` per chunk of 100 log blocks);
+3. XLA compile time of each of those two programs.
+
+Run:  python benchmarks/noise.py
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import fuzzyflight  # noqa: F401  (float64)
+import jax
+import jax.numpy as jnp
+
+from fuzzyflight import _noise
+
+B, STEPS, NY = 100, 60_000, 12
+
+
+def cpu_time(fn, *args) -> float:
+    jax.block_until_ready(fn(*args))
+    t0 = time.process_time()
+    jax.block_until_ready(fn(*args))
+    return time.process_time() - t0
+
+
+def inline_program():
+    def one(seed):
+        ch = jnp.arange(NY, dtype=jnp.uint64)
+
+        def step(c, k):
+            return c + _noise.standard_normal(seed, k * NY + ch).sum(), None
+
+        return jax.lax.scan(step, 0.0, jnp.arange(STEPS, dtype=jnp.uint64))[0]
+
+    return jax.jit(jax.vmap(one))
+
+
+def threefry_program():
+    def one(key):
+        def chunk(c, i):
+            n = jax.random.normal(jax.random.fold_in(key, i), (100, 10, NY))
+            return jax.lax.scan(lambda c2, nb: (c2 + nb.sum(), None), c, n)[0], None
+
+        return jax.lax.scan(chunk, 0.0, jnp.arange(STEPS // 1000))[0]
+
+    return jax.jit(jax.vmap(one))
+
+
+def main() -> None:
+    load = os.getloadavg()
+    print(f"machine: {os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    n = 6_000_000
+    idx = jnp.arange(n, dtype=jnp.uint64)
+    t_sm = cpu_time(jax.jit(lambda s: _noise.standard_normal(s, idx)), jnp.uint64(1))
+    t_tf = cpu_time(jax.jit(lambda s: jax.random.normal(jax.random.key(s), (n,))), 1)
+    print(f"bulk, ns per normal:        SplitMix64 {t_sm / n * 1e9:6.1f}   Threefry {t_tf / n * 1e9:6.1f}   "
+          f"ratio {t_tf / t_sm:.1f}x")
+    seeds = jnp.arange(B, dtype=jnp.uint64) * 7919
+    keys = jax.vmap(jax.random.key)(jnp.arange(B))
+    rows = []
+    for label, prog, arg in (("inline SplitMix64", inline_program(), seeds),
+                             ("chunked Threefry", threefry_program(), keys)):
+        lowered = prog.lower(arg)
+        t0 = time.perf_counter()
+        compiled = lowered.compile()
+        t_compile = time.perf_counter() - t0
+        t_run = cpu_time(compiled, arg)
+        rows.append((label, t_compile, t_run / (B * STEPS) * 1e6))
+    for label, tc, us in rows:
+        print(f"in a scan, {label:18s}: {us:.3f} us CPU per vehicle-step ({NY} normals), compile {tc:.2f} s")
+    print(f"ratios (Threefry / SplitMix64): run {rows[1][2] / rows[0][2]:.1f}x, compile {rows[1][1] / rows[0][1]:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
