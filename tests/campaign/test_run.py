@@ -11,6 +11,7 @@ import pytest
 
 from fuzzyflight import _toml
 from fuzzyflight.campaign import Campaign, Store, load_results, run_campaign
+from fuzzyflight.errors import ConfigError
 from fuzzyflight.metrics import evaluate
 from fuzzyflight.scenarios import from_dict
 from fuzzyflight.sim import simulate
@@ -121,3 +122,27 @@ def test_an_exception_in_a_chunk_is_recorded_then_retried(tmp_path, monkeypatch)
     monkeypatch.undo()
     res = run_campaign(camp, tmp_path / "e")  # error parts are rerun
     assert res.simulated == 12 and set(load_results(tmp_path / "e").status) == {"completed"}
+
+
+def test_sampled_event_time_moves_the_event(tmp_path):
+    """``scenario.events.0.t``: each row equals the single run of the scenario with that event time."""
+    spec = campaign_dict(runs=3, params={"scenario.events.0.t": {"dist": "uniform", "low": 0.3, "high": 1.7}})
+    out = tmp_path / "ev_t"
+    run_campaign(Campaign.from_dict(spec), out)
+    df = load_results(out)
+    times = df["param.scenario.events.0.t"].to_numpy()
+    assert len(set(times)) == 3 and np.all((times >= 0.3) & (times <= 1.7))
+    base = _toml.parse(open(SCENARIO).read(), SCENARIO)
+    for _, row in df.iterrows():
+        d = copy.deepcopy(base)
+        d["events"][0]["t"] = float(row["param.scenario.events.0.t"])
+        sc = from_dict(d)
+        tr = simulate(sc.true_plant(), sc.controller("pd"), sc, seed=int(row["seed"]))
+        jump = tr.t[np.argmax(tr["param.m"] > 1.25)]
+        assert jump == pytest.approx(np.ceil(row["param.scenario.events.0.t"] / 0.01 - 1e-9) * 0.01, abs=1e-9)
+        for m in evaluate(tr, sc.spec.metrics):
+            assert row[f"metric.{m.metric}"] == pytest.approx(m.value, rel=1e-9, abs=1e-12), m.metric
+    # an event time outside the run is refused before anything runs
+    bad = campaign_dict(params={"scenario.events.0.t": {"dist": "uniform", "low": 1.0, "high": 3.0}})
+    with pytest.raises(ConfigError, match="outside the declared range"):
+        Campaign.from_dict(bad)

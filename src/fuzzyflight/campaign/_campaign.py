@@ -16,6 +16,9 @@ Parameter paths (validated in :meth:`Campaign.build`):
     Measurement-noise standard deviation (declared range [0, ∞)).
 ``scenario.initial_state.<state>``
     Initial state component (range: the scenario's ``[bounds]`` for that state, if any).
+``scenario.events.<i>.t``
+    The time [s] of the ``i``-th ``[[events]]`` entry, within ``[0, duration]``; events are
+    applied in the order of their nominal times whatever the sampled times.
 ``scenario.events.<i>.value``
     The value of the ``i``-th ``[[events]]`` entry (e.g. the payload mass added); for a ``set``
     event the range is the parameter's declared range.
@@ -240,16 +243,18 @@ class Campaign:
         if "controller" in by_group:
             out.update(controller=_vary(ctrl, by_group["controller"], values, n, lambda c, ch: c.with_gains(**ch)),
                        batched_controller=True)
-        scen = [t for g in ("noise", "initial_state", "event") for t in by_group.get(g, [])]
+        scen = [t for g in ("noise", "initial_state", "event", "event_time") for t in by_group.get(g, [])]
         if scen:
             setups = []
             for i in range(n):
-                noise, x0, ev = np.array(setup.noise_std), np.array(setup.x0), np.array(setup.events.value)
+                noise, x0 = np.array(setup.noise_std), np.array(setup.x0)
+                ev, ev_t = np.array(setup.events.value), np.array(setup.events.t)
                 for t in scen:
-                    {"noise": noise, "initial_state": x0, "event": ev}[t.group][t.slot] = values[t.path][i]
+                    {"noise": noise, "initial_state": x0, "event": ev, "event_time": ev_t}[t.group][t.slot] = \
+                        values[t.path][i]
                 setups.append(dataclasses.replace(
                     setup, noise_std=jnp.asarray(noise), x0=jnp.asarray(x0),
-                    events=dataclasses.replace(setup.events, value=jnp.asarray(ev)),
+                    events=dataclasses.replace(setup.events, value=jnp.asarray(ev), t=jnp.asarray(ev_t)),
                     has_noise=setup.has_noise or "noise" in by_group))
             out.update(setup=stack(setups), batched_setup=True)
         return out
@@ -280,7 +285,7 @@ def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
     known = ([f"plant.{p}" for p in pinfo] + [f"controller.{c}.{g}" for c in ctrls
                                               for g in registry.controller(c).parameters()]
              + [f"scenario.noise.{o}" for o in outputs] + [f"scenario.initial_state.{s}" for s in states]
-             + [f"scenario.events.{i}.value" for i in range(len(sc.spec.events))])
+             + [f"scenario.events.{i}.{f}" for i in range(len(sc.spec.events)) for f in ("value", "t")])
     setup = sc.setup(true)
     order = sorted(range(len(sc.spec.events)), key=lambda i: sc.spec.events[i].t)  # Setup sorts events by time
     targets: dict[str, Target] = {}
@@ -330,6 +335,11 @@ def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
                 base = ev.value
                 bounds = pinfo[ev.param].bounds if ev.op == "set" else (-math.inf, math.inf)
                 unit = pinfo[ev.param].unit if ev.op != "scale" else "-"
+            elif (len(parts) == 3 and parts[0] == "events" and parts[2] == "t" and parts[1].isdigit()
+                  and int(parts[1]) < len(sc.spec.events)):
+                # the events keep the order of their nominal times (the Setup's static order)
+                t = Target(path, "event_time", sc.spec.events[int(parts[1])].param, slot=order.index(int(parts[1])))
+                base, bounds, unit = sc.spec.events[int(parts[1])].t, (0.0, sc.spec.time.duration), "s"
             else:
                 raise unknown_path(path, known, source=where)
         else:

@@ -72,14 +72,14 @@ class Store:
                                   f"{str(old.get('digest'))[:12]}, not {digest[:12]}); use another --out",
                                   source=str(store.root))
             return store
-        from ..experiments._run import _versions
+        from .._provenance import git_state, versions
 
         meta = dict(name=campaign.spec.name, n_runs=campaign.n_runs, per_case=campaign.per_case,
                     cases=[dict(case=c.index, scenario=campaign.scenarios[c.scenario].name, controller=c.controller)
                            for c in campaign.cases],
                     params=campaign.paths, grid=[d.path for d in campaign.designs[0].grid],
                     created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                    versions=_versions(), **campaign.payload())
+                    versions=versions(), git=git_state(), **campaign.payload())
         _atomic_text(store.meta_file, json.dumps(meta, indent=1, default=float))
         return store
 

@@ -92,7 +92,8 @@ def run_experiment(name: str, out: str | Path, options: dict[str, Any] | None = 
     import shutil
 
     from .. import registry
-    from ._run import _git, _versions, check_output_folder
+    from .._provenance import git_state, versions
+    from ._run import check_output_folder
 
     options = dict(options or {})
     known = experiment_options(name)
@@ -107,7 +108,7 @@ def run_experiment(name: str, out: str | Path, options: dict[str, Any] | None = 
     if out.exists():
         shutil.rmtree(out)
     (out / "figures").mkdir(parents=True)
-    _write(rep, out, name, {**known, **options}, argv, wall, dpi, _versions(), _git())
+    _write(rep, out, name, {**known, **options}, argv, wall, dpi, versions(), git_state())
     return out, rep
 
 

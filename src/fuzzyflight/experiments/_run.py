@@ -14,16 +14,14 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import importlib.metadata as _md
 import json
 import math
 import os
 import platform
-import re
 import sys
 import time
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Iterable
 
 import jax
 import jax.numpy as jnp
@@ -31,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__, metrics as _metrics, registry as _registry, sim as _sim
+from .._provenance import git_state, versions
 from ..controller import Controller
 from ..errors import ConfigError
 from ..scenarios import Scenario, load
@@ -173,7 +172,7 @@ def run_scenario(
     seeds = [seed] + ([seed + 1 + i for i in range(noise_seeds)] if setup.has_noise else [])
     # validate every configuration, then trace every closed loop, before the first (slow) compilation
     built = {n: _build(sc, n, gains.get(n, {}), gains_source) for n in names}
-    from ..progress import phase, progress_bar
+    from ..progress import phase
 
     t0 = time.perf_counter()
     with phase(f"tracing {len(built)} closed loop(s)", enabled=progress):
@@ -353,40 +352,14 @@ def check_output_folder(out: str | Path, *, results: bool = True) -> Path:
     return out
 
 
-def _versions() -> dict[str, str]:
-    out = {"fuzzyflight": __version__, "python": sys.version.split()[0]}
-    for pkg in ("jax", "jaxlib", "numpy", "scipy", "pandas", "pyarrow", "matplotlib", "pydantic", "rich"):
-        try:
-            out[pkg] = _md.version(pkg)
-        except _md.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
-def _git() -> dict[str, object] | None:
-    """Commit (and whether the tree has changes) of the checkout fuzzyflight runs from, if any."""
-    import subprocess
-
-    here = Path(__file__).resolve().parent
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
-        if commit.returncode != 0:
-            return None
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-                               capture_output=True, text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return {"commit": commit.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
-
-
 def manifest(result: RunResult, argv: list[str] | None = None) -> dict:
     """Provenance of a run: versions, git commit, platform, seeds, resolved scenario and hash,
     the gains every controller ran with, statuses."""
     return {
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "fuzzyflight": __version__,
-        "git": _git(),
-        "versions": _versions(),
+        "git": git_state(),
+        "versions": versions(),
         "platform": platform.platform(),
         "command": argv if argv is not None else sys.argv,
         "seed": result.seed,
