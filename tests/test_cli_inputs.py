@@ -297,7 +297,7 @@ def test_wide_tables_are_stacked_at_80_columns_and_never_cut(monkeypatch, capsys
     import pandas as pd
     from rich.console import Console
 
-    from fuzzyflight.cli import _print_table
+    from fuzzyflight.report.tables import print_table
 
     ctrls = ["smc", "flc", "aflc", "afflc"]
     df = pd.DataFrame([{"metric": "settling_time_payload_z", "unit": "s",
@@ -309,7 +309,7 @@ def test_wide_tables_are_stacked_at_80_columns_and_never_cut(monkeypatch, capsys
     df = df[["metric", "unit"] + [x for c in ctrls for x in (c, f"{c} paper")]]
     df.attrs["notes"] = [(0, "smc", "0: the signal never left the settling band in this window")]
     con = Console(width=80, record=True, force_terminal=False)
-    _print_table(con, df, "Table 2")
+    print_table(con, df, "Table 2")
     text = con.export_text()
     assert all(len(line) <= 80 for line in text.splitlines())
     assert "…" not in text and "Table 2 (1/" in text
@@ -320,3 +320,21 @@ def test_wide_tables_are_stacked_at_80_columns_and_never_cut(monkeypatch, capsys
     for part in text.split("Table 2 (")[1:]:
         for c in ctrls:
             assert bool(re.search(rf"┃ +{c} +┃", part)) == bool(re.search(rf"┃ +{c} paper +┃", part))
+
+
+def test_tune_tables_fit_80_columns_and_never_cut():
+    import pandas as pd
+    from rich.console import Console
+
+    from fuzzyflight.tuning.cli import _print_df
+
+    gains = {f"gain_{i}": 1.0 / 7.0 * (i + 1) for i in range(12)}
+    df = pd.DataFrame([{"controller": "afflc", **gains, "K": [0.123456, 2.5, 1e-5]}])
+    con = Console(width=80, record=True, force_terminal=False)
+    _print_df(con, df, "afflc on quadrotor-payload (lahc)")
+    text = con.export_text()
+    assert all(len(line) <= 80 for line in text.splitlines())
+    assert "…" not in text and "(1/" in text
+    for cell in ("gain_0", "gain_11", "0.1429", "1.714", "[0.1235, 2.5, 1e-05]"):
+        assert cell in text, cell
+    assert text.count("afflc") >= 2  # the key column is repeated in every stacked part

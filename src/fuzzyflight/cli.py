@@ -180,52 +180,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _print_result(con, result) -> None:
-    _print_table(con, result.metrics_table(), f"{result.scenario.name} (seed {result.seed})")
+    from .report.tables import print_table
+
+    print_table(con, result.metrics_table(), f"{result.scenario.name} (seed {result.seed})")
     for title, df in result.tables.items():
-        _print_table(con, df, title)
+        print_table(con, df, title)
     for n, tr in result.trajectories.items():
         if not tr.completed:
             con.print(f"[red]warning[/red]: run {n!r} ended as {tr.status.name} at t = {tr.t_fail:.3f} s")
-
-
-def _column_groups(columns: list[str], keys: int) -> list[list[int]]:
-    """Value columns in groups that stay together ("flc" with "flc paper")."""
-    groups: list[list[int]] = []
-    for j, c in enumerate(columns[keys:], start=keys):
-        if groups and c.startswith(columns[groups[-1][0]] + " "):
-            groups[-1].append(j)
-        else:
-            groups.append([j])
-    return groups
-
-
-def _print_table(con, df, title: str, keys: int = 2) -> None:
-    """A table that fits the console: when too wide, its value columns are split over several
-    stacked tables, each repeating the first ``keys`` columns; cells are never cut."""
-    from rich.table import Table
-
-    from .report.tables import cells
-
-    head, body, foot = cells(df)
-    width = [max([len(head[j])] + [len(r[j]) for r in body]) + 3 for j in range(len(head))]
-    room = max(40, (con.width or 80) - 1 - sum(width[:keys]))
-    parts: list[list[int]] = [[]]
-    for g in _column_groups(head, keys):
-        need = sum(width[j] for j in g)
-        if parts[-1] and sum(width[j] for j in parts[-1]) + need > room:
-            parts.append([])
-        parts[-1] += g
-    for k, part in enumerate(parts):
-        cols = list(range(keys)) + part
-        t = Table(title=title + (f" ({k + 1}/{len(parts)})" if len(parts) > 1 else ""), title_justify="left")
-        for j in cols:
-            numeric = j >= keys
-            t.add_column(head[j], justify="right" if numeric else "left", no_wrap=True, min_width=width[j] - 3)
-        for r in body:
-            t.add_row(*[r[j] for j in cols])
-        con.print(t)
-    for f in foot:
-        con.print(f, markup=False, highlight=False)
 
 
 #: Optimisers of ``fuzzyflight tune --method`` (``fuzzyflight.tuning.METHODS``; kept here so that

@@ -172,10 +172,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     con = Console(width=None if sys.stdout.isatty() else 160)
-    from ..cli import _print_table
+    from ..report.tables import print_table
 
     for title, df in rep.tables.items():
-        _print_table(con, df, title, keys=1)
+        print_table(con, df, title, keys=1)
     con.print(f"results written to {path}/ (report.html, tables as CSV/Markdown/LaTeX, figures/)",
               markup=False, highlight=False)
     return 0

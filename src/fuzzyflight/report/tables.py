@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import re
 
+import numpy as np
 import pandas as pd
 
 
@@ -17,7 +18,10 @@ def fmt(v) -> str:
     """A cell as text: numbers with 4 significant digits (never cut), ``inf`` as ∞, blanks empty."""
     if isinstance(v, bool):
         return str(v)
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(fmt(x) for x in np.asarray(v, dtype=object).ravel()) + "]"
+    if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):
+        v = float(v) if isinstance(v, (float, np.floating)) else v
         if isinstance(v, float) and math.isnan(v):
             return ""
         if isinstance(v, float) and math.isinf(v):
@@ -117,3 +121,43 @@ def write_table(df: pd.DataFrame, title: str, folder, name: str | None = None) -
     paths[1].write_text(to_markdown(df, title), encoding="utf-8")
     paths[2].write_text(to_latex(df, title, f"tab:{name}"), encoding="utf-8")
     return paths
+
+
+# -- terminal ---------------------------------------------------------------------------------
+def _column_groups(columns: list[str], keys: int) -> list[list[int]]:
+    """Value columns in groups that stay together ("flc" with "flc paper")."""
+    groups: list[list[int]] = []
+    for j, c in enumerate(columns[keys:], start=keys):
+        if groups and c.startswith(columns[groups[-1][0]] + " "):
+            groups[-1].append(j)
+        else:
+            groups.append([j])
+    return groups
+
+
+def print_table(con, df, title: str, keys: int = 2) -> None:
+    """Print ``df`` on a rich console so that it fits the console's width (80 columns by
+    default): when too wide, its value columns are split over several stacked tables, each
+    repeating the first ``keys`` columns; cells are never cut (numbers as :func:`fmt` writes them)."""
+    from rich.table import Table
+
+    head, body, foot = cells(df)
+    width = [max([len(head[j])] + [len(r[j]) for r in body]) + 3 for j in range(len(head))]
+    room = max(40, (con.width or 80) - 1 - sum(width[:keys]))
+    parts: list[list[int]] = [[]]
+    for g in _column_groups(head, keys):
+        need = sum(width[j] for j in g)
+        if parts[-1] and sum(width[j] for j in parts[-1]) + need > room:
+            parts.append([])
+        parts[-1] += g
+    for k, part in enumerate(parts):
+        cols = list(range(keys)) + part
+        t = Table(title=title + (f" ({k + 1}/{len(parts)})" if len(parts) > 1 else ""), title_justify="left")
+        for j in cols:
+            numeric = j >= keys
+            t.add_column(head[j], justify="right" if numeric else "left", no_wrap=True, min_width=width[j] - 3)
+        for r in body:
+            t.add_row(*[r[j] for j in cols])
+        con.print(t)
+    for f in foot:
+        con.print(f, markup=False, highlight=False)

@@ -12,28 +12,15 @@ from fuzzyflight.errors import FuzzyflightError
 
 
 def _console():
-    from rich.console import Console
+    from fuzzyflight.cli import _console as console
 
-    return Console(highlight=False, width=None if sys.stdout.isatty() else 160)
-
-
-def _fmt(v) -> str:
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    if isinstance(v, list):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return str(v)
+    return console()
 
 
 def _print_df(con, df, title: str) -> None:
-    from rich.table import Table
+    from fuzzyflight.report.tables import print_table
 
-    t = Table(title=title)
-    for c in df.columns:
-        t.add_column(str(c), justify="left" if df[c].dtype == object else "right")
-    for _, row in df.iterrows():
-        t.add_row(*[_fmt(v) for v in row.values])
-    con.print(t)
+    print_table(con, df, title, keys=1)
 
 
 def _progress() -> bool:
