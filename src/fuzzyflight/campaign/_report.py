@@ -74,12 +74,17 @@ def write_report(root: str | Path) -> Path:
 
     Returns the path of ``report.html``.
     """
-    import matplotlib
+    from ..report.html import html_page
+    from ..report.style import figure_style
 
-    matplotlib.use("Agg")
+    with figure_style():
+        return _write_report(root, html_page)
+
+
+def _write_report(root, html_page) -> Path:
     import matplotlib.pyplot as plt
 
-    from ..report.html import html_page
+    from ..report.style import Colours, fixed_layout, legend_above
 
     store = Store(root)
     meta = store.meta()
@@ -100,6 +105,7 @@ def write_report(root: str | Path) -> Path:
     metrics = [c.removeprefix("metric.") for c in df.columns if c.startswith("metric.")]
     files: dict[str, Path] = {}
     ok = df[df["status"] == "completed"]
+    colours = Colours(list(dict.fromkeys(df["controller"])))  # one colour per controller, as in run reports
     for sc, part in ok.groupby("scenario", sort=False):
         ctrls = list(dict.fromkeys(df.loc[df.scenario == sc, "controller"]))
         for m in metrics:
@@ -107,10 +113,13 @@ def write_report(root: str | Path) -> Path:
             if not any(len(d) for d in data):
                 continue
             fig, ax = plt.subplots(figsize=(1.4 + 1.1 * len(ctrls), 3.2))
-            ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=ctrls)
+            box = ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=ctrls, patch_artist=True,
+                             medianprops={"color": "black"})
+            for patch, c in zip(box["boxes"], ctrls):
+                patch.set(facecolor=colours(c), alpha=0.75)
             ax.set_ylabel(f"{m} [{units.get(m, '')}]")
-            ax.set_title(f"{sc}: {m}", fontsize=9)
-            ax.grid(alpha=0.3)
+            ax.set_title(f"{sc}: {m}")
+            fixed_layout(fig)
             f = figs / f"box-{sc}-{m}.png"
             _save(fig, f)
             files[f"{sc}: {m} per controller (completed runs)"] = f
@@ -120,12 +129,12 @@ def write_report(root: str | Path) -> Path:
             fig, ax = plt.subplots(figsize=(5.5, 4))
             for c in ctrls:
                 p = part[part.controller == c]
-                ax.scatter(p[f"metric.{eff}"], p[f"metric.{acc}"], s=10, alpha=0.6, label=c)
+                ax.scatter(p[f"metric.{eff}"], p[f"metric.{acc}"], s=10, alpha=0.6, color=colours(c), label=c)
             ax.set_xlabel(f"{eff} [{units.get(eff, '')}]")
             ax.set_ylabel(f"{acc} [{units.get(acc, '')}]")
-            ax.set_title(f"{sc}: effort–accuracy, one point per run", fontsize=9)
-            ax.legend(fontsize=8)
-            ax.grid(alpha=0.3)
+            fixed_layout(fig, legend=True, top=0.8)
+            ax.set_title(f"{sc}: effort–accuracy, one point per run")
+            legend_above(fig, [ax])
             f = figs / f"scatter-{sc}.png"
             _save(fig, f)
             files[f"{sc}: effort ({eff}) against accuracy ({acc})"] = f
@@ -144,8 +153,9 @@ def write_report(root: str | Path) -> Path:
                 ax.set_yticks(range(len(piv.index)), [f"{v:.3g}" for v in piv.index], fontsize=7)
                 ax.set_xlabel(grid[0], fontsize=8)
                 ax.set_ylabel(grid[1], fontsize=8)
-                ax.set_title(f"{c}: mean {acc}", fontsize=9)
+                ax.set_title(f"{c}: mean {acc}")
                 fig.colorbar(im, ax=ax)
+            fixed_layout(fig, top=0.35, wspace=0.5)
             f = figs / f"heatmap-{sc}.png"
             _save(fig, f)
             files[f"{sc}: mean {acc} over the {grid[0]} × {grid[1]} grid"] = f
@@ -166,9 +176,8 @@ def write_report(root: str | Path) -> Path:
 
 
 def _save(fig, path) -> None:
-    """Write a report figure (PNG, 110 dpi) and free it."""
+    """Write a report figure (PNG, 200 dpi, the run reports' default) and free it."""
     import matplotlib.pyplot as plt
 
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=200)
     plt.close(fig)
