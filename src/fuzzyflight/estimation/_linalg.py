@@ -109,27 +109,47 @@ def eig_clamp(P: jax.Array, rel_floor: float, abs_floor: float) -> jax.Array:
     return symmetrise(mmt(V * w[..., None, :], V))
 
 
-def guarded_cholesky(P: jax.Array, rel_floor: float, abs_floor: float) -> tuple[jax.Array, jax.Array, jax.Array]:
+FACTORS = ("unrolled", "lapack")
+
+
+def _cholesky(P: jax.Array, factor: str) -> tuple[jax.Array, jax.Array]:
+    """(L, pivots) by :func:`chol_unrolled` or by LAPACK (``potrf``; pivots = diag(L)²,
+    NaN when the factorisation fails)."""
+    if factor == "unrolled":
+        return chol_unrolled(P)
+    L = jnp.linalg.cholesky(P)
+    d = jnp.diagonal(L, axis1=-2, axis2=-1)
+    return L, d * d
+
+
+def guarded_cholesky(P: jax.Array, rel_floor: float, abs_floor: float,
+                     factor: str = "unrolled") -> tuple[jax.Array, jax.Array, jax.Array]:
     """Lower Cholesky factor of ``P`` (..., n, n) with a jitter fallback.
 
     Returns ``(P_used, L, fired)``. If the plain factorisation fails (a pivot not above
     ``max(abs_floor, rel_floor·max|P_ii|)``, or a non-finite factor), ``P`` is replaced by
     ``P + δI`` with the Gershgorin shift ``δ = max(0, maxᵢ(Σ_{j≠i}|P_ij| − P_ii)) + 10·floor``,
     which makes it strictly diagonally dominant and hence positive definite, and factored
-    again; ``fired`` (bool, leading shape) says so. Both factorisations are the unrolled
-    :func:`chol_unrolled` (under ``vmap`` both branches run anyway). No eigendecomposition:
-    a batched 6×6 ``eigh`` costs ≈6.7 µs per matrix on CPU (measured).
+    again; ``fired`` (bool, leading shape) says so. Under ``vmap`` both factorisations run
+    anyway. No eigendecomposition: a batched 6×6 ``eigh`` costs ≈6.7 µs per matrix on CPU
+    (measured).
+
+    ``factor`` (static) chooses the factorisation: ``"unrolled"`` (:func:`chol_unrolled`,
+    elementwise formulas: fastest for large ``vmap`` batches on CPU, ≈ 50 small kernels for
+    a guarded 6×6) or ``"lapack"`` (one ``potrf`` call per factorisation: fewer kernels,
+    faster to compile and for a single filter; batched, LAPACK runs one matrix at a time).
+    Both test the same pivots L_jj².
     """
     P = symmetrise(P)
     n = P.shape[-1]
     diag = jnp.diagonal(P, axis1=-2, axis2=-1)
     floor = jnp.maximum(abs_floor, rel_floor * jnp.max(jnp.abs(diag), axis=-1))
-    L, piv = chol_unrolled(P)
+    L, piv = _cholesky(P, factor)
     ok = jnp.all(jnp.isfinite(L), axis=(-2, -1)) & jnp.all(piv > floor[..., None], axis=-1)
     off = jnp.sum(jnp.abs(P), axis=-1) - jnp.abs(diag)
     delta = jnp.maximum(0.0, jnp.max(off - diag, axis=-1)) + 10.0 * floor
     Pj = P + delta[..., None, None] * jnp.eye(n)
-    Lj, _ = chol_unrolled(Pj)
+    Lj, _ = _cholesky(Pj, factor)
     P_used = jnp.where(ok[..., None, None], P, Pj)
     L_used = jnp.where(ok[..., None, None], L, Lj)
     return P_used, L_used, ~ok

@@ -29,7 +29,7 @@ import numpy as np
 
 from fuzzyflight._pytree import pytree_dataclass, replace, static
 from fuzzyflight.errors import ConfigError
-from fuzzyflight.estimation._linalg import chol_solve, forward_subst, guarded_cholesky, mm, mmt, mv, symmetrise
+from fuzzyflight.estimation._linalg import FACTORS, chol_solve, forward_subst, guarded_cholesky, mm, mmt, mv, symmetrise
 
 __all__ = [
     "SigmaPoints", "UKFState", "merwe_scaled_sigma_points", "julier_sigma_points",
@@ -63,6 +63,10 @@ class SigmaPoints:
         Parameters used (alpha = 1, beta = 0 for Julier).
     rel_floor, abs_floor : float, static
         Pivot floor of the factorisation guard: ``max(abs_floor, rel_floor·max|P_ii|)``.
+    factor : {"unrolled", "lapack"}, static
+        How the covariances are factored (``_linalg.guarded_cholesky``): unrolled elementwise
+        formulas (best for large batches of filters) or LAPACK (fewer kernels: faster to
+        compile and for one filter).
     """
 
     Wm: jax.Array
@@ -75,6 +79,7 @@ class SigmaPoints:
     kappa: float = static(0.0)
     rel_floor: float = static(1e-12)
     abs_floor: float = static(1e-300)
+    factor: str = static("unrolled")
 
     @property
     def n_points(self) -> int:
@@ -87,8 +92,15 @@ def _check_n(n) -> int:
     return int(n)
 
 
+def _check_factor(factor) -> str:
+    if factor not in FACTORS:
+        raise ConfigError(f"factor must be one of {FACTORS}, got {factor!r}")
+    return factor
+
+
 def merwe_scaled_sigma_points(n: int, alpha: float, beta: float = 2.0, kappa: float = 0.0, *,
-                              rel_floor: float = 1e-12, abs_floor: float = 1e-300) -> SigmaPoints:
+                              rel_floor: float = 1e-12, abs_floor: float = 1e-300,
+                              factor: str = "unrolled") -> SigmaPoints:
     """Van der Merwe scaled sigma points (FilterPy ``MerweScaledSigmaPoints``).
 
     Parameters
@@ -101,6 +113,8 @@ def merwe_scaled_sigma_points(n: int, alpha: float, beta: float = 2.0, kappa: fl
         Prior-knowledge parameter, 2 for Gaussian priors.
     kappa : float
         Secondary scaling, 0 or 3 − n; requires n + κ > 0.
+    rel_floor, abs_floor, factor
+        Factorisation guard and backend (:class:`SigmaPoints`).
 
     Raises
     ------
@@ -119,11 +133,11 @@ def merwe_scaled_sigma_points(n: int, alpha: float, beta: float = 2.0, kappa: fl
     Wm[0] = lam / (n + lam)
     Wc[0] = lam / (n + lam) + (1.0 - alpha**2 + beta)
     return SigmaPoints(jnp.asarray(Wm), jnp.asarray(Wc), jnp.asarray(np.sqrt(n + lam)), n, "merwe",
-                       float(alpha), float(beta), float(kappa), rel_floor, abs_floor)
+                       float(alpha), float(beta), float(kappa), rel_floor, abs_floor, _check_factor(factor))
 
 
 def julier_sigma_points(n: int, kappa: float = 0.0, *, rel_floor: float = 1e-12,
-                        abs_floor: float = 1e-300) -> SigmaPoints:
+                        abs_floor: float = 1e-300, factor: str = "unrolled") -> SigmaPoints:
     """Julier–Uhlmann sigma points (FilterPy ``JulierSigmaPoints``); requires n + κ > 0."""
     n = _check_n(n)
     if not n + kappa > 0:
@@ -131,7 +145,7 @@ def julier_sigma_points(n: int, kappa: float = 0.0, *, rel_floor: float = 1e-12,
     W = np.full(2 * n + 1, 0.5 / (n + kappa))
     W[0] = kappa / (n + kappa)
     return SigmaPoints(jnp.asarray(W), jnp.asarray(W.copy()), jnp.asarray(np.sqrt(n + kappa)), n, "julier",
-                       1.0, 0.0, float(kappa), rel_floor, abs_floor)
+                       1.0, 0.0, float(kappa), rel_floor, abs_floor, _check_factor(factor))
 
 
 def sigma_points(x: jax.Array, L: jax.Array, pts: SigmaPoints) -> jax.Array:
@@ -262,7 +276,7 @@ def ukf_predict(state: UKFState, fx: Callable, Q: jax.Array, pts: SigmaPoints, *
     chi = sigma_points(state.x, state.L, pts)
     chi_f = jax.vmap(lambda s: fx(s, *fx_args))(chi)
     x_prior, Pxx = unscented_transform(chi_f, pts)
-    P_prior, L, fired = guarded_cholesky(Pxx + Q, pts.rel_floor, pts.abs_floor)
+    P_prior, L, fired = guarded_cholesky(Pxx + Q, pts.rel_floor, pts.abs_floor, pts.factor)
     flags = jnp.where(fired, FLAG_PRIOR_FACTOR, 0).astype(jnp.int32)
     new = replace(state, x=x_prior, P=P_prior, L=L, sigmas_f=sigma_points(x_prior, L, pts), Pxx_f=symmetrise(Pxx))
     return _finish(state, new, flags)
@@ -284,14 +298,15 @@ def ukf_update(state: UKFState, z: jax.Array, hx: Callable, R: jax.Array, pts: S
     Zs = jax.vmap(lambda s: hx(s, *hx_args))(state.sigmas_f)
     z_hat, Pzz = unscented_transform(Zs, pts)
     S_raw = Pzz + R
-    S, LS, fired_s = guarded_cholesky(S_raw, pts.rel_floor, pts.abs_floor)
+    S, LS, fired_s = guarded_cholesky(S_raw, pts.rel_floor, pts.abs_floor, pts.factor)
     dx = state.sigmas_f - state.x
     dz = Zs - z_hat
     Pxz = _wcov(dx, dz, pts.Wc)
     K = chol_solve(LS, Pxz.T).T
     y = jnp.asarray(z, dtype=jnp.float64) - z_hat
     x = state.x + mv(K, y)
-    P_post, L, fired_p = guarded_cholesky(state.P - mmt(mm(K, S), K), pts.rel_floor, pts.abs_floor)
+    P_post, L, fired_p = guarded_cholesky(state.P - mmt(mm(K, S), K), pts.rel_floor, pts.abs_floor,
+                                           pts.factor)
     m = y.shape[0]
     w = forward_subst(LS, y)
     ll = -0.5 * jnp.sum(w * w) - jnp.sum(jnp.log(jnp.diagonal(LS))) - 0.5 * m * jnp.log(2 * jnp.pi)

@@ -178,7 +178,7 @@ class AttitudeMPC(Controller):
         return Q, R
 
     def _pts(self):
-        return merwe_scaled_sigma_points(6, float(self.ukf_alpha), 2.0, 0.0)
+        return merwe_scaled_sigma_points(6, float(self.ukf_alpha), 2.0, 0.0, factor="lapack")
 
     def _fx(self, x, tau):
         return rk4_flow(x, tau, self.nominal.J, self.ts)

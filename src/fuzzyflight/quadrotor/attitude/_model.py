@@ -41,11 +41,22 @@ def euler_rate_matrix(phi, theta):
 
 
 def attitude_rhs(x, tau, J):
-    """ẋ of the attitude model for total body torque ``tau`` (N·m) and inertias ``J`` (3,)."""
-    w = x[3:6]
-    Jw = J * w
-    wdot = (tau - jnp.cross(w, Jw)) / J
-    return jnp.concatenate([euler_rate_matrix(x[0], x[1]) @ w, wdot])
+    """ẋ of the attitude model for total body torque ``tau`` (N·m) and inertias ``J`` (3,).
+
+    Written per component (E(φ, θ)ω and ω × Jω expanded), not as a matrix product and a
+    cross product: the whole right-hand side is then elementwise, so XLA fuses an RK4
+    stage into one kernel (a ``dot`` on a 3×3 matrix is a kernel of its own; measured:
+    10 plant RK4 steps compiled to 120 fusions and 40 dots before, docs/performance.md)."""
+    phi, theta = x[..., 0], x[..., 1]
+    p, q, r = x[..., 3], x[..., 4], x[..., 5]
+    s, c, t, ct = jnp.sin(phi), jnp.cos(phi), jnp.tan(theta), jnp.cos(theta)
+    Jx, Jy, Jz = J[0], J[1], J[2]
+    return jnp.stack([p + s * t * q + c * t * r,
+                      c * q - s * r,
+                      s / ct * q + c / ct * r,
+                      (tau[..., 0] - (q * (Jz * r) - r * (Jy * q))) / Jx,
+                      (tau[..., 1] - (r * (Jx * p) - p * (Jz * r))) / Jy,
+                      (tau[..., 2] - (p * (Jy * q) - q * (Jx * p))) / Jz], axis=-1)
 
 
 def rk4_flow(x, tau, J, ts, n_sub: int = 4):
