@@ -53,17 +53,16 @@ def mpc_prediction_matrices(A, B, Cy, Np: int, Nc: int):
     A, B, Cy = xp.asarray(A), xp.asarray(B), xp.asarray(Cy)
     nx, nu = B.shape
     ny = Cy.shape[0]
-    if xp is np:
-        powers = [np.eye(nx)]
-        for _ in range(Np):
-            powers.append(powers[-1] @ A)
-        powers = np.stack(powers)
-    else:  # one scan: a small graph whatever Np (compile time)
-        def nxt(P, _):
-            P = P @ A
-            return P, P
-        powers = jnp.concatenate([jnp.eye(nx)[None], jax.lax.scan(nxt, jnp.eye(nx), None, length=Np)[1]])
-    CP = xp.einsum("ij,kjl->kil", Cy, powers)                   # C_y A^k, k = 0..Np
+    # C_y A^k, k = 0..Np, by doubling: [C_y] → [C_y; C_y A] → [… ; (…) A²] → …, i.e.
+    # ⌈log₂(Np+1)⌉ block products and squarings and no loop: a small graph whatever Np
+    # (compile time, and no per-iteration kernels of a scan inside the control step)
+    CP = Cy[None]
+    Ak = A  # A^{len(CP)}
+    while CP.shape[0] < Np + 1:
+        CP = xp.concatenate([CP, xp.einsum("kij,jl->kil", CP, Ak)], axis=0)
+        if CP.shape[0] < Np + 1:
+            Ak = Ak @ Ak
+    CP = CP[: Np + 1]                                           # C_y A^k, k = 0..Np
     Phi = CP[1:].reshape(Np * ny, nx)
     Gamma_c = xp.cumsum(CP[:-1], axis=0).reshape(Np * ny, nx)   # C_y Σ_{i<k} A^i
     CAB = xp.einsum("kil,lj->kij", CP[:-1], B)                  # C_y A^m B, m = 0..Np−1
@@ -425,10 +424,11 @@ def mpc_solve_tv(A, B, c, x0, u_prev, ref, *, Q, W, S, Nc: int, Np_max: int, Np,
     Cy = jnp.eye(nx) if Cy is None else jnp.asarray(Cy)
     ny = Cy.shape[0]
     Phi, Gamma_c, G, D, E = mpc_prediction_matrices(A, B, Cy, Np_max, Nc)
-    mask = jnp.repeat((jnp.arange(Np_max) < jnp.clip(Np, Nc, Np_max)).astype(jnp.float64), ny)
-    Qbar = jnp.kron(jnp.eye(Np_max), Q) * mask[:, None] * mask[None, :]
+    mask = (jnp.arange(Np_max) < jnp.clip(Np, Nc, Np_max)).astype(jnp.float64)
+    # Gᵀ Q̄ with Q̄ = blockdiag(mask_k Q): one product with the (ny, ny) block, no kron
+    GtQ = jnp.einsum("kbn,ba->nka", G.reshape(Np_max, ny, Nc * nu), Q).reshape(Nc * nu, Np_max * ny)
+    GtQ = GtQ * jnp.repeat(mask, ny)[None, :]
     Sbar = jnp.kron(jnp.eye(Nc), S)
-    GtQ = G.T @ Qbar
     H = 2.0 * (GtQ @ G + jnp.kron(jnp.eye(Nc), W) + D.T @ Sbar @ D)
     H = 0.5 * (H + H.T)
     ref = jnp.asarray(ref, dtype=jnp.float64)
