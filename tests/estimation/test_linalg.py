@@ -47,3 +47,17 @@ def test_guarded_cholesky_batched_fires_only_on_the_bad_matrix():
     Pu = np.asarray(P_used)
     np.testing.assert_allclose(np.asarray(L[1]) @ np.asarray(L[1]).T, Pu[1], rtol=1e-12)
     assert np.all(np.linalg.eigvalsh(Pu[1]) > 0)
+
+
+def test_lapack_factor_gives_the_same_guarded_cholesky_as_the_unrolled_one():
+    rng = np.random.default_rng(5)
+    good = _spd(rng, (3,), 6)
+    indefinite = good[0] - 3.0 * np.linalg.eigvalsh(good[0])[-1] * np.outer(np.eye(6)[0], np.eye(6)[0])
+    singular = np.ones((6, 6))  # PSD, rank 1: pivots at round-off, below the floor
+    P = jnp.asarray(np.concatenate([good, indefinite[None], singular[None]]))
+    f = jax.jit(lambda P, factor: guarded_cholesky(P, 1e-12, 1e-300, factor), static_argnums=1)
+    Pu, L, fired = (np.asarray(a) for a in f(P, "unrolled"))
+    Pl, Ll, fired_l = (np.asarray(a) for a in f(P, "lapack"))
+    assert fired.tolist() == fired_l.tolist() == [False, False, False, True, True]
+    np.testing.assert_allclose(Pl, Pu, rtol=0, atol=0)
+    np.testing.assert_allclose(Ll, L, rtol=1e-12, atol=1e-12)

@@ -96,6 +96,18 @@ def test_merwe_matches_filterpy(measurements, alpha, beta, kappa):
     assert not np.any(flags)
 
 
+def test_lapack_factorisation_matches_filterpy_and_the_unrolled_filter(measurements):
+    xps, xs, Ps = _run_filterpy(MerweScaledSigmaPoints(3, 0.1, 2.0, 0.0), measurements)
+    xp2, xs2, Ps2, flags = _run_ours(merwe_scaled_sigma_points(3, 0.1, 2.0, 0.0, factor="lapack"), measurements)
+    np.testing.assert_allclose(xs2, xs, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(Ps2, Ps, rtol=0, atol=1e-10)
+    _, xs3, Ps3, _ = _run_ours(merwe_scaled_sigma_points(3, 0.1, 2.0, 0.0), measurements)
+    np.testing.assert_allclose(xs2, xs3, rtol=0, atol=1e-12)
+    assert not np.any(flags)
+    with pytest.raises(ConfigError):
+        merwe_scaled_sigma_points(3, 0.1, factor="qr")
+
+
 def test_julier_matches_filterpy(measurements):
     xps, xs, Ps = _run_filterpy(JulierSigmaPoints(3, kappa=2.0), measurements)
     xp2, xs2, Ps2, _ = _run_ours(julier_sigma_points(3, kappa=2.0), measurements)

@@ -76,3 +76,15 @@ def test_config_errors():
         q_init(3, 2, alpha=0.0)
     with pytest.raises(ConfigError, match="strictly increasing"):
         discretiser([[0.1, 0.05]])
+
+
+def test_epsilon_greedy_distribution_with_ties():
+    """One uniform pair per selection: P(a) = ε/n + (1 − ε)/n* for each of the n* maximisers,
+    ε/n for the others (binomial 5σ bands over 40000 draws)."""
+    t = q_init(1, 4, epsilon=0.4)
+    t = t.__class__(**{**t.__dict__, "Q": jnp.array([[0.0, 1.0, 1.0, 0.5]])})
+    n = 40000
+    acts = np.asarray(jax.vmap(lambda k: q_select(t, 0, k))(jax.random.split(jax.random.key(3), n)))
+    p = np.array([0.1, 0.4, 0.4, 0.1])
+    freq = np.bincount(acts, minlength=4) / n
+    assert np.all(np.abs(freq - p) < 5 * np.sqrt(p * (1 - p) / n))
