@@ -106,22 +106,13 @@ def q_init(n_states: int, n_actions: int, *, alpha: float = 0.1, gamma: float = 
 
 
 def q_select(table: QTable, state, key: jax.Array) -> jax.Array:
-    """ε-greedy action (int32): with probability ε uniform, else a uniformly random argmax.
-
-    One draw of two uniforms u₀, u₁: explore if u₀ < ε, and u₁ picks the action, uniform
-    among all n actions (explore) or among the n* maximising ones (greedy: the
-    ⌊u₁ n*⌋-th of them). The two uses of u₁ exclude each other, so this is the same
-    distribution as three independent draws, with one random-number call instead of
-    five (on CPU each is a small rolled loop; this is inside every control step)."""
-    u = jax.random.uniform(key, (2,))
+    """ε-greedy action (int32): with probability ε uniform, else a uniformly random argmax."""
+    k1, k2, k3 = jax.random.split(key, 3)
     row = table.Q[state]
-    n = row.shape[0]
     best = row == jnp.max(row)
-    n_best = jnp.sum(best)
-    j = jnp.minimum(jnp.floor(u[1] * n_best), n_best - 1)
-    greedy = jnp.argmax(best & (jnp.cumsum(best) - 1 == j))
-    rand = jnp.minimum(jnp.floor(u[1] * n), n - 1)
-    return jnp.where(u[0] < table.epsilon, rand, greedy).astype(jnp.int32)
+    greedy = jax.random.choice(k2, row.shape[0], p=best / jnp.sum(best))
+    rand = jax.random.randint(k3, (), 0, row.shape[0])
+    return jnp.where(jax.random.uniform(k1) < table.epsilon, rand, greedy).astype(jnp.int32)
 
 
 def q_update(table: QTable, s, a, r, s_next, terminated=False) -> QTable:
