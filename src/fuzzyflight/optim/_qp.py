@@ -138,28 +138,30 @@ def _pdas(struct, s_f, l, u, au0, al0, max_iter, feas_tol, reg):
     def cond(c):
         k, au, al, nu, nl, lam, s, best, p = c
         changed = jnp.any(au != nu) | jnp.any(al != nl)
-        return (k < max_iter) & changed
+        return (k == 0) | ((k < max_iter) & changed)
 
     def body(c):
         k, au0, al0, nu, nl, _, _, best, p = c
         # block principal pivoting safeguard (Júdice & Pires 1994): exchange the whole
         # infeasible set while the infeasibility count keeps dropping (or ``p`` retries
         # remain), otherwise flip only the first infeasible row (Murty's least-index rule).
-        delta = (au0 != nu) | (al0 != nl)
+        # The first pass (k = 0) solves on the warm set itself: ``iterate`` appears once in
+        # the graph (compile time).
+        delta = ((au0 != nu) | (al0 != nl)) & (k > 0)
         ninf = jnp.sum(delta)
-        improve = ninf < best
+        improve = (ninf < best) & (k > 0)
         full = improve | (p > 0)
         first = jax.nn.one_hot(jnp.argmax(delta), m, dtype=bool)
         take = jnp.where(full, delta, first & delta)
         au = jnp.where(take, nu, au0)
         al = jnp.where(take, nl, al0)
         best = jnp.where(improve, ninf, best)
-        p = jnp.where(improve, n_retry, jnp.where(full, p - 1, p))
+        p = jnp.where(improve, n_retry, jnp.where(full & (k > 0), p - 1, p))
         lam, s, nu2, nl2 = iterate(au, al)
         return k + 1, au, al, nu2, nl2, lam, s, best, p
 
-    lam0, s0, nu0, nl0 = iterate(au0, al0)
-    init = (jnp.ones((), jnp.int32), au0, al0, nu0, nl0, lam0, s0, jnp.asarray(m + 1), jnp.asarray(n_retry))
+    zm = jnp.zeros(m)
+    init = (jnp.zeros((), jnp.int32), au0, al0, au0, al0, zm, zm, jnp.asarray(m + 1), jnp.asarray(n_retry))
     k, au, al, nu, nl, lam, s, _, _ = jax.lax.while_loop(cond, body, init)
     converged = ~(jnp.any(au != nu) | jnp.any(al != nl))
     return lam, s, au, al, k, converged
