@@ -130,8 +130,8 @@ def guarded_cholesky(P: jax.Array, rel_floor: float, abs_floor: float,
     ``max(abs_floor, rel_floor·max|P_ii|)``, or a non-finite factor), ``P`` is replaced by
     ``P + δI`` with the Gershgorin shift ``δ = max(0, maxᵢ(Σ_{j≠i}|P_ij| − P_ii)) + 10·floor``,
     which makes it strictly diagonally dominant and hence positive definite, and factored
-    again; ``fired`` (bool, leading shape) says so. Under ``vmap`` both factorisations run
-    anyway. No eigendecomposition: a batched 6×6 ``eigh`` costs ≈6.7 µs per matrix on CPU
+    again; ``fired`` (bool, leading shape) says so. For one matrix the fallback is a
+    ``lax.cond`` branch (run only when needed); under ``vmap`` both factorisations run. No eigendecomposition: a batched 6×6 ``eigh`` costs ≈6.7 µs per matrix on CPU
     (measured).
 
     ``factor`` (static) chooses the factorisation: ``"unrolled"`` (:func:`chol_unrolled`,
@@ -146,10 +146,16 @@ def guarded_cholesky(P: jax.Array, rel_floor: float, abs_floor: float,
     floor = jnp.maximum(abs_floor, rel_floor * jnp.max(jnp.abs(diag), axis=-1))
     L, piv = _cholesky(P, factor)
     ok = jnp.all(jnp.isfinite(L), axis=(-2, -1)) & jnp.all(piv > floor[..., None], axis=-1)
-    off = jnp.sum(jnp.abs(P), axis=-1) - jnp.abs(diag)
-    delta = jnp.maximum(0.0, jnp.max(off - diag, axis=-1)) + 10.0 * floor
-    Pj = P + delta[..., None, None] * jnp.eye(n)
-    Lj, _ = _cholesky(Pj, factor)
-    P_used = jnp.where(ok[..., None, None], P, Pj)
-    L_used = jnp.where(ok[..., None, None], L, Lj)
+
+    def jittered():
+        off = jnp.sum(jnp.abs(P), axis=-1) - jnp.abs(diag)
+        delta = jnp.maximum(0.0, jnp.max(off - diag, axis=-1)) + 10.0 * floor
+        Pj = P + delta[..., None, None] * jnp.eye(n)
+        Lj, _ = _cholesky(Pj, factor)
+        return jnp.where(ok[..., None, None], P, Pj), jnp.where(ok[..., None, None], L, Lj)
+
+    if ok.ndim == 0:  # one matrix: the fallback runs only when needed (under vmap a cond is a select anyway)
+        P_used, L_used = jax.lax.cond(ok, lambda: (P, L), jittered)
+    else:
+        P_used, L_used = jittered()
     return P_used, L_used, ~ok
