@@ -41,9 +41,10 @@ def step_time(n_rep: int = 300) -> tuple[float, float]:
     return float(np.median(ts) * 1e6), t_compile
 
 
-def step_time_in_graph(n_steps: int = 200, n_rep: int = 5) -> float:
+def step_time_in_graph(n_steps: int = 200, n_rep: int = 15) -> tuple[float, float]:
     """µs per do-afsmpc step inside one jitted ``lax.scan`` of ``n_steps`` steps (no per-call
-    dispatch of the controller-state pytree, as in a closed loop)."""
+    dispatch of the controller-state pytree, as in a closed loop): (median, min) over the
+    repeats. On a shared machine the minimum is the better estimate of the cost."""
     jnp = jax.numpy
     sc = scenarios.load("attitude-disturbance")
     ctrl = sc.controller("do-afsmpc")
@@ -65,7 +66,7 @@ def step_time_in_graph(n_steps: int = 200, n_rep: int = 5) -> float:
         t0 = time.perf_counter()
         jax.block_until_ready(many(st, y, key))
         ts.append(time.perf_counter() - t0)
-    return float(np.median(ts) / n_steps * 1e6)
+    return float(np.median(ts) / n_steps * 1e6), float(np.min(ts) / n_steps * 1e6)
 
 
 def _compile_cpu(f, *args) -> float:
@@ -134,7 +135,8 @@ def main() -> None:
             print(f"compile {k:36s} {v:6.2f} s CPU")
     us, tc = step_time()
     print(f"do-afsmpc control step (jitted, one call): {us:.1f} µs   (goal ≤ 50 µs); step compile {tc:.1f} s")
-    print(f"do-afsmpc control step inside a jitted scan: {step_time_in_graph():.1f} µs   (goal ≤ 50 µs)")
+    med, low = step_time_in_graph()
+    print(f"do-afsmpc control step inside a jitted scan: {med:.1f} µs median, {low:.1f} µs min   (goal ≤ 50 µs)")
     first, again = batch_time(a.draws, a.duration)
     print(f"{a.draws} mismatch draws × {a.duration:.0f} s batched: first call {first:.1f} s (compile + run), "
           f"after compile {again:.2f} s   (goals: compile ≤ 5 s, run ≤ 5 s)")
