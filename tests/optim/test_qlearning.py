@@ -88,3 +88,20 @@ def test_epsilon_greedy_distribution_with_ties():
     p = np.array([0.1, 0.4, 0.4, 0.1])
     freq = np.bincount(acts, minlength=4) / n
     assert np.all(np.abs(freq - p) < 5 * np.sqrt(p * (1 - p) / n))
+
+
+def test_q_select_draws_exactly_what_choice_and_randint_draw():
+    """The four-call q_select equals the plain jax.random.choice/randint formulation bit for
+    bit (same key → same action), with ties, several ε and action counts."""
+    from fuzzyflight.optim._qlearning import _q_select_reference
+
+    keys = jax.random.split(jax.random.key(11), 5000)
+    for eps, Q in ((0.0, [[0.0, 1.0, 1.0], [2.0, 2.0, 2.0]]), (0.4, [[0.0, 1.0, 1.0, 0.5]]),
+                   (1.0, [[1.0, 1, 1, 1, 1, 1, 0]])):
+        t = q_init(len(Q), len(Q[0]), epsilon=eps)
+        t = t.__class__(**{**t.__dict__, "Q": jnp.array(Q)})
+        for s in range(len(Q)):
+            a = np.asarray(jax.vmap(lambda k: q_select(t, s, k))(keys))
+            b = np.asarray(jax.vmap(lambda k: _q_select_reference(t, s, k))(keys))
+            np.testing.assert_array_equal(a, b)
+            assert len(set(a.tolist())) > 1

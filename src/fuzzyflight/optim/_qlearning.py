@@ -106,7 +106,30 @@ def q_init(n_states: int, n_actions: int, *, alpha: float = 0.1, gamma: float = 
 
 
 def q_select(table: QTable, state, key: jax.Array) -> jax.Array:
-    """ε-greedy action (int32): with probability ε uniform, else a uniformly random argmax."""
+    """ε-greedy action (int32): with probability ε uniform, else a uniformly random argmax.
+
+    The draws are ``uniform(k1) < ε``, ``choice(k2, n, p=argmax mask)`` and
+    ``randint(k3, (), 0, n)`` with ``(k1, k2, k3) = split(key, 3)``, bit for bit (tested against
+    ``jax.random``), in four random-number calls instead of six: the two uniforms in one
+    vmapped call, and the two 64-bit words of ``randint`` (of its own split of k3) in another
+    (on CPU each call is a small rolled loop, and this runs in every control step)."""
+    keys = jax.random.split(key, 3)
+    u = jax.vmap(jax.random.uniform)(keys[:2])
+    row = table.Q[state]
+    n = row.shape[0]
+    best = row == jnp.max(row)
+    p_cuml = jnp.cumsum(best / jnp.sum(best))
+    greedy = jnp.searchsorted(p_cuml, p_cuml[-1] * (1.0 - u[1]))       # jax.random.choice with p
+    hi, lo = jax.vmap(lambda k: jax.random.bits(k, (), jnp.uint64))(jax.random.split(keys[2]))
+    span = jnp.uint64(n)
+    mult = (jnp.uint64(2**32) % span) * (jnp.uint64(2**32) % span) % span
+    rand = ((hi % span) * mult + lo % span) % span                        # jax.random.randint(0, n)
+    return jnp.where(u[0] < table.epsilon, rand.astype(jnp.int32), greedy.astype(jnp.int32)).astype(jnp.int32)
+
+
+def _q_select_reference(table: QTable, state, key: jax.Array) -> jax.Array:
+    """The same draw written with ``jax.random.choice`` and ``randint`` (the definition
+    :func:`q_select` is tested against)."""
     k1, k2, k3 = jax.random.split(key, 3)
     row = table.Q[state]
     best = row == jnp.max(row)
