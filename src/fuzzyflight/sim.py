@@ -112,6 +112,14 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
                       param={n: getattr(p, n) for n in set(setup.events.params)})
         return (integrate(x, k, u_cmd), cstate, k + 1), record
 
+    # the shapes of one record, from the contracts (tracing `control` for them doubled the tracing)
+    n_u = len(plant.input_signals)
+    record_template = dict(t=jnp.zeros(()), x=jnp.zeros_like(setup.x0), y=jnp.zeros(n_y), u_cmd=jnp.zeros(n_u),
+                           u=jnp.zeros(n_u), r=setup.reference(jnp.zeros(())),
+                           tel={s.name: jnp.zeros(()) for s in controller.telemetry_signals},
+                           param={n: jnp.zeros_like(jnp.asarray(getattr(plant, n), dtype=float))
+                                  for n in set(setup.events.params)})
+
     # controller keys are split for a chunk of C log blocks at once: one PRNG call per chunk
     # (per-call cost dominates for the few keys a control period needs)
     C = max(c for c in range(1, min(T.n_log, max(1, 1024 // T.n_cpl)) + 1) if T.n_log % c == 0)
@@ -134,10 +142,9 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
             inner, rec = c
             inner, new = control(inner, k_ctrl)
             first = inner[2] == k + 1
-            return (inner, jax.tree.map(lambda a, b: jnp.where(first, a, b), new, rec)), None
+            return (inner, jax.tree.map(lambda a, b: jnp.where(first, a, b).astype(b.dtype), new, rec)), None
 
-        rec0 = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype),
-                            jax.eval_shape(lambda: control((x, cstate, k), keys[0])[1]))
+        rec0 = _like(jax.tree.map(jnp.zeros_like, record_template), status)
         (inner, record), _ = jax.lax.scan(period, ((x, cstate, k), rec0), keys, unroll=T.unroll)
         x_new, cstate_new, k_new = inner
         # one reduction: a sum is finite iff every term is (NaN/inf propagate)
@@ -159,12 +166,22 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     cstate0 = controller.init(y0, setup.reference(0.0))
     carry0 = ((x0, cstate0, jnp.asarray(0, dtype=jnp.int64)), jnp.asarray(RunStatus.completed, dtype=jnp.int32),
               jnp.asarray(jnp.nan))
+    carry0 = _like(carry0, seed)
     def chunk(carry, c):
         return jax.lax.scan(log_block, carry, chunk_keys(c))
 
     ((x_final, _, _), status, t_fail), logs = jax.lax.scan(chunk, carry0, jnp.arange(T.n_log // C))
     logs = jax.tree.map(lambda a: a.reshape((T.n_log,) + a.shape[2:]), logs)
     return dict(logs=logs, x_final=x_final, status=status, t_fail=t_fail)
+
+
+def _like(tree, anchor):
+    """``tree`` unchanged, but batched wherever ``anchor`` is (under ``vmap``). A scan whose
+    initial carry is unbatched while its body makes it batched is traced again until the
+    batching settles; for the three nested scans of a run under ``vmap`` that re-traced the
+    control period 8 times and was most of the tracing time."""
+    same = jnp.all(anchor == anchor)
+    return jax.tree.map(lambda a: jnp.where(same, a, a), tree)
 
 
 _run = jax.jit(_closed_loop)
