@@ -460,21 +460,30 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
 
 def _draw_figures(result: RunResult, folder: Path, formats: tuple[str, ...], dpi: int,
                   progress: bool) -> dict[str, tuple[dict[str, Path], str]]:
-    """Draw every figure that applies and save it in ``formats`` (in worker processes, see
-    :mod:`fuzzyflight.report._save`): ``{name: ({fmt: path}, caption)}``."""
+    """Draw every figure that applies and save it in ``formats``: ``{name: ({fmt: path}, caption)}``."""
+    import matplotlib.pyplot as plt
+
     from ..progress import phase, progress_bar
     from ..report import default_figures
-    from ..report._save import save_figures
 
     t0 = time.perf_counter()
     with phase("drawing figures", enabled=progress):
         made = default_figures(result)
     t1 = time.perf_counter()
-    files = {name: ({f: folder / f"{name}.{f}" for f in formats}, caption) for name, (_, caption) in made.items()}
+    files: dict[str, tuple[dict[str, Path], str]] = {}
     with progress_bar(len(made), "saving figures", enabled=progress) as bar:
-        save_figures({n: fig for n, (fig, _) in made.items()}, {n: p for n, (p, _) in files.items()}, dpi,
-                     done=bar.advance)
+        for name, (fig, caption) in made.items():
+            paths = {}
+            for f in formats:
+                paths[f] = folder / f"{name}.{f}"
+                fig.savefig(paths[f], dpi=dpi, metadata=_figure_metadata(f))
+            plt.close(fig)
+            files[name] = (paths, caption)
+            bar.advance(name)
     result.timings.update(draw_figures=t1 - t0, save_figures=time.perf_counter() - t1)
     return files
 
 
+def _figure_metadata(fmt: str) -> dict:
+    """Reproducible files: no creation date (SVG/PDF embed one by default)."""
+    return {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt, {})
