@@ -38,9 +38,11 @@ def test_do_afsmpc_lowest_rmse_on_every_axis_under_disturbance(disturbance_runs)
     assert np.all(med["do-afsmpc"] < 0.9 * med["smpc"])
     # smpc is worse than do-afsmpc by at least 20 % on every axis
     assert np.all(med["smpc"] > 1.2 * med["do-afsmpc"])
-    # the seed's "smpc highest" is NOT reproduced with a margin: afsmpc is within ±6 % of smpc
-    # (2–5 % better on roll and pitch, a tie on yaw; docs/attitude.md, "Honest differences")
-    assert np.all(np.abs(med["afsmpc"] / med["smpc"] - 1.0) < 0.06)
+    # the seed's "smpc highest" holds in 20 s only without a margin: afsmpc is never worse than
+    # smpc by more than 2 %, and never the paper's 25–28 % better (0.4–6 % here; 11–16 % over the
+    # seed's 60 s; docs/attitude.md, "Honest differences")
+    ratio = med["afsmpc"] / med["smpc"]
+    assert np.all(ratio < 1.02) and np.all(ratio > 0.85)
 
 
 @pytest.mark.slow
