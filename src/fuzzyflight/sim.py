@@ -144,7 +144,9 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
             first = inner[2] == k + 1
             return (inner, jax.tree.map(lambda a, b: jnp.where(first, a, b).astype(b.dtype), new, rec)), None
 
-        rec0 = _like(jax.tree.map(jnp.zeros_like, record_template), status)
+        rec0 = jax.tree.map(jnp.zeros_like, record_template)
+        # what depends on the run is batched from the start; t, r and param stay shared
+        rec0 = {**rec0, **_like({g: rec0[g] for g in ("x", "y", "u_cmd", "u", "tel")}, status)}
         (inner, record), _ = jax.lax.scan(period, ((x, cstate, k), rec0), keys, unroll=T.unroll)
         x_new, cstate_new, k_new = inner
         # one reduction: a sum is finite iff every term is (NaN/inf propagate)
@@ -166,7 +168,10 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     cstate0 = controller.init(y0, setup.reference(0.0))
     carry0 = ((x0, cstate0, jnp.asarray(0, dtype=jnp.int64)), jnp.asarray(RunStatus.completed, dtype=jnp.int32),
               jnp.asarray(jnp.nan))
-    carry0 = _like(carry0, seed)
+    # the state, controller state and status are batched from the start; the step counter k
+    # stays shared by the batch, so t, r(t) and the events are evaluated once per step
+    (x_0, c_0, k_0), st_0, tf_0 = carry0
+    carry0 = ((*_like((x_0, c_0), seed), k_0), *_like((st_0, tf_0), seed))
     def chunk(carry, c):
         return jax.lax.scan(log_block, carry, chunk_keys(c))
 
