@@ -84,3 +84,17 @@ def configure(devices: int | str = "cores", *, strict: bool = True) -> int:
         flags = re.sub(rf"{_FLAG}=\S+", "", os.environ.get("XLA_FLAGS", "")).strip()
         os.environ["XLA_FLAGS"] = f"{flags} {_FLAG}={n}".strip()
     return n
+
+
+#: XLA options of every simulation ``jit``. ``xla_cpu_use_fusion_emitters=False`` keeps XLA:CPU's
+#: loop emitters for elementwise fusions: the closed loops compile in two thirds of the time
+#: (11.2 against 16.8 s for the six payload loops, load ≈ 1.4) and run as fast (see
+#: docs/performance.md, simulator core). The option is read only by the CPU compiler.
+COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+
+
+def jit(fn, **kwargs):
+    """``jax.jit`` with :data:`COMPILER_OPTIONS`."""
+    import jax
+
+    return jax.jit(fn, compiler_options=COMPILER_OPTIONS, **kwargs)

@@ -81,6 +81,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from . import registry as _registry
+from ._devices import jit as _jit
 from .errors import ConfigError
 from .setup import RunStatus, resolve_signal
 
@@ -606,7 +607,7 @@ class MetricPlan:
 
 @functools.lru_cache(maxsize=64)
 def _vmapped(plan: MetricPlan):
-    return jax.jit(jax.vmap(plan, in_axes=(None, 0)))
+    return _jit(jax.vmap(plan, in_axes=(None, 0)))
 
 
 # -- results ------------------------------------------------------------------------------------------

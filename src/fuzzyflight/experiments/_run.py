@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__, metrics as _metrics, registry as _registry, sim as _sim
+from .._devices import jit as _jit
 from .._provenance import git_state, versions
 from ..controller import Controller
 from ..errors import ConfigError
@@ -212,7 +213,7 @@ def run_scenario(
 
 
 #: The batched closed loop of one controller over noise keys (compiled once per controller).
-_loop = jax.jit(jax.vmap(_sim._closed_loop, in_axes=(None, None, None, 0)))
+_loop = _jit(jax.vmap(_sim._closed_loop, in_axes=(None, None, None, 0)))
 
 
 def _metric_values(runs: dict[str, tuple]) -> dict[str, np.ndarray]:
