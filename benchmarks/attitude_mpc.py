@@ -3,22 +3,34 @@ loop, and 100 mismatch draws of a 60-s run in one batch.
 
     python benchmarks/attitude_mpc.py [--draws 100] [--duration 60] [--parts]
 
-Prints µs per control step (median of repeated calls, one core), compile time [s] and
-batch wall time after compile [s]. Goals: ≤ 50 µs, ≤ 5 s, ≤ 5 s. ``--parts`` first prints
+Prints µs per control step (median of repeated calls) and its compile time [s], measured in a
+child process pinned to one core (``sched_setaffinity``: XLA's CPU runtime otherwise hands the
+≈ 260 small kernels of a step between threads, which costs 2–4× on a shared 2-core machine), then
+the batch wall time after compile [s] on every core. Goals: ≤ 50 µs, ≤ 5 s, ≤ 5 s. ``--parts`` first prints
 the compile time (process CPU seconds, lowering included) of each part of one step."""
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 import time
+
+if "--step-only" in sys.argv:  # before JAX starts its threads, so that they all inherit it
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 import jax
 import numpy as np
 
 from fuzzyflight import scenarios
 from fuzzyflight.optim import mpc_solve_tv, qp_prepare, qp_solve
+from fuzzyflight._devices import jit
 from fuzzyflight.quadrotor.attitude import mismatch_plants
 from fuzzyflight.sim import simulate_batch
+
+#: the library's jit (its XLA options), as the simulator compiles a closed loop
+JIT = jit
 
 
 def step_time(n_rep: int = 300) -> tuple[float, float]:
@@ -26,7 +38,7 @@ def step_time(n_rep: int = 300) -> tuple[float, float]:
     ctrl = sc.controller("do-afsmpc")
     r = sc.reference()
     st = ctrl.init(jax.numpy.zeros(3), r(0.0))
-    step = jax.jit(ctrl.step)
+    step = JIT(ctrl.step)
     t0 = time.perf_counter()
     comp = step.lower(st, 0.0, jax.numpy.zeros(3), r(0.0), jax.random.key(0)).compile()
     t_compile = time.perf_counter() - t0
@@ -52,7 +64,7 @@ def step_time_in_graph(n_steps: int = 200, n_rep: int = 15) -> tuple[float, floa
     r1 = r(1.0)
     st = ctrl.init(jnp.zeros(3), r(0.0))
 
-    @jax.jit
+    @JIT
     def many(st, y, key):
         def body(s, k):
             s2, u, _ = ctrl.step(s, 1.0, y, r1, jax.random.fold_in(key, k))
@@ -71,7 +83,7 @@ def step_time_in_graph(n_steps: int = 200, n_rep: int = 15) -> tuple[float, floa
 
 def _compile_cpu(f, *args) -> float:
     t0 = time.process_time()
-    jax.jit(f).lower(*args).compile()
+    JIT(f).lower(*args).compile()
     return time.process_time() - t0
 
 
@@ -129,14 +141,20 @@ def main() -> None:
     ap.add_argument("--draws", type=int, default=100)
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--parts", action="store_true", help="print the compile time of each part first")
+    ap.add_argument("--step-only", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.parts:
         for k, v in compile_parts().items():
             print(f"compile {k:36s} {v:6.2f} s CPU")
-    us, tc = step_time()
-    print(f"do-afsmpc control step (jitted, one call): {us:.1f} µs   (goal ≤ 50 µs); step compile {tc:.1f} s")
-    med, low = step_time_in_graph()
-    print(f"do-afsmpc control step inside a jitted scan: {med:.1f} µs median, {low:.1f} µs min   (goal ≤ 50 µs)")
+    if a.step_only:
+        us, tc = step_time()
+        print(f"do-afsmpc control step (jitted, one call): {us:.1f} µs; step compile {tc:.1f} s   (goal ≤ 5 s)")
+        med, low = step_time_in_graph()
+        print(f"do-afsmpc control step inside a jitted scan: {med:.1f} µs median, {low:.1f} µs min   (goal ≤ 50 µs)")
+        return
+    core = min(os.sched_getaffinity(0))
+    print(f"-- the step, on core {core} alone (load average {os.getloadavg()[0]:.1f})", flush=True)
+    subprocess.run([sys.executable, __file__, "--step-only"], check=True)
     first, again = batch_time(a.draws, a.duration)
     print(f"{a.draws} mismatch draws × {a.duration:.0f} s batched: first call {first:.1f} s (compile + run), "
           f"after compile {again:.2f} s   (goals: compile ≤ 5 s, run ≤ 5 s)")

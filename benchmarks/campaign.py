@@ -40,7 +40,7 @@ def payload_campaign(runs: int, chunk: int, duration: float | None = None):
     if duration is not None:
         d = sc.resolved()
         d["time"]["duration"] = duration
-        from fuzzyflight.campaign._campaign import _drop_none
+        from fuzzyflight._toml import drop_none as _drop_none
 
         sc = from_dict(_drop_none(d), source="quadrotor-payload (shortened)")
     spec = CampaignSpec(name=f"bench-payload-{runs}", scenarios=["quadrotor-payload"], controllers=["afflc"],
@@ -95,7 +95,7 @@ def numba_ratio(runs: int, duration: float) -> None:
     from fuzzyflight.campaign import Campaign, CampaignSpec
     from sim_core import M, G, gain_matrix, make_numba, scenario
 
-    from fuzzyflight.campaign._campaign import _drop_none
+    from fuzzyflight._toml import drop_none as _drop_none
     from fuzzyflight.scenarios import from_dict
 
     d = _drop_none(scenario(duration, noise=1e-3).resolved())
