@@ -98,3 +98,12 @@ def jit(fn, **kwargs):
     import jax
 
     return jax.jit(fn, compiler_options=COMPILER_OPTIONS, **kwargs)
+
+
+def to_device(value):
+    """A float64 device array of a Python or numpy value, without an XLA compile
+    (``jnp.asarray`` compiles a small program for each new shape: ≈ 30 ms each at start-up)."""
+    import jax
+    import numpy as np
+
+    return jax.device_put(np.asarray(value, dtype=np.float64))

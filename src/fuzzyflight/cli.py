@@ -27,7 +27,9 @@ def _enable_compilation_cache() -> None:
     import jax
 
     jax.config.update("jax_compilation_cache_dir", where)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    # every compilation, however small: the ≈ 40 small eager ones of building a scenario load
+    # from the cache in a third of the time they take to compile (1.8 -> 1.1 s for the payload scenario)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 

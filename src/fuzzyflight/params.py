@@ -12,8 +12,11 @@ import dataclasses
 import math
 from typing import Any, Literal
 
+import jax
 import jax.numpy as jnp
+import numpy as np
 
+from ._devices import to_device
 from .errors import ConfigError
 
 __all__ = ["ParamInfo", "param", "declared", "as_leaf", "resolve"]
@@ -34,14 +37,14 @@ class ParamInfo:
 
     def check(self, value: Any, *, source: str | None = None, key: str | None = None) -> None:
         """Raise :class:`ConfigError` if ``value`` is NaN or outside ``bounds`` (±inf only where the bounds allow)."""
-        try:
-            arr = jnp.asarray(value)
+        try:  # numpy: each jnp call here was a small XLA compile at start-up
+            arr = np.asarray(value)
         except (TypeError, ValueError):  # strings, ragged lists, tables
             raise ConfigError(f"expected a number for {self.name!r}, got {value!r}", source=source, key=key) from None
         if arr.dtype.kind not in "fiu" and arr.dtype != bool:
             raise ConfigError(f"expected a number for {self.name!r}, got {value!r}", source=source, key=key)
         lo, hi = self.bounds
-        flat = [float(v) for v in jnp.ravel(arr)]
+        flat = [float(v) for v in arr.ravel()]
         for v in flat:
             if math.isnan(v):
                 raise ConfigError(f"{self.name} must be a number, got NaN", source=source, key=key)
@@ -101,8 +104,11 @@ def declared(cls: type) -> dict[str, ParamInfo]:
 
 
 def as_leaf(value: Any) -> jnp.ndarray:
-    """Convert a configuration value to a float64 array leaf."""
-    return jnp.asarray(value, dtype=jnp.float64)
+    """Convert a configuration value to a float64 array leaf (through numpy, so that a Python or
+    numpy value becomes a device array without an XLA compile; traced values stay traced)."""
+    if isinstance(value, jax.core.Tracer):
+        return jnp.asarray(value, dtype=jnp.float64)
+    return to_device(value)
 
 
 def resolve(

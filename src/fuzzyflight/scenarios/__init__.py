@@ -20,6 +20,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from .. import _toml, registry
+from .._devices import jit, to_device as _device
 from ..controller import Controller
 from ..errors import ConfigError, UnknownNameError
 from ..plant import Plant
@@ -31,6 +32,10 @@ from ._schema import MetricSpec, ScenarioSpec, format_validation_error
 __all__ = ["Scenario", "load", "builtin_names", "from_dict", "MetricSpec", "ScenarioSpec"]
 
 _REL = 1e-9  # tolerance for "multiple of" checks
+
+
+#: x0 of a plant in one (cached) compilation instead of a dozen eager ones
+_initial_state = jit(lambda plant: plant.initial_state())
 
 
 def builtin_names() -> list[str]:
@@ -272,7 +277,7 @@ class Scenario:
         cls = type(plant)
         states, inputs, outputs = names(cls.state_signals), names(cls.input_signals), names(cls.output_signals)
         dist = names(cls.disturbance_signals)
-        x0 = np.asarray(plant.initial_state(), dtype=float).copy()
+        x0 = np.asarray(_initial_state(plant), dtype=float).copy()
         for k, v in self.spec.initial_state.items():
             x0[states.index(k)] = v
         lower = np.full(len(states), -np.inf)
@@ -296,17 +301,17 @@ class Scenario:
 
         evs = sorted(self.spec.events, key=lambda e: e.t)
         events = Events(params=tuple(e.param for e in evs), ops=tuple(e.op for e in evs),
-                        t=jnp.asarray([e.t for e in evs], dtype=float), value=jnp.asarray([e.value for e in evs], dtype=float))
+                        t=_device([e.t for e in evs]), value=_device([e.value for e in evs]))
         return Setup(
             timing=self.timing(),
             reference=self.reference(),
-            x0=jnp.asarray(x0),
+            x0=_device(x0),
             events=events,
             d_dynamics=channels("dynamics"),
             d_input=channels("input"),
             d_output=channels("output"),
-            noise_std=jnp.asarray(noise),
-            lower=jnp.asarray(lower),
-            upper=jnp.asarray(upper),
+            noise_std=_device(noise),
+            lower=_device(lower),
+            upper=_device(upper),
             has_noise=bool(np.any(noise > 0)),
         )
