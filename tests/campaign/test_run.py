@@ -8,6 +8,7 @@ import copy
 import numpy as np
 import pandas as pd
 import pytest
+import tomli_w
 
 from fuzzyflight import _toml
 from fuzzyflight.campaign import Campaign, Store, load_results, run_campaign
@@ -146,3 +147,43 @@ def test_sampled_event_time_moves_the_event(tmp_path):
     bad = campaign_dict(params={"scenario.events.0.t": {"dist": "uniform", "low": 1.0, "high": 3.0}})
     with pytest.raises(ConfigError, match="outside the declared range"):
         Campaign.from_dict(bad)
+
+
+def test_sampled_disturbance_fields_reach_the_waveform(tmp_path):
+    """``scenario.disturbances.<i>.<field>``: two sine terms on one channel and a step on another;
+    each row equals the single run of the scenario file with those values written in, and the
+    sampled amplitude changes the result."""
+    base = _toml.parse(open(SCENARIO).read(), SCENARIO)
+    base["disturbances"] = [
+        {"channel": "dynamics.F_d", "kind": "sine", "amplitude": 0.5, "frequency": 2.0},
+        {"channel": "output.q", "kind": "step", "value": 0.01, "t0": 0.5},
+        {"channel": "dynamics.F_d", "kind": "sine", "amplitude": 0.2, "frequency": 5.0},
+    ]
+    scen = tmp_path / "osc-dist.toml"
+    scen.write_text(tomli_w.dumps(base))
+    spec = campaign_dict(runs=3, scenarios=[str(scen)], params={
+        "scenario.disturbances.0.amplitude": {"dist": "uniform", "low": 0.0, "high": 2.0},
+        "scenario.disturbances.2.frequency": {"dist": "uniform", "rel": 0.5},
+        "scenario.disturbances.1.value": {"dist": "uniform", "low": -0.05, "high": 0.05},
+    })
+    out = tmp_path / "dist"
+    run_campaign(Campaign.from_dict(spec), out)
+    df = load_results(out)
+    assert df["param.scenario.disturbances.2.frequency"].between(2.5, 7.5).all()
+    for _, row in df.iterrows():
+        d = copy.deepcopy(base)
+        for i, f in ((0, "amplitude"), (2, "frequency"), (1, "value")):
+            d["disturbances"][i][f] = float(row[f"param.scenario.disturbances.{i}.{f}"])
+        sc = from_dict(d)
+        tr = simulate(sc.true_plant(), sc.controller("pd"), sc, seed=int(row["seed"]))
+        for m in evaluate(tr, sc.spec.metrics):
+            assert row[f"metric.{m.metric}"] == pytest.approx(m.value, rel=1e-9, abs=1e-12), m.metric
+    assert df["metric.control_energy_F"].nunique() == 3
+    # a field the entry does not set, and a disturbance that does not exist, are unknown paths
+    for path in ("scenario.disturbances.0.value", "scenario.disturbances.3.amplitude"):
+        with pytest.raises(ConfigError, match="scenario.disturbances.0.amplitude"):
+            Campaign.from_dict(campaign_dict(scenarios=[str(scen)], params={path: {"dist": "uniform", "rel": 0.1}}))
+    # a negative frequency is outside the declared range
+    with pytest.raises(ConfigError, match="outside the declared range"):
+        Campaign.from_dict(campaign_dict(scenarios=[str(scen)], params={
+            "scenario.disturbances.0.frequency": {"dist": "uniform", "low": -1.0, "high": 1.0}}))

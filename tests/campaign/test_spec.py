@@ -116,4 +116,5 @@ def test_shipped_example_specs_validate():
 
     root = Path(__file__).parents[2] / "examples" / "campaigns"
     sizes = {p.stem: Campaign.load(p).n_runs for p in sorted(root.glob("*.toml"))}
-    assert sizes == {"afflc-sensitivity": 120, "effort-accuracy": 800, "payload-mismatch": 400}
+    assert sizes == {"afflc-sensitivity": 120, "attitude-disturbance-sweep": 180, "effort-accuracy": 800,
+                     "payload-mismatch": 400}

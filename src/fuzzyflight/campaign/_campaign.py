@@ -22,6 +22,9 @@ Parameter paths (validated in :meth:`Campaign.build`):
 ``scenario.events.<i>.value``
     The value of the ``i``-th ``[[events]]`` entry (e.g. the payload mass added); for a ``set``
     event the range is the parameter's declared range.
+``scenario.disturbances.<i>.<field>``
+    A numeric field the ``i``-th ``[[disturbances]]`` entry sets: ``value``, ``amplitude`` or
+    ``slope`` (unit of its channel), ``frequency`` [Hz, ≥ 0], ``phase`` [rad], ``t0``/``t1`` [s].
 """
 
 from __future__ import annotations
@@ -55,6 +58,7 @@ class Target:
     index: tuple[int, ...] | None = None
     controller: str | None = None
     slot: int = 0  # position in the Setup's vector (noise, x0, events)
+    term: tuple[str, int, int] | None = None  # disturbances: (Setup field, waveform, term)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -257,7 +261,36 @@ class Campaign:
                     events=dataclasses.replace(setup.events, value=jnp.asarray(ev), t=jnp.asarray(ev_t)),
                     has_noise=setup.has_noise or "noise" in by_group))
             out.update(setup=stack(setups), batched_setup=True)
+        if "disturbance" in by_group:
+            base = out["setup"]
+            out.update(setup=_vary_disturbances(base, by_group["disturbance"], values, n, out["batched_setup"]),
+                       batched_setup=True)
         return out
+
+
+def _vary_disturbances(setup, targets, values, n: int, batched: bool):
+    """``setup`` (stacked over ``n`` runs if ``batched``) with the sampled disturbance-term values
+    of ``targets`` written into the waveform leaves of their channels."""
+    from ..sim import stack
+
+    changed: dict[tuple[str, int, str], np.ndarray] = {}
+    for t in targets:
+        field, w, k = t.term
+        key = (field, w, t.name)
+        if key not in changed:
+            leaf = np.asarray(getattr(getattr(setup, field).waves[w], t.name), dtype=float)
+            changed[key] = leaf.copy() if batched else np.repeat(leaf[None], n, axis=0)
+        changed[key][:, k] = values[t.path]
+    if not batched:
+        setup = stack([setup] * n)
+    for field in {f for f, _, _ in changed}:
+        ch = getattr(setup, field)
+        waves = list(ch.waves)
+        for (f, w, name), leaf in changed.items():
+            if f == field:
+                waves[w] = dataclasses.replace(waves[w], **{name: jnp.asarray(leaf)})
+        setup = dataclasses.replace(setup, **{field: dataclasses.replace(ch, waves=tuple(waves))})
+    return setup
 
 
 
@@ -274,6 +307,31 @@ def _vary(base, targets, values, n: int, rebuild):
         copies.append(rebuild(base, ch))
     return stack(copies)
 
+#: numeric fields of a ``[[disturbances]]`` entry -> the Waveform leaf they fill (fuzzyflight.signals.waveform)
+_DIST_FIELDS = {"value": "a", "amplitude": "a", "slope": "a", "t0": "t0", "t1": "t1",
+                "frequency": "f", "phase": "phi"}
+
+
+def _disturbance_target(path: str, sc: Scenario, i: int, field: str):
+    """Target, base value, bounds and unit of field ``field`` of disturbance ``i`` of ``sc``.
+
+    The Setup holds one Waveform per disturbed signal of a group, in signal order, whose terms
+    are that signal's ``[[disturbances]]`` entries in file order."""
+    dists = sc.spec.disturbances
+    group, _, sig = dists[i].channel.partition(".")
+    pcls = sc.plant_class()
+    signals = {"dynamics": pcls.disturbance_signals, "input": pcls.input_signals, "output": pcls.output_signals}[group]
+    sig_names = names(signals)
+    disturbed = sorted({sig_names.index(d.channel.partition(".")[2]) for d in dists
+                        if d.channel.partition(".")[0] == group})
+    wave = disturbed.index(sig_names.index(sig))
+    term = sum(1 for d in dists[:i] if d.channel == dists[i].channel)
+    unit = {"frequency": "Hz", "phase": "rad", "t0": "s", "t1": "s"}.get(field, signals[sig_names.index(sig)].unit)
+    bounds = {"frequency": (0.0, math.inf), "t0": (0.0, math.inf), "t1": (0.0, math.inf)}.get(field, (-math.inf, math.inf))
+    t = Target(path, "disturbance", _DIST_FIELDS[field], term=(f"d_{group}", wave, term))
+    return t, float(getattr(dists[i], field)), bounds, unit
+
+
 def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
                     source: str | None) -> tuple[dict[str, Target], Design]:
     """Targets and distributions of every path for scenario ``sc``."""
@@ -285,7 +343,9 @@ def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
     known = ([f"plant.{p}" for p in pinfo] + [f"controller.{c}.{g}" for c in ctrls
                                               for g in registry.controller(c).parameters()]
              + [f"scenario.noise.{o}" for o in outputs] + [f"scenario.initial_state.{s}" for s in states]
-             + [f"scenario.events.{i}.{f}" for i in range(len(sc.spec.events)) for f in ("value", "t")])
+             + [f"scenario.events.{i}.{f}" for i in range(len(sc.spec.events)) for f in ("value", "t")]
+             + [f"scenario.disturbances.{i}.{f}" for i, d in enumerate(sc.spec.disturbances)
+                for f in _DIST_FIELDS if getattr(d, f) is not None])
     setup = sc.setup(true)
     order = sorted(range(len(sc.spec.events)), key=lambda i: sc.spec.events[i].t)  # Setup sorts events by time
     targets: dict[str, Target] = {}
@@ -340,6 +400,10 @@ def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
                 # the events keep the order of their nominal times (the Setup's static order)
                 t = Target(path, "event_time", sc.spec.events[int(parts[1])].param, slot=order.index(int(parts[1])))
                 base, bounds, unit = sc.spec.events[int(parts[1])].t, (0.0, sc.spec.time.duration), "s"
+            elif (len(parts) == 3 and parts[0] == "disturbances" and parts[1].isdigit()
+                  and int(parts[1]) < len(sc.spec.disturbances) and parts[2] in _DIST_FIELDS
+                  and getattr(sc.spec.disturbances[int(parts[1])], parts[2]) is not None):
+                t, base, bounds, unit = _disturbance_target(path, sc, int(parts[1]), parts[2])
             else:
                 raise unknown_path(path, known, source=where)
         else:
