@@ -9,7 +9,7 @@
    and its throughput for 1..n workers.
 4. Peak memory (max RSS of a fresh process) for several run counts and chunk sizes.
 
-Run:  python benchmarks/campaign.py [--runs 1000] [--dask-runs 200] [--skip-memory]
+Run:  python benchmarks/campaign.py [--runs 1000] [--dask-runs 600] [--skip-memory]
 """
 
 from __future__ import annotations
@@ -186,7 +186,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=1000, help="runs of the goal measurement (default 1000)")
     ap.add_argument("--chunk", type=int, default=100, help="chunk size (default 100)")
-    ap.add_argument("--dask-runs", type=int, default=200, help="runs of the Dask comparison (default 200)")
+    ap.add_argument("--dask-runs", type=int, default=600, help="runs of the Dask comparison (default 600)")
     ap.add_argument("--rigid-runs", type=int, default=1000)
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--only", choices=["goal", "numba", "dask", "memory"])

@@ -4,9 +4,10 @@ Prints, in this process, for 12 noise channels per control step (the quadrotor's
 
 1. bulk cost per standard normal (6 M numbers, one call);
 2. cost per vehicle-step inside a ``scan`` over 60 000 steps for a batch of 100 runs, drawn as
-   the simulator does it now (inline, per step) and as it did before (Threefry, one
+   the simulator does it now (the counter-based numbers of a chunk of 1000 steps in one call),
+   inline at every step (the same numbers), and with Threefry (one
    ``normal(fold_in(key, chunk), (100, 10, 12))`` per chunk of 100 log blocks);
-3. XLA compile time of each of those two programs.
+3. XLA compile time of each of those programs (with the simulator's XLA options).
 
 Run:  python benchmarks/noise.py
 """
@@ -21,6 +22,7 @@ import jax
 import jax.numpy as jnp
 
 from fuzzyflight import _noise
+from fuzzyflight._devices import jit
 
 B, STEPS, NY = 100, 60_000, 12
 
@@ -41,7 +43,21 @@ def inline_program():
 
         return jax.lax.scan(step, 0.0, jnp.arange(STEPS, dtype=jnp.uint64))[0]
 
-    return jax.jit(jax.vmap(one))
+    return jit(jax.vmap(one))
+
+
+def chunked_program():
+    def one(seed):
+        ch = jnp.arange(NY, dtype=jnp.uint64)
+
+        def chunk(c, i):
+            k = i * 1000 + jnp.arange(1000, dtype=jnp.uint64)
+            n = _noise.standard_normal(seed, k[:, None] * NY + ch)
+            return jax.lax.scan(lambda c2, nb: (c2 + nb.sum(), None), c, n)[0], None
+
+        return jax.lax.scan(chunk, 0.0, jnp.arange(STEPS // 1000, dtype=jnp.uint64))[0]
+
+    return jit(jax.vmap(one))
 
 
 def threefry_program():
@@ -52,7 +68,7 @@ def threefry_program():
 
         return jax.lax.scan(chunk, 0.0, jnp.arange(STEPS // 1000))[0]
 
-    return jax.jit(jax.vmap(one))
+    return jit(jax.vmap(one))
 
 
 def main() -> None:
@@ -67,7 +83,8 @@ def main() -> None:
     seeds = jnp.arange(B, dtype=jnp.uint64) * 7919
     keys = jax.vmap(jax.random.key)(jnp.arange(B))
     rows = []
-    for label, prog, arg in (("inline SplitMix64", inline_program(), seeds),
+    for label, prog, arg in (("chunked SplitMix64", chunked_program(), seeds),
+                             ("inline SplitMix64", inline_program(), seeds),
                              ("chunked Threefry", threefry_program(), keys)):
         lowered = prog.lower(arg)
         t0 = time.perf_counter()
@@ -77,7 +94,8 @@ def main() -> None:
         rows.append((label, t_compile, t_run / (B * STEPS) * 1e6))
     for label, tc, us in rows:
         print(f"in a scan, {label:18s}: {us:.3f} us CPU per vehicle-step ({NY} normals), compile {tc:.2f} s")
-    print(f"ratios (Threefry / SplitMix64): run {rows[1][2] / rows[0][2]:.1f}x, compile {rows[1][1] / rows[0][1]:.1f}x")
+    for label, tc, us in rows[1:]:
+        print(f"ratio {label} / chunked SplitMix64: run {us / rows[0][2]:.1f}x, compile {tc / rows[0][1]:.1f}x")
 
 
 if __name__ == "__main__":

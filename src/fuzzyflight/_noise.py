@@ -9,11 +9,11 @@ seed ``s`` (Steele, Lea & Flood, "Fast splittable pseudorandom number generators
     n_i  = √2 · erf⁻¹(2 u_i − 1)                         ~ N(0, 1)
 
 with ``i = k · n_y + j`` for output ``j`` at control step ``k``. Each number is a pure function
-of ``(s, i)``, so the noise does not depend on how runs are batched or chunked, and it is drawn
-inline at every control step (a few integer multiplies per number) instead of through
-``jax.random``'s Threefry, which costs about 3.5× more per number on CPU and added 3–4 s of XLA
-compile time to every closed loop (see docs/performance.md, simulator core). ``s`` itself comes
-from the run's ``jax.random`` key, so seeds keep their meaning.
+of ``(s, i)``, so the noise does not depend on how runs are batched or chunked. The simulator
+draws the numbers of a chunk of control steps in one call (``fuzzyflight.sim``); ``jax.random``'s
+Threefry cost 1.7–2.7× more per number on CPU and added 3–4 s of XLA compile time to every closed
+loop (see docs/performance.md, measurement noise). ``s`` itself comes from the run's
+``jax.random`` key, so seeds keep their meaning.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ Backends.
     loopback interface (127.0.0.1; worker processes, one thread each, no dashboard);
     ``DaskBackend(scheduler="tcp://host:8786")`` joins an existing cluster. Each worker places
     its own devices (``devices_per_worker`` XLA host devices, default 1) before its first
-    simulation. The client writes every result as it arrives, so the workers need no shared
+    simulation; a LocalCluster worker is also pinned to as many cores of its own. The client writes every result as it arrives, so the workers need no shared
     file system; a chunk lost with a worker is rerun by Dask and written once.
 
 The results do not depend on the backend, the chunk size or the number of workers: every run's
@@ -174,8 +174,29 @@ def _worker_env(devices: int) -> dict[str, str]:
 _WORKER_CAMPAIGNS: dict[str, Campaign] = {}
 
 
-def _dask_task(payload: dict[str, Any], runs: list[int], pad_to: int, devices: int) -> pd.DataFrame:
-    """One chunk on a Dask worker: the campaign is rebuilt once per worker process."""
+def _pin_worker(devices: int) -> None:
+    """Pin LocalCluster worker ``i`` to cores ``i·devices … (i+1)·devices − 1`` (modulo the cores
+    this process may use), before JAX starts, so that XLA sizes its thread pool to them.
+
+    Unpinned, each worker's XLA runtime spreads its small kernels over threads on every core,
+    and two workers contend: 600 payload runs took 20.0 s on two unpinned workers, 15.3 s
+    pinned, against 16–17 s for the local backend (docs/performance.md, campaigns)."""
+    from distributed import get_worker
+
+    from .._devices import _backend_started
+
+    name = get_worker().name
+    if _backend_started() or not isinstance(name, int) or not hasattr(os, "sched_setaffinity"):
+        return
+    cores = sorted(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {cores[(name * devices + j) % len(cores)] for j in range(devices)})
+
+
+def _dask_task(payload: dict[str, Any], runs: list[int], pad_to: int, devices: int, pin: bool) -> pd.DataFrame:
+    """One chunk on a Dask worker: the campaign is rebuilt once per worker process. ``pin``:
+    the worker belongs to a LocalCluster this backend started (see :func:`_pin_worker`)."""
+    if pin:
+        _pin_worker(devices)
     _place_devices(devices)
     camp = _WORKER_CAMPAIGNS.get(payload["digest"])
     if camp is None:
@@ -239,7 +260,8 @@ class DaskBackend:
         [pf] = self.client.scatter([payload], broadcast=True)
         futures = {}
         for ch in chunks:
-            f = self.client.submit(_dask_task, pf, [int(x) for x in ch], pad_to, self.devices, pure=False,
+            f = self.client.submit(_dask_task, pf, [int(x) for x in ch], pad_to, self.devices,
+                                   self._cluster is not None, pure=False,
                                    key=f"fuzzyflight-chunk-{payload['digest'][:10]}-{int(ch[0])}-{len(ch)}")
             futures[f.key] = (f, ch)
         try:
