@@ -96,8 +96,18 @@ def test_table2_and_figures_from_the_payload_runs(payload):
     for f, caption in figs.values():
         plt.close(f)
         assert caption
-    assert {"path_3d", "tracking_xyz", "rotor_speeds", "attitude", "gamma", "mass_estimate", "membership",
+    assert {"path_3d", "tracking", "inputs", "attitude", "gamma", "mass_estimate", "membership",
             "gamma_curve", "gamma_surface"} <= set(figs)
+    # the report's figures: the quadrotor's tracking and inputs replace the generic ones (same
+    # signals), which are not drawn; nothing else plots the rotor speeds
+    from fuzzyflight.report import default_figures
+
+    every = default_figures(res)
+    for f, _ in every.values():
+        plt.close(f)
+    assert every["tracking"][1] == figs["tracking"][1] and every["inputs"][1] == figs["inputs"][1]
+    assert list(every)[:2] == ["tracking", "inputs"]
+    assert sum("Ω1" in ax.get_ylabel() for f, _ in every.values() for ax in f.axes) == 1
     # figures only where they apply: γ and m̂ only for the adaptive controllers, no γ system without afflc
     res.controllers.pop("afflc")
     figs = quadrotor_figures(res)

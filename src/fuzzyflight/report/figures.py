@@ -106,15 +106,23 @@ def colours_of(result) -> Colours:
 
 
 def default_figures(result) -> dict:
-    """Tracking, command and telemetry figures of any scenario, then the plant's own figures.
+    """Tracking, command and telemetry figures of any scenario, and the plant's own figures.
 
     Returns ``{name: (Figure, caption)}``; a figure is made only when it has something to show
-    (telemetry that never changes is left out).
+    (telemetry that never changes is left out). A plant figure named like a generic one
+    (``tracking``, ``inputs``, ...) replaces it, and the generic one is not drawn.
     """
+    from .. import registry
+
     colours = colours_of(result)
     trajs = list(result.trajectories.values())
     first = trajs[0]
     sc = result.scenario
+    own: dict = {}
+    for hook in registry.figure_hook(sc.spec.plant.name):
+        with figure_style():
+            made = hook(result)
+        own.update({k: v if isinstance(v, tuple) else (v, k.replace("_", " ")) for k, v in made.items()})
     figs: dict = {}
     tracked: list[str] = []
     for spec in sc.spec.metrics:
@@ -123,12 +131,16 @@ def default_figures(result) -> dict:
                 key = first.resolve(s)
                 if key.startswith(("state.", "meas.")) and key not in tracked:
                     tracked.append(key)
-    if tracked:
+    if "tracking" in own:
+        figs["tracking"] = own.pop("tracking")
+    elif tracked:
         figs["tracking"] = (plot_signals(trajs, tracked[:6], colours=colours),
                             f"Tracked signals of every controller against the reference (dashed), {sc.name}, "
                             f"seed {result.seed}.")
     cmds = [k for k in first.signals if k.startswith("input.")]
-    if cmds:
+    if "inputs" in own:
+        figs["inputs"] = own.pop("inputs")
+    elif cmds:
         figs["inputs"] = (plot_signals(trajs, cmds[:8], reference=False, colours=colours),
                           "Inputs applied to the plant (after saturation and input disturbances).")
     tel = [k for k in first.signals if k.startswith("tel.") and any(k in tr.signals and _varies(tr, k) for tr in trajs)]
@@ -140,18 +152,15 @@ def default_figures(result) -> dict:
             "Controller telemetry: " + ", ".join(k.split(".", 1)[1] for k in part) + " (signals that never "
             "change are left out).")
     spread = _spread_metrics(result)
-    if spread is not None:
+    if "effort_accuracy" in own:
+        figs["effort_accuracy"] = own.pop("effort_accuracy")
+    elif spread is not None:
         acc, eff = spread
         figs["effort_accuracy"] = (effort_accuracy(result, colours, acc, eff),
                                    f"{acc} against {eff}: one point per sensor-noise seed "
                                    f"({len(result.seeds)} seeds: {', '.join(map(str, result.seeds))}), "
                                    f"least-squares line per controller.")
-    from .. import registry
-
-    for hook in registry.figure_hook(sc.spec.plant.name):
-        with figure_style():
-            made = hook(result)
-        figs.update({k: v if isinstance(v, tuple) else (v, k.replace("_", " ")) for k, v in made.items()})
+    figs.update(own)
     return figs
 
 

@@ -151,10 +151,10 @@ def quadrotor_figures(result) -> dict:
     sc = result.scenario.name
     figs = {
         "path_3d": (fig_path_3d(trajs, col), f"3-D path of every controller and the reference (dashed), {sc}."),
-        "tracking_xyz": (fig_tracking(trajs, col),
+        "tracking": (fig_tracking(trajs, col),
                          "x, y, z against the reference (dashed)" + (
                              "; right: zoom on the parameter events (dotted lines)." if _events(trajs) else ".")),
-        "rotor_speeds": (_stack_plot(trajs, [f"input.Omega{i}" for i in range(1, 5)],
+        "inputs": (_stack_plot(trajs, [f"input.Omega{i}" for i in range(1, 5)],
                                      [f"Ω{i} [rad/s]" for i in range(1, 5)], col), "Applied rotor speeds Ω1–Ω4."),
         "attitude": (_stack_plot(trajs, ["state.phi", "state.theta", "state.psi"],
                                  ["φ [rad]", "θ [rad]", "ψ [rad]"], col), "Roll, pitch and yaw angles."),
