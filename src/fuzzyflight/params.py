@@ -106,8 +106,8 @@ def declared(cls: type) -> dict[str, ParamInfo]:
 def as_leaf(value: Any) -> jnp.ndarray:
     """Convert a configuration value to a float64 array leaf (through numpy, so that a Python or
     numpy value becomes a device array without an XLA compile; traced values stay traced)."""
-    if isinstance(value, jax.core.Tracer):
-        return jnp.asarray(value, dtype=jnp.float64)
+    if isinstance(value, jax.Array):  # device arrays and tracers
+        return value if value.dtype == jnp.float64 else jnp.asarray(value, dtype=jnp.float64)
     return to_device(value)
 
 
