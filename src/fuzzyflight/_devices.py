@@ -86,11 +86,13 @@ def configure(devices: int | str = "cores", *, strict: bool = True) -> int:
     return n
 
 
-#: XLA options of every simulation ``jit``. ``xla_cpu_use_fusion_emitters=False`` keeps XLA:CPU's
-#: loop emitters for elementwise fusions: the closed loops compile in two thirds of the time
-#: (11.2 against 16.8 s for the six payload loops, load ≈ 1.4) and run as fast (see
-#: docs/performance.md, simulator core). The option is read only by the CPU compiler.
-COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+#: XLA options of every simulation ``jit`` (read only by the CPU compiler; see docs/performance.md,
+#: simulator core). ``xla_cpu_use_fusion_emitters=False`` keeps XLA:CPU's loop emitters for
+#: elementwise fusions: the closed loops compile in two thirds of the time (11.2 against 16.8 s
+#: for the six payload loops) and run as fast. ``xla_cpu_copy_insertion_use_region_analysis``
+#: lets the loops update their carries in place instead of copying them: the do-afsmpc step
+#: 49–50 → 45–46 µs, the six payload loops' compile 9.4 → 8.4 s and run 4.9 → 4.0 s.
+COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False, "xla_cpu_copy_insertion_use_region_analysis": True}
 
 
 def jit(fn, **kwargs):
