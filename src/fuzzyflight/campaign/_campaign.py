@@ -39,7 +39,7 @@ import numpy as np
 
 from .. import _toml, registry
 from ..errors import ConfigError
-from ..scenarios import Scenario, from_dict, load
+from ..scenarios import Scenario, disturbance_channels, from_dict, load
 from ..signals import names
 from ._sampling import Design, Distribution, make_distribution
 from ._spec import CampaignSpec, load_spec, spec_from_dict, split_element, unknown_path
@@ -313,23 +313,14 @@ _DIST_FIELDS = {"value": "a", "amplitude": "a", "slope": "a", "t0": "t0", "t1": 
 
 
 def _disturbance_target(path: str, sc: Scenario, i: int, field: str):
-    """Target, base value, bounds and unit of field ``field`` of disturbance ``i`` of ``sc``.
-
-    The Setup holds one Waveform per disturbed signal of a group, in signal order, whose terms
-    are that signal's ``[[disturbances]]`` entries in file order."""
-    dists = sc.spec.disturbances
-    group, _, sig = dists[i].channel.partition(".")
-    pcls = sc.plant_class()
-    signals = {"dynamics": pcls.disturbance_signals, "input": pcls.input_signals, "output": pcls.output_signals}[group]
-    sig_names = names(signals)
-    disturbed = sorted({sig_names.index(d.channel.partition(".")[2]) for d in dists
-                        if d.channel.partition(".")[0] == group})
-    wave = disturbed.index(sig_names.index(sig))
-    term = sum(1 for d in dists[:i] if d.channel == dists[i].channel)
-    unit = {"frequency": "Hz", "phase": "rad", "t0": "s", "t1": "s"}.get(field, signals[sig_names.index(sig)].unit)
+    """Target, base value, bounds and unit of field ``field`` of disturbance ``i`` of ``sc``."""
+    entry = sc.spec.disturbances[i]
+    group, _, sig = entry.channel.partition(".")
+    signals = disturbance_channels(sc.plant_class())[group]
+    unit = {"frequency": "Hz", "phase": "rad", "t0": "s", "t1": "s"}.get(field, signals[names(signals).index(sig)].unit)
     bounds = {"frequency": (0.0, math.inf), "t0": (0.0, math.inf), "t1": (0.0, math.inf)}.get(field, (-math.inf, math.inf))
-    t = Target(path, "disturbance", _DIST_FIELDS[field], term=(f"d_{group}", wave, term))
-    return t, float(getattr(dists[i], field)), bounds, unit
+    t = Target(path, "disturbance", _DIST_FIELDS[field], term=sc.disturbance_slot(i))
+    return t, float(getattr(entry, field)), bounds, unit
 
 
 def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],

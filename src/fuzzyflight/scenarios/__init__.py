@@ -29,13 +29,30 @@ from ..signals import names, waveform
 from ..setup import Channels, Events, Setup, Timing
 from ._schema import MetricSpec, ScenarioSpec, format_validation_error
 
-__all__ = ["Scenario", "load", "builtin_names", "from_dict", "MetricSpec", "ScenarioSpec"]
+__all__ = ["Scenario", "load", "builtin_names", "from_dict", "disturbance_channels", "MetricSpec", "ScenarioSpec"]
 
 _REL = 1e-9  # tolerance for "multiple of" checks
 
 
 #: x0 of a plant in one (cached) compilation instead of a dozen eager ones
 _initial_state = jit(lambda plant: plant.initial_state())
+
+
+def disturbance_channels(cls: type) -> dict[str, tuple]:
+    """The signals a ``[[disturbances]]`` channel ``<group>.<name>`` can name, by group."""
+    return {"dynamics": cls.disturbance_signals, "input": cls.input_signals, "output": cls.output_signals}
+
+
+def _disturbance_groups(spec, cls: type) -> dict[str, dict[int, list[int]]]:
+    """``{group: {signal index: [entry indices, in file order]}}`` of the ``[[disturbances]]``
+    entries: the Setup has one waveform per disturbed signal (in signal order) whose terms are
+    that signal's entries."""
+    sigs = {g: names(v) for g, v in disturbance_channels(cls).items()}
+    acc: dict[str, dict[int, list[int]]] = {g: {} for g in sigs}
+    for i, d in enumerate(spec.disturbances):
+        group, _, sig = d.channel.partition(".")
+        acc[group].setdefault(sigs[group].index(sig), []).append(i)
+    return acc
 
 
 def builtin_names() -> list[str]:
@@ -135,8 +152,7 @@ class Scenario:
         cls = self.plant_class()
         nominal = self.nominal_plant()
         self.true_plant()
-        states, inputs, outputs = names(cls.state_signals), names(cls.input_signals), names(cls.output_signals)
-        dist = names(cls.disturbance_signals)
+        states, outputs = names(cls.state_signals), names(cls.output_signals)
         for k in self.spec.initial_state:
             if k not in states:
                 raise self._err(f"unknown state {k!r}; states of {cls.name!r}: {', '.join(states)}", f"initial_state.{k}")
@@ -150,9 +166,9 @@ class Scenario:
         for i, ev in enumerate(self.spec.events):
             if ev.param not in params:
                 raise self._err(f"unknown plant parameter {ev.param!r}; known: {', '.join(params)}", f"events.{i}.param")
+        known = {g: names(v) for g, v in disturbance_channels(cls).items()}
         for i, d in enumerate(self.spec.disturbances):
             group, _, sig = d.channel.partition(".")
-            known = {"dynamics": dist, "input": inputs, "output": outputs}
             if group not in known:
                 raise self._err("channel must be 'dynamics.<name>', 'input.<name>' or 'output.<name>'",
                                 f"disturbances.{i}.channel")
@@ -271,12 +287,20 @@ class Scenario:
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                     raise self._err(f"expected a finite number, got {v!r}", f"{where}.{k}")
 
+    def disturbance_slot(self, i: int) -> tuple[str, int, int]:
+        """Where ``[[disturbances]]`` entry ``i`` lands in :meth:`setup`: the Setup field
+        (``d_dynamics``, ``d_input`` or ``d_output``), its waveform and the term in it."""
+        group = self.spec.disturbances[i].channel.partition(".")[0]
+        acc = _disturbance_groups(self.spec, self.plant_class())[group]
+        disturbed = sorted(acc)
+        wave = next(w for w, sig in enumerate(disturbed) if i in acc[sig])
+        return f"d_{group}", wave, acc[disturbed[wave]].index(i)
+
     def setup(self, plant: Plant | None = None) -> Setup:
         """The run-time :class:`~fuzzyflight.setup.Setup` for ``plant`` (default: the true plant)."""
         plant = plant if plant is not None else self.true_plant()
         cls = type(plant)
-        states, inputs, outputs = names(cls.state_signals), names(cls.input_signals), names(cls.output_signals)
-        dist = names(cls.disturbance_signals)
+        states, outputs = names(cls.state_signals), names(cls.output_signals)
         x0 = np.asarray(_initial_state(plant), dtype=float).copy()
         for k, v in self.spec.initial_state.items():
             x0[states.index(k)] = v
@@ -287,17 +311,14 @@ class Scenario:
         noise = np.zeros(len(outputs))
         for k, s in self.spec.noise.items():
             noise[outputs.index(k)] = s
-        groups: dict[str, tuple[tuple[str, ...], dict[int, list[dict]]]] = {
-            "dynamics": (dist, {}), "input": (inputs, {}), "output": (outputs, {})}
-        for d in self.spec.disturbances:
-            group, _, sig = d.channel.partition(".")
-            sigs, acc = groups[group]
-            acc.setdefault(sigs.index(sig), []).append(d.as_dict())
+        groups = _disturbance_groups(self.spec, cls)
+        sizes = {g: len(v) for g, v in disturbance_channels(cls).items()}
 
         def channels(group: str) -> Channels:
-            sigs, acc = groups[group]
+            acc = groups[group]
             idx = tuple(sorted(acc))
-            return Channels(size=len(sigs), index=idx, waves=tuple(waveform(acc[i]) for i in idx))
+            return Channels(size=sizes[group], index=idx, waves=tuple(
+                waveform([self.spec.disturbances[j].as_dict() for j in acc[i]]) for i in idx))
 
         evs = sorted(self.spec.events, key=lambda e: e.t)
         events = Events(params=tuple(e.param for e in evs), ops=tuple(e.op for e in evs),
