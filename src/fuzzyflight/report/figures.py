@@ -124,6 +124,14 @@ def default_figures(result) -> dict:
             made = hook(result)
         own.update({k: v if isinstance(v, tuple) else (v, k.replace("_", " ")) for k, v in made.items()})
     figs: dict = {}
+
+    def put(name: str, applies, draw) -> None:
+        """The plant's figure ``name`` if it has one, else the generic one when it applies."""
+        if name in own:
+            figs[name] = own.pop(name)
+        elif applies:
+            figs[name] = draw()
+
     tracked: list[str] = []
     for spec in sc.spec.metrics:
         if spec.references:
@@ -131,18 +139,12 @@ def default_figures(result) -> dict:
                 key = first.resolve(s)
                 if key.startswith(("state.", "meas.")) and key not in tracked:
                     tracked.append(key)
-    if "tracking" in own:
-        figs["tracking"] = own.pop("tracking")
-    elif tracked:
-        figs["tracking"] = (plot_signals(trajs, tracked[:6], colours=colours),
-                            f"Tracked signals of every controller against the reference (dashed), {sc.name}, "
-                            f"seed {result.seed}.")
+    put("tracking", tracked, lambda: (
+        plot_signals(trajs, tracked[:6], colours=colours),
+        f"Tracked signals of every controller against the reference (dashed), {sc.name}, seed {result.seed}."))
     cmds = [k for k in first.signals if k.startswith("input.")]
-    if "inputs" in own:
-        figs["inputs"] = own.pop("inputs")
-    elif cmds:
-        figs["inputs"] = (plot_signals(trajs, cmds[:8], reference=False, colours=colours),
-                          "Inputs applied to the plant (after saturation and input disturbances).")
+    put("inputs", cmds, lambda: (plot_signals(trajs, cmds[:8], reference=False, colours=colours),
+                                 "Inputs applied to the plant (after saturation and input disturbances)."))
     tel = [k for k in first.signals if k.startswith("tel.") and any(k in tr.signals and _varies(tr, k) for tr in trajs)]
     for i in range(0, len(tel), 6):  # six signals per figure
         part = tel[i:i + 6]
@@ -152,14 +154,10 @@ def default_figures(result) -> dict:
             "Controller telemetry: " + ", ".join(k.split(".", 1)[1] for k in part) + " (signals that never "
             "change are left out).")
     spread = _spread_metrics(result)
-    if "effort_accuracy" in own:
-        figs["effort_accuracy"] = own.pop("effort_accuracy")
-    elif spread is not None:
-        acc, eff = spread
-        figs["effort_accuracy"] = (effort_accuracy(result, colours, acc, eff),
-                                   f"{acc} against {eff}: one point per sensor-noise seed "
-                                   f"({len(result.seeds)} seeds: {', '.join(map(str, result.seeds))}), "
-                                   f"least-squares line per controller.")
+    put("effort_accuracy", spread is not None, lambda: (
+        effort_accuracy(result, colours, *spread),
+        f"{spread[0]} against {spread[1]}: one point per sensor-noise seed ({len(result.seeds)} seeds: "
+        f"{', '.join(map(str, result.seeds))}), least-squares line per controller."))
     figs.update(own)
     return figs
 
