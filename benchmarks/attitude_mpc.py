@@ -25,12 +25,9 @@ import numpy as np
 
 from fuzzyflight import scenarios
 from fuzzyflight.optim import mpc_solve_tv, qp_prepare, qp_solve
-from fuzzyflight._devices import jit
+from fuzzyflight._devices import jit  # the library's jit (its XLA options), as the simulator's
 from fuzzyflight.quadrotor.attitude import mismatch_plants
 from fuzzyflight.sim import simulate_batch
-
-#: the library's jit (its XLA options), as the simulator compiles a closed loop
-JIT = jit
 
 
 def step_time(n_rep: int = 300) -> tuple[float, float]:
@@ -38,7 +35,7 @@ def step_time(n_rep: int = 300) -> tuple[float, float]:
     ctrl = sc.controller("do-afsmpc")
     r = sc.reference()
     st = ctrl.init(jax.numpy.zeros(3), r(0.0))
-    step = JIT(ctrl.step)
+    step = jit(ctrl.step)
     t0 = time.perf_counter()
     comp = step.lower(st, 0.0, jax.numpy.zeros(3), r(0.0), jax.random.key(0)).compile()
     t_compile = time.perf_counter() - t0
@@ -64,7 +61,7 @@ def step_time_in_graph(n_steps: int = 200, n_rep: int = 15) -> tuple[float, floa
     r1 = r(1.0)
     st = ctrl.init(jnp.zeros(3), r(0.0))
 
-    @JIT
+    @jit
     def many(st, y, key):
         def body(s, k):
             s2, u, _ = ctrl.step(s, 1.0, y, r1, jax.random.fold_in(key, k))
@@ -83,7 +80,7 @@ def step_time_in_graph(n_steps: int = 200, n_rep: int = 15) -> tuple[float, floa
 
 def _compile_cpu(f, *args) -> float:
     t0 = time.process_time()
-    JIT(f).lower(*args).compile()
+    jit(f).lower(*args).compile()
     return time.process_time() - t0
 
 
