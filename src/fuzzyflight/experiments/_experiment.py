@@ -31,6 +31,7 @@ from typing import Any
 import pandas as pd
 
 from ..errors import ConfigError
+from ._run import _unknown
 
 __all__ = ["ExperimentReport", "experiment_options", "parse_options", "run_experiment"]
 
@@ -79,8 +80,6 @@ def parse_options(name: str, seeds: int | None = None, sets: list[str] | tuple[s
         if not eq or not key:
             raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
         if key not in known:
-            from ._run import _unknown
-
             raise ConfigError(_unknown(key, list(known), "option", f" of experiment {name!r}"))
         options[key] = _value(text.strip())
     return options
@@ -99,7 +98,7 @@ def run_experiment(name: str, out: str | Path, options: dict[str, Any] | None = 
     known = experiment_options(name)
     bad = sorted(set(options) - set(known))
     if bad:
-        raise ConfigError(f"unknown option {bad[0]!r} of experiment {name!r}; accepted: {', '.join(known)}")
+        raise ConfigError(_unknown(bad[0], list(known), "option", f" of experiment {name!r}"))
     out = check_output_folder(out)
     fn = registry.experiment_hook(name)
     t0 = time.perf_counter()
