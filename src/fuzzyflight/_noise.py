@@ -21,6 +21,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from fuzzyflight import _threefry
+
 __all__ = ["noise_seed", "splitmix64", "standard_normal"]
 
 _U = jnp.uint64
@@ -30,8 +32,8 @@ _M2 = 0x94D049BB133111EB
 
 
 def noise_seed(key: jax.Array) -> jax.Array:
-    """The 64-bit noise seed ``s`` of a run, drawn from its ``jax.random`` key."""
-    return jax.random.bits(key, (), _U)
+    """The 64-bit noise seed ``s`` of a run: ``jax.random.bits(key, (), uint64)``."""
+    return _threefry.bits64(key)
 
 
 def splitmix64(seed: jax.Array, index: jax.Array) -> jax.Array:

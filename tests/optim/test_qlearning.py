@@ -91,8 +91,8 @@ def test_epsilon_greedy_distribution_with_ties():
 
 
 def test_q_select_draws_exactly_what_choice_and_randint_draw():
-    """The four-call q_select equals the plain jax.random.choice/randint formulation bit for
-    bit (same key → same action), with ties, several ε and action counts."""
+    """q_select (its Threefry written out) equals the plain jax.random.choice/randint
+    formulation bit for bit (same key → same action), with ties, several ε and action counts."""
     from fuzzyflight.optim._qlearning import _q_select_reference
 
     keys = jax.random.split(jax.random.key(11), 5000)

@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from fuzzyflight import _threefry
 from fuzzyflight._pytree import pytree_dataclass, replace, static
 from fuzzyflight.errors import ConfigError
 
@@ -110,17 +111,16 @@ def q_select(table: QTable, state, key: jax.Array) -> jax.Array:
 
     The draws are ``uniform(k1) < ε``, ``choice(k2, n, p=argmax mask)`` and
     ``randint(k3, (), 0, n)`` with ``(k1, k2, k3) = split(key, 3)``, bit for bit (tested against
-    ``jax.random``), in four random-number calls instead of six: the two uniforms in one
-    vmapped call, and the two 64-bit words of ``randint`` (of its own split of k3) in another
-    (on CPU each call is a small rolled loop, and this runs in every control step)."""
-    keys = jax.random.split(key, 3)
-    u = jax.vmap(jax.random.uniform)(keys[:2])
+    ``jax.random``), by :mod:`fuzzyflight._threefry`: ``jax.random`` runs each of its four
+    calls as a small rolled loop on CPU, 1.5–2 µs of every do-afsmpc control step."""
+    keys = _threefry.split(key, 3)
+    u = _threefry.uniform(keys[:2])
     row = table.Q[state]
     n = row.shape[0]
     best = row == jnp.max(row)
     p_cuml = jnp.cumsum(best / jnp.sum(best))
     greedy = jnp.searchsorted(p_cuml, p_cuml[-1] * (1.0 - u[1]))       # jax.random.choice with p
-    hi, lo = jax.vmap(lambda k: jax.random.bits(k, (), jnp.uint64))(jax.random.split(keys[2]))
+    hi, lo = _threefry.bits64(_threefry.split(keys[2]))
     span = jnp.uint64(n)
     mult = (jnp.uint64(2**32) % span) * (jnp.uint64(2**32) % span) % span
     rand = ((hi % span) * mult + lo % span) % span                        # jax.random.randint(0, n)
