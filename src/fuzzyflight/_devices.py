@@ -3,13 +3,19 @@
 Importing fuzzyflight changes nothing here; a program (or the CLI, at start-up) calls
 :func:`configure` once, *before* JAX first computes anything: XLA fixes its host device count
 when its backend starts, so a later call that asks for a different count is an error.
+
+Also how the simulator's programs are compiled: :func:`jit` (XLA options) and
+:func:`gc_paused` (no garbage-collector passes while tracing).
 """
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import os
 import re
 import sys
+import threading
 
 from .errors import ConfigError
 
@@ -91,8 +97,12 @@ def configure(devices: int | str = "cores", *, strict: bool = True) -> int:
 #: elementwise fusions: the closed loops compile in two thirds of the time (11.2 against 16.8 s
 #: for the six payload loops) and run as fast. ``xla_cpu_copy_insertion_use_region_analysis``
 #: lets the loops update their carries in place instead of copying them: the do-afsmpc step
-#: 49–50 → 45–46 µs, the six payload loops' compile 9.4 → 8.4 s and run 4.9 → 4.0 s.
-COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False, "xla_cpu_copy_insertion_use_region_analysis": True}
+#: 49–50 → 45–46 µs, the six payload loops' compile 9.4 → 8.4 s and run 4.9 → 4.0 s. LLVM's
+#: optimisation level 2 instead of 3 (``xla_backend_optimization_level``) compiles the batched
+#: do-afsmpc closed loop in 3.8–4.2 s instead of 4.7–5.8 s; the payload loops compile as fast as
+#: at 3 and every measured run time is unchanged (level 0 runs 2.4× slower).
+COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False, "xla_cpu_copy_insertion_use_region_analysis": True,
+                    "xla_backend_optimization_level": 2}
 
 
 def jit(fn, **kwargs):
@@ -109,3 +119,31 @@ def to_device(value):
     import numpy as np
 
     return jax.device_put(np.asarray(value, dtype=np.float64))
+
+
+_gc_lock = threading.Lock()
+_gc_depth = 0
+_gc_was_enabled = False
+
+
+@contextlib.contextmanager
+def gc_paused():
+    """Python's cyclic garbage collector off while JAX traces and compiles a closed loop.
+
+    Tracing allocates millions of short-lived objects, and the collector's full passes over the
+    whole heap (JAX, pandas, matplotlib loaded) took 0.3–0.8 s of the 1.0–1.9 s of tracing the
+    batched do-afsmpc loop; its peak memory is unchanged (447 against 449 MiB). Reference
+    counting still frees what it can; nested and concurrent uses (threads) share one pause."""
+    global _gc_depth, _gc_was_enabled
+    with _gc_lock:
+        if _gc_depth == 0:
+            _gc_was_enabled = gc.isenabled()
+            gc.disable()
+        _gc_depth += 1
+    try:
+        yield
+    finally:
+        with _gc_lock:
+            _gc_depth -= 1
+            if _gc_depth == 0 and _gc_was_enabled:
+                gc.enable()

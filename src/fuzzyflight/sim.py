@@ -37,7 +37,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _noise
+from . import _noise, _threefry
+from ._devices import gc_paused
 from ._devices import jit as _jit
 from .controller import Controller
 from .errors import ConfigError
@@ -90,13 +91,16 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
             t = k * Tc + j * dt
             return step(f_at(setup.events.apply(plant, t), t), t, x, dt)
 
-        if T.n_sub <= 16:
+        # a few substeps are unrolled; more run in a loop unrolled twice: the 10 RK4 substeps of
+        # the attitude scenarios, unrolled, were 40 copies of the plant in the program and half
+        # its compile time (batched do-afsmpc closed loop: trace + compile 7.5 → 4.8 s, same run time)
+        if T.n_sub <= 4:
             for j in range(T.n_sub):
                 x = one(j, x)
             return x
-        return jax.lax.fori_loop(0, T.n_sub, one, x, unroll=8)
+        return jax.lax.fori_loop(0, T.n_sub, one, x, unroll=2)
 
-    k_noise_root, k_ctrl_root = jax.random.split(key)
+    k_noise_root, k_ctrl_root = _threefry.split(key)  # = jax.random.split, without its rolled loops
     seed = _noise.noise_seed(k_noise_root)
     channel = jnp.arange(n_y, dtype=jnp.uint64)
 
@@ -132,7 +136,7 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
         stream, so it does not depend on ``C``. Drawn for the whole chunk at once, as one large
         elementwise kernel: drawn inline at every step, the same numbers cost twice the CPU time
         per vehicle-step (1.6–2.4 against 0.8–1.0 µs for afflc over 200 runs)."""
-        keys = (jax.random.split(jax.random.fold_in(k_ctrl_root, chunk), (C, T.n_cpl))
+        keys = (_threefry.split(_threefry.fold_in(k_ctrl_root, chunk), (C, T.n_cpl))
                 if controller.stochastic else jnp.broadcast_to(key, (C, T.n_cpl)))
         if not setup.has_noise:
             return keys, jnp.zeros((C, T.n_cpl, 0))
@@ -153,7 +157,7 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
             inner, rec = c
             inner, new = control(inner, *inputs)
             first = inner[2] == k + 1
-            return (inner, jax.tree.map(lambda a, b: jnp.where(first, a, b).astype(b.dtype), new, rec)), None
+            return (inner, jax.tree.map(lambda a, b: _select(first, a.astype(b.dtype), b), new, rec)), None
 
         rec0 = jax.tree.map(jnp.zeros_like, record_template)
         # what depends on the run is batched from the start; t, r and param stay shared
@@ -170,7 +174,7 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
         t_fail = jnp.where(ok & (fresh != RunStatus.completed), k_new * Tc, t_fail)
         go = status == RunStatus.completed
         x_out = jnp.where(go, x_new, x)
-        cstate_out = jax.tree.map(lambda a, b: jnp.where(go, a, b), cstate_new, cstate)
+        cstate_out = jax.tree.map(lambda a, b: _select(go, a, b), cstate_new, cstate)
         return ((x_out, cstate_out, k_new), status, t_fail), record
 
     x0 = setup.x0
@@ -197,7 +201,14 @@ def _like(tree, anchor):
     batching settles; for the three nested scans of a run under ``vmap`` that re-traced the
     control period 8 times and was most of the tracing time."""
     same = jnp.all(anchor == anchor)
-    return jax.tree.map(lambda a: jnp.where(same, a, a), tree)
+    return jax.tree.map(lambda a: _select(same, a, a), tree)
+
+
+def _select(pred, a, b):
+    """``jnp.where(pred, a, b)`` for a scalar ``pred`` and ``a``, ``b`` of one shape and dtype,
+    as one ``lax.select``: ``jnp.where`` is a nested ``jit`` that is traced, batched and lowered
+    on its own, and the tree maps of a closed loop call it hundreds of times."""
+    return jax.lax.select(jnp.broadcast_to(pred, jnp.shape(a)), a, b)
 
 
 _run = _jit(_closed_loop)
@@ -246,7 +257,8 @@ def simulate(plant: Plant, controller: Controller, setup: "Setup | Scenario", se
         Label of the run in the trajectory (defaults to the controller's name).
     """
     setup = _as_setup(setup, plant)
-    out = jax.device_get(_run(plant, controller, setup, _key(seed)))
+    with gc_paused():
+        out = jax.device_get(_run(plant, controller, setup, _key(seed)))
     return Trajectory.from_run(out, signal_table(plant, controller, setup), name=name or controller.name,
                                meta={"plant": plant.name, "controller": controller.name})
 
@@ -321,13 +333,15 @@ def simulate_batch(
     meta = {"plant": first.name, "controller": ctrl0.name}
     if keep:
         chunk = B if chunk_size is None else int(chunk_size)
-        out = _concat(_chunks(_batched(*axes), args, flags, B, chunk))
+        with gc_paused():
+            out = _concat(_chunks(_batched(*axes), args, flags, B, chunk))
         tb = TrajectoryBatch.from_run(out, table, name=name or ctrl0.name, meta=meta)
         return tb if plan is None else _batch_metrics(plan, tb.t, tb.signals, tb.status, tb.t_fail, batch=tb)
     per_run = 8 * setup0.timing.n_log * (len(table) + 1)
     n_dev = len(jax.local_devices())
     chunk = int(chunk_size) if chunk_size is not None else max(n_dev, DEFAULT_CHUNK_BYTES // per_run // n_dev * n_dev)
-    out = _concat(_chunks(_batched_metrics(*axes, plan, tuple(table)), args, flags, B, min(chunk, B)))
+    with gc_paused():
+        out = _concat(_chunks(_batched_metrics(*axes, plan, tuple(table)), args, flags, B, min(chunk, B)))
     return BatchMetrics(plan.names, plan.rows(out["values"]), plan.units, np.asarray(out["status"]),
                         np.asarray(out["t_fail"]))
 

@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__, metrics as _metrics, registry as _registry, sim as _sim
+from .._devices import gc_paused
 from .._devices import jit as _jit
 from .._provenance import git_state, versions
 from ..controller import Controller
@@ -176,7 +177,7 @@ def run_scenario(
     from ..progress import phase
 
     t0 = time.perf_counter()
-    with phase(f"tracing {len(built)} closed loop(s)", enabled=progress):
+    with phase(f"tracing {len(built)} closed loop(s)", enabled=progress), gc_paused():
         devices = jax.local_devices()  # one run per device when there are several (CPU: one per core)
         traced = {}
         for i, (n, ctrl) in enumerate(built.items()):
@@ -185,8 +186,9 @@ def run_scenario(
             traced[n] = (table, plan, *_trace(sc, plant, ctrl, setup, seeds, devices[i % len(devices)],
                                               gains_source if n in gains else None))
     t1 = time.perf_counter()
-    outs = _compile_and_run({n: v[2:] for n, v in traced.items()}, progress=progress,
-                            title=f"compiling and simulating {sc.name}")
+    with gc_paused():
+        outs = _compile_and_run({n: v[2:] for n, v in traced.items()}, progress=progress,
+                                title=f"compiling and simulating {sc.name}")
     t2 = time.perf_counter()
     values_of = _metric_values({n: (plan, table, outs[n]) for n, (table, plan, _, _) in traced.items()})
     trajs: dict[str, Trajectory] = {}
