@@ -6,7 +6,8 @@ loop, and 100 mismatch draws of a 60-s run in one batch.
 Prints µs per control step (median of repeated calls) and its compile time [s], measured in a
 child process pinned to one core (``sched_setaffinity``: XLA's CPU runtime otherwise hands the
 ≈ 260 small kernels of a step between threads, which costs 2–4× on a shared 2-core machine), then
-the batch wall time after compile [s] on every core. Goals: ≤ 50 µs, ≤ 5 s, ≤ 5 s. ``--parts`` first prints
+the batch's trace + lower + XLA compile time of its first call (from ``jax.monitoring``) and its
+wall time after compile [s], on every core. Goals: ≤ 50 µs, ≤ 5 s, ≤ 5 s. ``--parts`` first prints
 the compile time (process CPU seconds, lowering included) of each part of one step."""
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def step_time(n_rep: int = 300) -> tuple[float, float]:
     return float(np.median(ts) * 1e6), t_compile
 
 
-def step_time_in_graph(n_steps: int = 200, n_rep: int = 15) -> tuple[float, float]:
+def step_time_in_graph(n_steps: int = 1000, n_rep: int = 15) -> tuple[float, float]:
     """µs per do-afsmpc step inside one jitted ``lax.scan`` of ``n_steps`` steps (no per-call
     dispatch of the controller-state pytree, as in a closed loop): (median, min) over the
     repeats. On a shared machine the minimum is the better estimate of the cost."""
@@ -64,9 +65,10 @@ def step_time_in_graph(n_steps: int = 200, n_rep: int = 15) -> tuple[float, floa
     @jit
     def many(st, y, key):
         def body(s, k):
-            s2, u, _ = ctrl.step(s, 1.0, y, r1, jax.random.fold_in(key, k))
+            s2, u, _ = ctrl.step(s, 1.0, y, r1, k)
             return s2, u
-        return jax.lax.scan(body, st, jnp.arange(n_steps))
+        # the keys of all steps split at once, as the simulator does for a chunk of steps
+        return jax.lax.scan(body, st, jax.random.split(key, n_steps))
 
     y, key = jnp.array([0.1, -0.1, 0.05]), jax.random.key(1)
     jax.block_until_ready(many(st, y, key))
@@ -118,19 +120,42 @@ def compile_parts() -> dict[str, float]:
     }
 
 
-def batch_time(draws: int, duration: float) -> tuple[float, float]:
+class _CompileClock:
+    """Seconds JAX spends tracing, lowering to MLIR and compiling (XLA) while active, from its
+    ``jax.monitoring`` duration events."""
+
+    EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace",
+              "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
+              "/jax/core/compile/backend_compile_duration": "compile"}
+
+    def __init__(self):
+        self.s = dict.fromkeys(self.EVENTS.values(), 0.0)
+        self.on = False
+        jax.monitoring.register_event_duration_secs_listener(self._listen)
+
+    def _listen(self, event, duration, **_):
+        if self.on and event in self.EVENTS:
+            self.s[self.EVENTS[event]] += duration
+
+
+def batch_time(draws: int, duration: float) -> tuple[float, float, dict[str, float]]:
+    """Wall time of the first and of a second batched call, and the first call's
+    trace / lower / compile seconds."""
     sc = scenarios.load("attitude-mismatch")
     data = sc.spec.model_dump()
     data["time"]["duration"] = duration
     sc = scenarios.from_dict(data)
     ctrl = sc.controller("do-afsmpc")
     plants = mismatch_plants(draws)
+    clock = _CompileClock()
+    clock.on = True
     t0 = time.perf_counter()
     simulate_batch(plants, ctrl, sc.setup(sc.true_plant()), np.arange(draws), batched_plant=True)
     first = time.perf_counter() - t0
+    clock.on = False
     t0 = time.perf_counter()
     simulate_batch(plants, ctrl, sc.setup(sc.true_plant()), np.arange(draws), batched_plant=True)
-    return first, time.perf_counter() - t0
+    return first, time.perf_counter() - t0, clock.s
 
 
 def main() -> None:
@@ -152,9 +177,11 @@ def main() -> None:
     core = min(os.sched_getaffinity(0))
     print(f"-- the step, on core {core} alone (load average {os.getloadavg()[0]:.1f})", flush=True)
     subprocess.run([sys.executable, __file__, "--step-only"], check=True)
-    first, again = batch_time(a.draws, a.duration)
-    print(f"{a.draws} mismatch draws × {a.duration:.0f} s batched: first call {first:.1f} s (compile + run), "
-          f"after compile {again:.2f} s   (goals: compile ≤ 5 s, run ≤ 5 s)")
+    first, again, c = batch_time(a.draws, a.duration)
+    total = sum(c.values())
+    print(f"{a.draws} mismatch draws × {a.duration:.0f} s batched: first call {first:.1f} s, of which trace "
+          f"{c['trace']:.2f} + lower {c['lower']:.2f} + XLA compile {c['compile']:.2f} = {total:.1f} s   (goal ≤ 5 s); "
+          f"after compile {again:.2f} s   (goal ≤ 5 s)")
 
 
 if __name__ == "__main__":
