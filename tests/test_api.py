@@ -65,3 +65,42 @@ def test_configured_devices_shard_batches_with_the_same_results():
 def test_bad_device_counts_are_config_errors(bad):
     with pytest.raises(ConfigError, match="devices must be an integer"):
         fuzzyflight.configure(devices=bad)
+
+
+def test_gc_pause_nests_across_threads_and_restores_the_collector():
+    """The collector is off while any user (nested, or in another thread) is inside
+    gc_paused, back on when the last leaves, even after an exception, and left off when the
+    program had turned it off itself."""
+    import gc
+    import threading
+
+    from fuzzyflight._devices import gc_paused
+
+    assert gc.isenabled()
+    inside, leave = threading.Event(), threading.Event()
+
+    def other():
+        with gc_paused():
+            inside.set()
+            leave.wait(5)
+
+    t = threading.Thread(target=other)
+    with gc_paused():
+        assert not gc.isenabled()
+        t.start()
+        inside.wait(5)
+        with pytest.raises(RuntimeError):
+            with gc_paused():
+                raise RuntimeError("boom")
+        assert not gc.isenabled()
+    assert not gc.isenabled()  # the thread is still inside
+    leave.set()
+    t.join(5)
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        with gc_paused():
+            pass
+        assert not gc.isenabled()
+    finally:
+        gc.enable()

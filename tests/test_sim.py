@@ -38,15 +38,16 @@ def test_euler_is_first_order(make_scenario):
     assert 1.8 < e1 / e2 < 2.2
 
 
-def test_zero_order_hold_matches_discrete_time_solution(make_scenario):
+@pytest.mark.parametrize("dt", [0.025, 0.01, 0.1 / 7])  # 4 sub-steps unrolled; 10 and 7 in the sub-step loop
+def test_zero_order_hold_matches_discrete_time_solution(make_scenario, dt):
     """Double integrator under u_k = u0 − K x_k held for T: x_{k+1} = (A_d − B_d K) x_k + B_d u0 exactly
-    (RK4 is exact for the quadratic motion within a hold interval)."""
+    (RK4 is exact for the quadratic motion within a hold interval), however many sub-steps."""
     T, m = 0.1, 2.0
     K = np.array([[3.0, 1.5]])
     u0 = 0.7
     sc = make_scenario(
         plant={"name": "double-integrator", "params": {"m": m}},
-        time={"duration": 3.0, "dt": 0.025, "control_period": T, "log_period": T},
+        time={"duration": 3.0, "dt": dt, "control_period": T, "log_period": T},
         controller={"state-feedback": {"K": K.tolist(), "u0": [u0]}},
         initial_state={"q": 1.0, "v": -0.5},
     )
