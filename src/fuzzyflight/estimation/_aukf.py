@@ -136,7 +136,9 @@ def aukf_step(state: AUKFState, z, fx: Callable, hx: Callable, pts: SigmaPoints,
     st = ukf_update(st, z, hx, state.R, pts, *hx_args)
     eps = st.y
     k = state.k
-    buf = state.innovations.at[k % cfg.window].set(eps)
+    # a select, not .at[].set: under vmap the per-run index makes a scatter, which XLA:CPU
+    # expands into a while loop over the batch
+    buf = jnp.where((jnp.arange(cfg.window) == k % cfg.window)[:, None], eps, state.innovations)
     if cfg.method == "sage_husa":
         d = (1.0 - cfg.b) / (1.0 - cfg.b ** (k.astype(jnp.float64) + 1.0))
         R_new = (1.0 - d) * state.R + d * (jnp.outer(eps, eps) - st.Pzz)

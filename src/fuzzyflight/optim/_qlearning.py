@@ -142,8 +142,11 @@ def q_update(table: QTable, s, a, r, s_next, terminated=False) -> QTable:
     """One Q-learning update (eq. 6.8 of Sutton & Barto); also counts the visit."""
     target = r + table.gamma * (1.0 - jnp.asarray(terminated, jnp.float64)) * jnp.max(table.Q[s_next])
     q = table.Q[s, a]
-    return replace(table, Q=table.Q.at[s, a].set(q + table.alpha * (target - q)),
-                   visits=table.visits.at[s, a].add(1))
+    # selects, not .at[s, a]: under vmap a per-run index makes a scatter, which XLA:CPU expands
+    # into a while loop over the batch
+    cell = (jnp.arange(table.Q.shape[0])[:, None] == s) & (jnp.arange(table.Q.shape[1])[None, :] == a)
+    return replace(table, Q=jnp.where(cell, q + table.alpha * (target - q), table.Q),
+                   visits=table.visits + cell.astype(table.visits.dtype))
 
 
 def q_decay(table: QTable) -> QTable:

@@ -240,7 +240,7 @@ def _goldfarb_idnani(struct, s_f, l, u, max_iter, feas_tol, reg, skip):
         t = jnp.where(infeasible | done, 0.0, jnp.minimum(t_full, t_dual))
         t = jnp.maximum(t, 0.0)
         lam = lam - sp * t * w
-        lam = lam.at[p].add(sp * t)
+        lam = lam + jnp.where(jnp.arange(m) == jnp.where(p < 0, p + m, p), sp * t, 0.0)  # lam.at[p].add (no scatter)
         onehot_j = jax.nn.one_hot(j, m, dtype=bool) & partial & ~infeasible & ~done
         lam = jnp.where(onehot_j, 0.0, lam)
         act = jnp.where(onehot_j, jnp.int8(0), act)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import abc
 
 import jax
+import jax.scipy.linalg
 import jax.numpy as jnp
 
 from ..._pytree import pytree_dataclass, replace
@@ -144,7 +145,9 @@ class DiscreteObserver(Observer):
         return state.d_hat + state.F @ (x_hat - state.x_pred)
 
     def advance(self, state, x_pred, B, d_hat):
-        F = self.ell * jnp.linalg.solve(B.T @ B, B.T)
+        # (BᵀB)⁻¹Bᵀ by Cholesky (BᵀB is SPD for the full-rank B): an LU solve's pivoting is a
+        # while loop over the batch under vmap
+        F = self.ell * jax.scipy.linalg.cho_solve((jnp.linalg.cholesky(B.T @ B), True), B.T)
         return DOState(d_hat=d_hat, x_pred=x_pred, F=F)
 
 
