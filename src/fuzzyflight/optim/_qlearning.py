@@ -119,7 +119,8 @@ def q_select(table: QTable, state, key: jax.Array) -> jax.Array:
     n = row.shape[0]
     best = row == jnp.max(row)
     p_cuml = jnp.cumsum(best / jnp.sum(best))
-    greedy = jnp.searchsorted(p_cuml, p_cuml[-1] * (1.0 - u[1]))       # jax.random.choice with p
+    # jax.random.choice with p; compare_all: one fused comparison, not a (rolled) binary search
+    greedy = jnp.searchsorted(p_cuml, p_cuml[-1] * (1.0 - u[1]), method="compare_all")
     hi, lo = _threefry.bits64(_threefry.split(keys[2]))
     span = jnp.uint64(n)
     mult = (jnp.uint64(2**32) % span) * (jnp.uint64(2**32) % span) % span
