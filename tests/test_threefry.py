@@ -26,10 +26,15 @@ def _data(keys):
     return np.asarray(jax.random.key_data(keys))
 
 
+@pytest.mark.parametrize("partitionable", [True, False])  # False: handed to jax.random unchanged
 @pytest.mark.parametrize("impl", ["threefry2x32", "rbg"])  # rbg: handed to jax.random unchanged
 @pytest.mark.parametrize("seed", [0, 1, 12345, 2**31 - 1])
-def test_key_operations_equal_jax_random(seed, impl):
-    key = jax.random.key(seed, impl=impl)
+def test_key_operations_equal_jax_random(seed, impl, partitionable):
+    with jax.threefry_partitionable(partitionable):
+        _check_against_jax_random(jax.random.key(seed, impl=impl))
+
+
+def _check_against_jax_random(key):
     for shape in (1, 2, 7, (3, 4)):
         np.testing.assert_array_equal(_data(tf.split(key, shape)), _data(jax.random.split(key, shape)))
     for d in (0, 5, 2**31):

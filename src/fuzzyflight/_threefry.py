@@ -16,7 +16,8 @@ with R = (13, 15, 26, 6, 17, 29, 16, 24). With its default (partitionable) Three
 On CPU ``jax.random`` lowers Threefry as a rolled loop of small kernels (a short compile for
 large draws), which costs more than the arithmetic where a few numbers are drawn: the key
 splits at the start of every closed loop and the ε-greedy draw in every seed-001 control
-step. Keys of other generators go to ``jax.random``'s own operations (``bits64`` and
+step. Keys of other generators, and all keys when ``jax_threefry_partitionable`` is off
+(``jax.random`` then counts differently), go to ``jax.random``'s own operations (``bits64`` and
 ``uniform`` then vmap them over the keys, and generators such as ``rbg`` are not
 vmap-invariant); legacy ``uint32`` key data is read as a key of the default generator, as
 ``jax.random`` reads it; the keys returned are typed.
@@ -59,7 +60,8 @@ def _typed(key) -> jax.Array:
 
 
 def _threefry_key(key) -> bool:
-    return str(jax.random.key_impl(key)) == "threefry2x32"
+    """A key this module computes like ``jax.random``: Threefry, in its partitionable mode."""
+    return str(jax.random.key_impl(key)) == "threefry2x32" and bool(jax.config.jax_threefry_partitionable)
 
 
 def _words(key):
