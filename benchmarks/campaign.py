@@ -9,7 +9,7 @@
    and its throughput for 1..n workers.
 4. Peak memory (max RSS of a fresh process) for several run counts and chunk sizes.
 
-Run:  python benchmarks/campaign.py [--runs 1000] [--dask-runs 600] [--skip-memory]
+Run:  python benchmarks/campaign.py [--runs 1000] [--chunk N] [--dask-runs 600] [--skip-memory]
 """
 
 from __future__ import annotations
@@ -64,8 +64,12 @@ def load_note() -> str:
     return "load average %.1f / %.1f / %.1f" % os.getloadavg()
 
 
-def goal_local(runs: int, chunk: int) -> None:
+def goal_local(runs: int, chunk: int | None) -> None:
+    from fuzzyflight.metrics import default_chunk_size
     from fuzzyflight.sim import simulate_batch
+
+    if chunk is None:  # the library's default, as `fuzzyflight campaign run` chooses it
+        chunk = default_chunk_size(payload_campaign(1, 1).log_bytes_per_run(), jax.local_device_count(), runs)
 
     print(f"== 1. {runs} runs of quadrotor-payload (60 s, 1 kHz) with afflc, local backend, chunk {chunk} "
           f"({jax.local_device_count()} host devices; {load_note()})")
@@ -185,7 +189,8 @@ def memory_probe(runs: int, chunk: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=1000, help="runs of the goal measurement (default 1000)")
-    ap.add_argument("--chunk", type=int, default=100, help="chunk size (default 100)")
+    ap.add_argument("--chunk", type=int, default=None,
+                    help="chunk size (default: the library's, 256 runs per device within 1 GiB of logs)")
     ap.add_argument("--dask-runs", type=int, default=600, help="runs of the Dask comparison (default 600)")
     ap.add_argument("--rigid-runs", type=int, default=1000)
     ap.add_argument("--skip-memory", action="store_true")
@@ -202,7 +207,7 @@ def main() -> None:
     if args.only in (None, "numba"):
         numba_ratio(args.rigid_runs, 5.0)
     if args.only in (None, "dask"):
-        dask_vs_local(args.dask_runs, min(args.chunk, 50), list(range(1, (os.cpu_count() or 1) + 1)))
+        dask_vs_local(args.dask_runs, min(args.chunk or 50, 50), list(range(1, (os.cpu_count() or 1) + 1)))
     if args.only in (None, "memory") and not args.skip_memory:
         memory([(40, 20), (160, 20), (160, 40)])
 

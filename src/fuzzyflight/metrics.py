@@ -55,8 +55,8 @@ Metrics-only batches (stable API)
 ---------------------------------
 ``fuzzyflight.simulate_batch(plant, controller, setup, seeds, metrics=specs, keep_logs=False,
 chunk_size=None)`` returns a :class:`BatchMetrics` without copying any log to the host: runs are
-simulated ``chunk_size`` at a time (default: as many as fit in :data:`DEFAULT_CHUNK_BYTES` of
-logs) and each chunk's metrics are computed inside the same ``jit``, so at most one chunk of logs
+simulated ``chunk_size`` at a time (default: :func:`default_chunk_size`, 256 runs per device
+within :data:`DEFAULT_CHUNK_BYTES` of logs) and each chunk's metrics are computed inside the same ``jit``, so at most one chunk of logs
 exists at any time. ``specs`` is a list of :class:`MetricOptions` (e.g. ``scenario.spec.metrics``)
 or of ``[[metrics]]``-shaped dicts. :class:`BatchMetrics` has
 
@@ -87,14 +87,35 @@ from .setup import RunStatus, resolve_signal
 
 __all__ = [
     "MetricOptions", "SettlingOptions", "WindowOptions", "SaturationOptions", "MetricKind", "metric_kind",
-    "MetricPlan", "MetricValue", "BatchMetrics", "DEFAULT_CHUNK_BYTES", "as_options", "parse_metric",
+    "MetricPlan", "MetricValue", "BatchMetrics", "DEFAULT_CHUNK_BYTES", "DEFAULT_RUNS_PER_DEVICE",
+    "default_chunk_size", "as_options", "parse_metric",
     "evaluate", "evaluate_batch", "register_core",
     "rmse", "estimation_error", "ise", "iae", "itae", "settling_time", "overshoot", "steady_state_error",
     "control_energy", "total_variation", "moving_average", "ripple", "peak_to_peak", "saturation_time",
 ]
 
 #: Default bound on the logs of one chunk of a metrics-only batch [bytes].
-DEFAULT_CHUNK_BYTES = 64 * 2**20
+DEFAULT_CHUNK_BYTES = 2**30
+
+#: Default runs per host device in one chunk of a metrics-only batch. Every control step runs
+#: the same XLA kernels whatever the batch, so their fixed cost per kernel is shared by the
+#: runs on a device: 1000 payload runs with afflc on 2 cores took 26.0 s on average with
+#: 125–500 runs per device against 29.5 s with 32–50 (docs/performance.md, campaigns).
+DEFAULT_RUNS_PER_DEVICE = 256
+
+
+def default_chunk_size(log_bytes_per_run: int, n_devices: int, runs: int | None = None) -> int:
+    """Runs per chunk of a metrics-only batch: at most :data:`DEFAULT_RUNS_PER_DEVICE` per device,
+    and fewer when their logs would exceed :data:`DEFAULT_CHUNK_BYTES`. The size is a multiple of
+    ``n_devices`` with at least one run per device. With ``runs``, the runs are split into as few
+    chunks of nearly equal size as that allows, since the last chunk is padded to the full
+    size."""
+    fit = DEFAULT_CHUNK_BYTES // max(1, int(log_bytes_per_run)) // n_devices
+    cap = n_devices * max(1, min(DEFAULT_RUNS_PER_DEVICE, fit))
+    if runs is None:
+        return cap
+    n_chunks = -(-int(runs) // cap)
+    return min(cap, n_devices * -(-int(runs) // (n_chunks * n_devices)))
 
 
 # -- the metric functions (pure JAX) -----------------------------------------------------------

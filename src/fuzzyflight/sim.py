@@ -42,7 +42,7 @@ from ._devices import gc_paused
 from ._devices import jit as _jit
 from .controller import Controller
 from .errors import ConfigError
-from .metrics import DEFAULT_CHUNK_BYTES, BatchMetrics, MetricOptions, MetricPlan
+from .metrics import BatchMetrics, MetricOptions, MetricPlan, default_chunk_size
 from .plant import Plant
 from .setup import Channels, Events, RunStatus, Setup, Timing, log_columns, signal_table  # noqa: F401
 from .trajectory import Trajectory, TrajectoryBatch
@@ -232,6 +232,12 @@ def _batched_metrics(plant_axis, controller_axis, setup_axis, plan: MetricPlan, 
     return _jit(jax.vmap(one, in_axes=(plant_axis, controller_axis, setup_axis, 0)))
 
 
+def log_bytes(setup: Setup, table) -> int:
+    """Bytes of the logs of one run (float64, every signal of ``table`` and the time) of a
+    metrics-only batch: what bounds its chunk size."""
+    return 8 * setup.timing.n_log * (len(table) + 1)
+
+
 def _key(seed: int | jax.Array) -> jax.Array:
     if isinstance(seed, (int, np.integer)):
         return jax.random.key(int(seed))
@@ -296,8 +302,8 @@ def simulate_batch(
         ``metrics`` (the logs never reach the host), ``True`` without (which requires it).
     chunk_size
         Runs simulated per call; at most one chunk of logs exists at a time. Default: the whole
-        batch when the logs are kept, else as many runs as fit in
-        :data:`fuzzyflight.metrics.DEFAULT_CHUNK_BYTES` of logs (at least one per device).
+        batch when the logs are kept, else :func:`fuzzyflight.metrics.default_chunk_size`
+        (256 runs per device, fewer where their logs would exceed 1 GiB).
 
     Returns
     -------
@@ -337,9 +343,8 @@ def simulate_batch(
             out = _concat(_chunks(_batched(*axes), args, flags, B, chunk))
         tb = TrajectoryBatch.from_run(out, table, name=name or ctrl0.name, meta=meta)
         return tb if plan is None else _batch_metrics(plan, tb.t, tb.signals, tb.status, tb.t_fail, batch=tb)
-    per_run = 8 * setup0.timing.n_log * (len(table) + 1)
     n_dev = len(jax.local_devices())
-    chunk = int(chunk_size) if chunk_size is not None else max(n_dev, DEFAULT_CHUNK_BYTES // per_run // n_dev * n_dev)
+    chunk = int(chunk_size) if chunk_size is not None else default_chunk_size(log_bytes(setup0, table), n_dev, B)
     with gc_paused():
         out = _concat(_chunks(_batched_metrics(*axes, plan, tuple(table)), args, flags, B, min(chunk, B)))
     return BatchMetrics(plan.names, plan.rows(out["values"]), plan.units, np.asarray(out["status"]),

@@ -50,6 +50,32 @@ def test_same_store_whatever_the_chunk_size(reference_store, tmp_path):
     assert Store(ref_dir).units() == {"rmse_q": "m", "control_energy_F": "(N)^2·s", "overshoot_q": "m"}
 
 
+def test_default_chunk_size_is_runs_per_device_within_the_log_budget(reference_store, tmp_path, monkeypatch):
+    """Without a chunk size (spec or call), chunks hold DEFAULT_RUNS_PER_DEVICE runs per device,
+    fewer where their logs would exceed DEFAULT_CHUNK_BYTES, at least one per device; the store
+    is the same as with any other chunking."""
+    import jax
+
+    from fuzzyflight import metrics
+
+    n_dev = len(jax.local_devices())
+    assert metrics.default_chunk_size(1000, 2) == 2 * metrics.DEFAULT_RUNS_PER_DEVICE
+    assert metrics.default_chunk_size(metrics.DEFAULT_CHUNK_BYTES // 100, 2) == 100
+    assert metrics.default_chunk_size(metrics.DEFAULT_CHUNK_BYTES // 101, 2) == 100  # a multiple of the devices
+    assert metrics.default_chunk_size(2 * metrics.DEFAULT_CHUNK_BYTES, 3) == 3
+    cap = 2 * metrics.DEFAULT_RUNS_PER_DEVICE
+    assert metrics.default_chunk_size(1000, 2, runs=cap + 2) == cap // 2 + 2  # two even chunks, not cap + 2
+    assert metrics.default_chunk_size(1000, 2, runs=7) == 8  # one chunk, padded to the devices
+    _, ref = reference_store
+    monkeypatch.setattr(metrics, "DEFAULT_RUNS_PER_DEVICE", 5)
+    sizes = []
+    run_campaign(Campaign.from_dict(campaign_dict(chunk_size=None)), tmp_path / "auto",
+                 on_chunk=lambda runs, rows: sizes.append(len(runs)))
+    per = metrics.default_chunk_size(1000, n_dev, runs=12)  # 5 per device at most, even chunks
+    assert per <= 5 * n_dev and sizes == [min(per, 12 - i) for i in range(0, 12, per)]
+    pd.testing.assert_frame_equal(load_results(tmp_path / "auto"), ref, check_exact=True)
+
+
 class Interrupt(Exception):
     pass
 

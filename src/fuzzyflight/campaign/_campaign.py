@@ -218,6 +218,27 @@ class Campaign:
         return {p: (v if targets[p].group != "controller" or targets[p].controller == case.controller
                     else np.full(len(v), np.nan)) for p, v in values.items()}
 
+    def _base(self, case: Case) -> tuple:
+        """The nominal plant, setup and controller of ``case``, built once per case (AFFLC builds
+        its γ table)."""
+        if case.index not in self._bases:
+            sc = self.scenarios[case.scenario]
+            plant = sc.true_plant()
+            self._bases[case.index] = (plant, sc.setup(plant), self.base_controller(case))
+        return self._bases[case.index]
+
+    def log_bytes_per_run(self) -> int:
+        """The largest log of one run over the cases (:func:`fuzzyflight.sim.log_bytes`): what
+        bounds the default chunk size."""
+        from ..setup import signal_table
+        from ..sim import log_bytes
+
+        out = 0
+        for case in self.cases:
+            plant, setup, ctrl = self._base(case)
+            out = max(out, log_bytes(setup, signal_table(plant, ctrl, setup)))
+        return out
+
     def inputs(self, case: Case, local: np.ndarray) -> dict[str, Any]:
         """Plant, controller and setup of the runs ``local`` of ``case``, stacked where they vary,
         with the noise seeds and the parameter values ``{path: (n,)}`` (``NaN`` where a path does
@@ -230,10 +251,7 @@ class Campaign:
         values = design.values(local)
         n = len(local)
         recorded = self.recorded_values(case, values)
-        if case.index not in self._bases:  # built once per case (AFFLC builds its γ table)
-            plant = sc.true_plant()
-            self._bases[case.index] = (plant, sc.setup(plant), self.base_controller(case))
-        plant, setup, ctrl = self._bases[case.index]
+        plant, setup, ctrl = self._base(case)
         by_group: dict[str, list[Target]] = {}
         for t in targets.values():
             if t.group != "controller" or t.controller == case.controller:

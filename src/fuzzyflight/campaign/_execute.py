@@ -134,6 +134,13 @@ class LocalBackend:
         _place_devices(self.devices)
         return self
 
+    @property
+    def devices_per_chunk(self) -> int:
+        """Host devices one chunk is spread over (every device of this process; once entered)."""
+        import jax
+
+        return len(jax.local_devices())
+
     def __exit__(self, *exc) -> None:
         return None
 
@@ -243,6 +250,11 @@ class DaskBackend:
             self.client = Client(self.scheduler)
         return self
 
+    @property
+    def devices_per_chunk(self) -> int:
+        """Host devices one chunk is spread over: those of the worker that runs it."""
+        return self.devices
+
     def __exit__(self, *exc) -> None:
         self._depth -= 1
         if self._depth > 0:
@@ -298,8 +310,9 @@ def run_campaign(campaign: Campaign | str | Path, out: str | Path, *, backend=No
     backend
         :class:`LocalBackend` (default) or :class:`DaskBackend`.
     chunk_size
-        Runs per vmapped batch (default: the spec's ``chunk_size``); peak memory grows with it,
-        not with the number of runs.
+        Runs per vmapped batch (default: the spec's ``chunk_size``, else
+        :func:`fuzzyflight.metrics.default_chunk_size` for the backend's devices per chunk);
+        peak memory grows with it, not with the number of runs.
     progress
         Show a progress bar: runs done, failures, throughput.
     on_chunk
@@ -309,25 +322,31 @@ def run_campaign(campaign: Campaign | str | Path, out: str | Path, *, backend=No
 
     camp = campaign if isinstance(campaign, Campaign) else Campaign.load(campaign)
     store = Store.open(out, camp)
-    size = int(chunk_size or camp.spec.chunk_size)
-    if size < 1:
+    size = chunk_size or camp.spec.chunk_size
+    if size is not None and (int(size) != size or size < 1):
         from ..errors import ConfigError
 
-        raise ConfigError(f"chunk size must be >= 1, got {size}")
+        raise ConfigError(f"chunk size must be an integer >= 1, got {size!r}")
     done = store.done_runs()
-    chunks = plan_chunks(camp, done, size)
-    todo = sum(len(c) for c in chunks)
     backend = backend or LocalBackend()
     failed = simulated = 0
     t0 = time.perf_counter()
-    with backend, progress_bar(todo, f"{camp.spec.name} ({len(done)} stored)", enabled=progress) as bar:
-        for ch, df in backend.map(camp, chunks, min(size, camp.per_case)):
-            store.write(df)
-            simulated += len(df)
-            failed += int((df["status"] != "completed").sum())
-            rate = simulated / max(time.perf_counter() - t0, 1e-9)
-            bar.update(advance=len(df), status=f"{failed} failed · {rate:.1f} runs/s")
-            if on_chunk is not None:
-                on_chunk(ch, df)
+    with backend:
+        if size is None:
+            from ..metrics import default_chunk_size
+
+            size = default_chunk_size(camp.log_bytes_per_run(), backend.devices_per_chunk, camp.per_case)
+        size = int(size)
+        chunks = plan_chunks(camp, done, size)
+        todo = sum(len(c) for c in chunks)
+        with progress_bar(todo, f"{camp.spec.name} ({len(done)} stored)", enabled=progress) as bar:
+            for ch, df in backend.map(camp, chunks, min(size, camp.per_case)):
+                store.write(df)
+                simulated += len(df)
+                failed += int((df["status"] != "completed").sum())
+                rate = simulated / max(time.perf_counter() - t0, 1e-9)
+                bar.update(advance=len(df), status=f"{failed} failed · {rate:.1f} runs/s")
+                if on_chunk is not None:
+                    on_chunk(ch, df)
     return CampaignRun(store=store, simulated=simulated, skipped=len(done), failed=failed,
                        wall_s=time.perf_counter() - t0)

@@ -83,7 +83,8 @@ class CampaignSpec(_Model):
     runs: int = Field(description="Monte Carlo replicates per scenario × controller × grid point")
     seed: int = Field(default=0, ge=0)
     sampler: Literal["random", "lhs"] = "random"
-    chunk_size: int = Field(default=64, ge=1, description="runs simulated together in one vmapped batch")
+    chunk_size: int | None = Field(default=None, ge=1, description="runs simulated together in one vmapped batch "
+                                   "(default: 256 per host device, fewer where their logs would exceed 1 GiB)")
     params: dict[str, ParamSpec] = Field(default_factory=dict)
     report: ReportSpec = Field(default_factory=ReportSpec)
 
