@@ -13,7 +13,8 @@ Backends.
     ``DaskBackend(scheduler="tcp://host:8786")`` joins an existing cluster. Each worker places
     its own devices (``devices_per_worker`` XLA host devices, default 1) before its first
     simulation; a LocalCluster worker is also pinned to as many cores of its own. The client
-    writes every result as it arrives, so the workers need no shared file system; a chunk lost with a worker is rerun by Dask and written once.
+    writes every result as it arrives, so the workers need no shared file system; a chunk lost
+    with a worker is rerun by Dask and written once.
 
 The results do not depend on the backend, the chunk size or the number of workers: every run's
 inputs are a pure function of (campaign seed, run index) (see :mod:`._sampling`).
