@@ -16,9 +16,10 @@ import jax.numpy as jnp
 
 from . import params as _params
 from ._devices import computed_once
+from ._math import sincos
 from .signals import Signal, index_of
 
-__all__ = ["Plant", "computed_once"]
+__all__ = ["Plant", "computed_once", "sincos"]
 
 
 class Plant(abc.ABC):

@@ -35,7 +35,7 @@ import jax.numpy as jnp
 
 from fuzzyflight._pytree import pytree_dataclass
 from fuzzyflight.params import param
-from fuzzyflight.plant import Plant, computed_once
+from fuzzyflight.plant import Plant, computed_once, sincos
 from fuzzyflight.signals import Signal
 
 #: Allocation pattern: U = M(b, d) · Ω², rows U1..U4, columns rotors 1..4.
@@ -143,7 +143,6 @@ class Quadrotor6DOF(Plant):
         return jnp.where(self.tau_m > 0, x[12:16], u)
 
     def dynamics(self, t, x, u, d):
-        phi, theta, psi = x[3], x[4], x[5]
         dphi, dtheta, dpsi = x[9], x[10], x[11]
         om = self.effective_rotor_speeds(x, u)
         w = om * om
@@ -153,11 +152,11 @@ class Quadrotor6DOF(Plant):
         U4 = self.d * (w[1] + w[3] - w[0] - w[2])
         om_r = residual_speed(om)
         c = self.coefficients()
-        cphi, sphi, cth, sth, cps, sps = (jnp.cos(phi), jnp.sin(phi), jnp.cos(theta), jnp.sin(theta),
-                                          jnp.cos(psi), jnp.sin(psi))
-        # once per stage, not once per component of ẋ that uses them (see computed_once)
-        U1, U2, U3, U4, om_r, cphi, sphi, cth, sth, cps, sps = computed_once(
-            (U1, U2, U3, U4, om_r, cphi, sphi, cth, sth, cps, sps), t)
+        # once per stage, not once per component of ẋ that uses them (see computed_once); the
+        # sines and cosines of (φ, θ, ψ) in one vectorised kernel (see sincos)
+        U1, U2, U3, U4, om_r, (sin, cos) = computed_once((U1, U2, U3, U4, om_r, sincos(x[3:6])), t)
+        sphi, sth, sps = sin[0], sin[1], sin[2]
+        cphi, cth, cps = cos[0], cos[1], cos[2]
         ax = ((cphi * sth * cps + sphi * sps) * U1 + d[0]) / self.m
         ay = ((cphi * sth * sps - sphi * cps) * U1 + d[1]) / self.m
         az = (cphi * cth * U1 + d[2]) / self.m - self.g
