@@ -70,3 +70,19 @@ def test_simulated_noise_is_white_with_the_configured_std_and_reproducible(make_
     assert abs(np.corrcoef(n_q[0, :-1], n_q[0, 1:])[0, 1]) < 4.0 / np.sqrt(N)  # white in time
     again = sim.simulate(plant, ctrl, sc, 4)
     np.testing.assert_allclose(again.signals["meas.q"], batch.signals["meas.q"][1], rtol=0, atol=1e-12)
+
+
+def test_standard_normal_is_the_inverse_normal_cdf_of_24_bit_uniforms():
+    """n_i = Φ⁻¹(u_i), u_i = (⌊b_i / 2^40⌋ + ½)·2^-24, evaluated in float32: against scipy's
+    float64 ``ndtri`` of the same u_i (the stream's bits from the reference implementation)."""
+    from scipy.special import ndtri
+
+    seed, n = 2**40 + 99, 50_000
+    bits = np.array(_splitmix64_reference(seed, n), dtype=np.uint64)
+    u = ((bits >> np.uint64(40)).astype(np.float64) + 0.5) * 2.0**-24
+    ref = ndtri(u)
+    got = np.asarray(_noise.standard_normal(jnp.uint64(seed), jnp.arange(n, dtype=jnp.uint64)))
+    core = np.abs(ref) < 3.0
+    assert np.max(np.abs(got - ref)[core] / np.abs(ref[core]).clip(1e-3)) < 1e-6
+    assert np.max(np.abs(got - ref)) < 3e-5
+    assert np.max(np.abs(got)) <= 5.42  # the 24-bit grid ends at Φ⁻¹(2^-25) = −5.42
