@@ -3,10 +3,10 @@ integration sub-steps.
 
 Structure of one run (all inside one ``jit``)::
 
-    for each chunk of C log samples (outer scan):           noise n and controller keys for the chunk drawn at once
+    for each chunk of C log samples (outer scan):           controller keys for the chunk drawn at once
       for each log sample i (scan, C):                      t = i * log_period
         for each control period k in the sample (n_cpl):    t_k = k * control_period
-            y_k   = h(x_k) + d_out(t_k) + σ·n_k             measurement, n_k from fuzzyflight._noise
+            y_k   = h(x_k) + d_out(t_k) + σ·n_k             measurement, n_k from fuzzyflight._noise (a kernel of its own)
             u_k   = controller.step(state, t_k, y_k, r(t_k))
             x_k+1 = n_sub fixed steps (RK4 or Euler) of dx/dt = f(x, sat(u_k) + d_in(t), d(t))
                     with u_k held (zero-order hold); the sub-steps are unrolled
@@ -38,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _noise, _threefry
-from ._devices import gc_paused
+from ._devices import computed_once, gc_paused
 from ._devices import jit as _jit
 from .controller import Controller
 from .errors import ConfigError
@@ -107,12 +107,17 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     seed = _noise.noise_seed(k_noise_root)
     channel = jnp.arange(n_y, dtype=jnp.uint64)
 
-    def control(carry, k_ctrl, n_k):
+    def control(carry, k_ctrl):
         x, cstate, k = carry
         t = k * Tc
         p = setup.events.apply(plant, t)
         y = p.output(x) + setup.d_output(t)
         if setup.has_noise:
+            # numbers k·n_y … k·n_y + n_y − 1 of the run's stream, drawn by a kernel of their own:
+            # fused into their consumers, XLA:CPU drew them once per consumer (2× the CPU time per
+            # vehicle-step); drawn for 1000 steps at once, the transposes and copies to the scan's
+            # layout cost 10 % more than this
+            n_k = computed_once(_noise.standard_normal(seed, k.astype(jnp.uint64) * n_y + channel), t)
             y = y + setup.noise_std * n_k
         r = setup.reference(t)
         cstate, u_cmd, tel = controller.step(cstate, t, y, r, k_ctrl)
@@ -132,40 +137,31 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     # (per-call cost dominates for the few keys a control period needs)
     C = max(c for c in range(1, min(T.n_log, max(1, 1024 // T.n_cpl)) + 1) if T.n_log % c == 0)
 
-    def chunk_inputs(chunk):
-        """Controller keys ``(C, n_cpl)`` and noise ``(C, n_cpl, n_y)`` for one chunk of log blocks.
-
-        The noise of control step ``k`` is numbers ``k·n_y … k·n_y + n_y − 1`` of the run's
-        stream, so it does not depend on ``C``. Drawn for the whole chunk at once, as one large
-        elementwise kernel: drawn inline at every step, the same numbers cost twice the CPU time
-        per vehicle-step (1.6–2.4 against 0.8–1.0 µs for afflc over 200 runs)."""
-        keys = (_threefry.split(_threefry.fold_in(k_ctrl_root, chunk), (C, T.n_cpl))
-                if controller.stochastic else jnp.broadcast_to(key, (C, T.n_cpl)))
-        if not setup.has_noise:
-            return keys, jnp.zeros((C, T.n_cpl, 0))
-        k = chunk.astype(jnp.uint64) * (C * T.n_cpl) + jnp.arange(C * T.n_cpl, dtype=jnp.uint64)
-        n = _noise.standard_normal(seed, k[:, None] * n_y + channel)
-        return keys, n.reshape(C, T.n_cpl, n_y)
+    def chunk_keys(chunk):
+        """Controller keys ``(C, n_cpl)`` for one chunk of log blocks."""
+        if controller.stochastic:
+            return _threefry.split(_threefry.fold_in(k_ctrl_root, chunk), (C, T.n_cpl))
+        return jnp.broadcast_to(key, (C, T.n_cpl))
 
     def _sum(tree):
         return sum(jnp.sum(leaf) for leaf in jax.tree.leaves(tree) if jnp.issubdtype(jnp.result_type(leaf), jnp.floating))
 
-    def log_block(carry, inputs):
+    def log_block(carry, k_ctrl):
         """n_cpl control periods; the run status is checked once, at the end of the block."""
         (x, cstate, k), status, t_fail = carry
         # ONE copy of the control period in the program (tracing the logged period separately
         # doubled compile time); the first period's record is selected into the carry, which
         # runs faster than stacking every period's record as scan outputs
-        def period(c, inputs):
+        def period(c, k_ctrl):
             inner, rec = c
-            inner, new = control(inner, *inputs)
+            inner, new = control(inner, k_ctrl)
             first = inner[2] == k + 1
             return (inner, jax.tree.map(lambda a, b: _select(first, a.astype(b.dtype), b), new, rec)), None
 
         rec0 = jax.tree.map(jnp.zeros_like, record_template)
         # what depends on the run is batched from the start; t, r and param stay shared
         rec0 = {**rec0, **_like({g: rec0[g] for g in ("x", "y", "u_cmd", "u", "tel")}, status)}
-        (inner, record), _ = jax.lax.scan(period, ((x, cstate, k), rec0), inputs, unroll=T.unroll)
+        (inner, record), _ = jax.lax.scan(period, ((x, cstate, k), rec0), k_ctrl, unroll=T.unroll)
         x_new, cstate_new, k_new = inner
         # one reduction: a sum is finite iff every term is (NaN/inf propagate)
         finite = jnp.isfinite(x_new.sum() + _sum(cstate_new) + record["u_cmd"].sum() + _sum(record["tel"]))
@@ -191,7 +187,7 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     (x_0, c_0, k_0), st_0, tf_0 = carry0
     carry0 = ((*_like((x_0, c_0), seed), k_0), *_like((st_0, tf_0), seed))
     def chunk(carry, c):
-        return jax.lax.scan(log_block, carry, chunk_inputs(c))
+        return jax.lax.scan(log_block, carry, chunk_keys(c))
 
     ((x_final, _, _), status, t_fail), logs = jax.lax.scan(chunk, carry0, jnp.arange(T.n_log // C))
     logs = jax.tree.map(lambda a: a.reshape((T.n_log,) + a.shape[2:]), logs)
