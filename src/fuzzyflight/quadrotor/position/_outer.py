@@ -60,6 +60,7 @@ def attitude_references(ux, uy, U1, m_hat, psi_d, phi_max):
     lim = jnp.sin(phi_max)
     U1 = jnp.maximum(U1, 1e-6)
     sp, cp = jnp.sin(psi_d), jnp.cos(psi_d)
-    phi_d = jnp.arcsin(jnp.clip(m_hat * (ux * sp - uy * cp) / U1, -lim, lim))
-    theta_d = jnp.arcsin(jnp.clip(m_hat * (ux * cp + uy * sp) / (U1 * jnp.cos(phi_d)), -lim, lim))
+    a = jnp.clip(m_hat * (ux * sp - uy * cp) / U1, -lim, lim)
+    phi_d = jnp.arcsin(a)
+    theta_d = jnp.arcsin(jnp.clip(m_hat * (ux * cp + uy * sp) / (U1 * jnp.sqrt(1.0 - a * a)), -lim, lim))  # cos φ_d
     return phi_d, theta_d
