@@ -12,7 +12,7 @@ with ``i = k · n_y + j`` for output ``j`` at control step ``k``; ``v_i · 2^-24
 ``u_i = (⌊b_i / 2^40⌋ + 1/2) · 2^-24``, exact in float32. The inverse is evaluated in single
 precision: within 8e-7 relative of Φ⁻¹(u_i) for |n_i| < 3 and 6e-6 in the tails, which end at
 |n_i| = 5.42 (P = 6e-8). XLA:CPU vectorises the float32 ``erf⁻¹`` and its ``log`` but calls libm
-once per float64 number, so this costs ≈ 7 instead of ≈ 16 ns per number, ≈ 15 % of a batched
+once per float64 number, so this costs 7–11 instead of 16–18 ns per number, ≈ 15 % of a batched
 quadrotor step (docs/performance.md, campaigns). Each number is a pure function
 of ``(s, i)``, so the noise does not depend on how runs are batched or chunked. The simulator
 draws the ``n_y`` numbers of each control step in a kernel of their own (``fuzzyflight.sim``); ``jax.random``'s
