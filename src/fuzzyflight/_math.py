@@ -46,8 +46,6 @@ _P1, _P2, _P3 = _cody_waite()
 #: terms are 4.6e-17 and 2.0e-18, below half an ulp of the result.
 _SIN = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(1, 8))
 _COS = tuple((-1) ** k / math.factorial(2 * k) for k in range(2, 9))
-#: |x| below which ``k·P1`` and ``k·P2`` are exact (|k| < 2^20).
-DOMAIN = 2.0**20 * math.pi / 2
 
 
 def _horner(z, coefficients):
@@ -62,8 +60,8 @@ def sincos(x):
     """``(sin x, cos x)`` of a float64 array, elementwise, within 2 ulp of libm for ``|x| ≤ 1e5``.
 
     Argument reduction ``x = k·π/2 + r``, ``|r| ≤ π/4``, with π/2 in three Cody–Waite parts
-    (exact products for ``|x| <`` :data:`DOMAIN` ≈ 1.6e6; beyond it the error grows with
-    ``|x|``), then the sine and cosine series of ``r`` and the quadrant ``k mod 4``. NaN and
+    (``k·P1`` and ``k·P2`` exact for ``|k| < 2^20``, i.e. ``|x| <`` 1.6e6; beyond it the error
+    grows with ``|x|``), then the sine and cosine series of ``r`` and the quadrant ``k mod 4``. NaN and
     ±∞ give NaN. The derivative is exact: ``d(sin, cos) = (cos, −sin)·dx``.
     """
     x = jnp.asarray(x, jnp.float64)

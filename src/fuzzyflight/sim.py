@@ -9,7 +9,7 @@ Structure of one run (all inside one ``jit``)::
             y_k   = h(x_k) + d_out(t_k) + σ·n_k             measurement, n_k from fuzzyflight._noise (a kernel of its own)
             u_k   = controller.step(state, t_k, y_k, r(t_k))
             x_k+1 = n_sub fixed steps (RK4 or Euler) of dx/dt = f(x, sat(u_k) + d_in(t), d(t))
-                    with u_k held (zero-order hold); the sub-steps are unrolled
+                    with u_k held (zero-order hold); up to 4 sub-steps unrolled, more in a rolled loop
         log (t_k, x_k, y_k, u_k, sat(u_k), r_k, telemetry_k, event-driven parameters) of the
         first control period
 
