@@ -214,38 +214,50 @@ def _figure_bytes(folder):
 
 
 def test_figures_saved_on_two_cores_equal_the_serial_ones(run, tmp_path, monkeypatch):
-    """Half the figures are saved by a forked child (two cores); the files are the same bytes
-    as when one process saves them all (one core: no fork)."""
+    """The figures are shared with a forked child (two cores); the files are the same bytes as
+    when one process saves them all (one core: no fork)."""
     from fuzzyflight.experiments import _run
 
     sc, gains, out = run
     forks = []
-    real = _run._fork_share
-    monkeypatch.setattr(_run, "_fork_share", lambda names, save: forks.append(names) or real(names, save))
+    real = _run._FigureSaving._fork
+    monkeypatch.setattr(_run._FigureSaving, "_fork", lambda self: forks.append(self.names) or real(self))
     monkeypatch.setenv("FUZZYFLIGHT_JAX_CACHE", "0")
     argv = ["run", str(sc), "--gains", str(gains), "--controllers", "state-feedback,pd", "--formats", "png,svg,pdf",
             "--dpi", "100", "--noise-seeds", "3"]
     assert main(argv + ["--out", str(tmp_path / "two")]) == 0
     monkeypatch.setattr(_run.os, "sched_getaffinity", lambda pid: {0})
     assert main(argv + ["--out", str(tmp_path / "one")]) == 0
-    assert len(forks) == 2 and forks[0]  # the first run handed figures to a child
+    assert len(forks) == 1 and len(forks[0]) >= 3  # only the first run forked
     two, one = _figure_bytes(tmp_path / "two"), _figure_bytes(tmp_path / "one")
-    assert len(two) >= 9 and two.keys() == one.keys() == _figure_bytes(out).keys()
+    assert len(two) >= 9 and two.keys() == one.keys() == _figure_bytes(out).keys()  # 3 figures × 3 formats
     assert [k for k in one if two[k] != one[k]] == []
 
 
-def test_a_failed_figure_child_loses_nothing(tmp_path):
-    """The child's exit status says whether it saved its share; on failure the caller saves it."""
-    from fuzzyflight.experiments._run import _fork_share, _joined
+def test_a_failed_figure_child_loses_nothing(tmp_path, monkeypatch):
+    """The child reports every figure it saved; the ones it did not (it failed on one) are saved
+    by the parent, so no figure is lost."""
+    import os
+    import time
 
-    def save(names):
-        for n in names:
-            if n == "bad":
-                raise RuntimeError("drawing failed")
-            (tmp_path / n).write_text("saved")
+    from matplotlib.figure import Figure
 
-    pid, theirs = _fork_share(["a", "b"], save)
-    assert pid and theirs == ["a", "b"] and _joined(pid)
-    assert (tmp_path / "a").read_text() == "saved" and (tmp_path / "b").exists()
-    pid, theirs = _fork_share(["c", "bad"], save)
-    assert not _joined(pid) and (tmp_path / "c").exists() and theirs == ["c", "bad"]
+    from fuzzyflight.experiments import _run
+
+    parent = os.getpid()
+
+    def save(self, name):
+        if os.getpid() != parent and name == "c":
+            raise RuntimeError("drawing failed")
+        (tmp_path / name).write_text(str(os.getpid()))
+
+    monkeypatch.setattr(_run._FigureSaving, "_save", save)
+    made = {n: (Figure(), n) for n in "abcdef"}
+    saving = _run._FigureSaving(made, {n: ({}, n) for n in made}, 100, False)
+    assert saving.pid
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "b").exists() and time.monotonic() < deadline:  # the child takes a, b, then fails on c
+        time.sleep(0.01)
+    assert saving.finish() is saving.files
+    by = {n: int((tmp_path / n).read_text()) for n in "abcdef"}
+    assert by["a"] != parent and by["b"] != parent and by["c"] == parent

@@ -616,9 +616,17 @@ class MetricPlan:
         return jnp.stack(out)
 
     def batch(self, t, signals: Mapping[str, Any]) -> np.ndarray:
-        """Values for a batch (signals ``(B, N)``): the plan vmapped and jitted, ``(B, n_rows)``."""
-        sig = {k: jnp.asarray(signals[k]) for k in self.needed}
-        return np.asarray(_vmapped(self)(jnp.asarray(t), sig))
+        """Values for a batch (signals ``(B, N)``): the plan vmapped and jitted, ``(B, n_rows)``.
+
+        The program is kept in the executable store (:mod:`fuzzyflight._executables`) when JAX's
+        persistent cache is on: a warm run loads it without tracing."""
+        from ._executables import Program
+
+        device = jax.local_devices()[0]
+        args = jax.device_put((np.asarray(t, dtype=float), {k: np.asarray(signals[k]) for k in self.needed}), device)
+        fn = _vmapped(self)
+        program = Program(f"{__name__}.MetricPlan.batch:{self._key!r}", fn, args, device, lambda: fn.trace(*args))
+        return np.asarray(program.run())
 
     def rows(self, values) -> dict[str, np.ndarray]:
         """``{name: values[..., i]}`` of an array of row values."""

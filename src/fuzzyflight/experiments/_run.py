@@ -31,6 +31,7 @@ import pandas as pd
 from .. import __version__, metrics as _metrics, registry as _registry, sim as _sim
 from .._devices import gc_paused
 from .._devices import jit as _jit
+from .._executables import Program
 from .._provenance import git_state, versions
 from ..controller import Controller
 from ..errors import ConfigError
@@ -183,17 +184,17 @@ def run_scenario(
         for i, (n, ctrl) in enumerate(built.items()):
             table = signal_table(plant, ctrl, setup)
             plan = _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table})
-            traced[n] = (table, plan, *_trace(sc, plant, ctrl, setup, seeds, devices[i % len(devices)],
-                                              gains_source if n in gains else None))
+            traced[n] = (table, plan, _program(sc, plant, ctrl, setup, seeds, devices[i % len(devices)],
+                                               gains_source if n in gains else None))
     t1 = time.perf_counter()
     with gc_paused():
-        outs = _compile_and_run({n: v[2:] for n, v in traced.items()}, progress=progress,
+        outs = _compile_and_run({n: v[2] for n, v in traced.items()}, progress=progress,
                                 title=f"compiling and simulating {sc.name}")
     t2 = time.perf_counter()
-    values_of = _metric_values({n: (plan, table, outs[n]) for n, (table, plan, _, _) in traced.items()})
+    values_of = _metric_values({n: (plan, table, outs[n]) for n, (table, plan, _) in traced.items()})
     trajs: dict[str, Trajectory] = {}
     rows, seed_rows = [], []
-    for n, (table, plan, _, _) in traced.items():
+    for n, (table, plan, _) in traced.items():
         out = outs[n]
         batch = TrajectoryBatch.from_run(out, table, name=n, meta={"plant": plant.name, "controller": n})
         trajs[n] = dataclasses.replace(batch.run(0), name=n)
@@ -214,8 +215,13 @@ def run_scenario(
     return result
 
 
-#: The batched closed loop of one controller over noise keys (compiled once per controller).
-_loop = _jit(jax.vmap(_sim._closed_loop, in_axes=(None, None, None, 0)))
+def _closed_loop_batch(plant, controller, setup, keys):
+    """The closed loop of one controller over a batch of noise keys (one program per controller;
+    a name of its own, so that JAX's cache holds no copy of what the executable store holds)."""
+    return jax.vmap(_sim._closed_loop, in_axes=(None, None, None, 0))(plant, controller, setup, keys)
+
+
+_loop = _jit(_closed_loop_batch)
 
 
 def _metric_values(runs: dict[str, tuple]) -> dict[str, np.ndarray]:
@@ -239,38 +245,44 @@ def _metric_values(runs: dict[str, tuple]) -> dict[str, np.ndarray]:
     return out
 
 
-def _trace(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_source: str | None = None):
-    """The traced closed loop of one controller over ``seeds``, ready to lower.
+def _program(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_source: str | None = None):
+    """The closed loop of one controller over ``seeds`` on ``device``, ready to run: from the
+    executable store (:mod:`fuzzyflight._executables`) when it holds it, otherwise traced now.
 
     Tracing evaluates the controller's ``init``/``step`` on abstract values, so a controller that
     cannot run this scenario (a reference signal it reads is missing, a gain of the wrong shape)
-    fails here, with a :class:`ConfigError`, before anything is compiled.
+    fails here, with a :class:`ConfigError`, before anything is compiled. A stored program was
+    traced from the same static configuration by an earlier run, so it would trace again.
     """
     keys = jax.vmap(jax.random.key)(jnp.asarray(seeds, dtype=jnp.int64))
-    try:
-        args = jax.device_put((plant, ctrl, setup, keys), device)
-        return _loop.trace(*args), args
-    except (KeyError, TypeError, ValueError, IndexError) as e:
-        given = f" with the gains of {gains_source}" if gains_source else ""
-        raise ConfigError(f"controller {ctrl.name!r}{given} cannot run this scenario: {type(e).__name__}: {e}",
-                          source=sc.source) from None
+    args = jax.device_put((plant, ctrl, setup, keys), device)
+
+    def trace():
+        try:
+            return _loop.trace(*args)
+        except (KeyError, TypeError, ValueError, IndexError) as e:
+            given = f" with the gains of {gains_source}" if gains_source else ""
+            raise ConfigError(f"controller {ctrl.name!r}{given} cannot run this scenario: {type(e).__name__}: {e}",
+                              source=sc.source) from None
+
+    return Program(f"{__name__}._closed_loop_batch", _loop, args, device, trace)
 
 
-def _compile_and_run(traced: dict, *, progress: bool, title: str) -> dict[str, dict]:
-    """Lower, compile and run each traced closed loop; compilations run in parallel threads (XLA
-    releases the GIL), each on the device its arguments were put on. Returns host arrays."""
+def _compile_and_run(programs: dict, *, progress: bool, title: str) -> dict[str, dict]:
+    """Run each closed loop (loaded from the executable store, or lowered and compiled); they run
+    in parallel threads (XLA releases the GIL), each on its device. Returns host arrays."""
     from concurrent.futures import ThreadPoolExecutor
 
     from ..progress import progress_bar
 
     def one(item):
-        n, (tr, args) = item
-        return n, jax.device_get(tr.lower().compile()(*args))
+        n, program = item
+        return n, jax.device_get(program.run())
 
     out: dict[str, dict] = {}
-    workers = max(1, min(len(traced), os.cpu_count() or 1))
-    with progress_bar(len(traced), title, enabled=progress) as bar, ThreadPoolExecutor(workers) as pool:
-        for n, logs in pool.map(one, traced.items()):
+    workers = max(1, min(len(programs), os.cpu_count() or 1))
+    with progress_bar(len(programs), title, enabled=progress) as bar, ThreadPoolExecutor(workers) as pool:
+        for n, logs in pool.map(one, programs.items()):
             out[n] = logs
             bar.advance(n)
     return out
@@ -417,11 +429,12 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
     out = check_output_folder(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    saving = None
     try:
         (tmp / "figures").mkdir()
-        figs = _draw_figures(result, tmp / "figures", fmts, dpi, progress) if figures else {}
+        saving = _draw_figures(result, tmp / "figures", fmts, dpi, progress) if figures else None
         t_files = time.perf_counter()
-        with progress_bar(3 + len(result.tables), "writing results", enabled=progress) as bar:
+        with progress_bar(2 + len(result.tables), "writing results", enabled=progress) as bar:
             result.metrics.to_csv(tmp / "metrics.csv", index=False)
             records = [{**r, "value": _json_value(r["value"])} for r in result.metrics.to_dict(orient="records")]
             (tmp / "metrics.json").write_text(json.dumps(records, indent=1))
@@ -438,16 +451,20 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
                 name = slug(title)
                 write_table(df, title, tmp, name if name.startswith("table") else f"table_{name}")
                 bar.advance(title)
-            from ..report import render_report
+        t_saving = time.perf_counter()
+        figs = saving.finish() if saving is not None else {}  # the figures the child has not saved yet
+        t_report = time.perf_counter()
+        from ..report import render_report
 
-            render_report(result, figs, tmp / "report.html")
-            result.timings["write_files"] = time.perf_counter() - t_files
-            (tmp / "manifest.json").write_text(json.dumps(
-                {**manifest(result, argv), "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
-                 "figures": {n: c for n, (_, c) in figs.items()},
-                 "files": sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())},
-                indent=1, default=str))
-            bar.advance("report")
+        render_report(result, figs, tmp / "report.html")
+        result.timings["write_files"] = t_saving - t_files + time.perf_counter() - t_report
+        if saving is not None:
+            result.timings["save_figures"] = t_report - t_saving
+        (tmp / "manifest.json").write_text(json.dumps(
+            {**manifest(result, argv), "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
+             "figures": {n: c for n, (_, c) in figs.items()},
+             "files": sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())},
+            indent=1, default=str))
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
             out.rename(old / "previous")
@@ -456,78 +473,122 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
         else:
             tmp.rename(out)
     finally:
+        if saving is not None:
+            saving.reap()
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return out
 
 
 def _draw_figures(result: RunResult, folder: Path, formats: tuple[str, ...], dpi: int,
-                  progress: bool) -> dict[str, tuple[dict[str, Path], str]]:
-    """Draw every figure that applies and save it in ``formats``: ``{name: ({fmt: path}, caption)}``."""
-    import matplotlib.pyplot as plt
-
-    from ..progress import phase, progress_bar
+                  progress: bool) -> "_FigureSaving":
+    """Draw every figure that applies and start saving it in ``formats`` (see :class:`_FigureSaving`)."""
+    from ..progress import phase
     from ..report import default_figures
-    from ..report.style import figure_style
 
     t0 = time.perf_counter()
     with phase("drawing figures", enabled=progress):
         made = default_figures(result)
-    t1 = time.perf_counter()
+    result.timings["draw_figures"] = time.perf_counter() - t0
     files = {name: ({f: folder / f"{name}.{f}" for f in formats}, caption) for name, (_, caption) in made.items()}
-
-    def save(names, bar=None):
-        for name in names:
-            for f, path in files[name][0].items():
-                made[name][0].savefig(path, dpi=dpi, metadata=_figure_metadata(f))
-            if bar is not None:
-                bar.advance(name)
-
-    names = list(made)
-    with figure_style(), progress_bar(len(made), "saving figures", enabled=progress) as bar:
-        child, theirs = _fork_share(names[1::2], save)
-        try:
-            save(names[::2] if child else names, bar)
-        finally:
-            helped = _joined(child) if child else True
-        if not helped:
-            save(theirs)  # the child failed: nothing is lost, its figures are saved here
-        for name in theirs:
-            bar.advance(name)
-    for fig, _ in made.values():
-        plt.close(fig)
-    result.timings.update(draw_figures=t1 - t0, save_figures=time.perf_counter() - t1)
-    return files
+    return _FigureSaving(made, files, dpi, progress)
 
 
-def _fork_share(names: list[str], save) -> tuple[int, list[str]]:
-    """Hand ``save(names)`` to a forked child, so that the figures are encoded on two cores:
-    Agg rendering and PNG encoding hold the GIL, so threads do not help (≈ 10 % measured),
-    while a fork shares the drawn figures without copying or pickling them. Returns
-    ``(pid, names)``, or ``(0, [])`` where forking is not available or not useful (one core,
-    one figure, not Linux). The child touches only matplotlib: JAX's fork warning is about
-    its threads, which are idle here."""
-    import warnings
+class _FigureSaving:
+    """Drawn figures being saved on two cores, while the caller writes the other result files.
 
-    if not names or sys.platform != "linux" or len(os.sched_getaffinity(0)) < 2:
-        return 0, []
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        pid = os.fork()
-    if pid == 0:  # the child: save, then leave without running the parent's exit handlers
-        code = 1
-        try:
-            save(names)
-            code = 0
-        finally:
-            os._exit(code)
-    return pid, names
+    A forked child saves figures from the moment it is created; :meth:`finish` saves the rest in
+    this process and waits for the child. The two take the next unsaved figure from a pipe of
+    figure numbers (whoever is free takes the next, so the shares balance themselves), and the
+    child reports each figure it has saved on a second pipe: if it fails, nothing is lost, the
+    figures it did not report are saved here. Agg rendering and PNG encoding hold the GIL, so
+    threads do not help (≈ 10 % measured), while a fork shares the drawn figures without copying
+    or pickling them. No fork where it is not available or not useful (one core, one figure, not
+    Linux). The child touches only matplotlib: JAX's fork warning is about its threads, which
+    are idle here."""
 
+    def __init__(self, made: dict, files: dict, dpi: int, progress: bool):
+        self.made, self.files, self.dpi, self.progress = made, files, dpi, progress
+        self.names = list(made)
+        self.pid = 0
+        self._todo = self._done = None
+        if len(self.names) > 1 and sys.platform == "linux" and len(os.sched_getaffinity(0)) >= 2:
+            self._fork()
 
-def _joined(pid: int) -> bool:
-    """Wait for the child of :func:`_fork_share`; whether it saved its share."""
-    _, status = os.waitpid(pid, 0)
-    return os.waitstatus_to_exitcode(status) == 0
+    def _save(self, name: str) -> None:
+        from ..report.style import figure_style
+
+        with figure_style():
+            for f, path in self.files[name][0].items():
+                self.made[name][0].savefig(path, dpi=self.dpi, metadata=_figure_metadata(f))
+
+    def _take(self) -> int | None:
+        """The next figure number nobody has taken (``None``: all taken)."""
+        if self._todo is None:
+            return None
+        got = os.read(self._todo, 2)  # written at once, read two bytes at a time: atomic
+        return int.from_bytes(got, "little") if len(got) == 2 else None
+
+    def _fork(self) -> None:
+        import warnings
+
+        todo_r, todo_w = os.pipe()
+        done_r, done_w = os.pipe()
+        os.write(todo_w, b"".join(i.to_bytes(2, "little") for i in range(len(self.names))))
+        os.close(todo_w)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            pid = os.fork()
+        if pid == 0:  # the child: save until none is left, then leave without the parent's exit handlers
+            code = 1
+            try:
+                os.close(done_r)
+                self._todo = todo_r
+                while (i := self._take()) is not None:
+                    self._save(self.names[i])
+                    os.write(done_w, i.to_bytes(2, "little"))
+                code = 0
+            finally:
+                os._exit(code)
+        os.close(done_w)
+        self.pid, self._todo, self._done = pid, todo_r, done_r
+
+    def reap(self) -> None:
+        """Wait for the child (if any, and not waited for yet)."""
+        if self.pid and self._todo is not None:
+            os.close(self._todo)
+            self._todo = None
+            os.waitpid(self.pid, 0)
+
+    def finish(self) -> dict[str, tuple[dict[str, Path], str]]:
+        """Save the figures left, wait for the child; ``{name: ({fmt: path}, caption)}``."""
+        import matplotlib.pyplot as plt
+
+        from ..progress import progress_bar
+
+        with progress_bar(len(self.names), "saving figures", enabled=self.progress) as bar:
+            saved: set[int] = set()
+            if self.pid:
+                while (i := self._take()) is not None:
+                    self._save(self.names[i])
+                    saved.add(i)
+                    bar.advance(self.names[i])
+                self.reap()
+                theirs = b""
+                while chunk := os.read(self._done, 4096):
+                    theirs += chunk
+                os.close(self._done)
+                for j in range(0, len(theirs) - 1, 2):
+                    i = int.from_bytes(theirs[j:j + 2], "little")
+                    saved.add(i)
+                    bar.advance(self.names[i])
+            for i, name in enumerate(self.names):  # all of them without a child; what a failed child left
+                if i not in saved:
+                    self._save(name)
+                    bar.advance(name)
+        for fig, _ in self.made.values():
+            plt.close(fig)
+        return self.files
 
 
 def _figure_metadata(fmt: str) -> dict:

@@ -1,0 +1,175 @@
+"""The executable store: programs keyed without tracing, results bit-equal to a fresh compile,
+and every way an entry can be wrong ends in a recompile, never in a wrong result."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import jax
+import numpy as np
+import pytest
+
+from fuzzyflight import _executables as X
+from fuzzyflight._devices import jit
+from fuzzyflight._pytree import pytree_dataclass, static
+from fuzzyflight.experiments import run_scenario
+from fuzzyflight.scenarios import from_dict
+
+OSC = {
+    "name": "store-osc", "controllers": ["state-feedback", "pd"],
+    "time": {"duration": 1.0, "dt": 0.001, "control_period": 0.01},
+    "plant": {"name": "damped-oscillator", "params": {"m": 1.0, "c": 0.4, "k": 4.0, "u_max": 20.0}},
+    "controller": {"state-feedback": {"K": [[20.0, 6.0]]}, "pd": {"kp": 20.0, "kd": 6.0}},
+    "reference": {"kind": "setpoint", "values": {"q": 0.5}, "units": {"q": "m"}},
+    "initial_state": {"q": 1.0}, "noise": {"q": 0.002},
+    "metrics": [{"kind": "rmse", "signals": ["state.q"], "references": ["ref.q"]}],
+}
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch):
+    where = tmp_path / "store"
+    monkeypatch.setattr(X, "directory", lambda: where)
+    return where
+
+
+@pytest.fixture
+def programs(monkeypatch):
+    """Every :class:`Program` made, in order."""
+    made = []
+    real = X.Program.__post_init__
+
+    def post_init(self):
+        real(self)
+        made.append(self)
+
+    monkeypatch.setattr(X.Program, "__post_init__", post_init)
+    return made
+
+
+def _same(a, b):
+    la, lb = jax.tree.leaves(a), jax.tree.leaves(b)
+    return len(la) == len(lb) and all(np.array_equal(x, y, equal_nan=True) for x, y in zip(la, lb))
+
+
+def test_a_stored_run_is_not_traced_and_gives_the_same_bits(store, programs, monkeypatch):
+    sc = from_dict(OSC, source="store.toml")
+    first = run_scenario(sc, noise_seeds=2)
+    assert [p.source for p in programs] == ["compiled"] * 3  # two closed loops and the metrics program
+    assert len(list(store.glob("*.bin"))) == 3
+    programs.clear()
+    again = run_scenario(from_dict(OSC, source="store.toml"), noise_seeds=2)  # built afresh: equal keys
+    assert [(p.traced, p.source) for p in programs] == [(None, "store")] * 3
+    monkeypatch.setattr(X, "directory", lambda: None)  # no store: JAX compiles as usual
+    plain = run_scenario(sc, noise_seeds=2)
+    assert programs[-1].source == "jax" and programs[-1].key is None
+    for other in (again, plain):
+        assert other.metrics.equals(first.metrics)
+        for n, tr in first.trajectories.items():
+            assert _same(tr.signals, other.trajectories[n].signals)
+
+
+@pytest.mark.parametrize("change", [
+    {"time": {"duration": 1.0, "dt": 0.0005, "control_period": 0.01}},  # static: the sub-step count
+    {"time": {"duration": 1.5, "dt": 0.001, "control_period": 0.01}},  # static: the number of samples
+])
+def test_the_key_changes_with_the_static_configuration_but_not_with_values(change, store, programs):
+    base = from_dict(OSC, source="a.toml")
+    before = run_scenario(base, ["pd"], noise_seeds=1)
+    gains = run_scenario(base, ["pd"], noise_seeds=1, gains={"pd": {"kp": 33.0}})  # a gain is a value
+    assert programs[2].key == programs[0].key and programs[2].source == "store"
+    assert abs(gains.value("pd", "rmse_q") / before.value("pd", "rmse_q") - 1) > 1e-3  # and it is used
+    run_scenario(base, ["pd"], noise_seeds=2)  # the batch's shape
+    assert programs[4].key != programs[0].key and programs[4].source == "compiled"
+    run_scenario(from_dict({**OSC, **change}, source="b.toml"), ["pd"], noise_seeds=1)
+    assert programs[6].key not in (programs[0].key, programs[4].key) and programs[6].source == "compiled"
+
+
+@pytree_dataclass
+class _Args:
+    x: jax.Array
+    n: int = static(2)
+    how: object = static(None)
+
+
+def _f(a: _Args):
+    return a.x * a.n
+
+
+def test_key_describes_static_fields_leaf_types_and_refuses_what_it_cannot_name():
+    put = jax.device_put
+    k = X.key("f", (_Args(put(np.ones(3))),))
+    assert k == X.key("f", (_Args(put(np.full(3, 7.0))),))  # values do not enter
+    assert k != X.key("g", (_Args(put(np.ones(3))),))
+    assert k != X.key("f", (_Args(put(np.ones(3)), n=3),))
+    assert k != X.key("f", (_Args(put(np.ones(4))),))
+    assert k != X.key("f", (_Args(put(np.ones(3, np.float32))),))
+    assert k != X.key("f", (_Args(put(np.ones(3)), how=np.arange(3)),))
+    assert X.key("f", (_Args(put(np.ones(3)), how=np.arange(3)),)) != X.key("f", (_Args(put(np.ones(3)), how=np.arange(1, 4)),))
+    assert X.key("f", (_Args(put(np.ones(3)), how=_f),)) is not None  # a module-level function has a name
+    assert X.key("f", (_Args(put(np.ones(3)), how=lambda a: a),)) is None  # a lambda does not
+    assert X.key("f", (_Args(put(np.ones(3)), how=object()),)) is None
+
+
+def test_an_unreadable_entry_is_compiled_again(store):
+    fn = jit(_f)
+    dev = jax.local_devices()[0]
+    args = (jax.device_put(_Args(np.arange(4.0)), dev),)
+
+    def program():
+        return X.Program("f", fn, args, dev, lambda: fn.trace(*args))
+
+    first = program()
+    np.testing.assert_array_equal(first.run(), 2 * np.arange(4.0))
+    path = X._path(first.key)
+    path.write_bytes(b"not an executable")
+    broken = program()
+    assert broken.traced is None  # the file exists: not traced until it fails to load
+    np.testing.assert_array_equal(broken.run(), 2 * np.arange(4.0))
+    assert broken.source == "compiled" and program().source == "" and program().traced is None
+    fresh = program()
+    fresh.run()
+    assert fresh.source == "store"
+
+
+def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):
+    """An executable JAX loaded from its own cache serialises without its kernels, and fails
+    only when called. Planted in the store, it is detected, deleted and replaced."""
+    script = textwrap.dedent(f"""
+        import pickle
+        import jax, jax.numpy as jnp, numpy as np
+        import fuzzyflight
+        from fuzzyflight import _executables as X
+        from fuzzyflight._devices import jit
+        from jax.experimental import serialize_executable as se
+
+        jax.config.update("jax_compilation_cache_dir", {str(tmp_path)!r})
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        def f(x):
+            return jnp.sin(x) * 2.0 + jnp.cumsum(x)
+        fn = jit(f)
+        dev = jax.local_devices()[0]
+        args = (jax.device_put(np.arange(100.0), dev),)
+        fn.trace(*args).lower().compile()  # compiled: JAX writes it to its cache
+        jax.clear_caches()
+        cached = fn.trace(*args).lower().compile()  # read back from JAX's cache
+        exe, _, out_tree = se.serialize(cached)
+        k = X.key("poisoned", args)
+        X._write(X._path(k), pickle.dumps((exe, out_tree)))
+        for entry in __import__("pathlib").Path({str(tmp_path)!r}).glob("jit_f-*"):
+            entry.unlink()  # JAX's copy: without it, the program compiles afresh and can be stored
+        jax.clear_caches()  # and the one in memory
+        p = X.Program("poisoned", fn, args, dev, lambda: fn.trace(*args))
+        assert p.traced is None
+        out = p.run()
+        expected = np.sin(np.arange(100.0)) * 2.0 + np.cumsum(np.arange(100.0))
+        again = X.Program("poisoned", fn, args, dev, lambda: fn.trace(*args))
+        print(p.source, np.allclose(out, expected), again.traced is None, np.allclose(again.run(), expected), again.source)
+    """)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("XLA_", "JAX_"))}
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.split() == ["compiled", "True", "True", "True", "store"]
