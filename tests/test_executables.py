@@ -33,6 +33,7 @@ OSC = {
 def store(tmp_path, monkeypatch):
     where = tmp_path / "store"
     monkeypatch.setattr(X, "directory", lambda: where)
+    monkeypatch.setattr(X, "_IN_MEMORY", {})  # what earlier tests ran is not this store's
     return where
 
 
@@ -58,11 +59,16 @@ def _same(a, b):
 def test_a_stored_run_is_not_traced_and_gives_the_same_bits(store, programs, monkeypatch):
     sc = from_dict(OSC, source="store.toml")
     first = run_scenario(sc, noise_seeds=2)
-    assert [p.source for p in programs] == ["compiled"] * 3  # two closed loops and the metrics program
+    # two closed loops, then the metrics of each controller: one program, read once
+    assert [p.source for p in programs] == ["compiled"] * 3 + ["memory"]
     assert len(list(store.glob("*.bin"))) == 3
     programs.clear()
     again = run_scenario(from_dict(OSC, source="store.toml"), noise_seeds=2)  # built afresh: equal keys
-    assert [(p.traced, p.source) for p in programs] == [(None, "store")] * 3
+    assert [(p.traced, p.source) for p in programs] == [(None, "memory")] * 4
+    X._IN_MEMORY.clear()  # as in a new process
+    programs.clear()
+    again = run_scenario(from_dict(OSC, source="store.toml"), noise_seeds=2)
+    assert [(p.traced, p.source) for p in programs] == [(None, "store")] * 3 + [(None, "memory")]
     monkeypatch.setattr(X, "directory", lambda: None)  # no store: JAX compiles as usual
     plain = run_scenario(sc, noise_seeds=2)
     assert programs[-1].source == "jax" and programs[-1].key is None
@@ -80,7 +86,7 @@ def test_the_key_changes_with_the_static_configuration_but_not_with_values(chang
     base = from_dict(OSC, source="a.toml")
     before = run_scenario(base, ["pd"], noise_seeds=1)
     gains = run_scenario(base, ["pd"], noise_seeds=1, gains={"pd": {"kp": 33.0}})  # a gain is a value
-    assert programs[2].key == programs[0].key and programs[2].source == "store"
+    assert programs[2].key == programs[0].key and programs[2].source == "memory"
     assert abs(gains.value("pd", "rmse_q") / before.value("pd", "rmse_q") - 1) > 1e-3  # and it is used
     run_scenario(base, ["pd"], noise_seeds=2)  # the batch's shape
     assert programs[4].key != programs[0].key and programs[4].source == "compiled"
@@ -126,10 +132,12 @@ def test_an_unreadable_entry_is_compiled_again(store):
     np.testing.assert_array_equal(first.run(), 2 * np.arange(4.0))
     path = X._path(first.key)
     path.write_bytes(b"not an executable")
+    X._IN_MEMORY.clear()  # as in a new process
     broken = program()
     assert broken.traced is None  # the file exists: not traced until it fails to load
     np.testing.assert_array_equal(broken.run(), 2 * np.arange(4.0))
     assert broken.source == "compiled" and program().source == "" and program().traced is None
+    X._IN_MEMORY.clear()
     fresh = program()
     fresh.run()
     assert fresh.source == "store"
@@ -166,6 +174,7 @@ def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):
         assert p.traced is None
         out = p.run()
         expected = np.sin(np.arange(100.0)) * 2.0 + np.cumsum(np.arange(100.0))
+        X._IN_MEMORY.clear()  # as in a new process
         again = X.Program("poisoned", fn, args, dev, lambda: fn.trace(*args))
         print(p.source, np.allclose(out, expected), again.traced is None, np.allclose(again.run(), expected), again.source)
     """)

@@ -326,6 +326,12 @@ def _jax_cache_writes_off():
         yield
 
 
+#: Executables read or stored by this process, ``(key, device id) → executable``: a program run
+#: again (the metrics of each controller, a second run in a notebook) is not read back again.
+_IN_MEMORY: dict[tuple[str, int], Any] = {}
+_KEPT = 64
+
+
 @dataclasses.dataclass
 class Program:
     """One call of a jitted function, ready to run: from the store when it holds the program,
@@ -353,20 +359,31 @@ class Program:
     trace: Callable[[], Any]
     key: str | None = None
     traced: Any = None
-    #: where the executable came from: ``"store"``, ``"compiled"`` (and stored) or ``"jax"``
+    #: where the executable came from: ``"memory"`` (this process had it), ``"store"``,
+    #: ``"compiled"`` (and stored) or ``"jax"`` (compiled, not storable)
     source: str = ""
 
     def __post_init__(self):
         self.key = key(self.name, self.args) if directory() is not None else None
         path = None if self.key is None else _path(self.key)
-        if path is None or not path.is_file():
+        if (self.key, self.device.id) not in _IN_MEMORY and (path is None or not path.is_file()):
             self.traced = self.trace()
+
+    def _keep(self, exe) -> None:
+        """Keep a working executable for later calls in this process (at most :data:`_KEPT`)."""
+        _IN_MEMORY[(self.key, self.device.id)] = exe
+        while len(_IN_MEMORY) > _KEPT:
+            _IN_MEMORY.pop(next(iter(_IN_MEMORY)))
 
     def run(self):
         """Run the program (in any thread: XLA releases the GIL while compiling and running)."""
         import jax
 
         path = None if self.key is None else _path(self.key)
+        kept = _IN_MEMORY.get((self.key, self.device.id)) if self.key is not None else None
+        if self.traced is None and kept is not None:
+            self.source = "memory"
+            return kept(*self.args)
         if self.traced is None and path is not None:
             try:
                 raw = path.read_bytes()
@@ -375,6 +392,7 @@ class Program:
                 exe = _loaded(raw[len(_FORMAT):], self.args, self.device)
                 out = jax.block_until_ready(exe(*self.args))  # a missing kernel fails here, not at the call
                 self.source = "store"
+                self._keep(exe)
                 return out
             except Exception as e:  # unreadable, or serialised without its kernels: compile again
                 if isinstance(e, jax.errors.JaxRuntimeError) and not _missing_kernel(e):
@@ -402,5 +420,6 @@ class Program:
         with contextlib.suppress(OSError):
             _write(path, payload)
         self.source = "compiled"
+        self._keep(exe)
         return out
 
