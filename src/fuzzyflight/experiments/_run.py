@@ -21,7 +21,7 @@ import platform
 import sys
 import time
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Iterator
 
 import jax
 import jax.numpy as jnp
@@ -187,11 +187,14 @@ def run_scenario(
             traced[n] = (table, plan, _program(sc, plant, ctrl, setup, seeds, devices[i % len(devices)],
                                                gains_source if n in gains else None))
     t1 = time.perf_counter()
+    outs, values_of = {}, {}
     with gc_paused():
-        outs = _compile_and_run({n: v[2] for n, v in traced.items()}, progress=progress,
-                                title=f"compiling and simulating {sc.name}")
+        for n, out in _compile_and_run({n: v[2] for n, v in traced.items()}, progress=progress,
+                                       title=f"compiling and simulating {sc.name}"):
+            table, plan, _ = traced[n]  # the metrics of each controller while the next ones simulate
+            outs[n] = out
+            values_of[n] = plan.batch(out["logs"]["t"][0], log_columns(out["logs"], table, only=plan.needed))
     t2 = time.perf_counter()
-    values_of = _metric_values({n: (plan, table, outs[n]) for n, (table, plan, _) in traced.items()})
     trajs: dict[str, Trajectory] = {}
     rows, seed_rows = [], []
     for n, (table, plan, _) in traced.items():
@@ -224,27 +227,6 @@ def _closed_loop_batch(plant, controller, setup, keys):
 _loop = _jit(_closed_loop_batch)
 
 
-def _metric_values(runs: dict[str, tuple]) -> dict[str, np.ndarray]:
-    """Metric rows ``(seeds, rows)`` of every controller's batch, ``runs = {name: (plan, table, logs)}``.
-
-    Controllers whose plans and logged signals agree (the position controllers share one
-    telemetry set) are evaluated in ONE vmapped call over all their runs, so the metrics are
-    compiled once per distinct plan, not once per controller.
-    """
-    groups: dict[tuple, list[str]] = {}
-    for n, (plan, table, _) in runs.items():
-        groups.setdefault((plan, table), []).append(n)
-    out: dict[str, np.ndarray] = {}
-    for (plan, table), names in groups.items():
-        cols = [log_columns(runs[n][2]["logs"], table, only=plan.needed) for n in names]
-        t = runs[names[0]][2]["logs"]["t"][0]
-        sizes = [len(runs[n][2]["status"]) for n in names]
-        values = plan.batch(t, {k: np.concatenate([c[k] for c in cols]) for k in plan.needed})
-        for n, part in zip(names, np.split(values, np.cumsum(sizes)[:-1])):
-            out[n] = part
-    return out
-
-
 def _program(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_source: str | None = None):
     """The closed loop of one controller over ``seeds`` on ``device``, ready to run: from the
     executable store (:mod:`fuzzyflight._executables`) when it holds it, otherwise traced now.
@@ -268,9 +250,10 @@ def _program(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_s
     return Program(f"{__name__}._closed_loop_batch", _loop, args, device, trace)
 
 
-def _compile_and_run(programs: dict, *, progress: bool, title: str) -> dict[str, dict]:
+def _compile_and_run(programs: dict, *, progress: bool, title: str) -> Iterator[tuple[str, dict]]:
     """Run each closed loop (loaded from the executable store, or lowered and compiled); they run
-    in parallel threads (XLA releases the GIL), each on its device. Returns host arrays."""
+    in parallel threads (XLA releases the GIL), each on its device. Yields ``(name, host
+    arrays)`` in the order of ``programs``, each as soon as it is there."""
     from concurrent.futures import ThreadPoolExecutor
 
     from ..progress import progress_bar
@@ -279,13 +262,11 @@ def _compile_and_run(programs: dict, *, progress: bool, title: str) -> dict[str,
         n, program = item
         return n, jax.device_get(program.run())
 
-    out: dict[str, dict] = {}
     workers = max(1, min(len(programs), os.cpu_count() or 1))
     with progress_bar(len(programs), title, enabled=progress) as bar, ThreadPoolExecutor(workers) as pool:
         for n, logs in pool.map(one, programs.items()):
-            out[n] = logs
             bar.advance(n)
-    return out
+            yield n, logs
 
 
 def _short_value(v: np.ndarray) -> float | str:
@@ -482,30 +463,32 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
 
 def _draw_figures(result: RunResult, folder: Path, formats: tuple[str, ...], dpi: int,
                   progress: bool) -> "_FigureSaving":
-    """Draw every figure that applies and start saving it in ``formats`` (see :class:`_FigureSaving`)."""
+    """Start drawing and saving every figure that applies, in ``formats`` (see :class:`_FigureSaving`);
+    the plant figures its hook draws at once are drawn here."""
     from ..progress import phase
-    from ..report import default_figures
+    from ..report.figures import figure_drawers
 
     t0 = time.perf_counter()
     with phase("drawing figures", enabled=progress):
-        made = default_figures(result)
+        made = figure_drawers(result)
     result.timings["draw_figures"] = time.perf_counter() - t0
     files = {name: ({f: folder / f"{name}.{f}" for f in formats}, caption) for name, (_, caption) in made.items()}
     return _FigureSaving(made, files, dpi, progress)
 
 
 class _FigureSaving:
-    """Drawn figures being saved on two cores, while the caller writes the other result files.
+    """Figures being drawn and saved on two cores, while the caller writes the other result files.
 
-    A forked child saves figures from the moment it is created; :meth:`finish` saves the rest in
-    this process and waits for the child. The two take the next unsaved figure from a pipe of
-    figure numbers (whoever is free takes the next, so the shares balance themselves), and the
-    child reports each figure it has saved on a second pipe: if it fails, nothing is lost, the
-    figures it did not report are saved here. Agg rendering and PNG encoding hold the GIL, so
-    threads do not help (≈ 10 % measured), while a fork shares the drawn figures without copying
-    or pickling them. No fork where it is not available or not useful (one core, one figure, not
-    Linux). The child touches only matplotlib: JAX's fork warning is about its threads, which
-    are idle here."""
+    ``made`` is ``{name: (draw, caption)}`` (:func:`fuzzyflight.report.figures.figure_drawers`):
+    each figure is drawn, saved and closed by whichever process takes it. A forked child starts
+    at once; :meth:`finish` does the rest in this process and waits for the child. The two take
+    the next figure from a pipe of figure numbers (whoever is free takes the next, so the shares
+    balance themselves), and the child reports each figure it has saved on a second pipe: if it
+    fails, nothing is lost, the figures it did not report are saved here. Agg rendering and PNG
+    encoding hold the GIL, so threads do not help (≈ 10 % measured); a fork shares the results
+    in memory without copying or pickling them. No fork where it is not available or not useful
+    (one core, one figure, not Linux). The child touches only matplotlib and NumPy: JAX's fork
+    warning is about its threads, which are idle here."""
 
     def __init__(self, made: dict, files: dict, dpi: int, progress: bool):
         self.made, self.files, self.dpi, self.progress = made, files, dpi, progress
@@ -519,8 +502,11 @@ class _FigureSaving:
         from ..report.style import figure_style
 
         with figure_style():
+            fig = self.made[name][0]()
             for f, path in self.files[name][0].items():
-                self.made[name][0].savefig(path, dpi=self.dpi, metadata=_figure_metadata(f))
+                fig.savefig(path, dpi=self.dpi, metadata=_figure_metadata(f))
+        if "matplotlib.pyplot" in sys.modules:  # a hook's pyplot figure (the report's own are not pyplot's)
+            sys.modules["matplotlib.pyplot"].close(fig)
 
     def _take(self) -> int | None:
         """The next figure number nobody has taken (``None``: all taken)."""
@@ -562,8 +548,6 @@ class _FigureSaving:
 
     def finish(self) -> dict[str, tuple[dict[str, Path], str]]:
         """Save the figures left, wait for the child; ``{name: ({fmt: path}, caption)}``."""
-        import matplotlib.pyplot as plt
-
         from ..progress import progress_bar
 
         with progress_bar(len(self.names), "saving figures", enabled=self.progress) as bar:
@@ -586,8 +570,6 @@ class _FigureSaving:
                 if i not in saved:
                     self._save(name)
                     bar.advance(name)
-        for fig, _ in self.made.values():
-            plt.close(fig)
         return self.files
 
 
