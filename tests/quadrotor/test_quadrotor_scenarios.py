@@ -92,10 +92,11 @@ def test_table2_and_figures_from_the_payload_runs(payload):
     assert t.loc[2, "afflc paper"] == 0.023 and t.loc[4, "afflc paper"] == 0.023
     assert t.loc[2, "afflc"] == pytest.approx(payload["afflc"][1]["rmse_3d"])
     assert t.loc[4, "afflc"] == pytest.approx(payload["afflc"][1]["rmse_3d_payload"])
-    figs = quadrotor_figures(res)
-    for f, caption in figs.values():
+    figs = quadrotor_figures(res)  # drawn when saved: each value draws its figure
+    for draw, caption in figs.values():
+        f = draw()
+        assert isinstance(f, plt.Figure) and f.axes and caption
         plt.close(f)
-        assert caption
     assert {"path_3d", "tracking", "inputs", "attitude", "gamma", "mass_estimate", "membership",
             "gamma_curve", "gamma_surface"} <= set(figs)
     # the report's figures: the quadrotor's tracking and inputs replace the generic ones (same
@@ -111,8 +112,6 @@ def test_table2_and_figures_from_the_payload_runs(payload):
     # figures only where they apply: γ and m̂ only for the adaptive controllers, no γ system without afflc
     res.controllers.pop("afflc")
     figs = quadrotor_figures(res)
-    for f, _ in figs.values():
-        plt.close(f)
     assert not {"membership", "gamma_curve", "gamma_surface"} & set(figs)
 
 

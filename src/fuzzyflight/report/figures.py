@@ -3,13 +3,20 @@
 Every figure uses :mod:`fuzzyflight.report.style`: one colour per controller, the reference
 black and dashed, the legend above the axes. :func:`default_figures` returns
 ``{name: (Figure, caption)}``.
+
+A plant's figure hook returns ``{name: figure}`` or ``{name: (figure, caption)}``, where a
+figure is a :class:`~matplotlib.figure.Figure` or a function of no arguments that draws one:
+``fuzzyflight run`` draws such a figure only when it saves it, in whichever of its two processes
+is free (see ``fuzzyflight.experiments``), so the drawing of the figures is shared too. A
+drawing function runs in a forked process: it may use matplotlib and NumPy values only (compute
+anything that needs JAX in the hook itself).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .style import REFERENCE, Colours, figure_style, legend_above
+from .style import REFERENCE, Colours, figure_style, legend_above, new_figure
 
 
 def _label(traj, key: str) -> str:
@@ -23,14 +30,11 @@ def plot_signals(trajectories, signals, *, ax=None, reference=True, title=None, 
     With ``reference=True`` the ``ref.<name>`` of a ``state.<name>`` signal is drawn dashed black.
     Returns the figure.
     """
-    import matplotlib.pyplot as plt
-
     colours = colours or Colours([tr.name for tr in trajectories])
     with figure_style():
         if ax is None:
-            fig, axes = plt.subplots(len(signals), 1, sharex=True, figsize=(6.4, 1.7 * len(signals) + 0.9),
-                                     squeeze=False)
-            axes = list(axes[:, 0])
+            fig = new_figure(figsize=(6.4, 1.7 * len(signals) + 0.9))
+            axes = list(fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0])
         else:
             fig, axes = ax.figure, [ax] * len(signals)
         first = trajectories[0]
@@ -63,11 +67,10 @@ def _varies(tr, key: str) -> bool:
 def effort_accuracy(result, colours: Colours, accuracy: str, effort: str):
     """Scatter of ``accuracy`` against ``effort`` over the noise seeds of ``result`` (one point a
     run), with a least-squares line per controller; from :attr:`RunResult.seed_metrics`."""
-    import matplotlib.pyplot as plt
-
     df = result.seed_metrics
     with figure_style():
-        fig, ax = plt.subplots(figsize=(5.4, 3.8))
+        fig = new_figure(figsize=(5.4, 3.8))
+        ax = fig.subplots()
         for name in result.trajectories:
             sel = df[df.controller == name]
             xs = sel[sel.metric == effort].sort_values("seed").value.to_numpy(dtype=float)
@@ -112,6 +115,12 @@ def default_figures(result) -> dict:
     (telemetry that never changes is left out). A plant figure named like a generic one
     (``tracking``, ``inputs``, ...) replaces it, and the generic one is not drawn.
     """
+    return {name: (draw(), caption) for name, (draw, caption) in figure_drawers(result).items()}
+
+
+def figure_drawers(result) -> dict:
+    """:func:`default_figures` not drawn yet: ``{name: (draw, caption)}``, ``draw()`` → Figure
+    (in the report style). Plant figures their hook returned drawn are drawn already."""
     from .. import registry
 
     colours = colours_of(result)
@@ -122,7 +131,9 @@ def default_figures(result) -> dict:
     for hook in registry.figure_hook(sc.spec.plant.name):
         with figure_style():
             made = hook(result)
-        own.update({k: v if isinstance(v, tuple) else (v, k.replace("_", " ")) for k, v in made.items()})
+        for k, v in made.items():
+            fig, caption = v if isinstance(v, tuple) else (v, k.replace("_", " "))
+            own[k] = (_styled(fig) if callable(fig) else (lambda fig=fig: fig), caption)
     figs: dict = {}
 
     def put(name: str, applies, draw) -> None:
@@ -130,7 +141,8 @@ def default_figures(result) -> dict:
         if name in own:
             figs[name] = own.pop(name)
         elif applies:
-            figs[name] = draw()
+            fig, caption = draw()
+            figs[name] = (_styled(fig), caption)
 
     tracked: list[str] = []
     for spec in sc.spec.metrics:
@@ -140,26 +152,34 @@ def default_figures(result) -> dict:
                 if key.startswith(("state.", "meas.")) and key not in tracked:
                     tracked.append(key)
     put("tracking", tracked, lambda: (
-        plot_signals(trajs, tracked[:6], colours=colours),
+        lambda: plot_signals(trajs, tracked[:6], colours=colours),
         f"Tracked signals of every controller against the reference (dashed), {sc.name}, seed {result.seed}."))
     cmds = [k for k in first.signals if k.startswith("input.")]
-    put("inputs", cmds, lambda: (plot_signals(trajs, cmds[:8], reference=False, colours=colours),
+    put("inputs", cmds, lambda: (lambda: plot_signals(trajs, cmds[:8], reference=False, colours=colours),
                                  "Inputs applied to the plant (after saturation and input disturbances)."))
     tel = [k for k in first.signals if k.startswith("tel.") and any(k in tr.signals and _varies(tr, k) for tr in trajs)]
     for i in range(0, len(tel), 6):  # six signals per figure
         part = tel[i:i + 6]
+        runs = [tr for tr in trajs if all(k in tr.signals for k in part)]
         figs[f"telemetry_{i // 6 + 1}"] = (
-            plot_signals([tr for tr in trajs if all(k in tr.signals for k in part)], part, reference=False,
-                         colours=colours),
+            _styled(lambda runs=runs, part=part: plot_signals(runs, part, reference=False, colours=colours)),
             "Controller telemetry: " + ", ".join(k.split(".", 1)[1] for k in part) + " (signals that never "
             "change are left out).")
     spread = _spread_metrics(result)
     put("effort_accuracy", spread is not None, lambda: (
-        effort_accuracy(result, colours, *spread),
+        lambda: effort_accuracy(result, colours, *spread),
         f"{spread[0]} against {spread[1]}: one point per sensor-noise seed ({len(result.seeds)} seeds: "
         f"{', '.join(map(str, result.seeds))}), least-squares line per controller."))
     figs.update(own)
     return figs
 
 
-__all__ = ["colours_of", "default_figures", "effort_accuracy", "plot_signals"]
+def _styled(draw):
+    """``draw`` run in the report style (the Agg backend, :data:`~.style.RC`)."""
+    def drawn():
+        with figure_style():
+            return draw()
+    return drawn
+
+
+__all__ = ["colours_of", "default_figures", "effort_accuracy", "figure_drawers", "plot_signals"]

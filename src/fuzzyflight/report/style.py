@@ -77,13 +77,22 @@ def figure_style() -> Iterator[None]:
     """The rc settings of :data:`RC` (and the Agg backend) while drawing and while saving (the
     ``savefig``, ``svg`` and ``pdf`` settings are read when a figure is saved)."""
     import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from cycler import cycler
 
-    with plt.rc_context({**RC, "axes.prop_cycle": cycler(color=PALETTE)}):  # other lines: the same palette
+    matplotlib.use("Agg")  # pyplot is not needed here: a hook that draws later returns before it loads
+    with matplotlib.rc_context({**RC, "axes.prop_cycle": cycler(color=PALETTE)}):  # other lines: the same palette
         yield
+
+
+def new_figure(**kwargs):
+    """A :class:`~matplotlib.figure.Figure` outside pyplot (``kwargs``: its ``figsize`` etc.).
+
+    The report's figures never need pyplot: importing it takes 0.2 s (its backend machinery),
+    in each process that draws; such a figure needs no ``plt.close`` either, it is freed with
+    its last reference. ``savefig`` renders it with Agg (PNG) or the SVG and PDF backends."""
+    from matplotlib.figure import Figure
+
+    return Figure(**kwargs)
 
 
 #: Fixed figure margins [in] (left, right, bottom; top without and with a legend row). A fixed
