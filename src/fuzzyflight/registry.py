@@ -20,7 +20,11 @@ A plugin module names its hook ``register``::
         reg.figures("my-plant", "my_package._figures:figures")   # imported only when drawing
 
 Figure, table and experiment hooks may be given as ``"module:function"`` strings so that their
-module (and matplotlib) is imported only when a report is drawn or the experiment is run. A plugin
+module (and matplotlib) is imported only when a report is drawn or the experiment is run.
+Plants and controllers may be given as ``"module:Class"`` with their name
+(``reg.controller("my_package._ctrl:MyController", name="my-ctrl")``): the module is imported,
+and the class checked, when the name is first looked up, so a run that uses other vehicles does
+not import this one (the in-tree attitude and hypersonic plugins: 0.13 s of every run). A plugin
 may also ship tuned gains for a plant (``reg.tuned_gains("my-plant", "my_package:tuned.toml")``,
 what ``fuzzyflight run --tuned`` uses) and named experiments
 (``reg.experiment("my-sweep", "my_package._exp:sweep", "what it shows")``, what
@@ -51,6 +55,18 @@ ENTRY_POINT_GROUP = "fuzzyflight.plugins"
 ENV_VAR = "FUZZYFLIGHT_PLUGINS"
 
 Hook = Callable[..., Any] | str
+
+
+#: The base class of each kind of entry a plugin may register as ``"module:Class"``.
+_BASES = {"plant": "fuzzyflight.plant.Plant", "controller": "fuzzyflight.controller.Controller"}
+
+
+@dataclasses.dataclass(frozen=True)
+class _Deferred:
+    """A plant or controller registered as ``"module:Class"``: imported and checked on first use."""
+
+    target: str
+    origin: str
 
 
 def _resolve_hook(hook: Hook) -> Callable[..., Any]:
@@ -95,16 +111,48 @@ class Registry:
             raise ConfigError(f"{self._current} registers {what} {cls.__name__} without a class-level "
                               f"{attr!r} string")
 
-    def plant(self, cls: type) -> type:
-        """Register a :class:`~fuzzyflight.plant.Plant` subclass under ``cls.name``."""
-        self._check(cls, "fuzzyflight.plant.Plant", "plant", "name")
-        self._put(self._plants, "plant", cls.name, cls)
+    def plant(self, cls: type | str, name: str | None = None) -> type | str:
+        """Register a :class:`~fuzzyflight.plant.Plant` subclass under ``cls.name``, or
+        ``"module:Class"`` under ``name`` (imported when first looked up)."""
+        return self._class(self._plants, "plant", cls, name)
+
+    def controller(self, cls: type | str, name: str | None = None) -> type | str:
+        """Register a :class:`~fuzzyflight.controller.Controller` subclass under ``cls.name``, or
+        ``"module:Class"`` under ``name`` (imported when first looked up)."""
+        return self._class(self._controllers, "controller", cls, name)
+
+    def _class(self, table: dict, what: str, cls: type | str, name: str | None) -> type | str:
+        if isinstance(cls, str):
+            mod, colon, attr = cls.partition(":")
+            if not (mod and colon and attr) or not isinstance(name, str) or not name:
+                raise ConfigError(f"{self._current} registers {what} {cls!r}: give \"module:Class\" and its name=")
+            self._put(table, what, name, _Deferred(cls, self._current))
+            return cls
+        self._check(cls, _BASES[what], what, "name")
+        if name is not None and name != cls.name:
+            raise ConfigError(f"{self._current} registers {what} {cls.__name__} as {name!r}, but its name is {cls.name!r}")
+        self._put(table, what, cls.name, cls)
         return cls
 
-    def controller(self, cls: type) -> type:
-        """Register a :class:`~fuzzyflight.controller.Controller` subclass under ``cls.name``."""
-        self._check(cls, "fuzzyflight.controller.Controller", "controller", "name")
-        self._put(self._controllers, "controller", cls.name, cls)
+    def _resolved(self, table: dict, what: str, name: str) -> Any:
+        """``table[name]``, a deferred class imported and checked now (then kept)."""
+        entry = table[name]
+        if not isinstance(entry, _Deferred):
+            return entry
+        prev, self._current = self._current, entry.origin
+        try:
+            try:
+                cls = _resolve_hook(entry.target)
+            except Exception as e:
+                raise ConfigError(f"{entry.origin}: {what} {name!r} ({entry.target}) failed to import: "
+                                  f"{type(e).__name__}: {e}") from None
+            self._check(cls, _BASES[what], what, "name")
+            if cls.name != name:
+                raise ConfigError(f"{entry.origin} registers {entry.target} as {what} {name!r}, but its name is "
+                                  f"{cls.name!r}")
+        finally:
+            self._current = prev
+        table[name] = cls
         return cls
 
     def reference(self, cls: type) -> type:
@@ -271,10 +319,11 @@ def get() -> Registry:
 
 # -- lookups ---------------------------------------------------------------------------
 def _lookup(table: str, what: str, name: str, **kw: str | None) -> Any:
-    entries = getattr(get(), table)
+    reg = get()
+    entries = getattr(reg, table)
     if name not in entries:
         raise UnknownNameError(what, name, list(entries), **kw)
-    return entries[name]
+    return reg._resolved(entries, what, name) if table in ("_plants", "_controllers") else entries[name]
 
 
 def plant(name: str, **kw: str | None) -> type:
@@ -306,11 +355,13 @@ def fuzzy_system_names() -> list[str]:
 
 
 def plants() -> dict[str, type]:
-    return dict(get()._plants)
+    reg = get()
+    return {n: reg._resolved(reg._plants, "plant", n) for n in list(reg._plants)}
 
 
 def controllers() -> dict[str, type]:
-    return dict(get()._controllers)
+    reg = get()
+    return {n: reg._resolved(reg._controllers, "controller", n) for n in list(reg._controllers)}
 
 
 def references() -> dict[str, type]:

@@ -9,21 +9,31 @@ Importing the package registers nothing.
 
 from __future__ import annotations
 
+import importlib as _importlib
 from importlib import resources as _resources
 
-from ._controllers import CONTROLLERS, AuxiliarySystems, FahvAFC, FahvAFCAux, FahvAFCNoAux, NoCompensation
-from ._model import FAHV
-from ._trim import Trim, linearize, solve_trim, trim
+#: Public name → the private module that defines it (imported on first access, PEP 562: the
+#: registry names this vehicle's plant and controllers without importing them).
+_EXPORTS = {"FahvAFC": "_controllers", "FahvAFCAux": "_controllers", "FahvAFCNoAux": "_controllers",
+            "AuxiliarySystems": "_controllers", "NoCompensation": "_controllers", "FAHV": "_model",
+            "Trim": "_trim", "trim": "_trim", "solve_trim": "_trim", "linearize": "_trim"}
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(_importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def register(reg) -> None:
-    """Plugin hook: fill the fuzzyflight registry ``reg`` with this vehicle's entries."""
-    reg.plant(FAHV)
-    for c in CONTROLLERS:
-        reg.controller(c)
+    """Plugin hook: fill the fuzzyflight registry ``reg`` with this vehicle's entries (the plant
+    and controllers by name: their modules are imported when a scenario uses them)."""
+    reg.plant(f"{__name__}._model:FAHV", name="fahv")
+    reg.controller(f"{__name__}._controllers:FahvAFCAux", name="fahv-afc")
+    reg.controller(f"{__name__}._controllers:FahvAFCNoAux", name="fahv-afc-noaux")
     reg.scenarios(_resources.files(__name__) / "scenarios")
-    reg.figures(FAHV.name, "fuzzyflight.hypersonic._figures:figures")
-    reg.tables(FAHV.name, "fuzzyflight.hypersonic._metrics:tables")
+    reg.figures("fahv", "fuzzyflight.hypersonic._figures:figures")
+    reg.tables("fahv", "fuzzyflight.hypersonic._metrics:tables")
 
 
 __all__ = ["register", "FAHV", "FahvAFC", "FahvAFCAux", "FahvAFCNoAux", "AuxiliarySystems", "NoCompensation",

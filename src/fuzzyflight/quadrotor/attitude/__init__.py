@@ -9,23 +9,35 @@ registers the plant ``quadrotor-attitude``, the controllers ``smpc``, ``afsmpc``
 
 from __future__ import annotations
 
+import importlib as _importlib
 from importlib import resources as _resources
 
-from ._controllers import AFSMPC, CONTROLLERS, DOAFSMPC, SMPC, AttitudeMPC
-from ._experiments import (ABLATIONS, PAPER_TABLE4, ablations, horizon_comparison, mismatch_plants,
-                           mismatch_summary, rmse_axes, run_batch, sensitivity, table4)
-from ._model import QuadrotorAttitude, attitude_rhs, euler_rate_matrix, rk4_flow
-from ._ts import TSModel, local_model, ts_model
+#: Public name → the private module that defines it (imported on first access, PEP 562: the
+#: registry names this vehicle's plant and controllers without importing them).
+_EXPORTS = {
+    **dict.fromkeys(("AFSMPC", "DOAFSMPC", "SMPC", "AttitudeMPC"), "_controllers"),
+    **dict.fromkeys(("ABLATIONS", "PAPER_TABLE4", "ablations", "horizon_comparison", "mismatch_plants",
+                     "mismatch_summary", "rmse_axes", "run_batch", "sensitivity", "table4"), "_experiments"),
+    **dict.fromkeys(("QuadrotorAttitude", "attitude_rhs", "euler_rate_matrix", "rk4_flow"), "_model"),
+    **dict.fromkeys(("TSModel", "local_model", "ts_model"), "_ts"),
+}
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(_importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def register(reg) -> None:
-    """Plugin hook: fill the fuzzyflight registry ``reg`` with this vehicle's entries."""
-    reg.plant(QuadrotorAttitude)
-    for c in CONTROLLERS:
-        reg.controller(c)
+    """Plugin hook: fill the fuzzyflight registry ``reg`` with this vehicle's entries (the plant
+    and controllers by name: their modules are imported when a scenario uses them)."""
+    reg.plant(f"{__name__}._model:QuadrotorAttitude", name="quadrotor-attitude")
+    for name, cls in (("smpc", "SMPC"), ("afsmpc", "AFSMPC"), ("do-afsmpc", "DOAFSMPC")):
+        reg.controller(f"{__name__}._controllers:{cls}", name=name)
     reg.scenarios(_resources.files(__name__) / "scenarios")
-    reg.figures(QuadrotorAttitude.name, "fuzzyflight.quadrotor.attitude._figures:figures")
-    reg.tables(QuadrotorAttitude.name, "fuzzyflight.quadrotor.attitude._experiments:tables")
+    reg.figures("quadrotor-attitude", "fuzzyflight.quadrotor.attitude._figures:figures")
+    reg.tables("quadrotor-attitude", "fuzzyflight.quadrotor.attitude._experiments:tables")
 
 
 __all__ = ["register", "ABLATIONS", "PAPER_TABLE4", "ablations", "horizon_comparison", "mismatch_plants",
