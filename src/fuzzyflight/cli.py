@@ -352,5 +352,27 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
+def console_main() -> None:
+    """The ``fuzzyflight`` command: :func:`main`, then a quick exit.
+
+    Once the command has returned, its files are written and closed; the output streams are
+    flushed and the exit handlers run, and the process then ends without tearing down the
+    interpreter (freeing JAX's backends and every array one by one: 0.3 s after the main job).
+    Where a thread other than a daemon is still alive, the process exits normally."""
+    import atexit
+    import threading
+
+    rc = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BrokenPipeError:
+        pass
+    if any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
+        sys.exit(rc)
+    atexit._run_exitfuncs()
+    os._exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()
