@@ -39,6 +39,7 @@ import pickle
 import sys
 import sysconfig
 import tempfile
+import threading
 import types
 from pathlib import Path
 from typing import Any, Callable
@@ -330,6 +331,7 @@ def _jax_cache_writes_off():
 #: again (the metrics of each controller, a second run in a notebook) is not read back again.
 _IN_MEMORY: dict[tuple[str, int], Any] = {}
 _KEPT = 64
+_KEEP_LOCK = threading.Lock()
 
 
 @dataclasses.dataclass
@@ -371,9 +373,10 @@ class Program:
 
     def _keep(self, exe) -> None:
         """Keep a working executable for later calls in this process (at most :data:`_KEPT`)."""
-        _IN_MEMORY[(self.key, self.device.id)] = exe
-        while len(_IN_MEMORY) > _KEPT:
-            _IN_MEMORY.pop(next(iter(_IN_MEMORY)))
+        with _KEEP_LOCK:  # closed loops finish in several threads
+            _IN_MEMORY[(self.key, self.device.id)] = exe
+            while len(_IN_MEMORY) > _KEPT:
+                _IN_MEMORY.pop(next(iter(_IN_MEMORY)))
 
     def run(self):
         """Run the program (in any thread: XLA releases the GIL while compiling and running)."""
