@@ -178,7 +178,7 @@ def run_scenario(
     from ..progress import phase
 
     t0 = time.perf_counter()
-    with phase(f"tracing {len(built)} closed loop(s)", enabled=progress), gc_paused():
+    with phase(f"preparing {len(built)} closed loop(s)", enabled=progress), gc_paused():  # traced if not stored
         devices = jax.local_devices()  # one run per device when there are several (CPU: one per core)
         traced = {}
         for i, (n, ctrl) in enumerate(built.items()):
