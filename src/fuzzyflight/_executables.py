@@ -46,7 +46,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["key", "directory", "Program"]
+__all__ = ["key", "directory", "Program", "call"]
 
 #: Bumped when the file layout or the key's recipe changes.
 _FORMAT = b"fuzzyflight-executable-2\n"
@@ -426,3 +426,13 @@ class Program:
         self._keep(exe)
         return out
 
+
+def call(name: str, fn: Callable, *args, device=None):
+    """``fn(*args)`` for a jitted ``fn``, through the store: the executable read back (or kept
+    in memory), otherwise traced, compiled and stored. ``args`` are put on ``device``
+    (default: the first local device); ``name`` names ``fn`` in the key."""
+    import jax
+
+    device = jax.local_devices()[0] if device is None else device
+    placed = jax.device_put(args, device)
+    return Program(name, fn, placed, device, lambda: fn.trace(*placed)).run()

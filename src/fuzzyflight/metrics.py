@@ -620,13 +620,11 @@ class MetricPlan:
 
         The program is kept in the executable store (:mod:`fuzzyflight._executables`) when JAX's
         persistent cache is on: a warm run loads it without tracing."""
-        from ._executables import Program
+        from . import _executables
 
-        device = jax.local_devices()[0]
-        args = jax.device_put((np.asarray(t, dtype=float), {k: np.asarray(signals[k]) for k in self.needed}), device)
-        fn = _vmapped(self)
-        program = Program(f"{__name__}.MetricPlan.batch:{self._key!r}", fn, args, device, lambda: fn.trace(*args))
-        return np.asarray(program.run())
+        return np.asarray(_executables.call(f"{__name__}.MetricPlan.batch:{self._key!r}", _vmapped(self),
+                                            np.asarray(t, dtype=float),
+                                            {k: np.asarray(signals[k]) for k in self.needed}))
 
     def rows(self, values) -> dict[str, np.ndarray]:
         """``{name: values[..., i]}`` of an array of row values."""

@@ -150,7 +150,9 @@ def fig_gamma_surface(data):
 def _gamma_figure_data(ctrl) -> dict:
     """NumPy and Python values of everything the γ figures of one AFFLC draw (the drawing may run
     in a forked process, which must not call JAX)."""
-    data = jax.device_get(_gamma_data(ctrl))
+    from fuzzyflight import _executables
+
+    data = jax.device_get(_executables.call(f"{__name__}._gamma_data", _gamma_data, ctrl))  # stored: not traced
     fis = ctrl.fis
     return {**data, "z_max": float(ctrl.z_max), "gamma_min": float(ctrl.gamma_min),
             "gamma_max": float(ctrl.gamma_max), "terms_in": tuple(fis.inputs[0].term_names),

@@ -42,12 +42,19 @@ EXTRA = [
 ]
 
 
-def _cell(result, controller: str, metric: str):
+def _seed_values(result) -> dict[tuple[str, str], np.ndarray]:
+    """``{(controller, metric): values over the noise seeds}`` (grouped once: selecting each
+    cell from the long table compared its 1440 strings twice per cell)."""
     sm = result.seed_metrics
-    if sm is not None and not sm.empty:
-        v = sm[(sm.controller == controller) & (sm.metric == metric)].value.to_numpy(dtype=float)
-        if v.size > 1:
-            return f"{np.median(v):.4g} [{np.min(v):.4g}, {np.max(v):.4g}]"
+    if sm is None or sm.empty:
+        return {}
+    return {k: g.to_numpy(dtype=float) for k, g in sm.groupby(["controller", "metric"], sort=False).value}
+
+
+def _cell(result, seeds: dict, controller: str, metric: str):
+    v = seeds.get((controller, metric), np.zeros(0))
+    if v.size > 1:
+        return f"{np.median(v):.4g} [{np.min(v):.4g}, {np.max(v):.4g}]"
     try:
         return result.value(controller, metric)
     except KeyError:
@@ -62,13 +69,14 @@ def table2(result) -> pd.DataFrame | None:
     if not all(m in have for m in REQUIRED):
         return None
     ctrls = list(result.trajectories)
+    seeds = _seed_values(result)
     rows = []
     for label, unit, metric, paper_row in ROWS + [(a, b, c, None) for a, b, c in EXTRA]:
         if metric not in have:
             continue
         row = {"metric": label, "unit": unit}
         for c in ctrls:
-            row[c] = _cell(result, c, metric)
+            row[c] = _cell(result, seeds, c, metric)
             if paper_row is not None:
                 row[f"{c} paper"] = PAPER_TABLE2[paper_row].get(c, "")
         rows.append(row)
