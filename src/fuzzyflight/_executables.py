@@ -63,6 +63,10 @@ requests six setuptools pkg_resources _distutils_hack pip wheel debugpy
 """.split())
 
 
+#: fuzzyflight's own source folder (its files enter the key by content).
+_PACKAGE = str(Path(__file__).resolve().parent) + os.sep
+
+
 class _Uncacheable(Exception):
     pass
 
@@ -168,7 +172,7 @@ class _Description:
 def _package_digest() -> str:
     """SHA-256 of every fuzzyflight source file (all of them: modules imported lazily inside a
     trace count too)."""
-    root = Path(__file__).resolve().parent
+    root = Path(_PACKAGE)
     h = hashlib.sha256()
     for p in sorted(root.rglob("*.py")):
         h.update(str(p.relative_to(root)).encode())
@@ -199,14 +203,13 @@ def _loaded_modules() -> str:
     in the process would change the key of the same program; the modules that define the
     argument types are added to each key, :func:`_defining_files`)."""
     std, site = _stdlib_dirs()
-    pkg = str(Path(__file__).resolve().parent) + os.sep
     out = set()
     for name, mod in list(sys.modules.items()):
         f = getattr(mod, "__file__", None)
         if not f or name.partition(".")[0] in _NEVER_TRACED:
             continue
         real = os.path.realpath(f)
-        if not (real.startswith(pkg) or (real.startswith(std) and not real.startswith(site))):
+        if not (real.startswith(_PACKAGE) or (real.startswith(std) and not real.startswith(site))):
             out.add(_file_stat(real))
     return "\n".join(sorted(out))
 
@@ -214,12 +217,11 @@ def _loaded_modules() -> str:
 def _defining_files(modules: set[str]) -> list[str]:
     """``path:size:mtime`` of the modules (outside fuzzyflight) that define the classes and
     functions named in an argument's structure."""
-    pkg = str(Path(__file__).resolve().parent) + os.sep
     out = set()
     for name in modules:
         mod = sys.modules.get(name)
         f = getattr(mod, "__file__", None)
-        if f and not os.path.realpath(f).startswith(pkg):
+        if f and not os.path.realpath(f).startswith(_PACKAGE):
             out.add(_file_stat(os.path.realpath(f)))
     return sorted(out)
 
@@ -289,13 +291,22 @@ def _path(k: str) -> Path | None:
     return None if d is None else d / f"{k}.bin"
 
 
-def _loaded(payload: bytes, args: tuple, device):
+def _run_loaded(payload: bytes, args: tuple, device):
+    """``(executable, outputs)``: the executable of ``payload`` loaded and run on ``args``, or
+    ``None`` when it cannot be (unreadable, or serialised without its kernels, which fails only
+    when its outputs are waited for). Any other runtime error is raised."""
     import jax
     from jax.experimental import serialize_executable as se
 
-    exe_bytes, out_tree = pickle.loads(payload)
-    in_tree = jax.tree.structure((tuple(args), {}))
-    return se.deserialize_and_load(exe_bytes, in_tree, out_tree, execution_devices=[device])
+    try:
+        exe_bytes, out_tree = pickle.loads(payload)
+        in_tree = jax.tree.structure((tuple(args), {}))
+        exe = se.deserialize_and_load(exe_bytes, in_tree, out_tree, execution_devices=[device])
+        return exe, jax.block_until_ready(exe(*args))
+    except Exception as e:
+        if isinstance(e, jax.errors.JaxRuntimeError) and not _missing_kernel(e):
+            raise
+        return None
 
 
 def _write(path: Path, payload: bytes) -> None:
@@ -380,8 +391,6 @@ class Program:
 
     def run(self):
         """Run the program (in any thread: XLA releases the GIL while compiling and running)."""
-        import jax
-
         path = None if self.key is None else _path(self.key)
         kept = _IN_MEMORY.get((self.key, self.device.id)) if self.key is not None else None
         if self.traced is None and kept is not None:
@@ -390,41 +399,37 @@ class Program:
         if self.traced is None and path is not None:
             try:
                 raw = path.read_bytes()
-                if not raw.startswith(_FORMAT):
-                    raise ValueError("not an executable of this format")
-                exe = _loaded(raw[len(_FORMAT):], self.args, self.device)
-                out = jax.block_until_ready(exe(*self.args))  # a missing kernel fails here, not at the call
+            except OSError:
+                raw = b""
+            done = _run_loaded(raw[len(_FORMAT):], self.args, self.device) if raw.startswith(_FORMAT) else None
+            if done is not None:
                 self.source = "store"
-                self._keep(exe)
-                return out
-            except Exception as e:  # unreadable, or serialised without its kernels: compile again
-                if isinstance(e, jax.errors.JaxRuntimeError) and not _missing_kernel(e):
-                    raise
-                with contextlib.suppress(OSError):
-                    path.unlink()
+                self._keep(done[0])
+                return done[1]
+            with contextlib.suppress(OSError):  # unreadable, or without its kernels: compile again
+                path.unlink()
             self.traced = self.trace()
         if path is None:
             self.source = "jax"
             return self.traced.lower().compile()(*self.args)
         with _jax_cache_writes_off():
             compiled = self.traced.lower().compile()
-        try:
-            from jax.experimental import serialize_executable as se
+        from jax.experimental import serialize_executable as se
 
-            exe_bytes, in_tree, out_tree = se.serialize(compiled)
+        try:
+            exe_bytes, _, out_tree = se.serialize(compiled)
             payload = pickle.dumps((exe_bytes, out_tree), protocol=pickle.HIGHEST_PROTOCOL)
-            exe = _loaded(payload, self.args, self.device)
-            out = jax.block_until_ready(exe(*self.args))
-        except Exception as e:
-            if isinstance(e, jax.errors.JaxRuntimeError) and not _missing_kernel(e):
-                raise
+        except Exception:  # not serialisable (e.g. constants passed as arguments)
+            payload = b""
+        done = _run_loaded(payload, self.args, self.device) if payload else None
+        if done is None:
             self.source = "jax"
             return compiled(*self.args)
         with contextlib.suppress(OSError):
             _write(path, payload)
         self.source = "compiled"
-        self._keep(exe)
-        return out
+        self._keep(done[0])
+        return done[1]
 
 
 def call(name: str, fn: Callable, *args, device=None):

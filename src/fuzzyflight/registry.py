@@ -135,7 +135,7 @@ class Registry:
         return cls
 
     def _resolved(self, table: dict, what: str, name: str) -> Any:
-        """``table[name]``, a deferred class imported and checked now (then kept)."""
+        """``table[name]``; a deferred class (plants, controllers) imported and checked now, then kept."""
         entry = table[name]
         if not isinstance(entry, _Deferred):
             return entry
@@ -323,7 +323,7 @@ def _lookup(table: str, what: str, name: str, **kw: str | None) -> Any:
     entries = getattr(reg, table)
     if name not in entries:
         raise UnknownNameError(what, name, list(entries), **kw)
-    return reg._resolved(entries, what, name) if table in ("_plants", "_controllers") else entries[name]
+    return reg._resolved(entries, what, name)
 
 
 def plant(name: str, **kw: str | None) -> type:

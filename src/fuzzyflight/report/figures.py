@@ -115,12 +115,17 @@ def default_figures(result) -> dict:
     (telemetry that never changes is left out). A plant figure named like a generic one
     (``tracking``, ``inputs``, ...) replaces it, and the generic one is not drawn.
     """
-    return {name: (draw(), caption) for name, (draw, caption) in figure_drawers(result).items()}
+    out = {}
+    for name, (draw, caption) in figure_drawers(result).items():
+        with figure_style():
+            out[name] = (draw(), caption)
+    return out
 
 
 def figure_drawers(result) -> dict:
     """:func:`default_figures` not drawn yet: ``{name: (draw, caption)}``, ``draw()`` → Figure
-    (in the report style). Plant figures their hook returned drawn are drawn already."""
+    (call it in :func:`~.style.figure_style`). Plant figures their hook returned drawn are
+    drawn already."""
     from .. import registry
 
     colours = colours_of(result)
@@ -133,16 +138,16 @@ def figure_drawers(result) -> dict:
             made = hook(result)
         for k, v in made.items():
             fig, caption = v if isinstance(v, tuple) else (v, k.replace("_", " "))
-            own[k] = (_styled(fig) if callable(fig) else (lambda fig=fig: fig), caption)
+            own[k] = (fig if callable(fig) else (lambda fig=fig: fig), caption)
     figs: dict = {}
 
-    def put(name: str, applies, draw) -> None:
-        """The plant's figure ``name`` if it has one, else the generic one when it applies."""
+    def put(name: str, applies, entry) -> None:
+        """The plant's figure ``name`` if it has one, else the generic one when it applies
+        (``entry()`` → ``(draw, caption)``: the caption may need what ``applies`` checked)."""
         if name in own:
             figs[name] = own.pop(name)
         elif applies:
-            fig, caption = draw()
-            figs[name] = (_styled(fig), caption)
+            figs[name] = entry()
 
     tracked: list[str] = []
     for spec in sc.spec.metrics:
@@ -162,7 +167,7 @@ def figure_drawers(result) -> dict:
         part = tel[i:i + 6]
         runs = [tr for tr in trajs if all(k in tr.signals for k in part)]
         figs[f"telemetry_{i // 6 + 1}"] = (
-            _styled(lambda runs=runs, part=part: plot_signals(runs, part, reference=False, colours=colours)),
+            lambda runs=runs, part=part: plot_signals(runs, part, reference=False, colours=colours),
             "Controller telemetry: " + ", ".join(k.split(".", 1)[1] for k in part) + " (signals that never "
             "change are left out).")
     spread = _spread_metrics(result)
@@ -172,14 +177,6 @@ def figure_drawers(result) -> dict:
         f"{', '.join(map(str, result.seeds))}), least-squares line per controller."))
     figs.update(own)
     return figs
-
-
-def _styled(draw):
-    """``draw`` run in the report style (the Agg backend, :data:`~.style.RC`)."""
-    def drawn():
-        with figure_style():
-            return draw()
-    return drawn
 
 
 __all__ = ["colours_of", "default_figures", "effort_accuracy", "figure_drawers", "plot_signals"]
