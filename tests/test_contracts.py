@@ -161,3 +161,14 @@ def test_a_non_stochastic_controller_ignores_its_key(name):
     runs = [run(state, jax.random.key(seed)) for seed in (0, 12345)]
     for a, b in zip(jax.tree.leaves(runs[0]), jax.tree.leaves(runs[1])):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_every_controller_has_a_tree_structure_of_its_own():
+    # equal structures would let a jitted closed loop reuse another controller's trace
+    seen = {}
+    for name in CONTROLLERS:
+        cls = registry.controller(name)
+        seen[name] = jax.tree.structure(_scenario_for(cls).controller(name))
+    for i, a in enumerate(CONTROLLERS):
+        for b in CONTROLLERS[i + 1:]:
+            assert seen[a] != seen[b], f"{a} and {b} have equal pytree structures"

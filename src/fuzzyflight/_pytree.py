@@ -22,12 +22,40 @@ def static(default: Any = dataclasses.MISSING, **kwargs: Any) -> Any:
 
 
 def pytree_dataclass(cls: type[T]) -> type[T]:
-    """Freeze ``cls`` as a dataclass and register it as a JAX pytree."""
+    """Freeze ``cls`` as a dataclass and register it as a JAX pytree.
+
+    The node's static data are its static fields' values; its leaves are the other fields, with
+    attribute key paths (``controller.k_z``). It is registered as a custom node, not with
+    ``jax.tree_util.register_dataclass``: jaxlib (0.10) compares the tree structures of two
+    registered dataclasses by their static values and leaf counts only, not by their types, so
+    two classes with the same fields (``smc`` and ``smc-sign``) had *equal* structures. A jitted
+    function whose cache met the other class's entry (a hash bucket shared by chance, about one
+    process in thirty for the payload scenario's six controllers) reused its trace and simulated
+    the wrong controller. Custom nodes are compared by their registration, so by type.
+    """
     cls = dataclasses.dataclass(frozen=True)(cls)
     fields = dataclasses.fields(cls)
-    data = [f.name for f in fields if not f.metadata.get("static", False)]
-    meta = [f.name for f in fields if f.metadata.get("static", False)]
-    return jax.tree_util.register_dataclass(cls, data_fields=data, meta_fields=meta)
+    data = tuple(f.name for f in fields if not f.metadata.get("static", False))
+    meta = tuple(f.name for f in fields if f.metadata.get("static", False))
+    keys = tuple(jax.tree_util.GetAttrKey(n) for n in data)
+    new, set_ = object.__new__, object.__setattr__
+
+    def flatten(obj):
+        return [getattr(obj, n) for n in data], tuple(getattr(obj, n) for n in meta)
+
+    def flatten_with_keys(obj):
+        return [(k, getattr(obj, n)) for k, n in zip(keys, data)], tuple(getattr(obj, n) for n in meta)
+
+    def unflatten(aux, children):
+        obj = new(cls)  # the fields as they were: no __init__ (validation ran when it was built)
+        for n, v in zip(data, children):
+            set_(obj, n, v)
+        for n, v in zip(meta, aux):
+            set_(obj, n, v)
+        return obj
+
+    jax.tree_util.register_pytree_with_keys(cls, flatten_with_keys, unflatten, flatten)
+    return cls
 
 
 def replace(obj: T, **changes: Any) -> T:
