@@ -97,6 +97,19 @@ def test_gain_of_wrong_shape_fails_while_tracing(tmp_path, capsys):
     assert f"/s.toml: controller 'flc' with the gains of {g} cannot run this scenario:" in err
 
 
+@pytest.mark.parametrize("order", [("smc", "flc", "aflc"), ("flc", "smc", "aflc")])
+def test_a_controller_that_cannot_run_is_named_inside_a_group(tmp_path, capsys, monkeypatch, order):
+    # several controllers in one program: the error names the one that fails, wherever it is
+    import fuzzyflight.experiments._run as run
+
+    monkeypatch.setattr(run, "_groups", lambda names, n_devices: [tuple(names)])
+    g = tmp_path / "gains.toml"
+    g.write_text("[controller.flc]\nkp_z = [1.0, 2.0]\n")
+    err = fails(capsys, "run", scenario(tmp_path, QUAD), "--controllers", ",".join(order), "--gains", g)
+    assert f"/s.toml: controller 'flc' with the gains of {g} cannot run this scenario:" in err
+    assert "'smc'" not in err and "'aflc'" not in err
+
+
 def test_gains_combination_rejected_at_build_names_the_gains_file(tmp_path, capsys):
     g = tmp_path / "gains.toml"
     g.write_text("[controller.afflc]\ngamma_min = 3.0\ngamma_max = 2.5\n")

@@ -15,7 +15,7 @@ import pytest
 from fuzzyflight import _executables as X
 from fuzzyflight._devices import jit
 from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.experiments import run_scenario
+from fuzzyflight.experiments import _run, run_scenario
 from fuzzyflight.scenarios import from_dict
 
 OSC = {
@@ -59,16 +59,18 @@ def _same(a, b):
 def test_a_stored_run_is_not_traced_and_gives_the_same_bits(store, programs, monkeypatch):
     sc = from_dict(OSC, source="store.toml")
     first = run_scenario(sc, noise_seeds=2)
-    # two closed loops, then the metrics of each controller: one program, read once
-    assert [p.source for p in programs] == ["compiled"] * 3 + ["memory"]
-    assert len(list(store.glob("*.bin"))) == 3
+    # the closed loops (one program per group of controllers, a group per device), then the
+    # metrics of each controller: one program, read once
+    loops = len(_run._groups(OSC["controllers"], len(jax.local_devices())))
+    assert [p.source for p in programs] == ["compiled"] * (loops + 1) + ["memory"]
+    assert len(list(store.glob("*.bin"))) == loops + 1
     programs.clear()
     again = run_scenario(from_dict(OSC, source="store.toml"), noise_seeds=2)  # built afresh: equal keys
-    assert [(p.traced, p.source) for p in programs] == [(None, "memory")] * 4
+    assert [(p.traced, p.source) for p in programs] == [(None, "memory")] * (loops + 2)
     X._IN_MEMORY.clear()  # as in a new process
     programs.clear()
     again = run_scenario(from_dict(OSC, source="store.toml"), noise_seeds=2)
-    assert [(p.traced, p.source) for p in programs] == [(None, "store")] * 3 + [(None, "memory")]
+    assert [(p.traced, p.source) for p in programs] == [(None, "store")] * (loops + 1) + [(None, "memory")]
     monkeypatch.setattr(X, "directory", lambda: None)  # no store: JAX compiles as usual
     plain = run_scenario(sc, noise_seeds=2)
     assert programs[-1].source == "jax" and programs[-1].key is None
@@ -182,3 +184,36 @@ def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.split() == ["compiled", "True", "True", "True", "store"]
+
+
+def test_an_executable_from_jax_cache_is_run_but_never_stored_without_its_kernels(tmp_path):
+    """A store compile that JAX's own cache answers (a copy written outside the store) is seen
+    through JAX's monitoring events: its bytes are tried before they are written, and it runs."""
+    script = textwrap.dedent(f"""
+        import jax, jax.numpy as jnp, numpy as np
+        import fuzzyflight
+        from fuzzyflight import _executables as X
+        from fuzzyflight._devices import jit
+
+        jax.config.update("jax_compilation_cache_dir", {str(tmp_path)!r})
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        def f(x):
+            return jnp.cos(x) * 3.0 + jnp.cumsum(x)
+        fn = jit(f)
+        dev = jax.local_devices()[0]
+        args = (jax.device_put(np.arange(100.0), dev),)
+        fn.trace(*args).lower().compile()  # compiled outside the store: JAX writes it to its cache
+        jax.clear_caches()
+        p = X.Program("from-jax", fn, args, dev, lambda: fn.trace(*args))
+        out = p.run()
+        expected = np.cos(np.arange(100.0)) * 3.0 + np.cumsum(np.arange(100.0))
+        X._IN_MEMORY.clear()
+        jax.clear_caches()
+        again = X.Program("from-jax", fn, args, dev, lambda: fn.trace(*args))
+        print(p.source, np.allclose(out, expected), X._path(p.key).exists(), again.traced is not None,
+              np.allclose(again.run(), expected))
+    """)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("XLA_", "JAX_"))}
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.split() == ["jax", "True", "False", "True", "True"]

@@ -11,6 +11,7 @@ import pytest
 from fuzzyflight.errors import ConfigError
 from fuzzyflight.metrics import BatchMetrics
 from fuzzyflight.setup import RunStatus
+from fuzzyflight import sim as _sim
 from fuzzyflight.sim import simulate, simulate_batch, stack
 
 
@@ -256,3 +257,31 @@ def test_computed_once_is_a_kernel_boundary_that_keeps_the_values():
     np.testing.assert_allclose(jax.vmap(f, in_axes=(None, 0))(0.3, xs), jax.vmap(ref, in_axes=(None, 0))(0.3, xs),
                                rtol=1e-15, atol=1e-15)
     assert " conditional(" in jax.jit(f).lower(0.0, x).compile().as_text()
+
+
+def test_controllers_flown_together_equal_each_flown_alone(make_scenario):
+    # one program for several controllers (what `run` compiles per device): the plant's output
+    # and integration are vectorised over the controllers, the noise and the keys are shared,
+    # and each run keeps its own status: one leaves its bounds while the others fly on
+    sc = make_scenario(noise={"q": 0.05, "v": 0.01}, bounds={"q": [-3.0, 3.0]},
+                       time={"duration": 4.0, "dt": 0.005, "control_period": 0.01, "log_period": 0.02},
+                       reference={"kind": "setpoint", "values": {"q": 0.5}, "units": {"q": "m"}},
+                       controller={"state-feedback": {"K": [[5.0, 2.0]]}, "pd": {"kp": 20.0, "kd": 6.0}})
+    plant = sc.true_plant()
+    setup = sc.setup(plant)
+    ctrls = (sc.controller("state-feedback"), sc.controller("pd"), sc.controller("state-feedback", K=[[-30.0, 0.0]]))
+    key = jax.random.key(3)
+    together = jax.jit(_sim._closed_loop)(plant, ctrls, setup, key)
+    assert [int(o["status"]) for o in together] == [RunStatus.completed, RunStatus.completed, RunStatus.out_of_bounds]
+    for ctrl, out in zip(ctrls, together):
+        alone = jax.jit(_sim._closed_loop_one)(plant, ctrl, setup, key)
+        assert jax.tree.structure(out) == jax.tree.structure(alone)
+        assert int(out["status"]) == int(alone["status"])
+        np.testing.assert_array_equal(out["t_fail"], alone["t_fail"])
+        for a, b in zip(jax.tree.leaves(out), jax.tree.leaves(alone)):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    # the runs differ, and the noise is the same for all: y − x is one realisation
+    n0 = np.asarray(together[0]["logs"]["y"]) - np.asarray(together[0]["logs"]["x"])
+    n1 = np.asarray(together[1]["logs"]["y"]) - np.asarray(together[1]["logs"]["x"])
+    np.testing.assert_allclose(n0, n1, atol=1e-12)
+    assert not np.allclose(together[0]["logs"]["x"], together[1]["logs"]["x"])

@@ -20,11 +20,12 @@ makes the program uncacheable: :func:`key` returns ``None`` and the caller compi
 
 The store lives next to JAX's cache (``<jax_compilation_cache_dir>/fuzzyflight-executables``)
 and exists only while that cache is on (the CLI turns it on; ``FUZZYFLIGHT_JAX_CACHE=0`` turns
-both off). An entry is written only after the executable read back from its bytes has run (an
-executable that JAX itself loaded from its cache serialises without its kernels, and fails when
-called); JAX's own cache is kept from writing the programs this store holds, so that a missing
-entry always compiles afresh and can be stored. An entry that cannot be read back, or whose
-executable fails for missing kernels, is deleted and the program compiled again.
+both off). JAX's own cache is kept from writing the programs this store holds, so that a missing
+entry compiles afresh; what is compiled is written as it is. An executable that JAX itself loaded
+from its cache (a copy written outside this store; seen through JAX's monitoring events)
+serialises without its kernels and fails when called, so such an executable is written only
+after its bytes, read back, have run. An entry that cannot be read back, or whose executable
+fails for missing kernels, is deleted and the program compiled again.
 """
 
 from __future__ import annotations
@@ -323,6 +324,22 @@ def _write(path: Path, payload: bytes) -> None:
         raise
 
 
+#: per thread: whether JAX's persistent cache supplied the executable last compiled here
+_LOCAL = threading.local()
+
+
+def _note_jax_cache_hit(event: str, **_kwargs) -> None:
+    if event == "/jax/compilation_cache/cache_hits":
+        _LOCAL.jax_cache_hit = True
+
+
+@functools.lru_cache(maxsize=1)
+def _listen_for_jax_cache_hits() -> None:
+    import jax
+
+    jax.monitoring.register_event_listener(_note_jax_cache_hit)
+
+
 @contextlib.contextmanager
 def _jax_cache_writes_off():
     """In this thread, keep JAX's persistent cache from writing what is compiled (so that it never
@@ -412,8 +429,11 @@ class Program:
         if path is None:
             self.source = "jax"
             return self.traced.lower().compile()(*self.args)
+        _listen_for_jax_cache_hits()
         with _jax_cache_writes_off():
+            _LOCAL.jax_cache_hit = False
             compiled = self.traced.lower().compile()
+            from_jax_cache = _LOCAL.jax_cache_hit
         from jax.experimental import serialize_executable as se
 
         try:
@@ -421,6 +441,14 @@ class Program:
             payload = pickle.dumps((exe_bytes, out_tree), protocol=pickle.HIGHEST_PROTOCOL)
         except Exception:  # not serialisable (e.g. constants passed as arguments)
             payload = b""
+        if payload and not from_jax_cache:  # compiled here: its bytes hold its kernels
+            with contextlib.suppress(OSError):
+                _write(path, payload)
+            self.source = "compiled"
+            self._keep(compiled)
+            return compiled(*self.args)
+        # JAX's cache gave it (a copy written outside this store): stored only if its bytes,
+        # read back, run
         done = _run_loaded(payload, self.args, self.device) if payload else None
         if done is None:
             self.source = "jax"

@@ -74,11 +74,27 @@ INTEGRATORS = {"rk4": rk4_step, "euler": euler_step}
 
 
 # -- the closed loop ---------------------------------------------------------------------
-def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Array):
+def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup, key: jax.Array):
+    """Runs of N controllers against the same plant, setup and noise, in one loop.
+
+    Returns one ``dict(logs, x_final, status, t_fail)`` per controller, each what a run of that
+    controller alone gives (to round-off: for N > 1 the plant's output and integration are
+    vectorised over the N states, so they are one copy in the program instead of N; the payload
+    scenario's six closed loops compiled 6.4 s apart and 3.7 s together). With one controller
+    the program is that of the controller alone: nothing is stacked.
+    """
     T = setup.timing
     step = INTEGRATORS[T.integrator]
     dt, Tc = T.dt, T.control_period
     n_y = setup.noise_std.shape[0]
+    N = len(controllers)
+
+    def each(f, *args):
+        """``f`` applied to the i-th element of each tuple in ``args``, for every controller i."""
+        if N == 1:
+            return (f(*(a[0] for a in args)),)
+        out = jax.vmap(f)(*(jax.tree.map(lambda *v: jnp.stack(v), *a) for a in args))
+        return tuple(jax.tree.map(lambda v: v[i], out) for i in range(N))
 
     def applied(u_sat, t, t_hold=None):
         """What the plant receives: the saturated command plus the input disturbance."""
@@ -108,38 +124,44 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
     channel = jnp.arange(n_y, dtype=jnp.uint64)
 
     def control(carry, k_ctrl):
-        x, cstate, k = carry
+        xs, cstates, k = carry
         t = k * Tc
         p = setup.events.apply(plant, t)
-        y = p.output(x) + setup.d_output(t)
+        ys = each(lambda x: p.output(x) + setup.d_output(t), xs)
         if setup.has_noise:
             # numbers k·n_y … k·n_y + n_y − 1 of the run's stream, drawn by a kernel of their own:
             # fused into their consumers, XLA:CPU drew them once per consumer (2× the CPU time per
             # vehicle-step); drawn for 1000 steps at once, the transposes and copies to the scan's
-            # layout cost 10 % more than this
+            # layout cost 10 % more than this. Every controller sees the same noise.
             n_k = computed_once(_noise.standard_normal(seed, k.astype(jnp.uint64) * n_y + channel), t)
-            y = y + setup.noise_std * n_k
+            ys = tuple(y + setup.noise_std * n_k for y in ys)
         r = setup.reference(t)
-        cstate, u_cmd, tel = controller.step(cstate, t, y, r, k_ctrl)
-        record = dict(t=t, x=x, y=y, u_cmd=u_cmd, u=applied(p.saturate(u_cmd), t), r=r, tel=tel,
-                      param={n: getattr(p, n) for n in set(setup.events.params)})
-        return (integrate(x, k, u_cmd), cstate, k + 1), record
+        stepped = [c.step(cs, t, y, r, k_ctrl) for c, cs, y in zip(controllers, cstates, ys)]
+        cstates = tuple(o[0] for o in stepped)
+        u_cmds = tuple(o[1] for o in stepped)
+        param = {n: getattr(p, n) for n in set(setup.events.params)}
+        records = tuple(dict(t=t, x=x, y=y, u_cmd=u_cmd, u=applied(p.saturate(u_cmd), t), r=r, tel=o[2], param=param)
+                        for x, y, u_cmd, o in zip(xs, ys, u_cmds, stepped))
+        return (each(lambda x, u: integrate(x, k, u), xs, u_cmds), cstates, k + 1), records
 
     # the shapes of one record, from the contracts (tracing `control` for them doubled the tracing)
     n_u = len(plant.input_signals)
-    record_template = dict(t=jnp.zeros(()), x=jnp.zeros_like(setup.x0), y=jnp.zeros(n_y), u_cmd=jnp.zeros(n_u),
-                           u=jnp.zeros(n_u), r=setup.reference(jnp.zeros(())),
-                           tel={s.name: jnp.zeros(()) for s in controller.telemetry_signals},
-                           param={n: jnp.zeros_like(jnp.asarray(getattr(plant, n), dtype=float))
-                                  for n in set(setup.events.params)})
+
+    def record_template(controller):
+        return dict(t=jnp.zeros(()), x=jnp.zeros_like(setup.x0), y=jnp.zeros(n_y), u_cmd=jnp.zeros(n_u),
+                    u=jnp.zeros(n_u), r=setup.reference(jnp.zeros(())),
+                    tel={s.name: jnp.zeros(()) for s in controller.telemetry_signals},
+                    param={n: jnp.zeros_like(jnp.asarray(getattr(plant, n), dtype=float))
+                           for n in set(setup.events.params)})
 
     # controller keys are split for a chunk of C log blocks at once: one PRNG call per chunk
-    # (per-call cost dominates for the few keys a control period needs)
+    # (per-call cost dominates for the few keys a control period needs); every controller gets
+    # the same keys (a non-stochastic one ignores them)
     C = max(c for c in range(1, min(T.n_log, max(1, 1024 // T.n_cpl)) + 1) if T.n_log % c == 0)
 
     def chunk_keys(chunk):
         """Controller keys ``(C, n_cpl)`` for one chunk of log blocks."""
-        if controller.stochastic:
+        if any(c.stochastic for c in controllers):
             return _threefry.split(_threefry.fold_in(k_ctrl_root, chunk), (C, T.n_cpl))
         return jnp.broadcast_to(key, (C, T.n_cpl))
 
@@ -148,7 +170,7 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
 
     def log_block(carry, k_ctrl):
         """n_cpl control periods; the run status is checked once, at the end of the block."""
-        (x, cstate, k), status, t_fail = carry
+        (xs, cstates, k), statuses, t_fails = carry
         # ONE copy of the control period in the program (tracing the logged period separately
         # doubled compile time); the first period's record is put into the carry by a
         # conditional on the shared step counter, which runs faster than stacking every
@@ -161,40 +183,53 @@ def _closed_loop(plant: Plant, controller: Controller, setup: Setup, key: jax.Ar
                 return (inner, new), None
             return (inner, jax.lax.cond(inner[2] == k + 1, lambda: new, lambda: rec)), None
 
-        rec0 = jax.tree.map(jnp.zeros_like, record_template)
-        # what depends on the run is batched from the start; t, r and param stay shared
-        rec0 = {**rec0, **_like({g: rec0[g] for g in ("x", "y", "u_cmd", "u", "tel")}, status)}
-        (inner, record), _ = jax.lax.scan(period, ((x, cstate, k), rec0), k_ctrl, unroll=T.unroll)
-        x_new, cstate_new, k_new = inner
-        # one reduction: a sum is finite iff every term is (NaN/inf propagate)
-        finite = jnp.isfinite(x_new.sum() + _sum(cstate_new) + record["u_cmd"].sum() + _sum(record["tel"]))
-        inside = jnp.all((x_new >= setup.lower) & (x_new <= setup.upper))
-        fresh = jnp.where(finite, jnp.where(inside, RunStatus.completed, RunStatus.out_of_bounds),
-                          RunStatus.non_finite)
-        ok = status == RunStatus.completed
-        status = jnp.where(ok, fresh, status)
-        t_fail = jnp.where(ok & (fresh != RunStatus.completed), k_new * Tc, t_fail)
-        go = status == RunStatus.completed
-        x_out = jnp.where(go, x_new, x)
-        cstate_out = jax.tree.map(lambda a, b: _select(go, a, b), cstate_new, cstate)
-        return ((x_out, cstate_out, k_new), status, t_fail), record
+        rec0 = []
+        for c, status in zip(controllers, statuses):
+            r0 = jax.tree.map(jnp.zeros_like, record_template(c))
+            # what depends on the run is batched from the start; t, r and param stay shared
+            rec0.append({**r0, **_like({g: r0[g] for g in ("x", "y", "u_cmd", "u", "tel")}, status)})
+        (inner, records), _ = jax.lax.scan(period, ((xs, cstates, k), tuple(rec0)), k_ctrl, unroll=T.unroll)
+        xs_new, cstates_new, k_new = inner
+        out = [], [], [], []
+        for x, x_new, cs, cs_new, record, status, t_fail in zip(xs, xs_new, cstates, cstates_new, records, statuses,
+                                                               t_fails):
+            # one reduction: a sum is finite iff every term is (NaN/inf propagate)
+            finite = jnp.isfinite(x_new.sum() + _sum(cs_new) + record["u_cmd"].sum() + _sum(record["tel"]))
+            inside = jnp.all((x_new >= setup.lower) & (x_new <= setup.upper))
+            fresh = jnp.where(finite, jnp.where(inside, RunStatus.completed, RunStatus.out_of_bounds),
+                              RunStatus.non_finite)
+            ok = status == RunStatus.completed
+            status = jnp.where(ok, fresh, status)
+            t_fail = jnp.where(ok & (fresh != RunStatus.completed), k_new * Tc, t_fail)
+            go = status == RunStatus.completed
+            for o, v in zip(out, (jnp.where(go, x_new, x), jax.tree.map(lambda a, b: _select(go, a, b), cs_new, cs),
+                                  status, t_fail)):
+                o.append(v)
+        xs_out, cstates_out, statuses, t_fails = map(tuple, out)
+        return ((xs_out, cstates_out, k_new), statuses, t_fails), records
 
     x0 = setup.x0
     p0 = setup.events.apply(plant, 0.0)
     y0 = p0.output(x0) + setup.d_output(0.0)
-    cstate0 = controller.init(y0, setup.reference(0.0))
-    carry0 = ((x0, cstate0, jnp.asarray(0, dtype=jnp.int64)), jnp.asarray(RunStatus.completed, dtype=jnp.int32),
-              jnp.asarray(jnp.nan))
-    # the state, controller state and status are batched from the start; the step counter k
+    cstates0 = tuple(c.init(y0, setup.reference(0.0)) for c in controllers)
+    status0 = jnp.asarray(RunStatus.completed, dtype=jnp.int32)
+    # the states, controller states and statuses are batched from the start; the step counter k
     # stays shared by the batch, so t, r(t) and the events are evaluated once per step
-    (x_0, c_0, k_0), st_0, tf_0 = carry0
-    carry0 = ((*_like((x_0, c_0), seed), k_0), *_like((st_0, tf_0), seed))
+    xs0, cstates0 = _like(((x0,) * N, cstates0), seed)
+    carry0 = ((xs0, cstates0, jnp.asarray(0, dtype=jnp.int64)), *_like(((status0,) * N, (jnp.asarray(jnp.nan),) * N),
+                                                                        seed))
+
     def chunk(carry, c):
         return jax.lax.scan(log_block, carry, chunk_keys(c))
 
-    ((x_final, _, _), status, t_fail), logs = jax.lax.scan(chunk, carry0, jnp.arange(T.n_log // C))
+    ((xs_final, _, _), statuses, t_fails), logs = jax.lax.scan(chunk, carry0, jnp.arange(T.n_log // C))
     logs = jax.tree.map(lambda a: a.reshape((T.n_log,) + a.shape[2:]), logs)
-    return dict(logs=logs, x_final=x_final, status=status, t_fail=t_fail)
+    return tuple(dict(logs=lg, x_final=x, status=st, t_fail=tf) for lg, x, st, tf in zip(logs, xs_final, statuses, t_fails))
+
+
+def _closed_loop_one(plant: Plant, controller: Controller, setup: Setup, key: jax.Array):
+    """The run of one controller: ``dict(logs, x_final, status, t_fail)``."""
+    return _closed_loop(plant, (controller,), setup, key)[0]
 
 
 def _like(tree, anchor):
@@ -213,12 +248,12 @@ def _select(pred, a, b):
     return jax.lax.select(jnp.broadcast_to(pred, jnp.shape(a)), a, b)
 
 
-_run = _jit(_closed_loop)
+_run = _jit(_closed_loop_one)
 
 
 @functools.lru_cache(maxsize=None)
 def _batched(plant_axis, controller_axis, setup_axis):
-    return _jit(jax.vmap(_closed_loop, in_axes=(plant_axis, controller_axis, setup_axis, 0)))
+    return _jit(jax.vmap(_closed_loop_one, in_axes=(plant_axis, controller_axis, setup_axis, 0)))
 
 
 @functools.lru_cache(maxsize=64)
@@ -227,7 +262,7 @@ def _batched_metrics(plant_axis, controller_axis, setup_axis, plan: MetricPlan, 
     of the batch never leave the computation."""
 
     def one(plant, controller, setup, key):
-        out = _closed_loop(plant, controller, setup, key)
+        out = _closed_loop_one(plant, controller, setup, key)
         cols = log_columns(out["logs"], table, only=plan.needed, xp=jnp)
         return dict(values=plan(out["logs"]["t"], cols), status=out["status"], t_fail=out["t_fail"])
 

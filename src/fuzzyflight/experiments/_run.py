@@ -179,25 +179,27 @@ def run_scenario(
 
     t0 = time.perf_counter()
     with phase(f"preparing {len(built)} closed loop(s)", enabled=progress), gc_paused():  # traced if not stored
-        devices = jax.local_devices()  # one run per device when there are several (CPU: one per core)
-        traced = {}
-        for i, (n, ctrl) in enumerate(built.items()):
+        devices = jax.local_devices()  # one program per device when there are several (CPU: one per core)
+        plans = {}
+        for n, ctrl in built.items():
             table = signal_table(plant, ctrl, setup)
-            plan = _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table})
-            traced[n] = (table, plan, _program(sc, plant, ctrl, setup, seeds, devices[i % len(devices)],
-                                               gains_source if n in gains else None))
+            plans[n] = (table, _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table}))
+        programs = {group: _program(sc, plant, {n: built[n] for n in group}, setup, seeds, devices[i],
+                                    {n: gains_source for n in group if n in gains})
+                    for i, group in enumerate(_groups(list(built), len(devices)))}
     t1 = time.perf_counter()
     outs, values_of = {}, {}
     with gc_paused():
-        for n, out in _compile_and_run({n: v[2] for n, v in traced.items()}, progress=progress,
-                                       title=f"compiling and simulating {sc.name}"):
-            table, plan, _ = traced[n]  # the metrics of each controller while the next ones simulate
-            outs[n] = out
-            values_of[n] = plan.batch(out["logs"]["t"][0], log_columns(out["logs"], table, only=plan.needed))
+        for group, group_outs in _compile_and_run(programs, progress=progress,
+                                                  title=f"compiling and simulating {sc.name}"):
+            for n, out in zip(group, group_outs):  # the metrics of each group while the others simulate
+                table, plan = plans[n]
+                outs[n] = out
+                values_of[n] = plan.batch(out["logs"]["t"][0], log_columns(out["logs"], table, only=plan.needed))
     t2 = time.perf_counter()
     trajs: dict[str, Trajectory] = {}
     rows, seed_rows = [], []
-    for n, (table, plan, _) in traced.items():
+    for n, (table, plan) in plans.items():
         out = outs[n]
         batch = TrajectoryBatch.from_run(out, table, name=n, meta={"plant": plant.name, "controller": n})
         trajs[n] = dataclasses.replace(batch.run(0), name=n)
@@ -218,55 +220,91 @@ def run_scenario(
     return result
 
 
-def _closed_loop_batch(plant, controller, setup, keys):
-    """The closed loop of one controller over a batch of noise keys (one program per controller;
-    a name of its own, so that JAX's cache holds no copy of what the executable store holds)."""
-    return jax.vmap(_sim._closed_loop, in_axes=(None, None, None, 0))(plant, controller, setup, keys)
+def _closed_loop_batch(plant, controllers, setup, keys):
+    """The closed loops of a group of controllers over a batch of noise keys: one program
+    (:func:`fuzzyflight.sim._closed_loop`), ``B`` runs of each controller; a name of its own, so
+    that JAX's cache holds no copy of what the executable store holds."""
+    return jax.vmap(_sim._closed_loop, in_axes=(None, None, None, 0))(plant, controllers, setup, keys)
 
 
 _loop = _jit(_closed_loop_batch)
 
+#: what a controller that cannot run a scenario raises while it is traced
+_TRACE_ERRORS = (KeyError, TypeError, ValueError, IndexError)
 
-def _program(sc: Scenario, plant, ctrl, setup, seeds: list[int], device, gains_source: str | None = None):
-    """The closed loop of one controller over ``seeds`` on ``device``, ready to run: from the
-    executable store (:mod:`fuzzyflight._executables`) when it holds it, otherwise traced now.
 
-    Tracing evaluates the controller's ``init``/``step`` on abstract values, so a controller that
+def _groups(names: list[str], n_devices: int) -> list[tuple[str, ...]]:
+    """The controllers split, in order, into one group per device (at most), sizes within one.
+
+    A group is one program (:func:`_closed_loop_batch`): its controllers share one copy of the
+    plant, its integration and the noise, so a group compiles in much less time than its
+    controllers one by one (payload scenario, six controllers on one core: 3.7 s together,
+    6.4 s one by one), and the groups compile and run in parallel, one per device."""
+    k = max(1, min(n_devices, len(names)))
+    size, extra = divmod(len(names), k)
+    out, i = [], 0
+    for g in range(k):
+        j = i + size + (g < extra)
+        out.append(tuple(names[i:j]))
+        i = j
+    return out
+
+
+def _program(sc: Scenario, plant, controllers: dict[str, Controller], setup, seeds: list[int], device,
+             gains_sources: dict[str, str]):
+    """The closed loops of ``controllers`` over ``seeds`` on ``device``, ready to run: from the
+    executable store (:mod:`fuzzyflight._executables`) when it holds the program, otherwise traced now.
+
+    Tracing evaluates each controller's ``init``/``step`` on abstract values, so a controller that
     cannot run this scenario (a reference signal it reads is missing, a gain of the wrong shape)
-    fails here, with a :class:`ConfigError`, before anything is compiled. A stored program was
-    traced from the same static configuration by an earlier run, so it would trace again.
+    fails here, with a :class:`ConfigError` that names it, before anything is compiled. A stored
+    program was traced from the same static configuration by an earlier run, so it would trace again.
+    ``gains_sources``: the gains file of each controller whose gains came from one.
     """
     keys = jax.vmap(jax.random.key)(jnp.asarray(seeds, dtype=jnp.int64))
-    args = jax.device_put((plant, ctrl, setup, keys), device)
+    args = jax.device_put((plant, tuple(controllers.values()), setup, keys), device)
+
+    def error(name: str, e: Exception) -> ConfigError:
+        given = f" with the gains of {gains_sources[name]}" if name in gains_sources else ""
+        return ConfigError(f"controller {name!r}{given} cannot run this scenario: {type(e).__name__}: {e}",
+                           source=sc.source)
 
     def trace():
         try:
             return _loop.trace(*args)
-        except (KeyError, TypeError, ValueError, IndexError) as e:
-            given = f" with the gains of {gains_source}" if gains_source else ""
-            raise ConfigError(f"controller {ctrl.name!r}{given} cannot run this scenario: {type(e).__name__}: {e}",
-                              source=sc.source) from None
+        except _TRACE_ERRORS as e:
+            if len(controllers) == 1:
+                raise error(next(iter(controllers)), e) from None
+            for name, ctrl in controllers.items():  # which one? each traced alone (only on this path)
+                try:
+                    _loop.trace(args[0], (ctrl,), *args[2:])
+                except _TRACE_ERRORS as e1:
+                    raise error(name, e1) from None
+            raise ConfigError(f"controllers {', '.join(controllers)} cannot run this scenario together: "
+                              f"{type(e).__name__}: {e}", source=sc.source) from None
 
     return Program(f"{__name__}._closed_loop_batch", _loop, args, device, trace)
 
 
-def _compile_and_run(programs: dict, *, progress: bool, title: str) -> Iterator[tuple[str, dict]]:
-    """Run each closed loop (loaded from the executable store, or lowered and compiled); they run
-    in parallel threads (XLA releases the GIL), each on its device. Yields ``(name, host
-    arrays)`` in the order of ``programs``, each as soon as it is there."""
+def _compile_and_run(programs: dict, *, progress: bool, title: str) -> Iterator[tuple[tuple[str, ...], tuple]]:
+    """Run each program (loaded from the executable store, or lowered and compiled); they run in
+    parallel threads (XLA releases the GIL), each on its device. Yields ``(group, host arrays of
+    each controller)`` in the order of ``programs``, each as soon as it is there."""
     from concurrent.futures import ThreadPoolExecutor
 
     from ..progress import progress_bar
 
     def one(item):
-        n, program = item
-        return n, jax.device_get(program.run())
+        group, program = item
+        return group, jax.device_get(program.run())
 
     workers = max(1, min(len(programs), os.cpu_count() or 1))
-    with progress_bar(len(programs), title, enabled=progress) as bar, ThreadPoolExecutor(workers) as pool:
-        for n, logs in pool.map(one, programs.items()):
-            bar.advance(n)
-            yield n, logs
+    n = sum(len(g) for g in programs)
+    with progress_bar(n, title, enabled=progress) as bar, ThreadPoolExecutor(workers) as pool:
+        for group, logs in pool.map(one, programs.items()):
+            for name in group:
+                bar.advance(name)
+            yield group, logs
 
 
 def _short_value(v: np.ndarray) -> float | str:
