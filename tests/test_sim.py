@@ -3,6 +3,8 @@ disturbances, batching and run status."""
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -280,6 +282,14 @@ def test_controllers_flown_together_equal_each_flown_alone(make_scenario):
         np.testing.assert_array_equal(out["t_fail"], alone["t_fail"])
         for a, b in zip(jax.tree.leaves(out), jax.tree.leaves(alone)):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    # packed logs (what `run` brings to the host) unpack to the same bits
+    packed = jax.jit(functools.partial(_sim._closed_loop, packed_logs=True))(plant, ctrls, setup, key)
+    for ctrl, out, p in zip(ctrls, together, packed):
+        assert np.asarray(p["logs"]).ndim == 2  # (n_log, F): one array
+        logs = _sim.log_layout(plant, ctrl, setup).unpack(np.asarray(p["logs"]))
+        assert jax.tree.structure(logs) == jax.tree.structure(out["logs"])
+        for a, b in zip(jax.tree.leaves(logs), jax.tree.leaves(out["logs"])):
+            np.testing.assert_array_equal(a, b)
     # the runs differ, and the noise is the same for all: y − x is one realisation
     n0 = np.asarray(together[0]["logs"]["y"]) - np.asarray(together[0]["logs"]["x"])
     n1 = np.asarray(together[1]["logs"]["y"]) - np.asarray(together[1]["logs"]["x"])

@@ -74,7 +74,8 @@ INTEGRATORS = {"rk4": rk4_step, "euler": euler_step}
 
 
 # -- the closed loop ---------------------------------------------------------------------
-def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup, key: jax.Array):
+def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup, key: jax.Array, *,
+                 packed_logs: bool = False):
     """Runs of N controllers against the same plant, setup and noise, in one loop.
 
     Returns one ``dict(logs, x_final, status, t_fail)`` per controller, each what a run of that
@@ -82,6 +83,14 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
     vectorised over the N states, so they are one copy in the program instead of N; the payload
     scenario's six closed loops compiled 6.4 s apart and 3.7 s together). With one controller
     the program is that of the controller alone: nothing is stacked.
+
+    ``packed_logs``: each controller's logs as one ``(n_log, F)`` array (:func:`log_layout`
+    unpacks it) instead of one array per signal. Each logged signal is stacked by both scans,
+    reshaped and moved by the batching, a kernel every time: packed, the payload scenario's
+    group of three controllers has 322 kernels instead of 496 and compiles in 3.1 s of CPU
+    instead of 3.8, with the same run time. For logs that go to the host (a few runs); a large
+    batch whose metrics read the logs in the same program is faster per signal (1000 payload
+    runs: 12.4 s per signal, 16.3 s packed and unpacked in the program: strided reads).
     """
     T = setup.timing
     step = INTEGRATORS[T.integrator]
@@ -144,17 +153,7 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
                         for x, y, u_cmd, o in zip(xs, ys, u_cmds, stepped))
         return (each(lambda x, u: integrate(x, k, u), xs, u_cmds), cstates, k + 1), records
 
-    # the shapes of one record, from the contracts (tracing `control` for them doubled the tracing)
-    n_u = len(plant.input_signals)
-
-    def record_template(controller):
-        return dict(t=jnp.zeros(()), x=jnp.zeros_like(setup.x0), y=jnp.zeros(n_y), u_cmd=jnp.zeros(n_u),
-                    u=jnp.zeros(n_u), r=setup.reference(jnp.zeros(())),
-                    tel={s.name: jnp.zeros(()) for s in controller.telemetry_signals},
-                    param={n: jnp.zeros_like(jnp.asarray(getattr(plant, n), dtype=float))
-                           for n in set(setup.events.params)})
-
-    packed = [_Packed(record_template(c)) for c in controllers]
+    layouts = [_LogLayout(_record_template(plant, c, setup)) for c in controllers]
 
     # controller keys are split for a chunk of C log blocks at once: one PRNG call per chunk
     # (per-call cost dominates for the few keys a control period needs); every controller gets
@@ -187,7 +186,7 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
 
         rec0 = []
         for c, status in zip(controllers, statuses):
-            r0 = jax.tree.map(jnp.zeros_like, record_template(c))
+            r0 = jax.tree.map(jnp.zeros_like, _record_template(plant, c, setup))
             # what depends on the run is batched from the start; t, r and param stay shared
             rec0.append({**r0, **_like({g: r0[g] for g in ("x", "y", "u_cmd", "u", "tel")}, status)})
         (inner, records), _ = jax.lax.scan(period, ((xs, cstates, k), tuple(rec0)), k_ctrl, unroll=T.unroll)
@@ -207,7 +206,8 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
             for o, v in zip(out, (jnp.where(go, x_new, x), jax.tree.map(lambda a, b: _select(go, a, b), cs_new, cs),
                                   status, t_fail)):
                 o.append(v)
-        records = tuple(p.pack(r) for p, r in zip(packed, records))  # one vector each (_Packed)
+        if packed_logs:
+            records = tuple(lay.pack(r) for lay, r in zip(layouts, records))
         xs_out, cstates_out, statuses, t_fails = map(tuple, out)
         return ((xs_out, cstates_out, k_new), statuses, t_fails), records
 
@@ -226,7 +226,7 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
         return jax.lax.scan(log_block, carry, chunk_keys(c))
 
     ((xs_final, _, _), statuses, t_fails), logs = jax.lax.scan(chunk, carry0, jnp.arange(T.n_log // C))
-    logs = tuple(p.unpack(lg.reshape((T.n_log, p.size))) for p, lg in zip(packed, logs))
+    logs = jax.tree.map(lambda a: a.reshape((T.n_log,) + a.shape[2:]), logs)
     return tuple(dict(logs=lg, x_final=x, status=st, t_fail=tf) for lg, x, st, tf in zip(logs, xs_final, statuses, t_fails))
 
 
@@ -235,29 +235,41 @@ def _closed_loop_one(plant: Plant, controller: Controller, setup: Setup, key: ja
     return _closed_loop(plant, (controller,), setup, key)[0]
 
 
-class _Packed:
-    """A record's leaves packed into one float64 vector, and back.
+def _record_template(plant: Plant, controller: Controller, setup: Setup) -> dict:
+    """Zeros shaped like one logged record, from the contracts (tracing the control period for
+    them doubled the tracing)."""
+    n_y, n_u = setup.noise_std.shape[0], len(plant.input_signals)
+    return dict(t=jnp.zeros(()), x=jnp.zeros_like(setup.x0), y=jnp.zeros(n_y), u_cmd=jnp.zeros(n_u),
+                u=jnp.zeros(n_u), r=setup.reference(jnp.zeros(())),
+                tel={s.name: jnp.zeros(()) for s in controller.telemetry_signals},
+                param={n: jnp.zeros_like(jnp.asarray(getattr(plant, n), dtype=float))
+                       for n in set(setup.events.params)})
 
-    The logged record leaves the loops packed: one array per controller instead of one per
-    signal, each of which both scans stacked and the batching moved, a kernel every time. The
-    payload scenario's group of three controllers: 496 → 322 kernels, compile 3.8 → 3.1 s of
-    CPU, the same run time and the same bits (every leaf is float64)."""
+
+class _LogLayout:
+    """Where each signal of a logged record sits in its packed float64 vector."""
 
     def __init__(self, template):
         leaves, self.tree = jax.tree.flatten(template)
         self.shapes = [tuple(jnp.shape(leaf)) for leaf in leaves]
         self.sizes = [int(np.prod(s, dtype=int)) for s in self.shapes]
-        self.size = sum(self.sizes)
 
     def pack(self, record):
-        return jnp.concatenate([jnp.ravel(jnp.asarray(leaf, dtype=float)) for leaf in jax.tree.leaves(record)])
+        """The record as one vector ``(F,)`` (every leaf is float64)."""
+        return jnp.concatenate([jnp.ravel(leaf) for leaf in jax.tree.leaves(record)])
 
     def unpack(self, packed):
+        """The logs as the record's tree; ``packed`` is ``(..., F)`` (NumPy: views, no copy)."""
         out, i = [], 0
         for shape, n in zip(self.shapes, self.sizes):
             out.append(packed[..., i:i + n].reshape(packed.shape[:-1] + shape))
             i += n
         return jax.tree.unflatten(self.tree, out)
+
+
+def log_layout(plant: Plant, controller: Controller, setup: Setup) -> _LogLayout:
+    """The layout of ``controller``'s packed logs (``_closed_loop(..., packed_logs=True)``)."""
+    return _LogLayout(jax.eval_shape(_record_template, plant, controller, setup))
 
 
 def _like(tree, anchor):

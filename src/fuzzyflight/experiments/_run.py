@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+import functools
 import json
 import math
 import os
@@ -194,7 +195,7 @@ def run_scenario(
                                                   title=f"compiling and simulating {sc.name}"):
             for n, out in zip(group, group_outs):  # the metrics of each group while the others simulate
                 table, plan = plans[n]
-                outs[n] = out
+                out = outs[n] = dict(out, logs=_sim.log_layout(plant, built[n], setup).unpack(out["logs"]))
                 values_of[n] = plan.batch(out["logs"]["t"][0], log_columns(out["logs"], table, only=plan.needed))
     t2 = time.perf_counter()
     trajs: dict[str, Trajectory] = {}
@@ -222,9 +223,11 @@ def run_scenario(
 
 def _closed_loop_batch(plant, controllers, setup, keys):
     """The closed loops of a group of controllers over a batch of noise keys: one program
-    (:func:`fuzzyflight.sim._closed_loop`), ``B`` runs of each controller; a name of its own, so
-    that JAX's cache holds no copy of what the executable store holds."""
-    return jax.vmap(_sim._closed_loop, in_axes=(None, None, None, 0))(plant, controllers, setup, keys)
+    (:func:`fuzzyflight.sim._closed_loop`), ``B`` runs of each controller, logs packed (unpacked
+    on the host: :func:`fuzzyflight.sim.log_layout`); a name of its own, so that JAX's cache
+    holds no copy of what the executable store holds."""
+    loop = functools.partial(_sim._closed_loop, packed_logs=True)
+    return jax.vmap(loop, in_axes=(None, None, None, 0))(plant, controllers, setup, keys)
 
 
 _loop = _jit(_closed_loop_batch)
