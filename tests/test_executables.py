@@ -168,7 +168,7 @@ def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):
         cached = fn.trace(*args).lower().compile()  # read back from JAX's cache
         exe, _, out_tree = se.serialize(cached)
         k = X.key("poisoned", args)
-        X._write(X._path(k), pickle.dumps((exe, out_tree)))
+        X._write(X._path(k), pickle.dumps((exe, out_tree, False)))
         for entry in __import__("pathlib").Path({str(tmp_path)!r}).glob("jit_f-*"):
             entry.unlink()  # JAX's copy: without it, the program compiles afresh and can be stored
         jax.clear_caches()  # and the one in memory
@@ -217,3 +217,32 @@ def test_an_executable_from_jax_cache_is_run_but_never_stored_without_its_kernel
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.split() == ["jax", "True", "False", "True", "True"]
+
+
+def test_a_stored_program_that_calls_lapack_runs_in_a_process_that_lowered_nothing(tmp_path):
+    """jaxlib binds its LAPACK kernels when it lowers the first linear-algebra operation; a
+    process that only loads a stored executable lowers none (running one crashed: the attitude
+    controllers' QP solves on a warm `fuzzyflight run attitude-disturbance`)."""
+    script = textwrap.dedent(f"""
+        import sys
+        import jax, jax.numpy as jnp, numpy as np
+        import fuzzyflight
+        from fuzzyflight import _executables as X
+        from fuzzyflight._devices import jit
+
+        jax.config.update("jax_compilation_cache_dir", {str(tmp_path)!r})
+        def f(a, b):
+            return jnp.linalg.solve(a @ a.T + 4.0 * jnp.eye(4), b)
+        fn = jit(f)
+        dev = jax.local_devices()[0]
+        a = np.arange(16.0).reshape(4, 4) / 10.0
+        args = jax.device_put((a, np.ones(4)), dev)
+        p = X.Program("lapack", fn, args, dev, lambda: fn.trace(*args))
+        out = np.asarray(p.run())
+        print(p.source, np.allclose(out, np.linalg.solve(a @ a.T + 4.0 * np.eye(4), np.ones(4))))
+    """)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("XLA_", "JAX_"))}
+    runs = [subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
+            for _ in range(2)]
+    assert [r.returncode for r in runs] == [0, 0], runs[-1].stderr[-2000:]
+    assert [r.stdout.split() for r in runs] == [["compiled", "True"], ["store", "True"]]

@@ -50,7 +50,7 @@ import numpy as np
 __all__ = ["key", "directory", "Program", "call"]
 
 #: Bumped when the file layout or the key's recipe changes.
-_FORMAT = b"fuzzyflight-executable-2\n"
+_FORMAT = b"fuzzyflight-executable-3\n"
 
 #: Packages whose code never runs inside a trace: their versions would only split the key.
 _NEVER_TRACED = frozenset("""
@@ -292,15 +292,39 @@ def _path(k: str) -> Path | None:
     return None if d is None else d / f"{k}.bin"
 
 
+def _uses_lapack(compiled) -> bool:
+    """Whether an executable calls jaxlib's LAPACK kernels (``jnp.linalg``: Cholesky, solves,
+    eigenvalues)."""
+    return 'custom_call_target="lapack_' in compiled.as_text()
+
+
+def _lapack_ready() -> bool:
+    """Initialise jaxlib's LAPACK kernels. jaxlib binds them to SciPy's LAPACK when it lowers the
+    first linear-algebra operation; a process that only loads a stored executable lowers none,
+    and running one that calls them crashed (a segmentation fault: the attitude controllers' QP
+    solves, on the second run of `fuzzyflight run attitude-disturbance`). ``False``: not possible
+    with this jaxlib, so such an entry is compiled again (and its lowering initialises them)."""
+    try:
+        from jaxlib import lapack
+
+        lapack.prepare_lapack_call("potrf_ffi", np.dtype(np.float64))
+        return True
+    except Exception:  # pragma: no cover - another jaxlib layout
+        return False
+
+
 def _run_loaded(payload: bytes, args: tuple, device):
     """``(executable, outputs)``: the executable of ``payload`` loaded and run on ``args``, or
-    ``None`` when it cannot be (unreadable, or serialised without its kernels, which fails only
-    when its outputs are waited for). Any other runtime error is raised."""
+    ``None`` when it cannot be (unreadable, serialised without its kernels, which fails only
+    when its outputs are waited for, or calling LAPACK that cannot be initialised). Any other
+    runtime error is raised."""
     import jax
     from jax.experimental import serialize_executable as se
 
     try:
-        exe_bytes, out_tree = pickle.loads(payload)
+        exe_bytes, out_tree, lapack = pickle.loads(payload)
+        if lapack and not _lapack_ready():
+            return None
         in_tree = jax.tree.structure((tuple(args), {}))
         exe = se.deserialize_and_load(exe_bytes, in_tree, out_tree, execution_devices=[device])
         return exe, jax.block_until_ready(exe(*args))
@@ -438,7 +462,7 @@ class Program:
 
         try:
             exe_bytes, _, out_tree = se.serialize(compiled)
-            payload = pickle.dumps((exe_bytes, out_tree), protocol=pickle.HIGHEST_PROTOCOL)
+            payload = pickle.dumps((exe_bytes, out_tree, _uses_lapack(compiled)), protocol=pickle.HIGHEST_PROTOCOL)
         except Exception:  # not serialisable (e.g. constants passed as arguments)
             payload = b""
         if payload and not from_jax_cache:  # compiled here: its bytes hold its kernels
