@@ -26,6 +26,11 @@ optionally of plants, controllers or setups) and shard that axis over the local 
 the same ``jit`` (:class:`fuzzyflight.metrics.MetricPlan`) and runs are processed ``chunk_size``
 at a time: only a :class:`~fuzzyflight.metrics.BatchMetrics` reaches the host, and at most one
 chunk of logs exists at once.
+
+The run command flies a group of controllers in one loop (``_closed_loop`` takes a tuple): the
+same plant, setup, noise and keys, the plant's output and integration vectorised over their
+states, a status and a freeze per controller; its logs leave the loops packed, one vector per
+controller and log sample (:func:`log_layout` unpacks them).
 """
 
 from __future__ import annotations
