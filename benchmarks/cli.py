@@ -47,9 +47,9 @@ def main() -> None:
     ap.add_argument("scenario", nargs="?", default="quadrotor-payload")
     ap.add_argument("--repeat", type=int, default=1, help="warm runs after the cold one (default 1)")
     ap.add_argument("--profile", help="write a cProfile of the last warm run to this file")
-    ap.add_argument("extra", nargs=argparse.REMAINDER, help="more `fuzzyflight run` options after --")
-    a = ap.parse_args()
-    extra = [x for x in a.extra if x != "--"]
+    # anything else (before or after the scenario) is passed on to `fuzzyflight run`
+    a, extra = ap.parse_known_args()
+    extra = [x for x in extra if x != "--"]
     load = os.getloadavg()
     print(f"machine: {os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} (1/5/15 min)")
     with tempfile.TemporaryDirectory() as tmp:
