@@ -145,23 +145,33 @@ def test_an_unreadable_entry_is_compiled_again(store):
     assert fresh.source == "store"
 
 
-def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):
-    """An executable JAX loaded from its own cache serialises without its kernels, and fails
-    only when called. Planted in the store, it is detected, deleted and replaced."""
+def _in_a_new_process(body: str, cache) -> subprocess.CompletedProcess:
+    """``body`` run by a fresh interpreter (no ``XLA_``/``JAX_`` variables) after the common
+    imports, with JAX's cache (and so the store) in ``cache`` and ``dev`` the first device."""
     script = textwrap.dedent(f"""
         import pickle
         import jax, jax.numpy as jnp, numpy as np
         import fuzzyflight
         from fuzzyflight import _executables as X
         from fuzzyflight._devices import jit
+
+        jax.config.update("jax_compilation_cache_dir", {str(cache)!r})
+        dev = jax.local_devices()[0]
+    """) + textwrap.dedent(body)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("XLA_", "JAX_"))}
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
+
+
+def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):
+    """An executable JAX loaded from its own cache serialises without its kernels, and fails
+    only when called. Planted in the store, it is detected, deleted and replaced."""
+    p = _in_a_new_process(f"""
         from jax.experimental import serialize_executable as se
 
-        jax.config.update("jax_compilation_cache_dir", {str(tmp_path)!r})
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
         def f(x):
             return jnp.sin(x) * 2.0 + jnp.cumsum(x)
         fn = jit(f)
-        dev = jax.local_devices()[0]
         args = (jax.device_put(np.arange(100.0), dev),)
         fn.trace(*args).lower().compile()  # compiled: JAX writes it to its cache
         jax.clear_caches()
@@ -179,9 +189,7 @@ def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):
         X._IN_MEMORY.clear()  # as in a new process
         again = X.Program("poisoned", fn, args, dev, lambda: fn.trace(*args))
         print(p.source, np.allclose(out, expected), again.traced is None, np.allclose(again.run(), expected), again.source)
-    """)
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("XLA_", "JAX_"))}
-    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
+    """, tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.split() == ["compiled", "True", "True", "True", "store"]
 
@@ -189,18 +197,11 @@ def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):
 def test_an_executable_from_jax_cache_is_run_but_never_stored_without_its_kernels(tmp_path):
     """A store compile that JAX's own cache answers (a copy written outside the store) is seen
     through JAX's monitoring events: its bytes are tried before they are written, and it runs."""
-    script = textwrap.dedent(f"""
-        import jax, jax.numpy as jnp, numpy as np
-        import fuzzyflight
-        from fuzzyflight import _executables as X
-        from fuzzyflight._devices import jit
-
-        jax.config.update("jax_compilation_cache_dir", {str(tmp_path)!r})
+    p = _in_a_new_process("""
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
         def f(x):
             return jnp.cos(x) * 3.0 + jnp.cumsum(x)
         fn = jit(f)
-        dev = jax.local_devices()[0]
         args = (jax.device_put(np.arange(100.0), dev),)
         fn.trace(*args).lower().compile()  # compiled outside the store: JAX writes it to its cache
         jax.clear_caches()
@@ -212,9 +213,7 @@ def test_an_executable_from_jax_cache_is_run_but_never_stored_without_its_kernel
         again = X.Program("from-jax", fn, args, dev, lambda: fn.trace(*args))
         print(p.source, np.allclose(out, expected), X._path(p.key).exists(), again.traced is not None,
               np.allclose(again.run(), expected))
-    """)
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("XLA_", "JAX_"))}
-    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
+    """, tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.split() == ["jax", "True", "False", "True", "True"]
 
@@ -223,26 +222,16 @@ def test_a_stored_program_that_calls_lapack_runs_in_a_process_that_lowered_nothi
     """jaxlib binds its LAPACK kernels when it lowers the first linear-algebra operation; a
     process that only loads a stored executable lowers none (running one crashed: the attitude
     controllers' QP solves on a warm `fuzzyflight run attitude-disturbance`)."""
-    script = textwrap.dedent(f"""
-        import sys
-        import jax, jax.numpy as jnp, numpy as np
-        import fuzzyflight
-        from fuzzyflight import _executables as X
-        from fuzzyflight._devices import jit
-
-        jax.config.update("jax_compilation_cache_dir", {str(tmp_path)!r})
+    body = """
         def f(a, b):
             return jnp.linalg.solve(a @ a.T + 4.0 * jnp.eye(4), b)
         fn = jit(f)
-        dev = jax.local_devices()[0]
         a = np.arange(16.0).reshape(4, 4) / 10.0
         args = jax.device_put((a, np.ones(4)), dev)
         p = X.Program("lapack", fn, args, dev, lambda: fn.trace(*args))
         out = np.asarray(p.run())
         print(p.source, np.allclose(out, np.linalg.solve(a @ a.T + 4.0 * np.eye(4), np.ones(4))))
-    """)
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("XLA_", "JAX_"))}
-    runs = [subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
-            for _ in range(2)]
+    """
+    runs = [_in_a_new_process(body, tmp_path) for _ in range(2)]
     assert [r.returncode for r in runs] == [0, 0], runs[-1].stderr[-2000:]
     assert [r.stdout.split() for r in runs] == [["compiled", "True"], ["store", "True"]]

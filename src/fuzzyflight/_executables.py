@@ -465,15 +465,11 @@ class Program:
             payload = pickle.dumps((exe_bytes, out_tree, _uses_lapack(compiled)), protocol=pickle.HIGHEST_PROTOCOL)
         except Exception:  # not serialisable (e.g. constants passed as arguments)
             payload = b""
-        if payload and not from_jax_cache:  # compiled here: its bytes hold its kernels
-            with contextlib.suppress(OSError):
-                _write(path, payload)
-            self.source = "compiled"
-            self._keep(compiled)
-            return compiled(*self.args)
-        # JAX's cache gave it (a copy written outside this store): stored only if its bytes,
-        # read back, run
-        done = _run_loaded(payload, self.args, self.device) if payload else None
+        # compiled here, its bytes hold its kernels; given by JAX's cache (a copy written outside
+        # this store), it is stored only if its bytes, read back, run
+        done = None
+        if payload:
+            done = _run_loaded(payload, self.args, self.device) if from_jax_cache else (compiled, compiled(*self.args))
         if done is None:
             self.source = "jax"
             return compiled(*self.args)

@@ -158,7 +158,8 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
                         for x, y, u_cmd, o in zip(xs, ys, u_cmds, stepped))
         return (each(lambda x, u: integrate(x, k, u), xs, u_cmds), cstates, k + 1), records
 
-    layouts = [_LogLayout(_record_template(plant, c, setup)) for c in controllers]
+    templates = [_record_template(plant, c, setup) for c in controllers]
+    layouts = [_LogLayout(tp) for tp in templates] if packed_logs else None
 
     # controller keys are split for a chunk of C log blocks at once: one PRNG call per chunk
     # (per-call cost dominates for the few keys a control period needs); every controller gets
@@ -190,8 +191,8 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
             return (inner, jax.lax.cond(inner[2] == k + 1, lambda: new, lambda: rec)), None
 
         rec0 = []
-        for c, status in zip(controllers, statuses):
-            r0 = jax.tree.map(jnp.zeros_like, _record_template(plant, c, setup))
+        for tp, status in zip(templates, statuses):
+            r0 = jax.tree.map(jnp.zeros_like, tp)
             # what depends on the run is batched from the start; t, r and param stay shared
             rec0.append({**r0, **_like({g: r0[g] for g in ("x", "y", "u_cmd", "u", "tel")}, status)})
         (inner, records), _ = jax.lax.scan(period, ((xs, cstates, k), tuple(rec0)), k_ctrl, unroll=T.unroll)
@@ -211,7 +212,7 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
             for o, v in zip(out, (jnp.where(go, x_new, x), jax.tree.map(lambda a, b: _select(go, a, b), cs_new, cs),
                                   status, t_fail)):
                 o.append(v)
-        if packed_logs:
+        if layouts:
             records = tuple(lay.pack(r) for lay, r in zip(layouts, records))
         xs_out, cstates_out, statuses, t_fails = map(tuple, out)
         return ((xs_out, cstates_out, k_new), statuses, t_fails), records
