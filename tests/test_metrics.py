@@ -32,6 +32,20 @@ def test_settling_time_first_order_step():
     assert np.isinf(float(M.settling_time(t, np.zeros_like(t), np.ones_like(t))))
 
 
+@pytest.mark.parametrize("where", [[], [0], [9], [3, 4, 7], list(range(10))])
+def test_index_helpers_against_numpy(where):
+    """first_index/last_index/count reduce in float64 (faster to compile); each index is exact."""
+    mask = np.zeros(10, dtype=bool)
+    mask[where] = True
+    idx = np.flatnonzero(mask)
+    helpers = (M.first_index, M.last_index, M.count)
+    for first, last, count in (helpers, tuple(jax.jit(f) for f in helpers)):  # eagerly and compiled
+        assert int(first(mask)) == (idx[0] if idx.size else 0)
+        assert int(last(mask)) == (idx[-1] if idx.size else 9)
+        assert float(count(mask)) == idx.size
+    assert jax.jit(M.first_index)(mask).dtype == np.int64
+
+
 def test_overshoot_second_order():
     zeta, wn = 0.3, 4.0
     wd = wn * np.sqrt(1 - zeta**2)

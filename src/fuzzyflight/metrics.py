@@ -126,8 +126,16 @@ def _mask(t, t_start=0.0, t_end=None):
     return m
 
 
+def count(mask):
+    """Number of ``True`` in ``mask``, as a float. Masks are counted, and indices found
+    (:func:`first_index`), with floating-point reductions: XLA:CPU compiles a ``float64`` sum or
+    min/max in a third of the time of the same reduction over booleans or integers (0.018 against
+    0.05 s each, most of the metric program's compile), and every index below 2⁵³ is exact."""
+    return jnp.sum(jnp.where(mask, 1.0, 0.0))
+
+
 def _mean(x, m):
-    return jnp.sum(jnp.where(m, x, 0.0)) / jnp.maximum(jnp.sum(m), 1)
+    return jnp.sum(jnp.where(m, x, 0.0)) / jnp.maximum(count(m), 1.0)
 
 
 def _dt(t):
@@ -167,19 +175,27 @@ def itae(t, y, r, *, t_start=0.0, t_end=None):
     return jnp.sum(jnp.where(_mask(t, t_start, t_end), w, 0.0)) * _dt(t)
 
 
-def first_index(mask):
-    """Index of the first ``True`` of a 1-D ``mask`` (0 if none, as ``argmax``). A plain
-    reduction: XLA compiles it several times faster than ``argmax``'s (value, index) reduction."""
+def _first(mask):
+    """Index of the first ``True`` of a 1-D ``mask`` as a float; ``n`` if none (see :func:`count`)."""
     n = mask.shape[0]
-    k = jnp.arange(n)
-    return jnp.where(jnp.any(mask), jnp.min(jnp.where(mask, k, n)), 0)
+    return jnp.min(jnp.where(mask, jnp.arange(n, dtype=float), float(n)))
+
+
+def _last(mask):
+    """Index of the last ``True`` of a 1-D ``mask`` as a float; −1 if none (see :func:`count`)."""
+    return jnp.max(jnp.where(mask, jnp.arange(mask.shape[0], dtype=float), -1.0))
+
+
+def first_index(mask):
+    """Index of the first ``True`` of a 1-D ``mask`` (0 if none, as ``argmax``)."""
+    i = _first(mask)
+    return jnp.where(i < mask.shape[0], i, 0.0).astype(int)
 
 
 def last_index(mask):
     """Index of the last ``True`` of a 1-D ``mask`` (``n − 1`` if none)."""
-    n = mask.shape[0]
-    k = jnp.arange(n)
-    return jnp.where(jnp.any(mask), jnp.max(jnp.where(mask, k, -1)), n - 1)
+    j = _last(mask)
+    return jnp.where(j >= 0, j, mask.shape[0] - 1.0).astype(int)
 
 
 def cumulative(op, x, *, reverse: bool = False):
@@ -206,8 +222,9 @@ def settling_time(t, y, r, *, band=0.02, relative=True, t_start=0.0, t_end=None)
     width = band * jnp.abs(r[i1] - y[i0]) if relative else band
     width = jnp.maximum(width, 1e-15)
     outside = (jnp.abs(y - r) > width) & m
-    any_out = jnp.any(outside)
-    last_out = last_index(outside)
+    j = _last(outside)
+    any_out = j >= 0
+    last_out = jnp.where(any_out, j, n - 1.0).astype(int)
     settled = last_out < i1
     ts = jnp.where(any_out, t[jnp.minimum(last_out + 1, n - 1)] - t[i0], 0.0)
     return jnp.where(settled | ~any_out, ts, jnp.inf)

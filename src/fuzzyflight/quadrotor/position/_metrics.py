@@ -32,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 from pydantic import Field
 
-from fuzzyflight.metrics import MetricOptions, _mask, cumulative, metric_kind, moving_average
+from fuzzyflight.metrics import MetricOptions, _mask, count, cumulative, metric_kind, moving_average
 
 _KINDS: dict = {}
 
@@ -79,15 +79,15 @@ def rotor_ripple(t, u, params=(), *, transient=1.0, cutoff_window=0.5, t_start=0
     n = t.shape[0]
     hp = u - moving_average(t, u, cutoff_window)
     change = _event_changes(t, params)
-    k = jnp.arange(n)
+    k = jnp.arange(n, dtype=float)  # indices as floats: see fuzzyflight.metrics.count
     big = jnp.asarray(jnp.inf)
-    last = cumulative(jnp.maximum, jnp.where(change, k, -1))  # latest event at or before k
-    nxt = cumulative(jnp.minimum, jnp.where(change, k, n), reverse=True)  # next event at or after k
-    t_last = jnp.where(last >= 0, t[jnp.maximum(last, 0)], -big)
-    t_next = jnp.where(nxt < n, t[jnp.minimum(nxt, n - 1)], big)
+    last = cumulative(jnp.maximum, jnp.where(change, k, -1.0))  # latest event at or before k
+    nxt = cumulative(jnp.minimum, jnp.where(change, k, float(n)), reverse=True)  # next event at or after k
+    t_last = jnp.where(last >= 0, t[jnp.maximum(last, 0.0).astype(int)], -big)
+    t_next = jnp.where(nxt < n, t[jnp.minimum(nxt, n - 1.0).astype(int)], big)
     keep = _mask(t, t_start, t_end) & (t >= t_last + transient - 1e-12) & (t < t_next - 0.5 * cutoff_window - 1e-12)
-    cnt = jnp.sum(keep)
-    ms = jnp.sum(jnp.where(keep, hp * hp, 0.0)) / jnp.maximum(cnt, 1)
+    cnt = count(keep)
+    ms = jnp.sum(jnp.where(keep, hp * hp, 0.0)) / jnp.maximum(cnt, 1.0)
     return jnp.where(cnt > 0, jnp.sqrt(ms), jnp.nan)
 
 
@@ -99,15 +99,20 @@ def rotor_ripple_ptp(t, u, params=(), *, transient=1.0, t_start=0.0, t_end=None)
     n = t.shape[0]
     te = t[-1] if t_end is None else t_end
     change = _event_changes(t, params) & (t > t_start) & (t < te)  # events that cut the window
-    k = jnp.arange(n)
-    last = cumulative(jnp.maximum, jnp.where(change, k, -1))  # index of the latest event at or before k
-    start = jnp.where(last >= 0, t[jnp.maximum(last, 0)] + transient, t_start)
+    k = jnp.arange(n, dtype=float)  # indices as floats: see fuzzyflight.metrics.count
+    last = cumulative(jnp.maximum, jnp.where(change, k, -1.0))  # index of the latest event at or before k
+    start = jnp.where(last >= 0, t[jnp.maximum(last, 0.0).astype(int)] + transient, t_start)
     m = _mask(t, t_start, t_end) & (t >= start - 1e-12)
-    seg = cumulative(jnp.add, change.astype(jnp.int32))
-    hi = jax.ops.segment_max(jnp.where(m, u, -jnp.inf), seg, num_segments=n)
-    lo = jax.ops.segment_min(jnp.where(m, u, jnp.inf), seg, num_segments=n)
-    ptp = jnp.where(hi >= lo, hi - lo, -jnp.inf)
-    best = jnp.max(ptp)
+
+    def segment(c, x):  # running max and min of the kept samples, restarted at each event
+        hi, lo = c
+        event, keep, v = x
+        hi, lo = jnp.where(event, -jnp.inf, hi), jnp.where(event, jnp.inf, lo)
+        hi, lo = jnp.where(keep, jnp.maximum(hi, v), hi), jnp.where(keep, jnp.minimum(lo, v), lo)
+        return (hi, lo), jnp.where(hi >= lo, hi - lo, -jnp.inf)
+
+    inf = jnp.asarray(jnp.inf)
+    best = jnp.max(jax.lax.scan(segment, (-inf, inf), (change, m, u))[1])  # a segment's ptp only grows
     return jnp.where(jnp.isfinite(best), best, jnp.nan)
 
 
@@ -140,7 +145,7 @@ def signal_std(t, u, *, t_start=0.0, t_end=None):
     """Standard deviation of ``u`` over the window (population form, 1/N). Pure JAX."""
     m = _mask(jnp.asarray(t), t_start, t_end)
     u = jnp.asarray(u)
-    cnt = jnp.maximum(jnp.sum(m), 1)
+    cnt = jnp.maximum(count(m), 1.0)
     mu = jnp.sum(jnp.where(m, u, 0.0)) / cnt
     return jnp.sqrt(jnp.sum(jnp.where(m, (u - mu) ** 2, 0.0)) / cnt)
 
