@@ -202,7 +202,8 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
                                                                t_fails):
             # one reduction: a sum is finite iff every term is (NaN/inf propagate)
             finite = jnp.isfinite(x_new.sum() + _sum(cs_new) + record["u_cmd"].sum() + _sum(record["tel"]))
-            inside = jnp.all((x_new >= setup.lower) & (x_new <= setup.upper))
+            # lower ≤ x ≤ upper as a float max (exact: a − b ≤ 0 iff a ≤ b); see fuzzyflight.metrics.count
+            inside = jnp.max(jnp.maximum(setup.lower - x_new, x_new - setup.upper)) <= 0.0
             fresh = jnp.where(finite, jnp.where(inside, RunStatus.completed, RunStatus.out_of_bounds),
                               RunStatus.non_finite)
             ok = status == RunStatus.completed
