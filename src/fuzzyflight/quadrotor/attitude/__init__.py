@@ -9,8 +9,9 @@ registers the plant ``quadrotor-attitude``, the controllers ``smpc``, ``afsmpc``
 
 from __future__ import annotations
 
-import importlib as _importlib
 from importlib import resources as _resources
+
+from fuzzyflight._lazy import lazy_namespace as _lazy_namespace
 
 #: Public name → the private module that defines it (imported on first access, PEP 562: the
 #: registry names this vehicle's plant and controllers without importing them).
@@ -23,10 +24,7 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        return getattr(_importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, __dir__ = _lazy_namespace(__name__, {n: (f".{m}", n) for n, m in _EXPORTS.items()}, globals())
 
 
 def register(reg) -> None:
