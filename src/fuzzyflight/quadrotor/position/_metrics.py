@@ -76,15 +76,11 @@ def rotor_ripple(t, u, params=(), *, transient=1.0, cutoff_window=0.5, t_start=0
     samples from T/2 before to ``transient`` seconds after each event of ``params`` (module
     docstring). ``nan`` if no sample is left. Pure JAX."""
     t, u = jnp.asarray(t), jnp.asarray(u)
-    n = t.shape[0]
     hp = u - moving_average(t, u, cutoff_window)
     change = _event_changes(t, params)
-    k = jnp.arange(n, dtype=float)  # indices as floats: see fuzzyflight.metrics.count
-    big = jnp.asarray(jnp.inf)
-    last = cumulative(jnp.maximum, jnp.where(change, k, -1.0))  # latest event at or before k
-    nxt = cumulative(jnp.minimum, jnp.where(change, k, float(n)), reverse=True)  # next event at or after k
-    t_last = jnp.where(last >= 0, t[jnp.maximum(last, 0.0).astype(int)], -big)
-    t_next = jnp.where(nxt < n, t[jnp.minimum(nxt, n - 1.0).astype(int)], big)
+    # the log grid increases, so the latest event time at or before t_k is a running max (−∞: none)
+    t_last = cumulative(jnp.maximum, jnp.where(change, t, -jnp.inf))
+    t_next = cumulative(jnp.minimum, jnp.where(change, t, jnp.inf), reverse=True)  # next event at or after t_k
     keep = _mask(t, t_start, t_end) & (t >= t_last + transient - 1e-12) & (t < t_next - 0.5 * cutoff_window - 1e-12)
     cnt = count(keep)
     ms = jnp.sum(jnp.where(keep, hp * hp, 0.0)) / jnp.maximum(cnt, 1.0)
@@ -96,12 +92,10 @@ def rotor_ripple_ptp(t, u, params=(), *, transient=1.0, t_start=0.0, t_end=None)
     seconds after its event (see the module docstring). ``params``: the ``param.*`` signals
     whose changes are the events. Pure JAX."""
     t, u = jnp.asarray(t), jnp.asarray(u)
-    n = t.shape[0]
     te = t[-1] if t_end is None else t_end
     change = _event_changes(t, params) & (t > t_start) & (t < te)  # events that cut the window
-    k = jnp.arange(n, dtype=float)  # indices as floats: see fuzzyflight.metrics.count
-    last = cumulative(jnp.maximum, jnp.where(change, k, -1.0))  # index of the latest event at or before k
-    start = jnp.where(last >= 0, t[jnp.maximum(last, 0.0).astype(int)] + transient, t_start)
+    t_last = cumulative(jnp.maximum, jnp.where(change, t, -jnp.inf))  # the latest event at or before t_k
+    start = jnp.where(t_last > -jnp.inf, t_last + transient, t_start)
     m = _mask(t, t_start, t_end) & (t >= start - 1e-12)
 
     def segment(c, x):  # running max and min of the kept samples, restarted at each event
