@@ -197,7 +197,7 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
             rec0.append({**r0, **_like({g: r0[g] for g in ("x", "y", "u_cmd", "u", "tel")}, status)})
         (inner, records), _ = jax.lax.scan(period, ((xs, cstates, k), tuple(rec0)), k_ctrl, unroll=T.unroll)
         xs_new, cstates_new, k_new = inner
-        out = [], [], [], []
+        out = []
         for x, x_new, cs, cs_new, record, status, t_fail in zip(xs, xs_new, cstates, cstates_new, records, statuses,
                                                                t_fails):
             # one reduction: a sum is finite iff every term is (NaN/inf propagate)
@@ -210,12 +210,11 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
             status = jnp.where(ok, fresh, status)
             t_fail = jnp.where(ok & (fresh != RunStatus.completed), k_new * Tc, t_fail)
             go = status == RunStatus.completed
-            for o, v in zip(out, (jnp.where(go, x_new, x), jax.tree.map(lambda a, b: _select(go, a, b), cs_new, cs),
-                                  status, t_fail)):
-                o.append(v)
+            out.append((jnp.where(go, x_new, x), jax.tree.map(lambda a, b: _select(go, a, b), cs_new, cs), status,
+                        t_fail))
         if layouts:
             records = tuple(lay.pack(r) for lay, r in zip(layouts, records))
-        xs_out, cstates_out, statuses, t_fails = map(tuple, out)
+        xs_out, cstates_out, statuses, t_fails = zip(*out)
         return ((xs_out, cstates_out, k_new), statuses, t_fails), records
 
     x0 = setup.x0
