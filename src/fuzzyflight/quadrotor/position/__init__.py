@@ -21,6 +21,10 @@ from ._model import Quadrotor6DOF, allocation, inverse_allocation, residual_spee
 from ._outer import OuterGains
 from ._reference import Helix
 
+#: The benchmark baselines (``_baselines.py``, ``docs/benchmark.md``): registry name -> class.
+BASELINES = {"pid": "PID", "lqr": "LQR", "lqt": "LQT", "geometric": "Geometric", "mrac": "MRAC",
+             "backstepping": "Backstepping", "adrc": "ADRC", "fuzzy-pd": "FuzzyPD"}
+
 
 def register(reg) -> None:
     """Plugin hook: fill the fuzzyflight registry ``reg`` with this vehicle's entries."""
@@ -29,6 +33,8 @@ def register(reg) -> None:
     reg.plant(Quadrotor6DOF)
     for c in CONTROLLERS:
         reg.controller(c)
+    for name, cls in BASELINES.items():  # imported on first lookup (SciPy's Riccati solver, the fuzzy PD)
+        reg.controller(f"{__name__}._baselines:{cls}", name)
     reg.reference(Helix)
     reg.scenarios(_resources.files(__name__) / "scenarios")
     reg.fuzzy_systems(_resources.files(__name__) / "systems")
