@@ -28,6 +28,8 @@ _LAZY = {
     "Store": ("._store", "Store"),
     "load_results": ("._store", "load_results"),
     "cvar": ("._report", "cvar"),
+    "describe": ("._report", "describe"),
+    "quantile": ("._report", "quantile"),
     "summary": ("._report", "summary"),
     "write_report": ("._report", "write_report"),
 }
