@@ -90,23 +90,28 @@ def test_out_of_range_gain_names_the_gains_file(tmp_path, capsys):
     assert "gains.toml: controller.aflc.gamma: gamma = -1.0 is outside its admissible range" in err
 
 
-def test_gain_of_wrong_shape_fails_while_tracing(tmp_path, capsys):
+def test_a_list_for_a_scalar_gain_is_refused_before_tracing(tmp_path, capsys):
     g = tmp_path / "gains.toml"
     g.write_text("[controller.flc]\nkp_z = [1.0, 2.0]\n")
     err = fails(capsys, "run", scenario(tmp_path, QUAD), "--gains", g)
-    assert f"/s.toml: controller 'flc' with the gains of {g} cannot run this scenario:" in err
+    assert f"{g}: controller.flc.kp_z: expected a number for 'kp_z', got [1.0, 2.0]" in err
 
 
 @pytest.mark.parametrize("order", [("smc", "flc", "aflc"), ("flc", "smc", "aflc")])
 def test_a_controller_that_cannot_run_is_named_inside_a_group(tmp_path, capsys, monkeypatch, order):
-    # several controllers in one program: the error names the one that fails, wherever it is
+    # several controllers in one program: the error names the one that fails while tracing, wherever it is
     import fuzzyflight.experiments._run as run
+    from fuzzyflight import registry
 
     monkeypatch.setattr(run, "_groups", lambda names, n_devices: [tuple(names)])
-    g = tmp_path / "gains.toml"
-    g.write_text("[controller.flc]\nkp_z = [1.0, 2.0]\n")
-    err = fails(capsys, "run", scenario(tmp_path, QUAD), "--controllers", ",".join(order), "--gains", g)
-    assert f"/s.toml: controller 'flc' with the gains of {g} cannot run this scenario:" in err
+    flc = registry.controller("flc")
+
+    def step(self, *args, **kwargs):
+        raise ValueError("needs a signal this scenario does not give")
+
+    monkeypatch.setattr(flc, "step", step)
+    err = fails(capsys, "run", scenario(tmp_path, QUAD), "--controllers", ",".join(order))
+    assert "/s.toml: controller 'flc' cannot run this scenario: ValueError: needs a signal" in err
     assert "'smc'" not in err and "'aflc'" not in err
 
 
@@ -114,7 +119,8 @@ def test_gains_combination_rejected_at_build_names_the_gains_file(tmp_path, caps
     g = tmp_path / "gains.toml"
     g.write_text("[controller.afflc]\ngamma_min = 3.0\ngamma_max = 2.5\n")
     err = fails(capsys, "run", scenario(tmp_path, QUAD), "--controllers", "afflc", "--gains", g)
-    assert "gains.toml: controller.afflc.gamma_max: gamma_max must exceed gamma_min" in err
+    assert ("gains.toml: controller.afflc.gamma_min: gamma_min = 3 exceeds gamma_max = 2.5: a lower limit must "
+            "not be above its upper limit") in err
 
 
 def test_gains_for_an_unknown_controller(tmp_path, capsys):

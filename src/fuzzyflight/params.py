@@ -19,7 +19,7 @@ import numpy as np
 from ._devices import to_device
 from .errors import ConfigError
 
-__all__ = ["ParamInfo", "param", "declared", "as_leaf", "resolve"]
+__all__ = ["ParamInfo", "param", "declared", "as_leaf", "resolve", "check_order"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,26 +34,38 @@ class ParamInfo:
     tunable: bool
     scale: Literal["linear", "log"]
     tune_bounds: tuple[float, float] | None
+    #: ``"real"``, ``"integer"`` (a whole number) or ``"flag"`` (0 or 1)
+    kind: Literal["real", "integer", "flag"] = "real"
+    #: the name of a parameter of the same class this one may not exceed (elementwise): a lower
+    #: limit names its upper limit (``Phi_min`` → ``"Phi_max"``)
+    at_most: str | None = None
+    #: whether a value of any shape is accepted (a scalar default broadcast); otherwise a scalar
+    #: default takes only scalars
+    any_shape: bool = False
 
     def check(self, value: Any, *, source: str | None = None, key: str | None = None) -> None:
-        """Raise :class:`ConfigError` if ``value`` is NaN or outside ``bounds`` (±inf only where the bounds allow)."""
+        """Raise :class:`ConfigError` unless ``value`` is a number (or an array of the default's
+        shape) of this parameter's kind, not NaN, inside ``bounds`` (±inf only where they allow)."""
+        what = "a number" if np.ndim(self.default) == 0 else f"an array of shape {np.shape(self.default)}"
         try:  # numpy: each jnp call here was a small XLA compile at start-up
             arr = np.asarray(value)
         except (TypeError, ValueError):  # strings, ragged lists, tables
-            raise ConfigError(f"expected a number for {self.name!r}, got {value!r}", source=source, key=key) from None
+            raise ConfigError(f"expected {what} for {self.name!r}, got {value!r}", source=source, key=key) from None
         if arr.dtype.kind not in "fiu" and arr.dtype != bool:
+            raise ConfigError(f"expected {what} for {self.name!r}, got {value!r}", source=source, key=key)
+        if np.ndim(self.default) == 0 and arr.ndim != 0 and not self.any_shape:
             raise ConfigError(f"expected a number for {self.name!r}, got {value!r}", source=source, key=key)
         lo, hi = self.bounds
-        flat = [float(v) for v in arr.ravel()]
-        for v in flat:
+        for v in (float(v) for v in arr.ravel()):
             if math.isnan(v):
                 raise ConfigError(f"{self.name} must be a number, got NaN", source=source, key=key)
             if not (lo <= v <= hi):
-                raise ConfigError(
-                    f"{self.name} = {v} is outside its admissible range [{lo}, {hi}] {self.unit}",
-                    source=source,
-                    key=key,
-                )
+                raise ConfigError(f"{self.name} = {v} is outside its admissible range [{lo}, {hi}] {self.unit}",
+                                  source=source, key=key)
+            if self.kind == "integer" and v != math.floor(v):
+                raise ConfigError(f"{self.name} must be a whole number, got {v:g}", source=source, key=key)
+            if self.kind == "flag" and v not in (0.0, 1.0):
+                raise ConfigError(f"{self.name} is a switch: 0 (off) or 1 (on), got {v:g}", source=source, key=key)
 
 
 def param(
@@ -65,6 +77,9 @@ def param(
     tunable: bool = False,
     scale: Literal["linear", "log"] = "linear",
     tune_bounds: tuple[float, float] | None = None,
+    kind: Literal["real", "integer", "flag"] = "real",
+    at_most: str | None = None,
+    any_shape: bool = False,
 ) -> Any:
     """A numeric dataclass field (a pytree leaf) with declared metadata.
 
@@ -84,8 +99,19 @@ def param(
         ``"linear"`` or ``"log"``: the scale on which the tuner searches.
     tune_bounds
         Default search box for tuning (defaults to ``bounds`` when finite).
+    kind
+        ``"real"``; ``"integer"``: whole numbers only; ``"flag"``: 0 (off) or 1 (on).
+    at_most
+        Name of a parameter of the same class that this one may not exceed (a lower limit names
+        its upper limit); :func:`resolve` checks the pair after filling in defaults.
+    any_shape
+        Accept arrays of any shape for a scalar default (broadcast by the model); without it a
+        scalar default takes only a number.
     """
-    info = dict(unit=unit, doc=doc, bounds=bounds, tunable=tunable, scale=scale, tune_bounds=tune_bounds)
+    if kind == "flag":
+        bounds = (0.0, 1.0)
+    info = dict(unit=unit, doc=doc, bounds=bounds, tunable=tunable, scale=scale, tune_bounds=tune_bounds,
+                kind=kind, at_most=at_most, any_shape=any_shape)
     if isinstance(default, (list, tuple)):
         return dataclasses.field(default_factory=lambda: tuple(default), metadata={"param": info})
     return dataclasses.field(default=default, metadata={"param": info})
@@ -137,4 +163,25 @@ def resolve(
         v = values.get(name, p.default)
         p.check(v, source=source, key=f"{key_prefix}{name}")
         out[name] = as_leaf(v)
+    check_order(info, {n: values.get(n, p.default) for n, p in info.items()}, source=source, key_prefix=key_prefix,
+                given=values)
     return out
+
+
+def check_order(info: dict[str, ParamInfo], values: dict[str, Any], *, source: str | None = None,
+                key_prefix: str = "", given: dict[str, Any] | None = None, when: str = "") -> None:
+    """Raise :class:`ConfigError` where a parameter exceeds the one it is declared ``at_most``
+    (``values``: every parameter's value; the error names the key of the pair that was given,
+    ``when`` says at what time, for values set by an event)."""
+    for name, p in info.items():
+        if p.at_most is None:
+            continue
+        lo, hi = np.asarray(values[name], dtype=float), np.asarray(values[p.at_most], dtype=float)
+        if np.any(lo > hi):
+            k = name if given is None or name in given or p.at_most not in given else p.at_most
+            raise ConfigError(f"{name} = {_show(lo)} exceeds {p.at_most} = {_show(hi)}{when}: a lower limit must "
+                              f"not be above its upper limit", source=source, key=f"{key_prefix}{k}")
+
+
+def _show(v: np.ndarray) -> str:
+    return f"{float(v):g}" if v.ndim == 0 else "[" + ", ".join(f"{x:g}" for x in v.ravel()) + "]"

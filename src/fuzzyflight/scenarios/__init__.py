@@ -185,6 +185,55 @@ class Scenario:
             raise self._err(f"controller(s) listed twice: {', '.join(dup)}", "controllers")
         for name in self.spec.controllers:
             self.controller(name, nominal)
+        self._check_events()
+        self._check_windows()
+
+    def _check_events(self) -> None:
+        """Every event inside the run, at most one per parameter and time, and every parameter
+        value it sets admissible (its declared range and kind, every lower limit below its
+        upper limit), applied in time order to the true plant."""
+        cls = self.plant_class()
+        info = cls.parameters()
+        plant = self.true_plant()
+        values = {k: np.asarray(getattr(plant, k), dtype=float) for k in info}
+        duration = self.spec.time.duration
+        seen: dict[tuple[str, float], int] = {}
+        order = sorted(range(len(self.spec.events)), key=lambda i: self.spec.events[i].t)
+        for i in order:
+            ev = self.spec.events[i]
+            if ev.t >= duration:
+                raise self._err(f"event at t = {ev.t:g} s is at or after the end of the run ({duration:g} s): it "
+                                f"would never act", f"events.{i}.t")
+            if (ev.param, ev.t) in seen:
+                raise self._err(f"two events change {ev.param!r} at t = {ev.t:g} s (events {seen[ev.param, ev.t]} "
+                                f"and {i}); give one", f"events.{i}")
+            seen[ev.param, ev.t] = i
+            old = values[ev.param]
+            new = {"set": np.full_like(old, ev.value), "add": old + ev.value, "scale": old * ev.value}[ev.op]
+            p = info[ev.param]
+            try:
+                p.check(new)
+            except ConfigError as e:
+                raise self._err(f"the event at t = {ev.t:g} s ({ev.op} {ev.value:g}) makes {e.detail}",
+                                f"events.{i}") from None
+            values[ev.param] = new
+            from ..params import check_order
+
+            try:
+                check_order(info, values, when=f" after the event at t = {ev.t:g} s")
+            except ConfigError as e:
+                raise self._err(e.detail, f"events.{i}") from None
+
+    def _check_windows(self) -> None:
+        """Every time a metric names (``t_start``, ``t_end``, any other ``t_*`` option) inside the run."""
+        duration = self.spec.time.duration
+        for i, m in enumerate(self.spec.metrics):
+            for k, v in m.model_dump().items():
+                if not (k.startswith("t_") and isinstance(v, (int, float)) and not isinstance(v, bool)):
+                    continue
+                if not 0 <= v <= duration or (k == "t_start" and v >= duration):
+                    raise self._err(f"{k} = {v:g} s is outside the run (0 to {duration:g} s); the metric's "
+                                    f"window must lie inside it", f"metrics.{i}.{k}")
 
     # -- builders ---------------------------------------------------------------------
     def nominal_plant(self) -> Plant:
@@ -308,6 +357,12 @@ class Scenario:
         upper = np.full(len(states), np.inf)
         for k, (lo, hi) in self.spec.bounds.items():
             lower[states.index(k)], upper[states.index(k)] = lo, hi
+        for j in np.flatnonzero(~((lower <= x0) & (x0 <= upper))):
+            k = states[j]
+            given = k in self.spec.initial_state
+            raise self._err(f"the initial {k} = {x0[j]:g}{' (the plant default)' if not given else ''} is outside "
+                            f"the scenario's bounds [{lower[j]:g}, {upper[j]:g}]: the run would fail at t = 0",
+                            f"initial_state.{k}" if given else f"bounds.{k}")
         noise = np.zeros(len(outputs))
         for k, s in self.spec.noise.items():
             noise[outputs.index(k)] = s

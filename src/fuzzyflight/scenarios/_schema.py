@@ -51,7 +51,9 @@ class PlantSpec(_Model):
 
 
 class TermSpec(_Model):
-    """One waveform term (see :class:`fuzzyflight.signals.Waveform`)."""
+    """One waveform term (see :class:`fuzzyflight.signals.Waveform`); every number finite."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     kind: str
     value: float | None = None
@@ -80,7 +82,9 @@ class DisturbanceSpec(TermSpec):
 
 
 class EventSpec(_Model):
-    """At time ``t`` [s], set, add to, or scale a plant parameter (exactly one of the three)."""
+    """At time ``t`` [s], set, add to, or scale a plant parameter (exactly one of the three; finite)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     t: float = Field(ge=0)
     param: str
@@ -139,6 +143,14 @@ class ScenarioSpec(_Model):
         for k, s in v.items():
             if not (s >= 0 and math.isfinite(s)):
                 raise ValueError(f"noise std for {k!r} must be a finite number >= 0, got {s}")
+        return v
+
+    @field_validator("initial_state")
+    @classmethod
+    def _initial(cls, v: dict[str, float]) -> dict[str, float]:
+        for k, x in v.items():
+            if not math.isfinite(x):
+                raise ValueError(f"initial {k!r} must be a finite number, got {x}")
         return v
 
     @field_validator("bounds")

@@ -23,8 +23,10 @@ class StateFeedback(Controller):
 
     name: ClassVar[str] = "state-feedback"
     description: ClassVar[str] = "u = u0 - K (y - y_ref), any plant"
-    K: jnp.ndarray = param(0.0, unit="mixed", doc="feedback gain matrix (n_u × n_y), scalar broadcast")
-    u0: jnp.ndarray = param(0.0, unit="mixed", doc="feed-forward input (n_u,), scalar broadcast")
+    K: jnp.ndarray = param(0.0, unit="mixed", doc="feedback gain matrix (n_u × n_y), scalar broadcast",
+                           any_shape=True)
+    u0: jnp.ndarray = param(0.0, unit="mixed", doc="feed-forward input (n_u,), scalar broadcast",
+                            any_shape=True)
     ref_names: tuple[str | None, ...] = static(())
 
     @classmethod
