@@ -64,8 +64,8 @@ N_RIGID = 5
 N_MODES = 3
 
 
-def _c(default, unit, doc, bounds=(-1e7, 1e7)):
-    return param(default, unit=unit, doc=doc, bounds=bounds)
+def _c(default, unit, doc, bounds=(-1e7, 1e7), at_most=None):
+    return param(default, unit=unit, doc=doc, bounds=bounds, at_most=at_most)
 
 
 @pytree_dataclass
@@ -146,9 +146,9 @@ class FAHV(Plant):
     C_T_eta3: jnp.ndarray = _c(-10.0, "lbf/(ft^2·slug^0.5)", "C_T^η3")
     flex_coupling: jnp.ndarray = _c(1.0, "-", "κ: 1 = η acts on L, D, M, T; 0 = rigid-only model", (0.0, 1.0))
     # -- actuators -----------------------------------------------------------------------------------
-    Phi_min: jnp.ndarray = _c(0.0, "-", "lowest fuel equivalence ratio", (0.0, 5.0))
+    Phi_min: jnp.ndarray = _c(0.0, "-", "lowest fuel equivalence ratio", (0.0, 5.0), "Phi_max")
     Phi_max: jnp.ndarray = _c(1.2, "-", "highest fuel equivalence ratio (thermal choking)", (0.0, 5.0))
-    de_min: jnp.ndarray = _c(-30.0 * DEG, "rad", "lowest elevator deflection", (-np.pi / 2, np.pi / 2))
+    de_min: jnp.ndarray = _c(-30.0 * DEG, "rad", "lowest elevator deflection", (-np.pi / 2, np.pi / 2), "de_max")
     de_max: jnp.ndarray = _c(30.0 * DEG, "rad", "highest elevator deflection", (-np.pi / 2, np.pi / 2))
     tau_Phi: jnp.ndarray = _c(0.0, "s", "engine (Φ) time constant, 0: no lag", (0.0, 10.0))
     tau_de: jnp.ndarray = _c(0.0, "s", "elevator time constant, 0: no lag", (0.0, 10.0))

@@ -298,7 +298,8 @@ class AFFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
     description: ClassVar = "adaptive fuzzy FL: KYP/Lyapunov mass estimate, γ(Z) from a 5-in/3-out Mamdani FIS"
     z_max: jnp.ndarray = param(0.5, unit="m/s", doc="normalisation of Z (Z_n = clip(Z/Z_max, ±1))",
                                bounds=(1e-9, 1e4), tunable=True, scale="log", tune_bounds=(0.01, 10.0))
-    gamma_min: jnp.ndarray = param(0.0, unit="-", doc="lower end of the γ universe", bounds=(0.0, 1e4))
+    gamma_min: jnp.ndarray = param(0.0, unit="-", doc="lower end of the γ universe", bounds=(0.0, 1e4),
+                                    at_most="gamma_max")
     gamma_max: jnp.ndarray = param(2.0, unit="-", doc="upper end of the γ universe (2 × the AFLC γ)",
                                    bounds=(1e-9, 1e4), tunable=True, scale="log", tune_bounds=(0.02, 100.0))
     mf_centers: jnp.ndarray = param((-1.0, -0.5, 0.0, 0.5, 1.0), doc="centres of NB NS Z PS PB (normalised Z)",
@@ -309,11 +310,11 @@ class AFFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
     out_M: jnp.ndarray = param((0.2, 0.45, 0.75), doc="M triangle (fraction of the γ range)", bounds=(0.0, 1.0))
     out_B: jnp.ndarray = param((0.55, 0.85, 1.0, 1.0), doc="B trapezoid (fraction of the γ range)", bounds=(0.0, 1.0))
     rule_table: jnp.ndarray = param((2, 1, 0, 1, 2), doc="consequent of NB NS Z PS PB (0=S, 1=M, 2=B)",
-                                    bounds=(0, 2))
+                                    bounds=(0, 2), kind="integer")
     out_gauss: jnp.ndarray = param(((0.12, 0.0), (0.15, 0.4), (0.25, 1.0)),
                                    doc="Gaussian S, M, B: rows (σ, centre), fractions of the γ range", bounds=(0.0, 10.0))
     gaussian_out: jnp.ndarray = param(1, doc="output sets: 1 = Gaussian S, M, B (out_gauss, the paper's text); "
-                                      "0 = the piecewise sets out_S, out_M, out_B", bounds=(0, 1))
+                                      "0 = the piecewise sets out_S, out_M, out_B", kind="flag")
     fis: Any = None
     table: jnp.ndarray = None
     online_fis: bool = static(False)

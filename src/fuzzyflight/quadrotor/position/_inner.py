@@ -76,7 +76,8 @@ class AdaptGains:
                             bounds=(1e-9, 1e4), tunable=True, scale="log", tune_bounds=(0.05, 20.0))
     c2: jnp.ndarray = param(1.0, unit="-", doc="output-error weight on ė_z", bounds=(1e-9, 1e4), tunable=True,
                             scale="log", tune_bounds=(0.05, 20.0))
-    m_min: jnp.ndarray = param(0.5, unit="kg", doc="projection lower bound of m̂", bounds=(1e-3, 1e3))
+    m_min: jnp.ndarray = param(0.5, unit="kg", doc="projection lower bound of m̂", bounds=(1e-3, 1e3),
+                                at_most="m_max")
     m_max: jnp.ndarray = param(8.0, unit="kg", doc="projection upper bound of m̂", bounds=(1e-3, 1e3))
     sigma_mod: jnp.ndarray = param(0.0, unit="1/s·1/γ", doc="σ-modification towards the nominal mass",
                                    bounds=(0.0, 1e3))

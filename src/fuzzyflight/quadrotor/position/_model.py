@@ -109,7 +109,8 @@ class Quadrotor6DOF(Plant):
     d: jnp.ndarray = param(7.5e-7, unit="N·m·s^2", doc="drag factor (Q_i = d Ω_i²)", bounds=(1e-14, 1.0))
     Jr: jnp.ndarray = param(6e-5, unit="kg·m^2", doc="rotor inertia (gyroscopic term)", bounds=(0.0, 1.0))
     tau_m: jnp.ndarray = param(0.0, unit="s", doc="motor time constant (0: no lag)", bounds=(0.0, 10.0))
-    omega_min: jnp.ndarray = param(0.0, unit="rad/s", doc="lowest rotor speed", bounds=(0.0, 1e5))
+    omega_min: jnp.ndarray = param(0.0, unit="rad/s", doc="lowest rotor speed", bounds=(0.0, 1e5),
+                                   at_most="omega_max")
     omega_max: jnp.ndarray = param(800.0, unit="rad/s", doc="highest rotor speed", bounds=(1e-3, 1e5))
 
     # -- derived quantities --------------------------------------------------------------
