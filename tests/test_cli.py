@@ -232,7 +232,7 @@ def test_help_imports_no_subcommand_code():
 
 
 def test_tune_method_choices_match_the_optimisers():
+    from fuzzyflight import tuning
     from fuzzyflight.cli import TUNE_METHODS
-    from fuzzyflight.tuning import METHODS
 
-    assert TUNE_METHODS == tuple(sorted(METHODS))
+    assert TUNE_METHODS == tuple(sorted(tuning.TUNE_METHODS))  # derivative-free and gradient methods

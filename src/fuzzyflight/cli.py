@@ -192,19 +192,22 @@ def _print_result(con, result) -> None:
             con.print(f"[red]warning[/red]: run {n!r} ended as {tr.status.name} at t = {tr.t_fail:.3f} s")
 
 
-#: Optimisers of ``fuzzyflight tune --method`` (``fuzzyflight.tuning.METHODS``; kept here so that
+#: Optimisers of ``fuzzyflight tune --method`` (``fuzzyflight.tuning.TUNE_METHODS``; kept here so that
 #: building the parser imports no tuning code; ``tests/test_cli.py`` checks they agree).
-TUNE_METHODS = ("cma", "lahc", "random", "tpe")
+TUNE_METHODS = ("adam", "cma", "lahc", "lbfgs", "random", "tpe")
 
 
 def _tune_parser(sub) -> None:
-    s = sub.add_parser("tune", help="tune a controller's gains (LAHC, random search, CMA-ES, TPE)",
+    s = sub.add_parser("tune", help="tune a controller's gains (LAHC, random search, CMA-ES, TPE, Adam, L-BFGS)",
                        description="Tune the declared tunable gains of CONTROLLER on a scenario. Writes "
                                    "best_gains.toml (for `run --gains`), history.parquet, convergence.png.")
     s.add_argument("controller", nargs="?", help="controller name (with --table3: optional comma-separated list)")
     s.add_argument("--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload-onpath)")
     s.add_argument("--method", default="lahc", choices=TUNE_METHODS, help="optimiser (default lahc)")
-    s.add_argument("--budget", type=int, default=200, help="candidate evaluations after the start (default 200)")
+    s.add_argument("--budget", type=int, default=200,
+                   help="candidate evaluations after the start; adam/lbfgs: gradient steps (default 200)")
+    s.add_argument("--learning-rate", type=float,
+                   help="adam: step size in the logistic coordinates of the gains (default 0.05)")
     s.add_argument("--history", type=int, default=20, help="LAHC history length L (default 20)")
     s.add_argument("--chains", type=int, default=1,
                    help="LAHC chains / candidates simulated together in one batch (default 1)")

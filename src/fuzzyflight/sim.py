@@ -80,7 +80,7 @@ INTEGRATORS = {"rk4": rk4_step, "euler": euler_step}
 
 # -- the closed loop ---------------------------------------------------------------------
 def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup, key: jax.Array, *,
-                 packed_logs: bool = False):
+                 packed_logs: bool = False, checkpoint: bool = False):
     """Runs of N controllers against the same plant, setup and noise, in one loop.
 
     Returns one ``dict(logs, x_final, status, t_fail)`` per controller, each what a run of that
@@ -96,6 +96,12 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
     instead of 3.8, with the same run time. For logs that go to the host (a few runs); a large
     batch whose metrics read the logs in the same program is faster per signal (1000 payload
     runs: 12.4 s per signal, 16.3 s packed and unpacked in the program: strided reads).
+
+    ``checkpoint``: each block of ``n_cpl`` control periods (one log sample) is a
+    ``jax.checkpoint``: reverse-mode differentiation keeps only the carry at every log sample
+    and recomputes the block's periods, integration stages and measurements in the backward
+    pass, so the memory of a gradient grows with the log samples, not with the control periods
+    and sub-steps (:mod:`fuzzyflight.tuning`). Off by default: the program is then unchanged.
     """
     T = setup.timing
     step = INTEGRATORS[T.integrator]
@@ -228,8 +234,10 @@ def _closed_loop(plant: Plant, controllers: tuple[Controller, ...], setup: Setup
     carry0 = ((xs0, cstates0, jnp.asarray(0, dtype=jnp.int64)), *_like(((status0,) * N, (jnp.asarray(jnp.nan),) * N),
                                                                         seed))
 
+    block = jax.checkpoint(log_block) if checkpoint else log_block
+
     def chunk(carry, c):
-        return jax.lax.scan(log_block, carry, chunk_keys(c))
+        return jax.lax.scan(block, carry, chunk_keys(c))
 
     ((xs_final, _, _), statuses, t_fails), logs = jax.lax.scan(chunk, carry0, jnp.arange(T.n_log // C))
     logs = jax.tree.map(lambda a: a.reshape((T.n_log,) + a.shape[2:]), logs)

@@ -29,8 +29,12 @@ from ..scenarios import Scenario, load
 from ..sim import simulate_batch, stack
 from ..setup import signal_table
 from ._cost import CostSpec, cost_from_dict, cost_plan, default_cost, load_cost, penalised
-from ._optimizers import Optimizer, make_optimizer
+from ._grad import GRADIENT_METHODS, ClosedLoopCost, gradient_search
+from ._optimizers import METHODS, Optimizer, make_optimizer
 from ._space import SearchSpace
+
+#: Every ``--method`` of ``fuzzyflight tune``: the derivative-free optimisers, then the gradient ones.
+TUNE_METHODS = (*METHODS, *GRADIENT_METHODS)
 
 _TRUNCATABLE = ("random", "tpe")
 
@@ -269,9 +273,12 @@ def tune(
     scenario
         Scenario object, built-in name or TOML path.
     method
-        ``"lahc"`` (default), ``"random"``, ``"cma"`` or ``"tpe"``.
+        ``"lahc"`` (default), ``"random"``, ``"cma"``, ``"tpe"``, or a gradient method
+        ``"adam"``, ``"lbfgs"`` (:mod:`._grad`; ``options``: ``learning_rate`` (Adam, default
+        0.05 in the logistic coordinates), ``checkpoint`` (default ``True``)).
     budget
-        Candidate evaluations after the start point (each averaged over the cost's seeds/scenarios).
+        Candidate evaluations after the start point (each averaged over the cost's seeds/scenarios);
+        for a gradient method, gradient steps (one forward and one backward simulation each).
     chains
         Candidates simulated together: LAHC chains ``K``; the batch size of the other methods.
     history_length, step_fraction
@@ -310,7 +317,13 @@ def tune(
     opts = dict(options or {})
     if method == "lahc":
         opts = {"history_length": history_length, "step_fraction": step_fraction, **opts}
-    opt: Optimizer = make_optimizer(method, space.n, batch=chains, seed=seed, **opts)
+    gradient = method in GRADIENT_METHODS
+    if gradient:
+        bad = sorted(set(opts) - {"learning_rate", "checkpoint"})
+        if bad:
+            raise ConfigError(f"bad option for method {method!r}: {bad[0]!r} (known: learning_rate, checkpoint)")
+    else:
+        opt: Optimizer = make_optimizer(method, space.n, batch=chains, seed=seed, **opts)
     evaluator = Evaluator(space, [sc, *extra], spec, seeds, batch=chains)
     labels = evaluator.cost.labels
     settings = dict(method=method, budget=int(budget), chains=int(chains), seed=int(seed), seeds=list(seeds),
@@ -340,6 +353,9 @@ def tune(
     interrupted = False
     n_rounds = 0
     u0 = space.initial()
+    if gradient:
+        return _gradient_tune(controller, sc, method, space, evaluator, seeds, int(budget), opts, settings, progress,
+                              out, callback)
     with progress_bar(int(budget), f"tune {controller} ({method}, {chains} chain{'s' if chains > 1 else ''})",
                       enabled=progress) as bar:
         try:
@@ -374,6 +390,57 @@ def tune(
     result = TuneResult(controller=controller, scenario=sc.name, method=method, space=space, cost=evaluator.cost,
                         best_unit=best["u"], best_cost=best["cost"], initial_cost=float(rows[0]["cost"]),
                         history=hist, n_evaluations=len(rows) - 1, n_rounds=n_rounds,
+                        wall_time=time.perf_counter() - t0, interrupted=interrupted, settings=settings)
+    if out is not None:
+        result.write(out)
+    return result
+
+
+def _gradient_tune(controller, sc, method, space, evaluator, seeds, budget, opts, settings, progress, out, callback):
+    """:func:`tune` with ``adam`` or ``lbfgs``: ``budget`` gradient steps (each one forward and
+    backward closed loop per seed and scenario) through :mod:`._grad`."""
+    from ..progress import progress_bar
+
+    cost = ClosedLoopCost(space, [r[:5] for r in evaluator.runs], evaluator.cost, seeds,
+                          checkpoint=bool(opts.get("checkpoint", True)))
+    labels = evaluator.cost.labels
+    rows: list[dict[str, Any]] = []
+    best = {"cost": math.inf, "u": None}
+    t0 = time.perf_counter()
+    interrupted = False
+
+    with progress_bar(budget, f"tune {controller} ({method})", enabled=progress) as bar:
+        def record(k, u, c, terms, diverged):
+            if c < best["cost"] and not diverged:
+                best["cost"], best["u"] = float(c), np.array(u)
+            x = space.to_physical(u)
+            row = {"eval": len(rows), "round": k, "slot": 0, "cost": float(c),
+                   "best": best["cost"] if best["u"] is not None else float(c), "diverged": bool(diverged),
+                   "accepted": None, "wall_s": time.perf_counter() - t0}
+            row.update({f"term.{lab}": (float(terms[i]) if terms is not None else math.nan)
+                        for i, lab in enumerate(labels)})
+            row.update({f"gain.{name}": float(x[i]) for i, name in enumerate(space.names)})
+            rows.append(row)
+            if k > 0:
+                bar.update(advance=1, status=f"step {k}  best {best['cost']:.5g}")
+                if callback is not None:
+                    callback(dict(round=k, evaluations=k, best_cost=best["cost"], stats={}))
+
+        try:
+            info = gradient_search(cost, space.initial(), method=method, steps=budget,
+                                   learning_rate=float(opts.get("learning_rate", 0.05)), record=record)
+        except KeyboardInterrupt:
+            interrupted = True
+            info = {"status": "interrupted", "steps": len(rows) - 1, "halvings": None}
+    if not rows:
+        raise KeyboardInterrupt
+    if best["u"] is None:  # the start itself diverged
+        best["u"], best["cost"] = np.array(space.initial()), float(rows[0]["cost"])
+    settings = dict(settings, status=info["status"], halvings=info["halvings"],
+                    learning_rate=float(opts.get("learning_rate", 0.05)))
+    result = TuneResult(controller=controller, scenario=sc.name, method=method, space=space, cost=evaluator.cost,
+                        best_unit=best["u"], best_cost=best["cost"], initial_cost=float(rows[0]["cost"]),
+                        history=pd.DataFrame(rows), n_evaluations=len(rows) - 1, n_rounds=int(info["steps"]),
                         wall_time=time.perf_counter() - t0, interrupted=interrupted, settings=settings)
     if out is not None:
         result.write(out)

@@ -43,6 +43,12 @@ def handler(args: argparse.Namespace) -> int:
         raise FuzzyflightError("--compare is empty; give comma-separated methods")
     if args.controller is not None and not all(c.strip() for c in args.controller.split(",")):
         raise FuzzyflightError(f"controller {args.controller!r} has an empty name")
+    rate = getattr(args, "learning_rate", None)
+    if rate is not None and args.method != "adam":
+        raise FuzzyflightError(f"--learning-rate is an option of --method adam, not {args.method}")
+    if rate is not None and not (rate > 0 and rate < float("inf")):
+        raise FuzzyflightError(f"--learning-rate must be a finite number > 0, got {rate}")
+    options = {"learning_rate": rate} if rate is not None else None
     if args.out:
         from ..experiments import check_output_folder
 
@@ -81,7 +87,8 @@ def handler(args: argparse.Namespace) -> int:
         con.print(f"written to {out}/ (comparison.csv, one folder per method)")
         return 0
     out = Path(args.out) if args.out else Path("results") / f"tune-{args.controller}-{sc.name}"
-    res = tune(args.controller, sc, method=args.method, progress=_progress() and not args.quiet, out=out, **common)
+    res = tune(args.controller, sc, method=args.method, progress=_progress() and not args.quiet, out=out,
+               options=options, **common)
     x0 = res.space.to_physical(res.space.initial())
     xb = res.space.to_physical(res.best_unit)
     gains = pd.DataFrame([dict(gain=d.name, lo=d.lo, hi=d.hi, scale=d.scale, initial=float(a), best=float(b))
@@ -90,6 +97,11 @@ def handler(args: argparse.Namespace) -> int:
     con.print(f"cost {res.initial_cost:.6g} -> {res.best_cost:.6g} in {res.n_evaluations} evaluations "
               f"({res.n_rounds} rounds, {res.wall_time:.1f} s); 95 % of the improvement after "
               f"{res.evaluations_to(0.95)} evaluations")
+    status = res.settings.get("status")
+    if status not in (None, "completed"):
+        con.print(f"[yellow]{args.method} ended {status}[/yellow]: "
+                  + ("a step to a diverged candidate could not be undone by shorter steps" if status == "diverged"
+                     else "the line search found no decrease" if status == "stalled" else "see summary.json"))
     if res.interrupted:
         con.print("[yellow]interrupted[/yellow]: the best gains so far were kept")
     con.print(f"written to {out}/ (best_gains.toml, history.parquet, convergence.png, summary.json); "

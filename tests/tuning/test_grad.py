@@ -1,0 +1,96 @@
+"""Gradients of the tuning cost through the closed loop: against central differences, through the
+checkpointed scan (same values and gradients as without), bounds, divergence, and Adam/L-BFGS."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from fuzzyflight import sim
+from fuzzyflight.errors import ConfigError
+from fuzzyflight.tuning import (ClosedLoopCost, Evaluator, SearchSpace, default_cost, finite_difference_check,
+                                tune)
+
+
+def closed_loop_cost(sc, name, seeds=(0,), cost=None, checkpoint=True):
+    base = sc.controller(name)
+    space = SearchSpace.from_controller(base)
+    ev = Evaluator(space, [sc], cost or default_cost(sc), seeds, 1)
+    return ClosedLoopCost(space, [r[:5] for r in ev.runs], ev.cost, seeds, checkpoint=checkpoint), ev
+
+
+def test_pd_gradient_equals_central_differences_and_the_evaluator_cost(pd_scenario):
+    cost, ev = closed_loop_cost(pd_scenario, "pd", seeds=(0, 1))
+    u0 = cost.space.initial()
+    table, value, bad = finite_difference_check(cost, cost.z_from_unit(u0))
+    assert not bad
+    assert table["rel_error"].max() < 1e-6, table
+    # the differentiable cost is the tuner's cost (same metric plan, same seeds)
+    c, _, _ = ev(cost.unit_from_z(cost.z_from_unit(u0))[None, :])
+    assert value == pytest.approx(float(c[0]), rel=1e-12)
+
+
+def test_checkpointed_closed_loop_gives_the_same_values_and_gradients(pd_scenario):
+    plant = pd_scenario.true_plant()
+    setup = pd_scenario.setup(plant)
+    ctrl = pd_scenario.controller("pd")
+    key = jax.random.key(3)
+
+    def loss(kp, checkpoint):
+        out = sim._closed_loop(plant, (dataclasses.replace(ctrl, kp=kp),), setup, key, checkpoint=checkpoint)[0]
+        return jnp.sum(out["logs"]["x"] ** 2)
+
+    kp = jnp.asarray(1.3)
+    v0, g0 = jax.value_and_grad(loss)(kp, False)
+    v1, g1 = jax.value_and_grad(loss)(kp, True)
+    assert float(v1) == float(v0)
+    assert float(g1) == pytest.approx(float(g0), rel=1e-12)
+    jaxpr = str(jax.make_jaxpr(lambda k: loss(k, True))(kp))
+    assert "checkpoint" in jaxpr or "remat" in jaxpr
+    assert "remat" not in str(jax.make_jaxpr(lambda k: loss(k, False))(kp))
+
+
+def test_gains_stay_inside_their_bounds_through_the_logistic_map(pd_scenario):
+    cost, _ = closed_loop_cost(pd_scenario, "pd")
+    from fuzzyflight.tuning._grad import _physical
+
+    z = np.array([-40.0, 0.0, 40.0])
+    x = np.asarray(_physical(cost.space, jnp.asarray(cost.unit_from_z(z))))
+    lo, hi = cost.space.lower, cost.space.upper
+    assert np.all(x >= lo) and np.all(x <= hi)
+    np.testing.assert_allclose(x[[0, 2]], [lo[0], hi[2]], rtol=1e-12)
+    np.testing.assert_allclose(x[1], np.sqrt(lo[1] * hi[1]), rtol=1e-12)  # log scale: geometric midpoint
+
+
+def test_adam_improves_the_pd_cost_from_its_start(pd_scenario):
+    res = tune("pd", pd_scenario, method="adam", budget=15, options={"learning_rate": 0.3})
+    assert res.settings["status"] == "completed"
+    assert res.best_cost < 0.85 * res.initial_cost
+    h = res.history
+    assert len(h) == 16 and h["best"].is_monotonic_decreasing
+    lo, hi = res.space.lower, res.space.upper
+    x = res.space.to_physical(res.best_unit)
+    assert np.all(x > lo) and np.all(x < hi)
+
+
+def test_diverged_steps_are_undone_and_reported(pd_scenario):
+    """A huge learning rate throws the gains to the box edges, where the loop leaves its state bounds:
+    the step is undone (the best point kept), the step size halved, and every such row is marked."""
+    res = tune("pd", pd_scenario, method="adam", budget=6, options={"learning_rate": 50.0},
+               bounds={"bounds": {"kd": [0.01, 1.0e6]}})
+    h = res.history
+    assert h["diverged"].any()
+    assert res.settings["halvings"] == int(h["diverged"].sum())
+    assert np.isfinite(h["cost"]).all() and not h.loc[~h["diverged"], "cost"].ge(1e6).any()
+    assert res.best_cost == h.loc[~h["diverged"], "cost"].min()
+
+
+def test_gradient_options_are_checked(pd_scenario):
+    with pytest.raises(ConfigError, match="bad option"):
+        tune("pd", pd_scenario, method="adam", budget=1, options={"sigma0": 0.1})
+    with pytest.raises(ConfigError, match="learning_rate"):
+        tune("pd", pd_scenario, method="adam", budget=1, options={"learning_rate": -1.0})
