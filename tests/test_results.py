@@ -64,7 +64,7 @@ def run(tmp_path_factory):
     gains.write_text("[controller.pd]\nkp = 12.5\n")
     out = tmp / "out"
     out.mkdir()
-    (out / "manifest.json").write_text("{}")
+    (out / "manifest.json").write_text('{"files": ["stale_figure.png"]}')  # a stale file the previous run wrote
     (out / "stale_figure.png").write_text("old")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("FUZZYFLIGHT_JAX_CACHE", "0")

@@ -170,10 +170,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         if ctrls != list(sc.spec.controllers):
             con.print(f"note: running only {', '.join(ctrls)} (the controllers in {args.gains}); "
                       f"use --controllers to run others with their scenario gains", markup=False, highlight=False, soft_wrap=True)
+    replaced = (out / "manifest.json").is_file()
+    if replaced:
+        con.print(f"note: {out}/ holds earlier results: the files its manifest.json lists will be replaced, "
+                  f"other files kept", markup=False, highlight=False, soft_wrap=True)
     result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, gains_source=args.gains,
                           noise_seeds=args.noise_seeds, progress=sys.stderr.isatty())
     _print_result(con, result)
-    replaced = out.is_dir() and any(out.iterdir())
     write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]], formats=formats, dpi=args.dpi,
                   figures=not args.no_figures, progress=sys.stderr.isatty())
     con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)"
@@ -330,10 +333,34 @@ def _handler(func):
     return getattr(importlib.import_module(mod), name)
 
 
+def _interrupt_again() -> None:
+    import time
+
+    time.sleep(0.02)  # the main thread has left the callback (and this hook) by then
+    import _thread
+
+    _thread.interrupt_main()
+
+
+def _unraisable(info) -> None:
+    """``sys.unraisablehook``: a Ctrl-C (``KeyboardInterrupt``) that arrived while Python ran a
+    callback whose exceptions it cannot raise (a garbage-collector callback, as JAX registers
+    one; an at-fork handler; a finaliser) is delivered again from a helper thread, to be taken
+    once that callback has returned, instead of being printed as ``Exception ignored …`` and
+    lost. Anything else goes to the default hook."""
+    if info.exc_type is not None and issubclass(info.exc_type, KeyboardInterrupt):
+        import _thread
+
+        _thread.start_new_thread(_interrupt_again, ())  # not threading.Thread: its start() waits
+        return
+    sys.__unraisablehook__(info)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``fuzzyflight`` command (all subcommands, ``fis`` and ``tune`` included)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    hook, sys.unraisablehook = sys.unraisablehook, _unraisable
     try:
         from ._devices import DEVICES_ENV, configure
 
@@ -353,6 +380,8 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into e.g. `head`: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        sys.unraisablehook = hook
 
 
 def console_main() -> None:

@@ -58,10 +58,19 @@ class Store:
         Raises
         ------
         ConfigError
-            If the folder holds a different campaign (another spec, seed or scenario).
+            If the folder holds a different campaign (another spec, seed or scenario), is neither
+            empty nor a campaign results folder (files of someone else's), or cannot be created.
         """
         store = cls(root)
-        store.runs_dir.mkdir(parents=True, exist_ok=True)
+        if store.root.exists() and not store.root.is_dir():
+            raise ConfigError("exists and is not a folder; give a folder for the campaign results", source=str(root))
+        if store.root.is_dir() and not store.meta_file.is_file() and any(store.root.iterdir()):
+            raise ConfigError("is a non-empty folder that is not a campaign results folder (no campaign.json); "
+                              "refusing to write into it, give an empty or new folder as --out", source=str(root))
+        try:
+            store.runs_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ConfigError(f"cannot create the campaign results folder: {e.strerror or e}", source=str(root)) from None
         for f in store.runs_dir.glob(_TMP + "*"):  # leftovers of an interrupted write
             f.unlink()
         digest = campaign.digest()

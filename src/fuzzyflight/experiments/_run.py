@@ -12,6 +12,7 @@ Results-folder contract (stable; later features add files, never change these):
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime as _dt
 import functools
@@ -20,6 +21,7 @@ import math
 import os
 import platform
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Iterable, Iterator
@@ -365,28 +367,117 @@ def _unknown(name: str, known: list[str], what: str, where: str = "") -> str:
     return f"unknown {what} {name!r}{where}; {hint}accepted: {', '.join(known) or '(none)'}"
 
 
+#: name prefix of what ``write_results`` writes before putting it in place (and of its write probe)
+_PARTIAL = ".fuzzyflight-partial-"
+_MANIFEST = "manifest.json"
+
+
+def previous_results(out: str | Path) -> list[Path] | None:
+    """The files of the results folder ``out`` as its ``manifest.json`` lists them (paths relative
+    to ``out``, the manifest last), or ``None`` if ``out`` holds no fuzzyflight manifest (none, not
+    JSON, no ``files`` list, or a listed path that leaves the folder)."""
+    f = Path(out) / _MANIFEST
+    try:
+        data = json.loads(f.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    files = data.get("files") if isinstance(data, dict) else None
+    if not isinstance(files, list) or not all(isinstance(p, str) and p for p in files):
+        return None
+    listed = [Path(p) for p in files]
+    if any(p.is_absolute() or ".." in p.parts for p in listed):
+        return None
+    return [p for p in dict.fromkeys(listed) if p != Path(_MANIFEST)] + [Path(_MANIFEST)]
+
+
+def _entries(folder: Path) -> list[Path]:
+    """What ``folder`` holds, without the leftovers of an interrupted write of this tool."""
+    return [p for p in folder.iterdir() if not p.name.startswith(_PARTIAL)]
+
+
 def check_output_folder(out: str | Path, *, results: bool = True) -> Path:
     """Raise :class:`ConfigError` unless ``out`` can be a results folder (call before simulating).
 
-    It must not exist yet, be empty, or hold a previous results folder (a ``manifest.json``,
-    which :func:`write_results` then replaces); its nearest existing ancestor must be a
-    writable folder. Nothing is created. With ``results=False`` (folders other commands write
-    into), only the last condition is checked.
+    It must not exist yet, be empty, or hold a previous results folder: a ``manifest.json`` that
+    lists its files (:func:`write_results` then replaces those files and keeps every other one).
+    The folder, or its nearest existing ancestor, must let a folder be created in it: a real
+    probe (a temporary folder made and removed there), so that ``/proc/x`` or a read-only disk is
+    refused before anything is simulated. With ``results=False`` (folders other commands write
+    into), only the probe is made.
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError("exists and is not a folder; give a folder for the results", source=str(out))
-    if results and out.is_dir() and any(out.iterdir()) and not (out / "manifest.json").is_file():
-        raise ConfigError("is a non-empty folder that holds no fuzzyflight results (no manifest.json); "
-                          "refusing to replace it, give another --out", source=str(out))
+    if results and out.is_dir() and _entries(out) and previous_results(out) is None:
+        raise ConfigError("is a non-empty folder that holds no fuzzyflight results (no manifest.json listing its "
+                          "files); refusing to write into it (nothing is deleted), give an empty or new folder "
+                          "as --out", source=str(out))
     anc = out
-    while not anc.exists():
+    while not anc.exists() and anc != anc.parent:
         anc = anc.parent
     if not anc.is_dir():
         raise ConfigError(f"cannot create the results folder: {anc} is a file", source=str(out))
-    if not os.access(anc, os.W_OK | os.X_OK):
-        raise ConfigError(f"cannot write the results folder: {anc} is not writable", source=str(out))
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=_PARTIAL, dir=anc))
+    except OSError as e:
+        raise ConfigError(f"cannot create a folder in {anc}: {e.strerror or e}", source=str(out)) from None
     return out
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+@contextlib.contextmanager
+def _interrupts_held():
+    """Ctrl-C (SIGINT) held back while the block runs and raised when it ends, so that the few
+    renames that put a results folder in place are not cut in the middle (main thread only)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: got.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if got:
+            raise KeyboardInterrupt
+
+
+def _put_in_place(tmp: Path, out: Path) -> None:
+    """Move the results written in ``tmp`` to ``out``: a rename if ``out`` does not exist, else
+    the files the previous manifest lists are replaced (the manifest last), every other file stays."""
+    import shutil
+
+    if not out.exists():
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700
+        tmp.rename(out)
+        return
+    new = sorted((p.relative_to(tmp) for p in tmp.rglob("*") if p.is_file()), key=lambda p: p == Path(_MANIFEST))
+    old = previous_results(out) or []
+    clash = [p for p in new if (out / p).exists() and p not in old]
+    if clash:
+        raise ConfigError(f"{clash[0]} is not a file of the previous results (their manifest.json does not list it); "
+                          f"refusing to replace it, move it or give another --out", source=str(out))
+    with _interrupts_held():
+        for p in old[:-1]:
+            if (out / p).is_file() or (out / p).is_symlink():
+                (out / p).unlink()
+        for p in new:
+            (out / p).parent.mkdir(parents=True, exist_ok=True)
+            os.replace(tmp / p, out / p)
+        for d in sorted({q for p in old for q in p.parents if q != Path(".")}, key=lambda q: -len(q.parts)):
+            if (out / d).is_dir() and not any((out / d).iterdir()):
+                (out / d).rmdir()
+        for p in out.iterdir():  # what an interrupted write (or kill -9) left
+            if p.name.startswith(_PARTIAL) and p != tmp:
+                shutil.rmtree(p, ignore_errors=True)
 
 
 def manifest(result: RunResult, argv: list[str] | None = None) -> dict:
@@ -437,12 +528,14 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
                   progress: bool = False) -> Path:
     """Write the results folder (see the module docstring for its contract). Returns its path.
 
-    The folder is written next to ``out`` under a temporary name and then put in place, so it
-    holds exactly this run's files: a previous results folder at ``out`` (one with a
-    ``manifest.json``) is replaced; any other non-empty folder is refused.
+    Everything is written under a temporary name first (in ``out`` if it exists, else next to
+    it) and then put in place (:func:`_put_in_place`): a new folder by one rename (with the
+    permissions of the user's umask); into a previous results folder (one with a fuzzyflight
+    ``manifest.json``) by replacing the files its manifest lists, keeping every other file (a
+    user's ``notes.txt``); any other non-empty folder is refused (:func:`check_output_folder`).
+    Interrupted (Ctrl-C), it leaves the folder as it was.
     """
     import shutil
-    import tempfile
 
     from ..progress import progress_bar
     from ..report.tables import write_table
@@ -450,7 +543,7 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
     fmts = check_formats(formats, dpi)
     out = check_output_folder(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=_PARTIAL, dir=out if out.is_dir() else out.parent))
     saving = None
     try:
         (tmp / "figures").mkdir()
@@ -482,18 +575,16 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
         result.timings["write_files"] = t_saving - t_files + time.perf_counter() - t_report
         if saving is not None:
             result.timings["save_figures"] = t_report - t_saving
-        (tmp / "manifest.json").write_text(json.dumps(
+        (tmp / _MANIFEST).write_text(json.dumps(
             {**manifest(result, argv), "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
              "figures": {n: c for n, (_, c) in figs.items()},
              "files": sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())},
             indent=1, default=str))
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
-            out.rename(old / "previous")
-            tmp.rename(out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            tmp.rename(out)
+        _put_in_place(tmp, out)
+    except BaseException:
+        if saving is not None:
+            saving.reap(kill=True)
+        raise
     finally:
         if saving is not None:
             saving.reap()
@@ -529,7 +620,8 @@ class _FigureSaving:
     encoding hold the GIL, so threads do not help (≈ 10 % measured); a fork shares the results
     in memory without copying or pickling them. No fork where it is not available or not useful
     (one core, one figure, not Linux). The child touches only matplotlib and NumPy: JAX's fork
-    warning is about its threads, which are idle here."""
+    warning is about its threads, which are idle here. The child ignores Ctrl-C (which the
+    terminal sends to both): the parent, interrupted, ends it (:meth:`reap`)."""
 
     def __init__(self, made: dict, files: dict, dpi: int, progress: bool):
         self.made, self.files, self.dpi, self.progress = made, files, dpi, progress
@@ -569,6 +661,9 @@ class _FigureSaving:
         if pid == 0:  # the child: save until none is left, then leave without the parent's exit handlers
             code = 1
             try:
+                import signal
+
+                signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the parent, which ends the child
                 os.close(done_r)
                 self._todo = todo_r
                 while (i := self._take()) is not None:
@@ -580,9 +675,14 @@ class _FigureSaving:
         os.close(done_w)
         self.pid, self._todo, self._done = pid, todo_r, done_r
 
-    def reap(self) -> None:
-        """Wait for the child (if any, and not waited for yet)."""
+    def reap(self, *, kill: bool = False) -> None:
+        """Wait for the child (if any, and not waited for yet); ``kill``: end it first (the
+        parent was interrupted or failed: what the child would save is not wanted)."""
         if self.pid and self._todo is not None:
+            if kill:
+                import signal
+
+                os.kill(self.pid, signal.SIGKILL)
             os.close(self._todo)
             self._todo = None
             os.waitpid(self.pid, 0)
