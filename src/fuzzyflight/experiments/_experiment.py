@@ -87,12 +87,10 @@ def parse_options(name: str, seeds: int | None = None, sets: list[str] | tuple[s
 
 def run_experiment(name: str, out: str | Path, options: dict[str, Any] | None = None, *,
                    argv: list[str] | None = None, dpi: int = 150) -> tuple[Path, ExperimentReport]:
-    """Run a registered experiment and write its results folder (replacing a previous one)."""
-    import shutil
-
+    """Run a registered experiment and write its results folder (replacing the files of a previous one)."""
     from .. import registry
     from .._provenance import git_state, versions
-    from ._run import check_output_folder
+    from ._run import check_output_folder, previous_results
 
     options = dict(options or {})
     known = experiment_options(name)
@@ -104,9 +102,9 @@ def run_experiment(name: str, out: str | Path, options: dict[str, Any] | None = 
     t0 = time.perf_counter()
     rep = fn(**options)
     wall = time.perf_counter() - t0
-    if out.exists():
-        shutil.rmtree(out)
-    (out / "figures").mkdir(parents=True)
+    for p in previous_results(out) or []:  # only the files of the previous results: a user's stay
+        (out / p).unlink(missing_ok=True)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
     _write(rep, out, name, {**known, **options}, argv, wall, dpi, versions(), git_state())
     return out, rep
 
