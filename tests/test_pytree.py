@@ -70,3 +70,19 @@ def test_vmap_over_a_stacked_batch_keeps_the_static_fields():
     batch = jax.tree.map(lambda *v: jnp.stack(v), Sat(1.0, order=5), Sat(2.0, order=5))
     out = jax.vmap(lambda c: c.k * c.order)(batch)
     np.testing.assert_allclose(out, [5.0, 10.0])
+
+
+def test_one_jit_gives_each_of_many_same_shaped_classes_its_own_trace():
+    # The fault behind "flc gave another trajectory in 1 of 40 runs": registered with jaxlib's
+    # register_dataclass, classes of one field each, through one jitted function, got another
+    # class's trace about once in seven (43 of 300 in one process; 60 here); pytree_dataclass
+    # registers custom nodes, which compare by type.
+    f = jax.jit(lambda c: c.out())
+    wrong = []
+    for i in range(60):
+        cls = pytree_dataclass(type(f"C{i}", (), {"__annotations__": {"a": jnp.ndarray},
+                                                  "out": lambda self, i=i: self.a * (i + 2)}))
+        got = float(f(cls(jnp.float64(1.0))))
+        if got != i + 2:
+            wrong.append((i, got))
+    assert wrong == []
