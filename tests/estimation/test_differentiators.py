@@ -93,3 +93,54 @@ def test_levant_recovers_derivatives_and_improves_with_step():
     assert errs[1][0] < errs[0][0] and errs[1][1] < errs[0][1]
     with pytest.raises(ConfigError):
         levant_differentiator(2, L=-1.0)
+
+
+# -- sampled input: zero-order against first-order hold (linear case, analytic references) ---------
+_A4, _EPS4 = (1.0, 4.0, 6.0, 4.0), 0.04
+
+
+def _run_sampled(d, T, n, f, linear_hold):
+    """Feed the samples f(kT) one control period T apart; the estimates at the sample instants."""
+    ts = jnp.arange(1, n + 1) * T
+
+    def body(c, t):
+        x, v_prev = c
+        v = f(t)
+        x = ft_diff_step(d, x, v, T, v_prev if linear_hold else None)
+        return (x, v), x
+
+    return np.asarray(ts), np.asarray(jax.lax.scan(body, (ft_diff_init(d, f(0.0)), f(0.0)), ts)[1])
+
+
+def test_held_ramp_biases_the_highest_estimate_and_the_linear_hold_does_not():
+    # v = c t: the continuous linear differentiator settles at x2 = c, x3 = x4 = 0 and
+    # x1 − v = −(a2/a1) ε c. Held samples bias x4 by −a1 c T²/(12 ε⁴) (the aliased ripple of the
+    # staircase: Euler–Maclaurin on the impulse response); the linear hold is exact for a ramp.
+    c = 0.3
+    d = ft_differentiator(_A4, eps=_EPS4, alpha=1.0, substeps=4)
+    for T in (0.01, 0.005):
+        _, held = _run_sampled(d, T, int(4.0 / T), lambda t: c * t, False)
+        np.testing.assert_allclose(held[-1, 3], -_A4[0] * c * T**2 / (12 * _EPS4**4), rtol=0.03)
+        t, lin = _run_sampled(d, T, int(4.0 / T), lambda t: c * t, True)
+        assert abs(lin[-1, 3]) < 1e-9 and abs(lin[-1, 2]) < 1e-9
+        np.testing.assert_allclose(lin[-1, 1], c, rtol=1e-9)
+        np.testing.assert_allclose(lin[-1, 0] - c * t[-1], -_A4[1] / _A4[0] * _EPS4 * c, rtol=1e-6)
+
+
+def test_linear_hold_matches_the_continuous_differentiator_on_a_sine():
+    # steady state of the continuous linear differentiator: x_{i+1} = Im[(jω)^i a1/p(εjω) e^{jωt}],
+    # p(σ) = σ⁴ + a4σ³ + a3σ² + a2σ + a1; sampled every 10 ms (4 ε = 0.16 s lag, ω ε = 0.08)
+    w, T = 2.0, 0.01
+    d = ft_differentiator(_A4, eps=_EPS4, alpha=1.0, substeps=2)
+    s = 1j * w * _EPS4
+    H = np.array([(1j * w) ** i * _A4[0] / (s**4 + _A4[3] * s**3 + _A4[2] * s**2 + _A4[1] * s + _A4[0])
+                  for i in range(4)])
+    errs = {}
+    for hold in (False, True):
+        t, x = _run_sampled(d, T, 400, lambda t: jnp.sin(w * t), hold)
+        ref = np.imag(H[None, :] * np.exp(1j * w * t)[:, None])
+        m = t > 2.0
+        errs[hold] = np.max(np.abs(x[m] - ref[m]), axis=0) / np.max(np.abs(ref[m]), axis=0)
+    assert np.all(errs[True] < 1e-3), errs[True]          # all four estimates
+    assert errs[False][3] > 0.3                           # held samples: the 3rd derivative is off
+    assert errs[False][3] > 100 * errs[True][3]

@@ -24,8 +24,9 @@ Lipschitz constant L of v^{(k)}, recursive form::
     ż_i = −λ_{k−i} L^{1/(k−i+1)} |z_i − ż_{i−1}|^{(k−i)/(k−i+1)} sign(z_i − ż_{i−1}) + z_{i+1}
     ż_k = −λ_0 L sign(z_k − ż_{k−1})
 
-Both are integrated with the signal held over one step (RK4 for Wang–Shirinzadeh with
-``substeps``, explicit Euler for Levant, which is the standard discretisation).
+Wang–Shirinzadeh is integrated by RK4 with ``substeps``, the signal held over the step or, given
+the previous sample, linear between the two samples (:func:`ft_diff_step`); Levant by explicit
+Euler with the signal held, which is the standard discretisation.
 """
 
 from __future__ import annotations
@@ -164,26 +165,37 @@ def ft_diff_init(d: FTDifferentiator, v0, derivs0=None) -> jax.Array:
     return x
 
 
-def ft_diff_step(d: FTDifferentiator, x: jax.Array, v, dt) -> jax.Array:
-    """Advance the differentiator state (n,) over ``dt`` with the signal ``v`` held.
-    ``x[0] ≈ v``, ``x[i] ≈ v^{(i)}``."""
-    epow = d.eps ** jnp.arange(d.n)
+def ft_diff_step(d: FTDifferentiator, x: jax.Array, v, dt, v_prev=None) -> jax.Array:
+    """Advance the differentiator state (n,) over ``dt``; ``x[0] ≈ v``, ``x[i] ≈ v^{(i)}``.
 
-    def rhs(x):
-        e = x.at[0].add(-v) * epow
+    Without ``v_prev`` the signal ``v`` is held over the step (zero-order hold). With
+    ``v_prev``, the sample one step ``dt`` earlier, the signal is taken linear from ``v_prev``
+    at the start of the step to ``v`` at its end (first-order hold), and the result is the
+    estimate at the time of ``v``. For a sampled signal the hold matters: in the linear case
+    (α_i = 1) a held ramp of slope v̇ biases the highest estimate x[n−1] at the sample instants
+    by −a_1 v̇ dt²/(12 εⁿ), large for the small ε of a high-gain differentiator (the staircase's
+    ripple, aliased to a constant), while the linear hold reproduces a ramp exactly and leaves
+    the O(dt² v̈) error of the linear interpolation in every estimate.
+    """
+    epow = d.eps ** jnp.arange(d.n)
+    h = dt / d.substeps
+    slope = 0.0 if v_prev is None else (v - v_prev) / dt
+    start = v if v_prev is None else v_prev
+
+    def rhs(x, s):
+        e = x.at[0].add(-(start + slope * s)) * epow
         acc = -(jnp.sum(d.a * _sig(e, d.alphas)) + jnp.sum(d.b * e)) / d.eps**d.n
         return jnp.concatenate([x[1:], acc[None]])
 
-    h = dt / d.substeps
-
-    def rk4(x, _):
-        k1 = rhs(x)
-        k2 = rhs(x + 0.5 * h * k1)
-        k3 = rhs(x + 0.5 * h * k2)
-        k4 = rhs(x + h * k3)
+    def rk4(x, i):
+        s = i * h
+        k1 = rhs(x, s)
+        k2 = rhs(x + 0.5 * h * k1, s + 0.5 * h)
+        k3 = rhs(x + 0.5 * h * k2, s + 0.5 * h)
+        k4 = rhs(x + h * k3, s + h)
         return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4), None
 
-    return jax.lax.scan(rk4, x, None, length=d.substeps)[0]
+    return jax.lax.scan(rk4, x, jnp.arange(d.substeps, dtype=jnp.float64))[0]
 
 
 @pytree_dataclass

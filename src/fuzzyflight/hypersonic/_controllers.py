@@ -27,7 +27,9 @@ Altitude (γ command, output-feedback form without back-stepping, eq. 30–52)::
     dϑ̂_h/dt = r_h Z_h² k_h − σ_h ϑ̂_h                                                (52)
 
 ż1, z̈1 and γ_d's derivatives up to γ⃛_d come from two 4th-order Wang–Shirinzadeh
-differentiators fed with z1 and γ_d. F̂ is the known part ``nominal_fraction`` × (the nominal
+differentiators fed with the samples of z1 and γ_d, each taken linear from the previous sample
+over the control period (first-order hold): a held sample would bias γ⃛_d by an amount ∝ T²/ε⁴
+(T the control period), which the loop inverts. F̂ is the known part ``nominal_fraction`` × (the nominal
 rigid model's value); the fuzzy MLP term covers the rest (the lumped uncertainty). Both
 commands come through 4th-order reference pre-filters (ω²/(s² + 2ζωs + ω²))².
 ``fahv-afc-noaux`` is the same controller with the auxiliary systems replaced by a no-op part
@@ -95,7 +97,7 @@ class AuxState:
 class AFCState:
     """State of ``fahv-afc``: pre-filters, auxiliary systems, the two MLP parameters, the
     altitude-error integral ∫(h − h_d) dt [ft·s] of (30'), the two differentiators (of z1 and
-    γ_d) and the last applied (saturated) input."""
+    γ_d), their last input samples (z1, γ_d) [rad] and the last applied (saturated) input."""
 
     ref: PrefilterState
     aux: AuxState
@@ -104,6 +106,7 @@ class AFCState:
     int_e_h: jax.Array
     diff_gamma: jax.Array
     diff_gamma_d: jax.Array
+    diff_in: jax.Array
     u_prev: jax.Array
 
 
@@ -190,8 +193,8 @@ class _AFCBase:
     # velocity subsystem
     c_V: jax.Array = _g(0.5, "1/s", "c_V, eq. (19)", tunable=True, scale="log", tune_bounds=(0.05, 5.0))
     a_V: jax.Array = _g(0.5, "-", "a_V, MLP design constant, eq. (19)-(20)")
-    r_V: jax.Array = _g(1.0, "1/s", "r_V, adaptation gain, eq. (20)", tunable=True, scale="log",
-                      tune_bounds=(0.01, 100.0))
+    r_V: jax.Array = _g(1.0, "1/s", "r_V, adaptation gain, eq. (20) (0: MLP term off)", bounds=(0.0, 1e6),
+                      tunable=True, scale="log", tune_bounds=(0.01, 100.0))
     sigma_V: jax.Array = _g(0.01, "1/s", "σ_V, leakage, eq. (20)", bounds=(0.0, 1e6))
     vartheta_V0: jax.Array = _g(0.0, "-", "initial ϑ̂_V", bounds=(0.0, 1e6))
     V_centers: tuple = param((7400.0, 7900.0, 8400.0), unit="ft/s", doc="fuzzy centres on V (velocity FLS)")
@@ -207,8 +210,8 @@ class _AFCBase:
     mu: jax.Array = _g(0.7, "1/s", "μ, filtered-error constant, eq. (36)", tunable=True, tune_bounds=(0.2, 3.0))
     c_h: jax.Array = _g(1.5, "1/s", "c_h, eq. (51)", tunable=True, scale="log", tune_bounds=(0.2, 5.0))
     a_h: jax.Array = _g(0.5, "-", "a_h, MLP design constant, eq. (51)-(52)")
-    r_h: jax.Array = _g(2000.0, "1/s", "r_h, adaptation gain, eq. (52)", tunable=True, scale="log",
-                      tune_bounds=(10.0, 1e5))
+    r_h: jax.Array = _g(2000.0, "1/s", "r_h, adaptation gain, eq. (52) (0: MLP term off)", bounds=(0.0, 1e6),
+                      tunable=True, scale="log", tune_bounds=(10.0, 1e5))
     sigma_h: jax.Array = _g(0.01, "1/s", "σ_h, leakage, eq. (52)", bounds=(0.0, 1e6))
     vartheta_h0: jax.Array = _g(0.0, "-", "initial ϑ̂_h", bounds=(0.0, 1e6))
     alphah_centers: tuple = param((-0.02, 0.02, 0.06), unit="rad", doc="fuzzy centres on α (altitude FLS)")
@@ -320,6 +323,7 @@ class FahvAFC(Controller):
             vartheta_V=jnp.asarray(self.vartheta_V0, dtype=float), vartheta_h=jnp.asarray(self.vartheta_h0, dtype=float),
             int_e_h=jnp.asarray(0.0),
             diff_gamma=ft_diff_init(self.diff, y0[2]), diff_gamma_d=ft_diff_init(self.diff, 0.0 * y0[2]),
+            diff_in=jnp.stack([y0[2] - self._lead(y0) * y0[4], 0.0 * y0[2]]),
             u_prev=jnp.stack([z[1], z[2]]))
 
     def step(self, state: AFCState, t, y, r, key):
@@ -344,10 +348,11 @@ class FahvAFC(Controller):
         e_h = h - h_d
         s_max = jnp.sin(self.gamma_max)
         gamma_d = jnp.arcsin(jnp.clip((-self.k_h * e_h - self.k_Ih * state.int_e_h + dh_d) / V, -s_max, s_max))
-        xg = ft_diff_step(self.diff, state.diff_gamma, gam - r_lead * Q, dt)
-        xd = ft_diff_step(self.diff, state.diff_gamma_d, gamma_d, dt)
+        z1 = gam - r_lead * Q
+        xg = ft_diff_step(self.diff, state.diff_gamma, z1, dt, state.diff_in[0])
+        xd = ft_diff_step(self.diff, state.diff_gamma_d, gamma_d, dt, state.diff_in[1])
         d1, d2 = comp.chi1_derivatives(chi)
-        e0 = gam - r_lead * Q - gamma_d - chi[0]
+        e0 = z1 - gamma_d - chi[0]
         e1 = xg[1] - xd[1] - d1
         e2 = xg[2] - xd[2] - d2
         Z_h = e2 + 2.0 * self.mu * e1 + self.mu**2 * e0
@@ -364,7 +369,7 @@ class FahvAFC(Controller):
         ref = PrefilterState(h=_prefilter(state.ref.h, r["h"], self.wn_h, self.zeta_h, dt),
                              V=_prefilter(state.ref.V, r["V"], self.wn_V, self.zeta_V, dt))
         new = AFCState(ref=ref, aux=aux, vartheta_V=vV, vartheta_h=vh, int_e_h=state.int_e_h + dt * e_h,
-                       diff_gamma=xg, diff_gamma_d=xd, u_prev=u_s)
+                       diff_gamma=xg, diff_gamma_d=xd, diff_in=jnp.stack([z1, gamma_d]), u_prev=u_s)
         tel = dict(V_d=V_d, dV_d=dV_d, h_d=h_d, dh_d=dh_d, gamma_d=gamma_d, e_V=e_V, e_h=e_h, Z_V=Z_V, Z_h=Z_h,
                    chi_V=chi_V, chi_1=chi[0], chi_2=chi[1], chi_3=chi[2], vartheta_V=state.vartheta_V,
                    vartheta_h=state.vartheta_h, Phi_c=Phi_c, delta_e_c=de_c, dgamma_hat=xg[1], d2gamma_hat=xg[2])
