@@ -45,6 +45,10 @@ def register(reg) -> None:
     reg.experiment("gamma-tradeoff", f"{__name__}.tradeoff:experiment",
                    "seed 000: AFLC's constant γ swept against AFFLC's fuzzy γ(Z): payload-window RMS vs the "
                    "std of m̂, medians and ranges over noise seeds (shortened on-path payload scenario)")
+    reg.experiment("benchmark-quadrotor", f"{__name__}.benchmark:experiment",
+                   "every position controller × every robustness scenario (wind, gusts, Dryden turbulence, "
+                   "noise, input delay, mismatch, rotor limit, payload): the leaderboard (fuzzyflight benchmark "
+                   "quadrotor)")
 
 
 __all__ = ["register", "AFFLC", "AFLC", "FLC", "FLNominal", "SMC", "SMCSign", "SlidingMode", "AdaptGains", "AdaptiveFL", "FLGains", "FuzzyPIGains", "Helix", "LyapunovFL",

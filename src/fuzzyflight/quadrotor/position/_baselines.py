@@ -227,7 +227,13 @@ def hover_linearisation(plant):
     """``(A (12, 12), B (12, 4), U_h (4,))`` of the plant's 12 rigid-body states about hover at the
     origin (ψ = 0), inputs ``U = (U1, U2, U3, U4)``, by forward-mode differentiation of its dynamics
     (rotor speeds ``Ω = √(M⁻¹ U)``, no motor lag)."""
-    Uh = np.array([float(plant.m * plant.g), 0.0, 0.0, 0.0])
+    A, B, Uh = _jacobians(plant)
+    return np.asarray(A), np.asarray(B), np.asarray(Uh)
+
+
+@jax.jit
+def _jacobians(plant):
+    Uh = jnp.stack([plant.m * plant.g, 0.0, 0.0, 0.0])
     om_h = plant.hover_speed()
 
     def f(x, U):
@@ -235,11 +241,8 @@ def hover_linearisation(plant):
         om = jnp.sqrt(inverse_allocation(U, plant.b, plant.d))
         return plant.dynamics(0.0, x16, om, jnp.zeros(6))[:12]
 
-    x0, U0 = jnp.zeros(12), jnp.asarray(Uh)
-    with jax.ensure_compile_time_eval():
-        A = np.asarray(jax.jacfwd(f, 0)(x0, U0))
-        B = np.asarray(jax.jacfwd(f, 1)(x0, U0))
-    return A, B, Uh
+    x0 = jnp.zeros(12)
+    return jax.jacfwd(f, 0)(x0, Uh), jax.jacfwd(f, 1)(x0, Uh), Uh
 
 
 def lqr_gain(A, B, Q, R):
@@ -596,11 +599,13 @@ def fuzzy_pd_fis():
 @functools.lru_cache(maxsize=1)
 def fuzzy_pd_table():
     """The fuzzy PD sampled on a ``PD_NODES × PD_NODES`` grid of [−1, 1]² (rows e_n, columns ė_n)."""
-    with jax.ensure_compile_time_eval():
+    from fuzzyflight.fuzzy import evaluate_batch
+
+    with jax.ensure_compile_time_eval():  # built eagerly even when first called inside a trace
         fis = fuzzy_pd_fis()
         g = np.linspace(-1.0, 1.0, PD_NODES)
-        pts = jnp.asarray(np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2))
-        return jnp.asarray(np.asarray(jax.vmap(fis)(pts)).reshape(PD_NODES, PD_NODES))
+        pts = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+        return jnp.asarray(np.asarray(evaluate_batch(fis, pts)).reshape(PD_NODES, PD_NODES))
 
 
 def bilinear(table, a, b):
