@@ -235,3 +235,38 @@ def test_a_stored_program_that_calls_lapack_runs_in_a_process_that_lowered_nothi
     runs = [_in_a_new_process(body, tmp_path) for _ in range(2)]
     assert [r.returncode for r in runs] == [0, 0], runs[-1].stderr[-2000:]
     assert [r.stdout.split() for r in runs] == [["compiled", "True"], ["store", "True"]]
+
+
+@pytest.mark.slow
+def test_the_main_job_gives_the_same_bits_from_a_fresh_compile_the_store_and_jax_cache(tmp_path):
+    # the six seed-000 controllers on a shortened payload scenario, each a fresh `fuzzyflight run`:
+    # no cache at all; an empty cache (compiled, then stored); that cache again (every loop and
+    # metric program read back from the store, the small eager programs from JAX's cache)
+    import tomli_w
+
+    from fuzzyflight.quadrotor.position.short import onpath_dict
+
+    d = onpath_dict()
+    d.update(name="store-payload", controllers=["smc", "smc-sign", "fl-nominal", "flc", "aflc", "afflc"],
+             events=[dict(t=1.0, param="m", add=2.0), dict(t=2.0, param="m", add=-2.0)])
+    d["time"]["duration"] = 3.0
+    d["metrics"] = [m for m in d["metrics"] if m.get("t_end", 0.0) <= 3.0 and m.get("t_start", 0.0) < 3.0]
+    (tmp_path / "s.toml").write_text(tomli_w.dumps(d))
+    cache = tmp_path / "cache"
+    outs = {}
+    for name, where in (("fresh", "0"), ("cold", str(cache)), ("warm", str(cache))):
+        env = {**{k: v for k, v in os.environ.items() if not k.startswith(("XLA_", "JAX_"))},
+               "FUZZYFLIGHT_JAX_CACHE": where}
+        p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "run", str(tmp_path / "s.toml"), "--out",
+                            str(tmp_path / name), "--no-figures", "--noise-seeds", "1"],
+                           capture_output=True, text=True, env=env, timeout=600)
+        assert p.returncode == 0, p.stderr[-2000:]
+        outs[name] = tmp_path / name
+        if name == "cold":
+            assert len(list((cache / "fuzzyflight-executables").glob("*.bin"))) >= 2  # the loops and metrics
+    import pandas as pd
+
+    ref = pd.read_parquet(outs["fresh"] / "trajectories.parquet")
+    for name in ("cold", "warm"):
+        assert (outs[name] / "metrics.csv").read_bytes() == (outs["fresh"] / "metrics.csv").read_bytes()
+        pd.testing.assert_frame_equal(pd.read_parquet(outs[name] / "trajectories.parquet"), ref, check_exact=True)

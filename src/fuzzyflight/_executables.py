@@ -8,10 +8,11 @@ a function of instead, all known before tracing:
 - the program's name, and the static structure of its arguments: every pytree node type and its
   static (meta) fields, described value by value (``_Description``), and every leaf's shape,
   dtype, weak type and device;
-- the code: the contents of every fuzzyflight source file; the size and modification time of
+- the code, by content: every file of the fuzzyflight package (its modules and data files),
   every other module file loaded when the process makes its first key (plugins, user code, JAX,
   NumPy, ...; not the standard library, nor a few packages that never run inside a trace:
-  plotting, tables, the terminal), and of the modules that define the argument's types;
+  plotting, tables, the terminal), and the modules that define the argument's types. Nothing
+  enters by name, size or modification time, which a changed file can keep;
 - JAX's configuration, the XLA and fuzzyflight environment variables, the Python and JAX
   versions, and the machine (CPU model and flags, device count).
 
@@ -50,7 +51,7 @@ import numpy as np
 __all__ = ["key", "directory", "Program", "call"]
 
 #: Bumped when the file layout or the key's recipe changes.
-_FORMAT = b"fuzzyflight-executable-3\n"
+_FORMAT = b"fuzzyflight-executable-4\n"
 
 #: Packages whose code never runs inside a trace: their versions would only split the key.
 _NEVER_TRACED = frozenset("""
@@ -171,13 +172,14 @@ class _Description:
 
 @functools.lru_cache(maxsize=1)
 def _package_digest() -> str:
-    """SHA-256 of every fuzzyflight source file (all of them: modules imported lazily inside a
-    trace count too)."""
+    """SHA-256 of every file of the fuzzyflight package (all of them: modules imported lazily
+    inside a trace count too, and so do the data files a trace may read: FIS tables, presets)."""
     root = Path(_PACKAGE)
     h = hashlib.sha256()
-    for p in sorted(root.rglob("*.py")):
-        h.update(str(p.relative_to(root)).encode())
-        h.update(p.read_bytes())
+    for p in sorted(root.rglob("*")):
+        if p.is_file() and "__pycache__" not in p.parts:
+            h.update(str(p.relative_to(root)).encode())
+            h.update(p.read_bytes())
     return h.hexdigest()
 
 
@@ -189,17 +191,19 @@ def _stdlib_dirs() -> tuple[tuple[str, ...], tuple[str, ...]]:
     return std, site
 
 
-def _file_stat(path: str) -> str:
+@functools.lru_cache(maxsize=None)
+def _file_digest(path: str) -> str:
+    """``path:SHA-256`` of a module file's contents (read once per process)."""
     try:
-        st = os.stat(path)
-        return f"{path}:{st.st_size}:{st.st_mtime_ns}"
+        with open(path, "rb") as fh:
+            return f"{path}:{hashlib.sha256(fh.read()).hexdigest()}"
     except OSError:
         return f"{path}:missing"
 
 
 @functools.lru_cache(maxsize=1)
 def _loaded_modules() -> str:
-    """``path:size:mtime`` of every module file loaded when the first key is made, outside the
+    """``path:SHA-256`` of every module file loaded when the first key is made, outside the
     standard library, fuzzyflight and :data:`_NEVER_TRACED` (taken once: modules imported later
     in the process would change the key of the same program; the modules that define the
     argument types are added to each key, :func:`_defining_files`)."""
@@ -211,19 +215,19 @@ def _loaded_modules() -> str:
             continue
         real = os.path.realpath(f)
         if not (real.startswith(_PACKAGE) or (real.startswith(std) and not real.startswith(site))):
-            out.add(_file_stat(real))
+            out.add(_file_digest(real))
     return "\n".join(sorted(out))
 
 
 def _defining_files(modules: set[str]) -> list[str]:
-    """``path:size:mtime`` of the modules (outside fuzzyflight) that define the classes and
+    """``path:SHA-256`` of the modules (outside fuzzyflight) that define the classes and
     functions named in an argument's structure."""
     out = set()
     for name in modules:
         mod = sys.modules.get(name)
         f = getattr(mod, "__file__", None)
         if f and not os.path.realpath(f).startswith(_PACKAGE):
-            out.add(_file_stat(os.path.realpath(f)))
+            out.add(_file_digest(os.path.realpath(f)))
     return sorted(out)
 
 
