@@ -7,6 +7,12 @@ convention (discrete centroid; 101 points for tipping / PD, 201 for γ(Z)).
 Reported per evaluation: (a) inside a jitted ``lax.scan`` loop, (b) batched over 10⁵ inputs with
 ``evaluate`` (vmapped) and ``evaluate_batch``, (c) a single call from Python (dispatch included).
 Run: ``python benchmarks/fuzzy.py [--quick]``.
+
+``python benchmarks/fuzzy.py --mackey-glass [--epochs N] [--out DIR]``: Jang's (1993) Mackey–Glass
+benchmark instead (``fuzzyflight.fuzzy.mackey_glass_dataset``: 500 training and 500 checking pairs,
+16 rules, two bell sets per input): NDEI of ANFIS hybrid learning and of Adam alone, a linear
+least-squares predictor on the same four inputs as a baseline, the fit times, the learning curves
+(``DIR/anfis-mackey-glass.png``) and the Markdown table (stdout).
 """
 
 from __future__ import annotations
@@ -85,10 +91,63 @@ def best(f, reps=3):
     return min(ts)
 
 
+def mackey_glass(epochs: int, out: str) -> None:
+    """Jang's Mackey–Glass table, ours beside the paper's ANFIS value."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+
+    X, y = fz.mackey_glass_dataset()
+    Xt, yt, Xc, yc = X[:500], y[:500], X[500:], y[500:]
+    start = fz.grid_sugeno(Xt, yt, 2)
+    rows, fits = [], {}
+    for method, lr in (("hybrid", 0.01), ("adam", 0.01)):
+        t0 = time.perf_counter()
+        res = fz.fit(start, Xt, yt, X_check=Xc, y_check=yc, method=method, epochs=epochs, learning_rate=lr)
+        wall = time.perf_counter() - t0
+        fits[method] = res
+        first = res.history["wall_s"].iloc[1]
+        rows.append((f"ANFIS, {method} (ours, {epochs} epochs, kept epoch {res.best_epoch})",
+                     fz.ndei(yt, np.asarray(res.fis(Xt))), fz.ndei(yc, np.asarray(res.fis(Xc))),
+                     f"{wall:.1f} s ({first:.1f} s to the first epoch: compilation)"))
+    A = np.column_stack([Xt, np.ones(len(Xt))])
+    theta, *_ = np.linalg.lstsq(A, yt, rcond=None)
+    lin = lambda Z: np.column_stack([Z, np.ones(len(Z))]) @ theta  # noqa: E731
+    rows.append(("linear least squares on the same 4 inputs (ours)", fz.ndei(yt, lin(Xt)), fz.ndei(yc, lin(Xc)), ""))
+    rows.append(("ANFIS, Jang (1993)", float("nan"), 0.007, "not comparable"))
+    print(f"machine: {platform.processor() or platform.machine()}, jax {jax.__version__}")
+    print("| model | NDEI training | NDEI checking | fit time |\n|---|---|---|---|")
+    for name, a, b, t in rows:
+        fa = "—" if np.isnan(a) else f"{a:.4f}"
+        print(f"| {name} | {fa} | {b:.4f} | {t} |")
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for method, res in fits.items():
+        h = res.history
+        ax.plot(h["epoch"][1:], h["train_rmse"][1:], label=f"{method}: training")
+        ax.plot(h["epoch"][1:], h["check_rmse"][1:], ls="--", label=f"{method}: checking")
+    ax.set_yscale("log")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("RMSE")
+    ax.set_title("ANFIS on Mackey–Glass (τ = 17, 16 rules)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(out) / "anfis-mackey-glass.png"
+    fig.savefig(path, dpi=110)
+    print(f"learning curves: {path}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--mackey-glass", action="store_true", help="Jang's ANFIS benchmark instead")
+    ap.add_argument("--epochs", type=int, default=500, help="--mackey-glass: epochs (default 500, Jang's)")
+    ap.add_argument("--out", default="docs/img", help="--mackey-glass: folder of the figure")
     args = ap.parse_args()
+    if args.mackey_glass:
+        mackey_glass(args.epochs, args.out)
+        return
     rng = np.random.default_rng(0)
     B = 20_000 if args.quick else 100_000
     steps = 2_000 if args.quick else 10_000

@@ -9,9 +9,18 @@
    cost, evaluations to 95 % of the final improvement, wall time — on the PD validation problem
    and on the 10-s payload cut (``afflc``).
 
+4. Equal wall-clock (``--wallclock SECONDS``, parts 1-3 skipped): LAHC (4 chains, L = 10, as for
+   Table 3), CMA-ES (batch 4), Adam and L-BFGS through the differentiable closed loop, each given
+   the same wall-clock time (compilation included) on the seed's Table 3 problem
+   (``quadrotor-payload-onpath``, ``table3_cost()``, noise seed 0), from the scenario's gains.
+   Best cost against time, median over ``--restarts`` optimiser seeds (the gradient methods are
+   deterministic from the one start: one run each); figure ``--out``/tuning-wallclock.png, CSV of
+   every history, and the Markdown table (stdout).
+
 Timings are the minimum over ``--repeats`` runs (the 2-core machine is shared).
 
 Run:  python benchmarks/tuning.py [--quick] [--controller afflc] [--iterations 200]
+      python benchmarks/tuning.py --wallclock 240 --restarts 3 [--controller afflc] [--out docs/img]
 """
 
 from __future__ import annotations
@@ -104,6 +113,78 @@ def comparison(name: str, controller: str, scenario, budget: int, chains: int, c
     print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
 
 
+def wallclock(controller: str, seconds: float, restarts: int, out: str) -> None:
+    """Best cost against wall-clock time at an equal time budget per run (part 4)."""
+    import platform
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    sc = load("quadrotor-payload-onpath")
+    print(f"\n== 4. equal wall-clock ({seconds:g} s per run), {controller} on {sc.name}, table3_cost ==")
+    print(f"machine: {platform.processor() or platform.machine()}")
+
+    def stop_after(t0):
+        def cb(info):
+            if time.perf_counter() - t0 > seconds:
+                raise KeyboardInterrupt
+        return cb
+
+    # interleaved, so that a change of the shared machine's load over the hour hits every method
+    runs = [("lahc", 0, dict(chains=4, history_length=10)), ("cma", 0, dict(chains=4)),
+            ("adam", 0, dict(options={"learning_rate": 0.05})), ("lbfgs", 0, {})]
+    for s in range(1, restarts):
+        runs += [("lahc", s, dict(chains=4, history_length=10)), ("cma", s, dict(chains=4))]
+    hist = []
+    for method, seed, kw in runs:
+        t0 = time.perf_counter()
+        res = tune(controller, sc, method=method, budget=100000, seed=seed, cost=table3_cost(),
+                   callback=stop_after(t0), **kw)
+        h = res.history.assign(method=method, restart=seed)
+        hist.append(h)
+        print(f"{method:6s} seed {seed}: {res.initial_cost:.5g} -> {res.best_cost:.5g} in {res.n_evaluations} "
+              f"evaluations, {h['wall_s'].iloc[-1]:.0f} s (first result after {h['wall_s'].iloc[0]:.0f} s), "
+              f"status {res.settings.get('status', 'completed')}")
+    H = pd.concat(hist, ignore_index=True)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    H.to_csv(Path(out) / "tuning-wallclock.csv", index=False)
+    grid = np.linspace(0.0, seconds, 121)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    rows = []
+    for method, g in H.groupby("method", sort=False):
+        curves = []
+        for _, r in g.groupby("restart"):
+            best = np.minimum.accumulate(r["cost"].where(~r["diverged"].astype(bool), np.inf).to_numpy())
+            idx = np.searchsorted(r["wall_s"].to_numpy(), grid, side="right") - 1
+            curves.append(np.where(idx >= 0, best[np.maximum(idx, 0)], np.nan))
+        C = np.array(curves)
+        med = np.nanmedian(C, axis=0) if np.isfinite(C).any() else C[0]
+        ax.step(grid, med, where="post", label=f"{method} ({len(curves)} run{'s' if len(curves) > 1 else ''})")
+        if len(curves) > 1:
+            ax.fill_between(grid, np.nanmin(C, axis=0), np.nanmax(C, axis=0), step="post", alpha=0.15)
+        at = {f: np.nanmedian(C[:, int(f * (len(grid) - 1))]) for f in (1 / 3, 2 / 3, 1.0)}
+        last = C[:, -1]
+        rows.append((method, len(curves), at[1 / 3], at[2 / 3], at[1.0], np.nanmin(last), np.nanmax(last),
+                     int(np.median([len(r) - 1 for _, r in g.groupby("restart")]))))
+    ax.set_yscale("log")
+    ax.set_xlabel("wall-clock time (s, compilation included)")
+    ax.set_ylabel("best cost so far")
+    ax.set_title(f"{controller} on {sc.name}: equal wall-clock")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(Path(out) / "tuning-wallclock.png", dpi=110)
+    start = float(H["cost"].iloc[0])
+    print(f"start cost {start:.5g}")
+    print(f"| method | runs | best at {seconds / 3:.0f} s | best at {2 * seconds / 3:.0f} s | best at {seconds:.0f} s "
+          f"(median) | range at {seconds:.0f} s | evaluations (median) |\n|---|---|---|---|---|---|---|")
+    for m, n, a, b, c, lo, hi, ev in rows:
+        print(f"| {m} | {n} | {a:.4g} | {b:.4g} | {c:.4g} | [{lo:.4g}, {hi:.4g}] | {ev} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="smaller budgets")
@@ -111,7 +192,13 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, default=200)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--skip", default="", help="comma-separated parts to skip (1,2,3)")
+    ap.add_argument("--wallclock", type=float, help="part 4 only: seconds per run at equal wall-clock")
+    ap.add_argument("--restarts", type=int, default=3, help="part 4: LAHC / CMA-ES optimiser seeds")
+    ap.add_argument("--out", default="docs/img", help="part 4: folder of the figure and CSV")
     a = ap.parse_args()
+    if a.wallclock:
+        wallclock(a.controller, a.wallclock, a.restarts, a.out)
+        return
     skip = set(a.skip.split(","))
     if "1" not in skip:
         goal(a.controller, 20 if a.quick else a.iterations, a.repeats)

@@ -118,3 +118,39 @@ def test_mackey_glass_anfis_is_within_half_of_jangs_error_index():
     e = fz.ndei(y[500:], np.asarray(res.fis(X[500:])))
     assert abs(e - 0.007) < 0.5 * 0.007
     assert len(res.fis.rules) == 16
+
+
+def test_fis_fit_command_writes_a_fis_that_reproduces_the_data(tmp_path, capsys):
+    from fuzzyflight.cli import main
+
+    X, y = data(80)
+    start = truth().replace(outputs=(fz.variable("z", (-6, 6), {f"r{i}": ("linear", [0, 0, 0]) for i in range(1, 5)},
+                                                 sugeno_output=True, n_inputs=2),))
+    fz.save(start, tmp_path / "start.fis")
+    csv = tmp_path / "data.csv"
+    csv.write_text("b,z,a\n" + "".join(f"{float(b)!r},{float(z)!r},{float(a)!r}\n" for (a, b), z in zip(X, y)))  # columns by name
+    rc = main(["fis", "fit", str(csv), "--fis", str(tmp_path / "start.fis"), "--out", str(tmp_path / "fit.fis"),
+               "--epochs", "2", "--check-fraction", "0.25", "--plot", str(tmp_path / "curves.png")])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert "60 training rows, 20 checking rows" in cap.out
+    fitted = fz.load(tmp_path / "fit.fis")
+    np.testing.assert_allclose(np.asarray(fitted(X)), y, atol=1e-9)
+    assert (tmp_path / "curves.png").stat().st_size > 0
+
+
+def test_fis_fit_command_rejects_bad_input(tmp_path, capsys):
+    from fuzzyflight.cli import main
+
+    csv = tmp_path / "d.csv"
+    csv.write_text("a,b\n0.1,0.2\n")
+
+    def fails(*argv):
+        rc = main(["fis", "fit", *map(str, argv)])
+        err = capsys.readouterr().err
+        assert rc == 2 and err.startswith("fuzzyflight: error:") and "Traceback" not in err
+        return err
+
+    assert "lacks input/output column(s) ['quality', 'service', 'tip']" in fails(csv, "--fis", "tipping", "--out", tmp_path / "f.fis")
+    assert "--out needs a .fis or .toml" in fails(csv, "--fis", "tipping", "--out", tmp_path / "f.txt")
+    assert "--check-fraction" in fails(csv, "--fis", "tipping", "--out", tmp_path / "f.fis", "--check-fraction", "1")

@@ -94,3 +94,61 @@ def test_gradient_options_are_checked(pd_scenario):
         tune("pd", pd_scenario, method="adam", budget=1, options={"sigma0": 0.1})
     with pytest.raises(ConfigError, match="learning_rate"):
         tune("pd", pd_scenario, method="adam", budget=1, options={"learning_rate": -1.0})
+
+
+# -- every registered controller that declares tunable gains -----------------------------------------
+def _short(sc, periods: int = 6):
+    """``sc`` cut to a few control periods (no events, the rmse metrics only, sensor noise kept)."""
+    import copy
+
+    from fuzzyflight.scenarios import from_dict
+
+    d = copy.deepcopy(sc.resolved())
+    Tc = d["time"]["control_period"]
+    d["time"]["duration"] = periods * Tc
+    d["time"]["log_period"] = Tc
+    d["events"] = []
+    d["metrics"] = [dict(m, t_start=0.0, t_end=None) for m in d["metrics"] if m["kind"] == "rmse"]
+    return from_dict(d, source=f"<short {sc.name}>")
+
+
+def _tunable_controllers():
+    from fuzzyflight import registry
+
+    return sorted(n for n, c in registry.controllers().items() if any(p.tunable for p in c.parameters().values()))
+
+
+def _scenario_of(name):
+    from fuzzyflight import registry
+    from fuzzyflight.scenarios import builtin_names, load
+
+    cls = registry.controller(name)
+    for n in builtin_names():
+        sc = load(n)
+        if name in sc.spec.controllers:
+            return sc
+    for n in builtin_names():
+        sc = load(n)
+        if sc.spec.plant.name in cls.plants:
+            return sc
+    raise AssertionError(f"no built-in scenario runs {name!r}")
+
+
+#: Relative error per gain allowed between the reverse-mode gradient and central differences
+#: (step 1e-4 in the logistic coordinates: truncation O(1e-8), round-off O(1e-16/1e-4 · |J|/|g|)).
+FD_TOLERANCE = 1e-4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", _tunable_controllers())
+def test_gradient_equals_central_differences_for_every_tunable_controller(name):
+    sc = _short(_scenario_of(name))
+    cost, _ = closed_loop_cost(sc, name)
+    table, value, bad = finite_difference_check(cost, cost.z_from_unit(cost.space.initial()))
+    assert not bad and np.isfinite(value)
+    # gains the cost depends on above the differences' round-off (≈ 1e-16·J / 1e-4); a gradient that
+    # wrongly vanishes where the differences do not is caught (max of both)
+    significant = np.maximum(table["grad"].abs(), table["fd"].abs()) > 1e-8 * abs(value)
+    worst = table.loc[significant, "rel_error"].max() if significant.any() else 0.0
+    assert worst < FD_TOLERANCE, table.to_string()
+    assert significant.any(), table.to_string()

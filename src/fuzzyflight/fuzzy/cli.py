@@ -1,4 +1,5 @@
-"""``fuzzyflight fis show FILE`` and ``fuzzyflight fis eval FILE [--input CSV | --grid]``: the handlers
+"""``fuzzyflight fis show FILE``, ``fuzzyflight fis eval FILE [--input CSV | --grid]`` and
+``fuzzyflight fis fit DATA.csv --fis START --out FIT.fis``: the handlers
 (the main CLI, :mod:`fuzzyflight.cli`, defines their arguments and imports this module only to run them).
 FILE is a ``.fis``/``.toml`` path, the name of a built-in system (``tipping``) or of a system a
 plugin registered (``afflc_gamma``, from the quadrotor-position plugin).
@@ -77,6 +78,11 @@ def show(args) -> int:
 
 
 def _read_csv(path: str, fis):
+    return _read_columns(path, list(fis.input_names), "input")
+
+
+def _read_columns(path: str, names: list[str], what: str):
+    """The columns ``names`` of a CSV (by header, or the first ``len(names)`` bare numeric columns)."""
     p = Path(path)
     if not p.is_file():
         raise ConfigError("no such file", source=str(p))
@@ -86,7 +92,6 @@ def _read_csv(path: str, fis):
     rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
     if not rows:
         raise ConfigError("empty CSV", source=str(p))
-    names = list(fis.input_names)
     header = [c.strip() for c in rows[0]]
     try:
         [float(c) for c in header]
@@ -94,7 +99,7 @@ def _read_csv(path: str, fis):
     except ValueError:
         missing = [n for n in names if n not in header]
         if missing:
-            raise ConfigError(f"CSV header lacks input column(s) {missing}; header is {header}", source=str(p))
+            raise ConfigError(f"CSV header lacks {what} column(s) {missing}; header is {header}", source=str(p))
         body, cols = rows[1:], [header.index(n) for n in names]
     try:
         X = np.array([[float(r[c]) for c in cols] for r in body], dtype=float)
@@ -105,6 +110,47 @@ def _read_csv(path: str, fis):
     if not np.all(np.isfinite(X)):
         raise ConfigError("CSV holds non-finite values (nan/inf)", source=str(p))
     return X
+
+
+def fit(args) -> int:
+    """``fis fit DATA.csv --fis START --out FIT.fis``: ANFIS hybrid learning or Adam, with a check split."""
+    from ._fit import fit as fit_system
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".fis", ".toml"):
+        raise ConfigError("--out needs a .fis or .toml file name", source=args.out)
+    if out.is_dir() or not out.parent.is_dir():
+        raise ConfigError("--out: not a file in an existing folder", source=args.out)
+    if args.plot:
+        _plot_path(args.plot)
+    if not 0.0 <= args.check_fraction < 1.0:
+        raise ConfigError(f"--check-fraction must be in [0, 1), got {args.check_fraction}")
+    start = _load(args.fis)
+    names = list(start.input_names) + list(start.output_names)
+    data = _read_columns(args.data, names, "input/output")
+    n_in = len(start.inputs)
+    n_check = int(round(args.check_fraction * data.shape[0]))
+    if n_check and data.shape[0] - n_check < 1:
+        raise ConfigError(f"--check-fraction {args.check_fraction} leaves no training rows", source=args.data)
+    train, check = data[: data.shape[0] - n_check], data[data.shape[0] - n_check:]
+    kw = dict(X_check=check[:, :n_in], y_check=check[:, n_in:]) if n_check else {}
+    res = fit_system(start, train[:, :n_in], train[:, n_in:], method=args.method, epochs=args.epochs,
+                     learning_rate=args.learning_rate, patience=args.patience, **kw)
+    from ._io import save
+
+    save(res.fis, out)
+    h = res.history
+    b = h.iloc[res.best_epoch]
+    line = (f"{res.method}: {len(train)} training rows, {n_check} checking rows, {len(h) - 1} epochs "
+            f"({res.wall_time:.1f} s); kept epoch {res.best_epoch}: training RMSE "
+            f"{h['train_rmse'].iloc[0]:.6g} -> {b['train_rmse']:.6g}")
+    if n_check:
+        line += f", checking RMSE {h['check_rmse'].iloc[0]:.6g} -> {b['check_rmse']:.6g}"
+    print(line)
+    print(f"fitted system: {out}")
+    if args.plot:
+        print(f"learning curves: {res.plot(_plot_path(args.plot))}")
+    return 0
 
 
 def evaluate(args) -> int:
