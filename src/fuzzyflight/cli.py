@@ -226,7 +226,7 @@ def _tune_parser(sub) -> None:
 
 
 def _fis_parser(sub) -> None:
-    fis = sub.add_parser("fis", help="inspect and evaluate fuzzy inference systems (.fis / .toml)")
+    fis = sub.add_parser("fis", help="inspect, evaluate and fit fuzzy inference systems (.fis / .toml)")
     fsub = fis.add_subparsers(dest="fis_command", required=True)
     show = fsub.add_parser("show", help="print a summary (and plot the membership functions with --plot)")
     show.add_argument("file", help=".fis or .toml file, or a built-in / registered name (tipping, afflc_gamma)")
@@ -241,6 +241,23 @@ def _fis_parser(sub) -> None:
     ev.add_argument("--output", "-o", help="CSV output path (default stdout)")
     ev.add_argument("--plot", help="with --grid: PNG path for the control curve/surface (default: no plot)")
     ev.set_defaults(func="fuzzyflight.fuzzy.cli:evaluate")
+    ft = fsub.add_parser("fit", help="fit membership and consequent parameters to data (ANFIS hybrid / Adam)",
+                         description="Fit a system's input sets and output terms to CSV data; the fitted system "
+                                     "is written as .fis (MATLAB) or .toml. docs/fuzzy.md, 'Learning from data'.")
+    ft.add_argument("data", help="CSV with the input and output columns of --fis (header, or bare columns: "
+                                 "inputs then outputs)")
+    ft.add_argument("--fis", required=True, help="start system: .fis or .toml file, or a built-in / registered name")
+    ft.add_argument("--out", required=True, help="fitted system, .fis or .toml")
+    ft.add_argument("--method", choices=("hybrid", "adam"), default="hybrid",
+                    help="hybrid: least squares for Sugeno consequents + gradient for the sets (Jang 1993; "
+                         "default); adam: gradient for everything (Mamdani or Sugeno)")
+    ft.add_argument("--epochs", type=int, default=100, help="passes over the training rows (default 100)")
+    ft.add_argument("--learning-rate", type=float, default=0.01, help="Adam step size (default 0.01)")
+    ft.add_argument("--check-fraction", type=float, default=0.5,
+                    help="last fraction of the rows kept for checking and early stopping (default 0.5; 0: none)")
+    ft.add_argument("--patience", type=int, help="stop after this many epochs without a better check RMSE")
+    ft.add_argument("--plot", help="PNG path for the learning curves (default: no plot)")
+    ft.set_defaults(func="fuzzyflight.fuzzy.cli:fit")
 
 
 def _campaign_parser(sub) -> None:
