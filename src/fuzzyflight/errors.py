@@ -40,11 +40,19 @@ class ConfigError(FuzzyflightError, ValueError):
 
 
 class UnknownNameError(ConfigError, KeyError):
-    """A plant, controller, scenario, reference or signal name is not registered."""
+    """A plant, controller, scenario, reference or signal name is not registered.
+
+    The message names the closest known name (a misspelling: ``did you mean 'smpc'?``, by
+    :func:`difflib.get_close_matches`) and every known one.
+    """
 
     def __init__(self, kind: str, name: str, known: list[str] | tuple[str, ...], **kw: str | None):
+        import difflib
+
         self.kind, self.name, self.known = kind, name, tuple(known)
-        super().__init__(f"unknown {kind} {name!r}; known: {', '.join(sorted(known)) or '(none)'}", **kw)
+        close = difflib.get_close_matches(str(name), [str(k) for k in known], n=1, cutoff=0.6)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        super().__init__(f"unknown {kind} {name!r}; {hint}known: {', '.join(sorted(known)) or '(none)'}", **kw)
 
     def __str__(self) -> str:  # KeyError would otherwise quote the message
         return ConfigError.__str__(self)

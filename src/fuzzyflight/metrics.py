@@ -542,6 +542,8 @@ class MetricPlan:
         ``{full signal name: unit}`` of the run (e.g. ``traj.units``).
     key
         Dotted key of the entries in error messages.
+    source
+        The file the entries come from (a scenario), named by error messages.
 
     Attributes
     ----------
@@ -552,7 +554,7 @@ class MetricPlan:
     """
 
     def __init__(self, specs: Iterable[MetricOptions | Mapping[str, Any]], units: Mapping[str, str], *,
-                 key: str = "metrics"):
+                 key: str = "metrics", source: str | None = None):
         self.specs = as_options(specs, key=key)
         known = tuple(units)
         entries, names, row_units = [], [], {}
@@ -561,7 +563,7 @@ class MetricPlan:
             try:
                 return resolve_signal(name, known)
             except ConfigError as e:
-                raise ConfigError(e.detail, key=k) from None
+                raise ConfigError(e.detail, source=source, key=k) from None
 
         for i, o in enumerate(self.specs):
             kind = _registry.metric_kind(o.kind, key=f"{key}.{i}.kind")

@@ -203,7 +203,11 @@ def resolve_signal(name: str, known: Iterable[str]) -> str:
     if len(hits) == 1:
         return hits[0]
     if not hits:
-        raise ConfigError(f"no signal named {name!r}; known: {', '.join(known)}")
+        import difflib
+
+        close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        raise ConfigError(f"no signal named {name!r}; {hint}known: {', '.join(known)}")
     primary = [k for k in hits if not k.startswith(("meas.", "ref."))]
     if len(primary) == 1:
         return primary[0]

@@ -165,8 +165,8 @@ class Campaign:
         cases = [Case(k, si, c) for k, (si, c) in enumerate(pairs)]
         camp = cls(spec=spec, scenarios=scenarios, controllers=ctrls, targets=targets, designs=designs,
                    cases=cases, source=source)
-        for case in camp.cases:  # every configured controller builds (gains, plant compatibility)
-            camp.base_controller(case)
+        for case in camp.cases:  # every configured controller builds (gains, plant compatibility), and the
+            camp._metric_plan(case)  # metrics read signals it has: errors now, not in every run's row
         return camp
 
     # -- identity and size ---------------------------------------------------------------
@@ -226,6 +226,16 @@ class Campaign:
             plant = sc.true_plant()
             self._bases[case.index] = (plant, sc.setup(plant), self.base_controller(case))
         return self._bases[case.index]
+
+    def _metric_plan(self, case: Case):
+        """The metrics of ``case``'s scenario resolved against its signals (names checked)."""
+        from ..metrics import MetricPlan
+        from ..setup import signal_table
+
+        sc = self.scenarios[case.scenario]
+        plant, setup, ctrl = self._base(case)
+        return MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in signal_table(plant, ctrl, setup)},
+                          source=sc.source)
 
     def log_bytes_per_run(self) -> int:
         """The largest log of one run over the cases (:func:`fuzzyflight.sim.log_bytes`): what

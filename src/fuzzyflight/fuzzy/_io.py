@@ -11,6 +11,7 @@ Numbers are written with ``repr`` (shortest round-tripping decimal), so round tr
 
 from __future__ import annotations
 
+import math
 import re
 import tomllib
 from pathlib import Path
@@ -202,6 +203,17 @@ def from_fis(text: str, source: str | None = None):
             raise ConfigError(f"[{sec}] is missing {k}", source=source, key=f"{sec}.{k}")
         return d[k].strip().strip("'\"")
 
+    def whole(d, k, sec, default=None):
+        """A whole number ``k`` of ``[sec]`` (NumInputs, NumMFs, NumRules, ...)."""
+        v = sval(d, k, sec, default)
+        try:
+            n = float(v)
+        except ValueError:
+            n = math.nan
+        if not (n >= 0 and n == int(n)):
+            raise ConfigError(f"{k} must be a whole number >= 0, got {v!r}", source=source, key=f"{sec}.{k}")
+        return int(n)
+
     def nums(s, where):
         try:
             return [float(t) for t in s.replace(",", " ").split()]
@@ -226,15 +238,15 @@ def from_fis(text: str, source: str | None = None):
             for n, line in d.get("_mfs", []):
                 m = _MF.match(line)
                 terms.append((m.group(2), m.group(3), nums(m.group(4), f"{sec}.MF{m.group(1)}")))
-            nmf = int(float(sval(d, "NumMFs", sec, str(len(terms)))))
+            nmf = whole(d, "NumMFs", sec, str(len(terms)))
             if nmf != len(terms):
                 raise ConfigError(f"NumMFs={nmf} but {len(terms)} MF lines", source=source, key=f"{sec}.NumMFs")
             out.append(variable(sval(d, "Name", sec), rng, terms, source=source, key=f"{sec} ({sval(d, 'Name', sec)})",
                                 sugeno_output=sugeno_output, n_inputs=n_in))
         return out
 
-    n_in = int(float(sval(sysd, "NumInputs", "System")))
-    n_out = int(float(sval(sysd, "NumOutputs", "System")))
+    n_in = whole(sysd, "NumInputs", "System")
+    n_out = whole(sysd, "NumOutputs", "System")
     ins = read_vars("Input", n_in)
     outs = read_vars("Output", n_out, sug, n_in)
     rules = []
@@ -249,6 +261,9 @@ def from_fis(text: str, source: str | None = None):
         if conn is None:
             raise ConfigError(f"line {n}: rule connective must be 1 (AND) or 2 (OR), got {m.group(4)}", source=source)
         rules.append((ante, cons, float(m.group(3)), conn))
+    if "NumRules" in sysd and whole(sysd, "NumRules", "System") != len(rules):
+        raise ConfigError(f"NumRules={whole(sysd, 'NumRules', 'System')} but [Rules] holds {len(rules)} rule(s)",
+                          source=source, key="System.NumRules")
     kw = dict(name=sval(sysd, "Name", "System", "fis"), and_method=sval(sysd, "AndMethod", "System", "prod" if sug else "min"),
               or_method=sval(sysd, "OrMethod", "System", "probor" if sug else "max"),
               defuzz_method=sval(sysd, "DefuzzMethod", "System", "wtaver" if sug else "centroid"))

@@ -194,17 +194,17 @@ def check_params(kind: str, params, *, source: str | None = None, key: str | Non
         raise ConfigError(f"{kind} parameters must be numbers, got {params!r}", source=source, key=key) from exc
     if p.shape[0] != len(names):
         raise ConfigError(
-            f"{kind} takes {len(names)} parameters [{' '.join(names)}] (MATLAB order), got {p.shape[0]}: {list(p)}",
+            f"{kind} takes {len(names)} parameters [{' '.join(names)}] (MATLAB order), got {p.shape[0]}: {p.tolist()}",
             source=source, key=key)
     if not np.all(np.isfinite(p)):
-        raise ConfigError(f"{kind} parameters must be finite, got {list(p)}", source=source, key=key)
+        raise ConfigError(f"{kind} parameters must be finite, got {p.tolist()}", source=source, key=key)
     if kind in _ORDERED and np.any(np.diff(p) < 0):
-        raise ConfigError(f"{kind} parameters must be non-decreasing ({' <= '.join(names)}), got {list(p)}",
+        raise ConfigError(f"{kind} parameters must be non-decreasing ({' <= '.join(names)}), got {p.tolist()}",
                           source=source, key=key)
     if kind in ("gaussmf",) and p[0] == 0 or kind == "gauss2mf" and (p[0] == 0 or p[2] == 0):
-        raise ConfigError(f"{kind} sigma must be non-zero, got {list(p)}", source=source, key=key)
+        raise ConfigError(f"{kind} sigma must be non-zero, got {p.tolist()}", source=source, key=key)
     if kind == "gbellmf" and p[0] == 0:
-        raise ConfigError(f"gbellmf width a must be non-zero, got {list(p)}", source=source, key=key)
+        raise ConfigError(f"gbellmf width a must be non-zero, got {p.tolist()}", source=source, key=key)
     return p
 
 

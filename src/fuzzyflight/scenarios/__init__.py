@@ -257,6 +257,12 @@ class Scenario:
     def controller(self, name: str, plant: Plant | None = None, **overrides: Any) -> Controller:
         """Build controller ``name`` from the nominal plant and ``[controller.<name>]`` (+ overrides)."""
         cls = registry.controller(name, source=self.source, key="controllers")
+        plant_name = self.spec.plant.name
+        if cls.plants and plant_name not in cls.plants:  # before its reference signals: the plant is the mistake
+            fits = sorted(n for n, c in registry.controllers().items() if not c.plants or plant_name in c.plants)
+            raise ConfigError(f"controller {name!r} belongs to plant {' or '.join(cls.plants)}; this scenario simulates "
+                              f"{plant_name!r} (its controllers: {', '.join(fits) or 'none'})",
+                              source=self.source, key="controllers")
         self.check_reference_for(cls)
         config = {**self.spec.controller.get(name, {}), **overrides}
         return cls.build(

@@ -295,7 +295,8 @@ class AFFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
     """Adaptive FL with the adaptation gain scheduled by the seed's Mamdani system γ(Z)."""
 
     name: ClassVar = "afflc"
-    description: ClassVar = "adaptive fuzzy FL: KYP/Lyapunov mass estimate, γ(Z) from a 5-in/3-out Mamdani FIS"
+    description: ClassVar = ("adaptive fuzzy FL: KYP/Lyapunov mass estimate, γ(Z) from a one-input Mamdani FIS "
+                             "(5 sets on Z, 3 on γ)")
     z_max: jnp.ndarray = param(0.5, unit="m/s", doc="normalisation of Z (Z_n = clip(Z/Z_max, ±1))",
                                bounds=(1e-9, 1e4), tunable=True, scale="log", tune_bounds=(0.01, 10.0))
     gamma_min: jnp.ndarray = param(0.0, unit="-", doc="lower end of the γ universe", bounds=(0.0, 1e4),
