@@ -586,7 +586,8 @@ PD_NODES = 81
 def fuzzy_pd_fis():
     """The 5 × 5 Mamdani PD rule base (MacVicar-Whelan): triangular sets NB … PB at −1, −½, 0, ½, 1 on
     e_n, ė_n and u_n; rule (i, j) → level clip(i + j, ±2); min AND, min implication, max
-    aggregation, centroid. Near the diagonal of each cell F ≈ clip(e_n + ė_n, ±1)."""
+    aggregation, centroid. F = e_n + ė_n at the rule nodes with |e_n + ė_n| ≤ ½; between them the
+    centroid is nonlinear (slope ≈ 1.4 at the origin) and it saturates at 5/6."""
     from fuzzyflight.fuzzy import mamdani
 
     sets = {n: ("trimf", [c - 0.5, c, c + 0.5]) for n, c in zip(_LEVELS, (-1.0, -0.5, 0.0, 0.5, 1.0))}
@@ -621,7 +622,8 @@ def bilinear(table, a, b):
 
 def fuzzy_pd(table, w, E, e, de, acc_ref):
     """``a = r̈ + K_u F(e/E, ė/DE)``, scaled to the linear PD k_p = w², k_d = 2w of the design rule
-    (Jantzen 2007: F ≈ e_n + ė_n gives k_p = K_u/E, k_d = K_u/DE): K_u = w² E, DE = K_u/(2w)."""
+    at the rule nodes (Jantzen 2007: with F = e_n + ė_n, k_p = K_u/E, k_d = K_u/DE): K_u = w² E,
+    DE = K_u/(2w)."""
     Ku = w * w * E
     DE = Ku / (2.0 * w)
     return acc_ref + Ku * bilinear(table, jnp.clip(e / E, -1.0, 1.0), jnp.clip(de / DE, -1.0, 1.0))

@@ -1,0 +1,15 @@
+"""Benchmarks: ``fuzzyflight benchmark NAME [--quick] [--runs N] [--seed S] [--out DIR]``.
+
+A plugin registers a benchmark as the experiment named ``benchmark-<NAME>`` (``reg.experiment``):
+a function of keyword-only options ``quick``, ``runs`` and ``seed`` that flies every controller
+of the benchmark × every scenario and returns an
+:class:`~fuzzyflight.experiments.ExperimentReport` whose first table is the leaderboard. This
+package knows no vehicle; the seed-000 quadrotor registers ``benchmark-quadrotor``
+(``docs/benchmark.md``).
+"""
+
+from __future__ import annotations
+
+PREFIX = "benchmark-"
+
+__all__ = ["PREFIX"]
