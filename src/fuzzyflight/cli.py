@@ -297,6 +297,20 @@ def _experiment_parser(sub) -> None:
     r.set_defaults(func="fuzzyflight.experiments._experiment:cmd_run")
 
 
+def _benchmark_parser(sub) -> None:
+    s = sub.add_parser("benchmark", help="every controller × every robustness scenario: a leaderboard",
+                       description="Run a benchmark a plugin registers (e.g. `quadrotor`): every controller on "
+                                   "every scenario, each cell a Monte Carlo over seeds and sampled parameters; "
+                                   "prints the leaderboard and writes report.html, tables as CSV/Markdown/LaTeX, "
+                                   "a heatmap and every run (runs.csv).")
+    s.add_argument("name", help="benchmark name (registered as the experiment benchmark-NAME)")
+    s.add_argument("--quick", action="store_true", help="a few runs per cell (the benchmark's quick setting)")
+    s.add_argument("--runs", type=int, help="runs per cell (default: the benchmark's; overrides --quick)")
+    s.add_argument("--seed", type=int, default=0, help="campaign seed of the draws and noise (default 0)")
+    s.add_argument("--out", help="results folder (default results/benchmark-NAME)")
+    s.set_defaults(func="fuzzyflight.benchmark.cli:handler")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line (every subcommand), built without importing any of their code."""
     from . import __version__
@@ -337,6 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     _tune_parser(sub)
     _campaign_parser(sub)
     _experiment_parser(sub)
+    _benchmark_parser(sub)
     return p
 
 
