@@ -268,6 +268,7 @@ def _campaign_parser(sub) -> None:
     r = csub.add_parser("run", help="run or resume a campaign (runs already stored are skipped)")
     r.add_argument("spec", help="campaign TOML file")
     r.add_argument("--out", help="results folder (default results/campaign-NAME)")
+    r.add_argument("--runs", type=int, help="replicates per scenario × controller × grid point (default: the spec's runs)")
     r.add_argument("--chunk-size", type=int,
                    help="runs per vmapped batch (default: the spec's chunk_size, else 256 per device within 1 GiB of logs)")
     r.add_argument("--dask", choices=["local"], help="start a Dask LocalCluster on 127.0.0.1")

@@ -111,6 +111,27 @@ def test_a_store_refuses_another_campaign(reference_store):
         run_campaign(Campaign.from_dict(campaign_dict(seed=99)), out)
 
 
+def test_cli_runs_option_run_count_and_eta(tmp_path, capsys):
+    """`campaign run --runs N` replaces the spec's replicates (another campaign: another digest);
+    the command prints how many runs it will simulate and, after the first chunk, an estimate."""
+    from fuzzyflight.cli import main
+
+    spec = tmp_path / "c.toml"
+    spec.write_text(f'name = "c"\nscenarios = ["{SCENARIO}"]\ncontrollers = ["pd"]\nruns = 5\nchunk_size = 1\n')
+    out = tmp_path / "out"
+    assert main(["campaign", "run", str(spec), "--out", str(out), "--runs", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "campaign c: 2 runs = 1 scenario × controller pairs × 1 grid points × 2 replicates" in text
+    assert "2 to simulate" in text and "first chunk: 1 runs in " in text and "the 1 runs left should take" in text
+    assert len(load_results(out)) == 2
+    assert main(["campaign", "run", str(spec), "--out", str(out), "--runs", "2", "--quiet"]) == 0
+    assert "0 to simulate (2 already stored)" in capsys.readouterr().out
+    assert main(["campaign", "run", str(spec), "--out", str(out), "--quiet"]) == 2  # 5 runs: another campaign
+    assert "holds another campaign" in capsys.readouterr().err
+    assert main(["campaign", "run", str(spec), "--out", str(out), "--runs", "0"]) == 2
+    assert "--runs must be >= 1, got 0" in capsys.readouterr().err
+
+
 def test_a_diverging_run_keeps_the_others(tmp_path):
     """K[0,1] = -30 N·s/m is negative damping: without a force limit those runs leave the
     bounds |q| <= 10 m."""
