@@ -128,6 +128,12 @@ def test_campaign_refuses_a_foreign_folder_before_simulating(tmp_path, capsys):
         "mine: is a non-empty folder that is not a campaign results folder (no campaign.json); refusing to write "
         "into it, give an empty or new folder as --out")
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    (out / "notes.txt").unlink()
+    (out / "runs").mkdir()  # what a first start interrupted before its campaign.json leaves: not foreign
+    from fuzzyflight.campaign import Campaign, Store
+
+    Store.open(out, Campaign.load(spec))
+    assert (out / "campaign.json").is_file()
     assert main(["campaign", "run", str(spec), "--out", "/proc/x", "--quiet"]) == 2
     assert "cannot create the campaign results folder" in capsys.readouterr().err
 

@@ -64,7 +64,7 @@ class Store:
         store = cls(root)
         if store.root.exists() and not store.root.is_dir():
             raise ConfigError("exists and is not a folder; give a folder for the campaign results", source=str(root))
-        if store.root.is_dir() and not store.meta_file.is_file() and any(store.root.iterdir()):
+        if store.root.is_dir() and not store.meta_file.is_file() and store._foreign():
             raise ConfigError("is a non-empty folder that is not a campaign results folder (no campaign.json); "
                               "refusing to write into it, give an empty or new folder as --out", source=str(root))
         try:
@@ -91,6 +91,12 @@ class Store:
                     versions=versions(), git=git_state(), **campaign.payload())
         _atomic_text(store.meta_file, json.dumps(meta, indent=1, default=float))
         return store
+
+    def _foreign(self) -> list[Path]:
+        """What the folder holds besides what an interrupted first start of a campaign leaves
+        (an empty ``runs/``, a temporary file)."""
+        return [p for p in self.root.iterdir() if not p.name.startswith(_TMP)
+                and not (p == self.runs_dir and p.is_dir() and not any(p.iterdir()))]
 
     # -- parts -----------------------------------------------------------------------------
     def parts(self) -> list[Path]:
