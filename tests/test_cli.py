@@ -34,10 +34,12 @@ def test_run_prints_metrics_table(results):
 def test_results_folder_contract(results):
     out, _ = results
     df = pd.read_csv(out / "metrics.csv")
-    assert list(df.columns) == ["scenario", "controller", "metric", "value", "unit"]
+    assert list(df.columns) == ["scenario", "controller", "metric", "value", "unit", "status", "t_fail"]
+    assert set(df.status) == {"completed"} and df.t_fail.isna().all()
     assert set(df.scenario) == {"oscillator-regulation"} and "settling_time_q" in set(df.metric)
     js = json.loads((out / "metrics.json").read_text())
-    assert len(js) == len(df) and js[0].keys() == {"scenario", "controller", "metric", "value", "unit"}
+    assert len(js) == len(df) and js[0].keys() == {"scenario", "controller", "metric", "value", "unit", "status",
+                                                  "t_fail"}
     traj = pd.read_parquet(out / "trajectories.parquet")
     assert list(traj.columns[:2]) == ["controller", "t"] and "state.q" in traj.columns and len(traj) == 1000
     pngs = sorted((out / "figures").glob("*.png"))

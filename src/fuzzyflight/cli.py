@@ -1,7 +1,10 @@
 """The ``fuzzyflight`` command: a thin layer over the Python API.
 
-User errors (bad scenario files, unknown names, out-of-range values, a plugin that cannot be
-loaded) are printed in one or two lines and exit with status 2; no traceback.
+Exit status: 0 every run completed; 2 a user error (bad scenario files, unknown names,
+out-of-range values, a plugin that cannot be loaded), printed in one or two lines, no traceback;
+3 the command ran but a simulation failed (diverged or left the scenario's bounds): its status
+and failure time head the output and every results file, and its metrics are empty; 130
+interrupted.
 
 The parser is built from this module alone: ``fuzzyflight --help`` imports no JAX, no vehicle and
 no subcommand module. Each subcommand names its handler as ``"module:function"``, imported only
@@ -176,12 +179,31 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f"other files kept", markup=False, highlight=False, soft_wrap=True)
     result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, gains_source=args.gains,
                           noise_seeds=args.noise_seeds, progress=sys.stderr.isatty())
+    failed = result.failures()
+    _print_failures(con, failed, len(result.seeds) * len(result.trajectories))
     _print_result(con, result)
     write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]], formats=formats, dpi=args.dpi,
                   figures=not args.no_figures, progress=sys.stderr.isatty())
     con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)"
               + (" — replacing the previous results there" if replaced else ""), markup=False, highlight=False)
+    if failed:
+        _print_failures(con, failed, len(result.seeds) * len(result.trajectories))
+        return EXIT_RUN_FAILED
     return 0
+
+
+#: Exit status of a command whose simulations ran but at least one failed (module docstring).
+EXIT_RUN_FAILED = 3
+
+
+def _print_failures(con, failed: list, n_runs: int) -> None:
+    """The failed runs, one line each, in red: printed before the tables and again at the end."""
+    if not failed:
+        return
+    con.print(f"[bold red]{len(failed)} of {n_runs} run(s) FAILED[/bold red] — their metrics are empty (NaN) and "
+              f"marked 'failed at t = …' in every table:", highlight=False)
+    for c, seed, status, t_fail in failed:
+        con.print(f"  [red]{c}[/red], seed {seed}: {status} at t = {t_fail:.3f} s", highlight=False)
 
 
 def _print_result(con, result) -> None:
@@ -190,9 +212,6 @@ def _print_result(con, result) -> None:
     print_table(con, result.metrics_table(), f"{result.scenario.name} (seed {result.seed})")
     for title, df in result.tables.items():
         print_table(con, df, title)
-    for n, tr in result.trajectories.items():
-        if not tr.completed:
-            con.print(f"[red]warning[/red]: run {n!r} ended as {tr.status.name} at t = {tr.t_fail:.3f} s")
 
 
 #: Optimisers of ``fuzzyflight tune --method`` (``fuzzyflight.tuning.TUNE_METHODS``; kept here so that

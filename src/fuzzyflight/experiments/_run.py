@@ -2,7 +2,10 @@
 
 Results-folder contract (stable; later features add files, never change these):
 
-- ``metrics.csv``: long format, columns ``scenario,controller,metric,value,unit``;
+- ``metrics.csv``: long format, columns ``scenario,controller,metric,value,unit,status,t_fail``
+  (``status``: ``completed``, ``non_finite`` or ``out_of_bounds``; ``t_fail`` [s] the time a
+  failed run stopped, empty when it completed; a failed run's values are empty (NaN): the
+  metrics of a run that stopped early describe no closed loop);
 - ``metrics.json``: the same rows as a list of objects (non-finite values as strings ``"inf"``/``"nan"``);
 - ``trajectories.parquet``: one row per logged sample, columns ``controller``, ``t``, then signals;
 - ``figures/*.png``;
@@ -39,7 +42,7 @@ from .._provenance import git_state, versions
 from ..controller import Controller
 from ..errors import ConfigError
 from ..scenarios import Scenario, load
-from ..setup import log_columns, signal_table
+from ..setup import RunStatus, log_columns, signal_table
 from ..trajectory import Trajectory, TrajectoryBatch, save_parquet
 
 @dataclasses.dataclass
@@ -62,6 +65,38 @@ class RunResult:
     #: wall-clock seconds of each phase (tracing, compiling and simulating, drawing, ...)
     timings: dict[str, float] = dataclasses.field(default_factory=dict)
 
+    def failures(self) -> list[tuple[str, int, str, float]]:
+        """Every run that did not complete, ``(controller, seed, status, t_fail)``, in run order
+        (the noise seeds' runs included)."""
+        sm = self.seed_metrics
+        out = []
+        if sm is not None and not sm.empty:
+            first = sm.drop_duplicates(["controller", "seed"])
+            for r in first.itertuples():
+                if r.status != "completed":
+                    out.append((r.controller, int(r.seed), r.status, float(r.t_fail)))
+        for n, tr in self.trajectories.items():  # no seed metrics (no metrics declared): the runs themselves
+            if not tr.completed and not any(f[0] == n and f[1] == self.seed for f in out):
+                out.insert(0, (n, self.seed, tr.status.name, tr.t_fail))
+        return out
+
+    def failure_text(self, controller: str) -> str | None:
+        """``"failed at t = … s"`` for a controller whose main run failed, else ``None``."""
+        tr = self.trajectories[controller]
+        return None if tr.completed else f"failed at t = {tr.t_fail:.3f} s ({tr.status.name})"
+
+    def mark_failures(self, df: pd.DataFrame) -> pd.DataFrame:
+        """``df`` with every empty cell of a column named after a controller whose main run failed
+        reading ``failed at t = … s``: such a cell is a failed run, not a blank."""
+        for c in df.columns:
+            text = self.failure_text(c) if c in self.trajectories else None
+            if text is None:
+                continue
+            col = df[c].astype(object)
+            blank = [v is None or v == "" or (isinstance(v, float) and math.isnan(v)) for v in col.tolist()]
+            df[c] = [text if b else v for b, v in zip(blank, col.tolist())]
+        return df
+
     def gains(self) -> dict[str, dict[str, float | list]]:
         """The declared gains each controller actually ran with (JSON-compatible)."""
         return {n: {k: np.asarray(getattr(c, k)).tolist() for k in c.parameters()} for n, c in self.controllers.items()}
@@ -69,10 +104,11 @@ class RunResult:
     def metrics_wide(self) -> pd.DataFrame:
         """Metrics as a table: one row per metric (with unit), one column per controller."""
         df = self.metrics
-        wide = df.pivot_table(index=["metric", "unit"], columns="controller", values="value", sort=False)
-        wide = wide.reindex(columns=list(self.trajectories))
-        wide = wide.reset_index()
-        wide.columns.name = None
+        rows = list(dict.fromkeys(zip(df.metric, df.unit)))  # file order; a failed run's NaN rows kept
+        value = dict(zip(zip(df.controller, df.metric, df.unit), df.value))
+        wide = pd.DataFrame(rows, columns=["metric", "unit"])
+        for c in self.trajectories:
+            wide[c] = [value.get((c, m, u), math.nan) for m, u in rows]
         return wide
 
     def metric_kinds(self) -> dict[str, str]:
@@ -103,7 +139,7 @@ class RunResult:
                 elif v == math.inf:
                     notes.append((i, c, "∞: the signal did not settle within the band in this window"))
         wide.attrs["notes"] = notes
-        return wide
+        return self.mark_failures(wide)
 
     def gains_table(self) -> pd.DataFrame:
         """Every declared gain of every controller as run: ``controller, gain, value, unit, changed``
@@ -208,18 +244,24 @@ def run_scenario(
         batch = TrajectoryBatch.from_run(out, table, name=n, meta={"plant": plant.name, "controller": n})
         trajs[n] = dataclasses.replace(batch.run(0), name=n)
         values = values_of[n]  # (seeds, rows)
+        status, t_fail = np.asarray(out["status"]).reshape(-1), np.asarray(out["t_fail"], dtype=float).reshape(-1)
         for i, s_i in enumerate(seeds):
+            ok = int(status[i]) == RunStatus.completed
+            st, tf = RunStatus(int(status[i])).name, (math.nan if ok else float(t_fail[i]))
             for j, m in enumerate(plan.names):
+                v = float(values[i, j]) if ok else math.nan  # a failed run's metrics describe no closed loop
                 if i == 0:
-                    rows.append(dict(scenario=sc.name, controller=n, metric=m, value=float(values[0, j]),
-                                     unit=plan.units[m]))
-                seed_rows.append(dict(controller=n, seed=s_i, metric=m, value=float(values[i, j]), unit=plan.units[m]))
-    df = pd.DataFrame(rows, columns=["scenario", "controller", "metric", "value", "unit"])
+                    rows.append(dict(scenario=sc.name, controller=n, metric=m, value=v, unit=plan.units[m],
+                                     status=st, t_fail=tf))
+                seed_rows.append(dict(controller=n, seed=s_i, metric=m, value=v, unit=plan.units[m], status=st,
+                                      t_fail=tf))
+    df = pd.DataFrame(rows, columns=["scenario", "controller", "metric", "value", "unit", "status", "t_fail"])
     result = RunResult(scenario=sc, seed=seed, trajectories=trajs, metrics=df, controllers=built, seeds=seeds,
-                       seed_metrics=pd.DataFrame(seed_rows, columns=["controller", "seed", "metric", "value", "unit"]),
+                       seed_metrics=pd.DataFrame(seed_rows, columns=["controller", "seed", "metric", "value", "unit",
+                                                                     "status", "t_fail"]),
                        gains_source=gains_source)
     for hook in _registry.table_hook(sc.spec.plant.name):
-        result.tables.update(hook(result))
+        result.tables.update({title: result.mark_failures(t) for title, t in hook(result).items()})
     result.timings.update(trace=t1 - t0, compile_and_simulate=t2 - t1, metrics_and_tables=time.perf_counter() - t2)
     return result
 
@@ -552,7 +594,8 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
         t_files = time.perf_counter()
         with progress_bar(2 + len(result.tables), "writing results", enabled=progress) as bar:
             result.metrics.to_csv(tmp / "metrics.csv", index=False)
-            records = [{**r, "value": _json_value(r["value"])} for r in result.metrics.to_dict(orient="records")]
+            records = [{**r, "value": _json_value(r["value"]), "t_fail": None if math.isnan(r["t_fail"]) else r["t_fail"]}
+                       for r in result.metrics.to_dict(orient="records")]
             (tmp / "metrics.json").write_text(json.dumps(records, indent=1))
             write_table(result.metrics_table(), f"Metrics, {result.scenario.name}", tmp, "metrics_table")
             write_table(result.gains_table(), "Gains", tmp, "gains")

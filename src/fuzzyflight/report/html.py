@@ -73,6 +73,12 @@ def render_report(result, figure_files: dict, path: Path) -> None:
              + (f" (noise seeds {seeds})" if len(result.seeds) > 1 else "")
              + f" · scenario hash <code>{sc.digest()[:16]}</code> · plant <code>{html.escape(sc.spec.plant.name)}"
              f"</code>{gains}</p>"]
+    failed = result.failures()
+    if failed:  # first, above everything: these numbers are not results
+        items = "".join(f"<li><b>{html.escape(c)}</b>, seed {s}: {html.escape(st)} at t = {tf:.3f} s</li>"
+                        for c, s, st, tf in failed)
+        intro.insert(0, f"<div class='bad'><p>{len(failed)} run(s) FAILED; their metrics are empty (NaN) and "
+                        f"marked in every table:</p><ul>{items}</ul></div>")
     rows = []
     for name, tr in result.trajectories.items():
         cls = "ok" if tr.completed else "bad"

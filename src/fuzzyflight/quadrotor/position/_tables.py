@@ -53,8 +53,12 @@ def _seed_values(result) -> dict[tuple[str, str], np.ndarray]:
 
 def _cell(result, seeds: dict, controller: str, metric: str):
     v = seeds.get((controller, metric), np.zeros(0))
+    ok = v[~np.isnan(v)]  # NaN: a failed run (its seed's metrics are empty)
+    if v.size > 1 and ok.size:
+        cell = f"{np.median(ok):.4g} [{np.min(ok):.4g}, {np.max(ok):.4g}]"
+        return cell if ok.size == v.size else f"{cell} ({v.size - ok.size} of {v.size} seeds failed)"
     if v.size > 1:
-        return f"{np.median(v):.4g} [{np.min(v):.4g}, {np.max(v):.4g}]"
+        return float("nan")
     try:
         return result.value(controller, metric)
     except KeyError:
