@@ -107,3 +107,21 @@ def test_every_table_marks_the_failed_cell_and_the_report_says_it_first(failed):
     body = page[page.index("<body>"):]
     assert body.index("FAILED") < body.index("<table")  # above the first table
     assert "failed at t = " in body
+
+
+def test_a_run_too_large_for_the_machine_is_refused_with_its_estimate_before_compiling(tmp_path, capsys,
+                                                                                        monkeypatch):
+    import fuzzyflight.experiments._run as run
+
+    def no_compile(*a, **k):
+        raise AssertionError("compiled")
+
+    monkeypatch.setattr(run, "_compile_and_run", no_compile)
+    f = tmp_path / "big.toml"
+    f.write_text(DIVERGES.replace("duration = 2.0", "duration = 1e9"))
+    rc = main(["run", str(f), "--out", str(tmp_path / "o"), "--no-figures"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "Traceback" not in err
+    # 1e9 s at dt = 1 ms: 1e12 steps; 1e11 log samples × 8 seeds × (2 controllers' signals) in float64
+    assert "too large for the machine" in err and "1e+12 integration steps" in err and "GiB" in err
+    assert "time.duration" in err

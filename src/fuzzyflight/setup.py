@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import os
 from typing import Any, Iterable, Mapping
 
 import jax.numpy as jnp
@@ -58,6 +59,36 @@ class Timing:
     @property
     def duration(self) -> float:
         return self.log_period * self.n_log
+
+    def check_size(self, n_signals: int, runs: int, *, source: str | None = None) -> None:
+        """Raise :class:`~fuzzyflight.errors.ConfigError` with the estimate when ``runs`` runs
+        logging ``n_signals`` signals would need more than half the memory available: the logs
+        (float64, ``n_log`` samples), counted twice (on the device and on the host). Called before
+        anything is compiled: a run too large for the machine is refused, not aborted by XLA."""
+        need = 2.0 * 8.0 * self.n_log * max(n_signals, 1) * max(runs, 1)
+        have = _available_memory()
+        if need > 0.5 * have:
+            steps = self.n_log * self.n_cpl * self.n_sub
+            raise ConfigError(
+                f"this run is too large for the machine: {self.duration:.6g} s at dt = {self.dt:g} s is {steps:.3g} "
+                f"integration steps per run, and {runs} run(s) logging {n_signals} signals at {self.log_period:g} s "
+                f"need ≈ {need / 2**30:.3g} GiB, more than half the {have / 2**30:.3g} GiB available; shorten "
+                f"time.duration, lengthen time.log_period, or run fewer seeds", source=source, key="time.duration")
+
+
+def _available_memory() -> float:
+    """Bytes of memory available now (``MemAvailable``; the physical memory where it is not known)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return float("inf")
 
 
 @pytree_dataclass

@@ -354,9 +354,11 @@ def simulate(plant: Plant, controller: Controller, setup: "Setup | Scenario", se
         Label of the run in the trajectory (defaults to the controller's name).
     """
     setup = _as_setup(setup, plant)
+    table = signal_table(plant, controller, setup)
+    setup.timing.check_size(len(table), 1)
     with gc_paused():
         out = jax.device_get(_run(plant, controller, setup, _key(seed)))
-    return Trajectory.from_run(out, signal_table(plant, controller, setup), name=name or controller.name,
+    return Trajectory.from_run(out, table, name=name or controller.name,
                                meta={"plant": plant.name, "controller": controller.name})
 
 
@@ -413,6 +415,8 @@ def simulate_batch(
     setup0 = jax.tree.map(lambda a: a[0], setup) if batched_setup else setup
     table = signal_table(first, ctrl0, setup0)
     keep = (metrics is None) if keep_logs is None else bool(keep_logs)
+    if keep:  # every run's logs at once; a metrics-only batch holds one chunk of them at a time
+        setup0.timing.check_size(len(table), B)
     if metrics is None and not keep:
         raise ConfigError("keep_logs=False needs metrics=... (there would be nothing to return)")
     if chunk_size is not None and (int(chunk_size) != chunk_size or chunk_size < 1):

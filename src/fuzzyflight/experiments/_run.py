@@ -224,6 +224,7 @@ def run_scenario(
             table = signal_table(plant, ctrl, setup)
             plans[n] = (table, _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table},
                                                    source=sc.source))
+        setup.timing.check_size(sum(len(t) for t, _ in plans.values()), len(seeds), source=sc.source)
         programs = {group: _program(sc, plant, {n: built[n] for n in group}, setup, seeds, devices[i],
                                     {n: gains_source for n in group if n in gains})
                     for i, group in enumerate(_groups(list(built), len(devices)))}
