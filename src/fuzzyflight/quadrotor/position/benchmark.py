@@ -116,10 +116,13 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, pd.
     return stack(plants), setup, pd.DataFrame(rows)
 
 
-def cell_runs(controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, progress=None) -> pd.DataFrame:
+def cell_runs(controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, scenario=None,
+              progress=None) -> pd.DataFrame:
     """One row per run of every controller × case × replicate: the run's description, ``controller``,
     ``status`` (``completed``, ``non_finite``, ``out_of_bounds`` or ``error``), ``error``, ``t_fail``
     and ``metric.<name>`` for every metric of the base scenario (NaN for a run that did not complete).
+    ``scenario``: the base case (default: the built-in ``quadrotor-benchmark``; a variant with another
+    time grid for convergence checks).
 
     Each (controller, case) cell is one vmapped batch of ``runs`` runs; all of a controller's cells
     have one structure and one shape, so the controller's program is compiled once."""
@@ -129,7 +132,7 @@ def cell_runs(controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, 
 
     if not (isinstance(runs, int) and runs >= 1):
         raise ConfigError(f"runs must be an integer >= 1, got {runs!r}")
-    sc = load(BASE)
+    sc = load(BASE) if scenario is None else scenario
     for name in controllers:  # every name checked before anything is compiled
         sc.controller(name)
     groups = [runs_of(sc, c, i, runs, seed) for i, c in enumerate(cases)]
