@@ -59,10 +59,11 @@ def test_unsaturated_altitude_step_is_tracked(small_step):
     sat = saturation_times(tr, plant)
     assert sat["sat_time_Phi"] == 0.0 and sat["sat_time_delta_e"] == 0.0
     err = tracking_errors(tr, final_window=5.0)
-    # measured: peak 37 ft, final 23 ft (a steady offset the MLP term has not removed after 40 s)
-    assert err["peak_e_h"] < 60.0      # ft, against the pre-filtered command (100-ft step)
-    assert err["final_e_h"] < 40.0
-    assert err["peak_e_V"] < 2.0       # ft/s, velocity held (measured 0.47)
+    # measured: peak 17 ft, final 12 ft (a steady offset the MLP term has not removed after 40 s;
+    # 37 and 23 ft with the differentiators fed held samples)
+    assert err["peak_e_h"] < 30.0      # ft, against the pre-filtered command (100-ft step)
+    assert err["final_e_h"] < 20.0
+    assert err["peak_e_V"] < 1.0       # ft/s, velocity held (measured 0.25)
     assert 85050.0 < tr["state.h"][-1] < 85140.0  # it climbed most of the 100 ft
     # the RMS of our helper equals the generic metric on the same signals
     assert err["rms_e_h"] == pytest.approx(float(metrics.rmse(tr.t, tr["state.h"], tr["tel.h_d"])), rel=1e-12)

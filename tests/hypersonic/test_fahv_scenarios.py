@@ -52,9 +52,10 @@ def test_square_errors_bounded_while_saturated(square, case):
     assert m["sat_time_Phi"] > 10.0
     e_h = np.abs(tr["state.h"] - tr["tel.h_d"])
     e_V = np.abs(tr["state.V"] - tr["tel.V_d"])
-    # bounded while saturated, against the 1400-ft / 0-ft/s swings (measured peaks ≈ 160 ft, 8 ft/s)
-    assert np.max(e_h[sat]) < 300.0
-    assert np.max(e_V[sat]) < 20.0
+    # bounded while saturated, against the 1400-ft / 0-ft/s swings (measured peaks ≈ 19 ft, 5 ft/s;
+    # ≈ 160 ft with the differentiators fed held samples)
+    assert np.max(e_h[sat]) < 40.0
+    assert np.max(e_V[sat]) < 10.0
     # γ, Q stay in a small band around level flight (no departure)
     assert np.max(np.abs(tr["state.Q"])) < 0.05
     assert np.max(np.abs(tr["state.gamma"])) < 0.05
