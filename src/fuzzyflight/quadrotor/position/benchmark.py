@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
+import time
 from typing import Any
 
 import numpy as np
@@ -239,7 +241,15 @@ def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
     sc = load(BASE)
     names = list(controllers) if controllers is not None else list(sc.spec.controllers)
     n = int(runs) if runs is not None else (3 if quick else 20)
-    df = cell_runs(names, runs=n, seed=int(seed))
+    t0, done = time.perf_counter(), []
+
+    def progress(name):  # one line per controller on a terminal
+        done.append(name)
+        if sys.stderr.isatty():
+            print(f"benchmark: {name} done ({len(done)}/{len(names)}, {time.perf_counter() - t0:.0f} s)",
+                  file=sys.stderr, flush=True)
+
+    df = cell_runs(names, runs=n, seed=int(seed), progress=progress)
     cells, overall = leaderboard(df)
     T = sc.timing().duration
     desc = (f"Every controller × every robustness scenario on the seed-000 quadrotor ({BASE}: the helix for "
