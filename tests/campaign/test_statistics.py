@@ -122,3 +122,15 @@ def test_report_says_which_box_plot_it_could_not_draw(tmp_path):
     assert ("s: no box plot of settling_time_z, no completed run has a finite value "
             "(not shown: smc: 2 infinite (±∞) of 2 runs)") in page
     assert not (store.root / "report" / "figures" / "box-s-settling_time_z.png").exists()
+
+
+def test_heatmap_leaves_non_finite_cells_blank_and_says_so(tmp_path):
+    kp, kd = [1.0, 1.0, 2.0, 2.0], [1.0, 2.0, 1.0, 2.0]
+    rows = pd.DataFrame({"scenario": "s", "controller": "smc", "status": "completed",
+                         "param.kp": kp, "param.kd": kd, "metric.settling_time_z": [1.0, INF, 2.0, 3.0],
+                         "metric.control_energy": [1.0, 2.0, 3.0, 4.0]})
+    store = _store(tmp_path / "c", rows, grid=("kp", "kd"))
+    page = write_report(store.root).read_text()
+    assert ("s: mean settling_time_z over the kp × kd grid; not shown: smc: 1 infinite (±∞) of 4 runs; "
+            "blank cells: no value, or a mean that is not finite") in page
+    assert (store.root / "report" / "figures" / "heatmap-s.png").is_file()
