@@ -100,6 +100,20 @@ def test_an_output_folder_that_cannot_be_written_is_refused_before_simulating(mo
     assert capsys.readouterr().err.strip() == f"fuzzyflight: error: {where}: {message}"
 
 
+def test_replacing_is_announced_before_simulating(result, tmp_path, monkeypatch, capsys):
+    import fuzzyflight.experiments as ex
+
+    out = write_results(result, tmp_path / "res", figures=False)
+
+    def interrupted(*a, **k):  # stops the command where the simulation would start
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ex, "run_scenario", interrupted)
+    assert main(["run", SCENARIO, "--out", str(out)]) == 130
+    assert (f"note: {out}/ holds earlier results: the files its manifest.json lists will be replaced, other files "
+            "kept") in capsys.readouterr().out
+
+
 def test_a_file_as_output_folder_is_refused(tmp_path):
     (tmp_path / "f").write_text("")
     with pytest.raises(ConfigError, match="exists and is not a folder"):
@@ -134,6 +148,13 @@ def test_campaign_refuses_a_foreign_folder_before_simulating(tmp_path, capsys):
 
     Store.open(out, Campaign.load(spec))
     assert (out / "campaign.json").is_file()
+    old = os.umask(0o027)
+    try:
+        Store.open(tmp_path / "new" / "store", Campaign.load(spec))
+    finally:
+        os.umask(old)
+    assert [(tmp_path / "new" / p).stat().st_mode & 0o777 for p in ("store", "store/runs")] == [0o750, 0o750]
+    assert (tmp_path / "new" / "store" / "campaign.json").stat().st_mode & 0o777 == 0o640
     assert main(["campaign", "run", str(spec), "--out", "/proc/x", "--quiet"]) == 2
     assert "cannot create the campaign results folder" in capsys.readouterr().err
 
