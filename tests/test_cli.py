@@ -15,7 +15,7 @@ import pytest
 def cli(*args, cwd=None):
     env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0"}
     return subprocess.run([sys.executable, "-m", "fuzzyflight.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, env=env, timeout=300)
+                          cwd=cwd, env=env, timeout=900)
 
 
 @pytest.fixture(scope="module")
@@ -182,7 +182,7 @@ def test_plugin_module_runs_a_users_controller_from_a_toml_file(tmp_path):
     env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0", "PYTHONPATH": str(tmp_path)}
     p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "--plugin", "my_pid_plugin", "run",
                         str(tmp_path / "step.toml"), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True, env=env, timeout=300)
+                       capture_output=True, text=True, env=env, timeout=900)
     assert p.returncode == 0, p.stderr
     traj = pd.read_parquet(tmp_path / "o" / "trajectories.parquet")
     assert set(traj.controller) == {"my-pid"} and len(traj) == 200
@@ -197,7 +197,7 @@ def test_plugins_from_the_environment_variable_and_a_py_file(tmp_path):
     (tmp_path / "my_pid_plugin.py").write_text(PLUGIN)
     env = {**os.environ, "FUZZYFLIGHT_PLUGINS": str(tmp_path / "my_pid_plugin.py")}
     p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "show", "my-pid"], capture_output=True,
-                       text=True, env=env, timeout=300)
+                       text=True, env=env, timeout=900)
     assert p.returncode == 0, p.stderr
     assert "a user's PI-D" in p.stdout and "integral gain" in p.stdout
 
@@ -216,7 +216,7 @@ def test_a_bad_plugin_exits_2_with_one_line(tmp_path, source, expect):
         (tmp_path / f"{name}.py").write_text(source)
     env = {**os.environ, "PYTHONPATH": str(tmp_path)}
     p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "--plugin", name, "list"], capture_output=True,
-                       text=True, env=env, timeout=300)
+                       text=True, env=env, timeout=900)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert expect in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
@@ -228,7 +228,7 @@ def test_help_imports_no_subcommand_code():
     code = ("import sys; from fuzzyflight import cli; p = cli.build_parser(); "
             "p.parse_args(['tune', 'pd', '--method', 'lahc']); p.parse_args(['fis', 'show', 'tipping']); "
             f"print(sorted(m for m in sys.modules if m.startswith({heavy!r})))")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == "[]"
 

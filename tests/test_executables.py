@@ -159,7 +159,7 @@ def _in_a_new_process(body: str, cache) -> subprocess.CompletedProcess:
         dev = jax.local_devices()[0]
     """) + textwrap.dedent(body)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("XLA_", "JAX_"))}
-    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=300)
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=900)
 
 
 def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):

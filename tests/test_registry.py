@@ -13,7 +13,7 @@ from fuzzyflight.errors import ConfigError
 
 
 def _fresh(code: str) -> list[str]:
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr
     return p.stdout.split()
 

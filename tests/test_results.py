@@ -255,8 +255,10 @@ def test_a_failed_figure_child_loses_nothing(tmp_path, monkeypatch):
     made = {n: (Figure(), n) for n in "abcdef"}
     saving = _run._FigureSaving(made, {n: ({}, n) for n in made}, 100, False)
     assert saving.pid
-    deadline = time.monotonic() + 60
-    while not (tmp_path / "b").exists() and time.monotonic() < deadline:  # the child takes a, b, then fails on c
+    # the child takes a, b, then fails on c; wait for b however loaded the machine is (the bound
+    # only ends a hang: with a 60-s bound, a child not scheduled in time left a and b to the parent)
+    deadline = time.monotonic() + 900
+    while not (tmp_path / "b").exists() and time.monotonic() < deadline:
         time.sleep(0.01)
     assert saving.finish() is saving.files
     by = {n: int((tmp_path / n).read_text()) for n in "abcdef"}

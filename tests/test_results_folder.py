@@ -202,7 +202,7 @@ def test_ctrl_c_ends_with_one_line_and_leaves_the_folder_as_it_was(tmp_path, how
     before = _tree(out) if out.exists() else None
     env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0"}
     p = subprocess.run([sys.executable, "-c", _INTERRUPT, how, str(out)], capture_output=True, text=True,
-                       env=env, start_new_session=True, timeout=300)
+                       env=env, start_new_session=True, timeout=900)
     assert (p.returncode, p.stderr) == (130, "fuzzyflight: interrupted\n")
     assert (_tree(out) if out.exists() else None) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == (["res"] if before else [])

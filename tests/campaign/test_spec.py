@@ -105,7 +105,7 @@ def test_cli_rejects_a_bad_spec_in_one_line(tmp_path):
                     '[params."plant.mm"]\ndist = "uniform"\nrel = 0.2\n')
     env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0"}
     p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "campaign", "run", str(spec), "--out",
-                        str(tmp_path / "o")], capture_output=True, text=True, env=env, timeout=120)
+                        str(tmp_path / "o")], capture_output=True, text=True, env=env, timeout=900)
     assert p.returncode == 2
     assert "did you mean 'plant.m'" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "o").exists()

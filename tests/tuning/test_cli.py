@@ -11,7 +11,7 @@ import pandas as pd
 
 def _tune(*args, cwd):
     return subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "tune", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, timeout=300)
+                          capture_output=True, text=True, cwd=cwd, timeout=900)
 
 
 def test_tune_writes_outputs_that_run_accepts(pd_path, tmp_path):
@@ -27,7 +27,7 @@ def test_tune_writes_outputs_that_run_accepts(pd_path, tmp_path):
     assert (out / "convergence.png").stat().st_size > 1000
     r = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "run", str(pd_path), "--gains",
                         str(out / "best_gains.toml"), "--out", str(tmp_path / "run")],
-                       capture_output=True, text=True, cwd=tmp_path, timeout=300)
+                       capture_output=True, text=True, cwd=tmp_path, timeout=900)
     assert r.returncode == 0, r.stderr
     manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
     assert manifest["controllers"]["pd"]["status"] == "completed"
