@@ -49,6 +49,14 @@ def test_quantile_and_cvar_by_hand_with_one_infinity():
     assert cvar(np.array([-INF, 1.0, 2.0, 3.0]), 0.5) == pytest.approx(2.5)
 
 
+def test_cvar_level_outside_0_1_is_refused():
+    from fuzzyflight.errors import ConfigError
+
+    for level in (0.0, 1.0, 1.5):
+        with pytest.raises(ConfigError, match=r"the CVaR level must lie in \(0, 1\)"):
+            cvar(np.array([1.0, 2.0]), level)
+
+
 def test_both_infinities_and_nan():
     d = describe(np.array([-INF, 1.0, INF, np.nan]))
     # NaN left out (n = 3); the mean of −∞ and ∞ is not defined; min/max/median are order statistics

@@ -80,6 +80,8 @@ def cvar(values: np.ndarray, level: float = 0.95) -> float:
     """Upper-tail conditional value-at-risk of ``values`` at ``level`` (see the module docstring):
     NaN values are left out, an infinite value in the worst (1 − α) share makes it infinite; NaN
     when there is no value."""
+    if not 0 < level < 1:
+        raise ConfigError(f"the CVaR level must lie in (0, 1), got {level!r}")
     x = _defined(values)
     n = len(x)
     if n == 0:
