@@ -107,8 +107,7 @@ def test_fis_rule_count_must_match_its_rules(value, expect):
 
 
 def test_docs_state_the_cli_default_of_noise_seeds():
-    default = next(a.default for a in build_parser()._subparsers._group_actions[0].choices["run"]._actions
-                   if a.dest == "noise_seeds")
+    default = build_parser().parse_args(["run", "any-scenario"]).noise_seeds
     text = (ROOT / "docs" / "scenarios.md").read_text()
     stated = [int(n) for n in re.findall(r"default (\d+) extra seeds", text)]
     assert stated == [default]
