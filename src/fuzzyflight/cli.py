@@ -185,7 +185,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]], formats=formats, dpi=args.dpi,
                   figures=not args.no_figures, progress=sys.stderr.isatty())
     con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)"
-              + (" — replacing the previous results there" if replaced else ""), markup=False, highlight=False)
+              + (" — the previous results' files replaced, other files kept" if replaced else ""),
+              markup=False, highlight=False)
     if failed:
         _print_failures(con, failed, len(result.seeds) * len(result.trajectories))
         return EXIT_RUN_FAILED
