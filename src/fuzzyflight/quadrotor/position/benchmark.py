@@ -201,8 +201,10 @@ def leaderboard(df: pd.DataFrame, level: float = CVAR_LEVEL) -> tuple[pd.DataFra
     ov = cells.groupby("controller", sort=False).agg(mean_rank=("rank", "mean"), failure_rate=("failure rate", "mean"))
     ov = ov.reset_index().rename(columns={"mean_rank": "mean rank", "failure_rate": "failure rate"})
     pivot = cells.pivot(index="controller", columns="scenario", values=f"{RANK_METRIC} p50 [m]")
-    for c in cells["scenario"].unique():
-        ov[f"{c} p50 [m]"] = pivot.loc[ov["controller"], c].to_numpy()
+    failed = cells.pivot(index="controller", columns="scenario", values="failure rate")
+    for c in cells["scenario"].unique():  # a cell whose every run failed reads "failed"
+        v, f = pivot.loc[ov["controller"], c].to_numpy(), failed.loc[ov["controller"], c].to_numpy()
+        ov[f"{c} p50 [m]"] = [("failed" if fi == 1.0 else vi) for vi, fi in zip(v, f)]
     ov.insert(0, "rank", ov["mean rank"].rank(method="min").astype(int))
     return cells, ov.sort_values(["rank", "controller"]).reset_index(drop=True)
 
@@ -224,7 +226,8 @@ def heatmap(cells: pd.DataFrame):
             txt = "fail" if not np.isfinite(v[i, j]) else f"{v[i, j] * 1e3:.3g}"
             if np.isfinite(v[i, j]) and fr[i, j] > 0:
                 txt += f"\n{fr[i, j]:.0%} fail"
-            ax.text(j, i, txt, ha="center", va="center", fontsize=6, color="w" if np.isfinite(v[i, j]) else "k")
+            dark = np.isfinite(v[i, j]) and im.norm(np.log10(v[i, j])) > 0.5  # viridis_r: dark for large values
+            ax.text(j, i, txt, ha="center", va="center", fontsize=6, color="w" if dark else "k")
     ax.set_xticks(range(len(scen)), scen, rotation=30, ha="right")
     ax.set_yticks(range(len(ctrl)), ctrl)
     fig.colorbar(im, ax=ax, label="log10 median RMSE [m] (cells: mm)")
