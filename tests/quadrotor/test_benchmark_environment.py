@@ -125,3 +125,12 @@ def test_leaderboard_is_reproducible_and_every_cell_is_filled():
     # another seed draws other parameters and noise
     c = bm.cell_runs(["pid"], runs=2, seed=4, cases=cases[:2])
     assert not np.allclose(c["metric.rmse_3d_t5"], a["metric.rmse_3d_t5"][: len(c)])
+
+
+@pytest.mark.slow
+def test_cells_on_a_dask_cluster_equal_the_local_cells():
+    import pandas as pd
+
+    local = bm.cell_runs(["pid"], runs=1, seed=5)
+    remote = bm.cells_on_dask(["pid"], runs=1, seed=5, dask="local")
+    pd.testing.assert_frame_equal(local, remote)

@@ -1,7 +1,8 @@
-"""Benchmarks: ``fuzzyflight benchmark NAME [--quick] [--runs N] [--seed S] [--out DIR]``.
+"""Benchmarks: ``fuzzyflight benchmark NAME [--quick] [--runs N] [--seed S] [--dask local|ADDRESS] [--out DIR]``.
 
 A plugin registers a benchmark as the experiment named ``benchmark-<NAME>`` (``reg.experiment``):
-a function of keyword-only options ``quick``, ``runs`` and ``seed`` that flies every controller
+a function of keyword-only options ``quick``, ``runs``, ``seed`` and ``dask`` (``"local"`` or a
+scheduler address) that flies every controller
 of the benchmark × every scenario and returns an
 :class:`~fuzzyflight.experiments.ExperimentReport` whose first table is the leaderboard. This
 package knows no vehicle; the seed-000 quadrotor registers ``benchmark-quadrotor``

@@ -33,6 +33,8 @@ def handler(args: argparse.Namespace) -> int:
     options = {"quick": bool(args.quick), "seed": int(args.seed)}
     if args.runs is not None:
         options["runs"] = int(args.runs)
+    if args.dask:
+        options["dask"] = args.dask
     out = Path(args.out) if args.out else Path("results") / f"benchmark-{args.name}"
     path, rep = run_experiment(PREFIX + args.name, out, options, argv=["fuzzyflight", *sys.argv[1:]])
     con = Console(width=None if sys.stdout.isatty() else 160)

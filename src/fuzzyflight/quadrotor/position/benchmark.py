@@ -234,10 +234,22 @@ def heatmap(cells: pd.DataFrame):
     return fig
 
 
+def cells_on_dask(controllers: list[str], *, runs: int, seed: int, dask: str) -> pd.DataFrame:
+    """:func:`cell_runs` with one task per controller on a Dask cluster (the campaign's
+    :class:`~fuzzyflight.campaign.DaskBackend`: ``dask = "local"`` starts a LocalCluster, else the
+    scheduler's address); the rows are those of a local run (every draw is a function of the seed)."""
+    from fuzzyflight.campaign import DaskBackend
+
+    with DaskBackend(None if dask == "local" else dask) as be:
+        futures = [be.client.submit(cell_runs, [name], runs=runs, seed=seed, pure=False) for name in controllers]
+        return pd.concat(be.client.gather(futures), ignore_index=True)
+
+
 def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
-               controllers: list[str] | None = None):
+               controllers: list[str] | None = None, dask: str = ""):
     """The benchmark as an experiment report: leaderboard, cells, every run; ``quick`` = 3 runs per
-    cell (default 20); ``controllers`` default: the base scenario's list (all of them)."""
+    cell (default 20); ``controllers`` default: the base scenario's list (all of them); ``dask``:
+    ``"local"`` or a scheduler address to fly the controllers as tasks of a Dask cluster."""
     from fuzzyflight.experiments import ExperimentReport
     from fuzzyflight.scenarios import load
 
@@ -252,7 +264,12 @@ def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
             print(f"benchmark: {name} done ({len(done)}/{len(names)}, {time.perf_counter() - t0:.0f} s)",
                   file=sys.stderr, flush=True)
 
-    df = cell_runs(names, runs=n, seed=int(seed), progress=progress)
+    if dask:
+        for name in names:  # checked before a cluster starts
+            sc.controller(name)
+        df = cells_on_dask(names, runs=n, seed=int(seed), dask=str(dask))
+    else:
+        df = cell_runs(names, runs=n, seed=int(seed), progress=progress)
     cells, overall = leaderboard(df)
     T = sc.timing().duration
     desc = (f"Every controller × every robustness scenario on the seed-000 quadrotor ({BASE}: the helix for "
@@ -268,4 +285,4 @@ def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
         data={"runs": df})
 
 
-__all__ = ["BASE", "CASES", "Case", "cell_runs", "experiment", "heatmap", "leaderboard", "runs_of"]
+__all__ = ["BASE", "CASES", "Case", "cell_runs", "cells_on_dask", "experiment", "heatmap", "leaderboard", "runs_of"]
