@@ -329,6 +329,9 @@ def _benchmark_parser(sub) -> None:
     s.add_argument("--runs", type=int, help="runs per cell (default: the benchmark's; overrides --quick)")
     s.add_argument("--seed", type=int, default=0, help="campaign seed of the draws and noise (default 0)")
     s.add_argument("--out", help="results folder (default results/benchmark-NAME)")
+    s.add_argument("--dask", metavar="local|ADDRESS",
+                   help="fly the controllers as tasks of a Dask cluster: 'local' starts a LocalCluster, else a "
+                        "scheduler address")
     s.set_defaults(func="fuzzyflight.benchmark.cli:handler")
 
 
