@@ -174,7 +174,6 @@ class Delayed(Controller):
     delay_steps: jnp.ndarray = None
     u0: jnp.ndarray = None
     capacity: int = static(64)
-    stochastic: ClassVar = False
 
     @classmethod
     def create(cls, plant, control_period, **gains):
@@ -199,6 +198,10 @@ class Delayed(Controller):
     @property
     def telemetry_signals(self):  # type: ignore[override]
         return self.inner.telemetry_signals
+
+    @property
+    def stochastic(self) -> bool:  # type: ignore[override]
+        return self.inner.stochastic
 
     def init(self, y0, r0) -> DelayState:
         buf = jnp.broadcast_to(self.u0, (self.capacity,) + self.u0.shape) + 0.0 * y0[0]
