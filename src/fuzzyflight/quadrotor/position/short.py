@@ -24,7 +24,9 @@ def onpath_dict() -> dict:
 @functools.lru_cache(maxsize=None)
 def short_payload(duration: float = 14.0, noise: bool = True, t_on: float = T_ON, t_off: float = T_OFF,
                   log_period: float | None = None):
-    """The on-path payload scenario compressed to ``duration`` seconds (payload on [t_on, t_off));
+    """The on-path payload scenario compressed to ``duration`` seconds (payload on [t_on, t_off);
+    metric windows moved with the events, ended at ``duration`` at the latest, and those that would
+    start after it left out);
     ``log_period`` overrides the 10-ms log grid (1 ms: the ripple sees control-rate chattering)."""
     d = copy.deepcopy(onpath_dict())
     d["name"] = "short-payload"
@@ -40,6 +42,10 @@ def short_payload(duration: float = 14.0, noise: bool = True, t_on: float = T_ON
         for k in ("t_start", "t_end"):
             if k in m:
                 m[k] = shift.get(m[k], m[k])
+        if "t_end" in m:
+            m["t_end"] = min(m["t_end"], duration)
         if m["kind"] in ("rotor_ripple", "rotor_ripple_ptp"):
             m["window"] = 1.0
+    # a metric whose window starts after the shortened run has nothing to measure: left out
+    d["metrics"] = [m for m in d["metrics"] if m.get("t_start", 0.0) < duration]
     return from_dict(d, source="<short-payload>")
