@@ -101,6 +101,20 @@ def test_delay_shifts_the_command_by_exactly_the_configured_periods():
         env.Delayed.around(ctrl, 64 * Tc, Tc, u0)
 
 
+def test_benchmark_command_refuses_bad_input_before_simulating(capsys):
+    from fuzzyflight.cli import main
+
+    for argv, words in ((["benchmark", "nope"], "unknown benchmark 'nope'; registered: quadrotor"),
+                        (["benchmark", "quadrotor", "--runs", "0"], "--runs must be >= 1")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert words in err and "Traceback" not in err
+    with pytest.raises(ConfigError, match="unknown controller"):
+        bm.cell_runs(["pid", "nope"], runs=1)
+    with pytest.raises(ConfigError, match="runs must be"):
+        bm.cell_runs(["pid"], runs=0)
+
+
 @pytest.mark.slow
 def test_leaderboard_is_reproducible_and_every_cell_is_filled():
     import pandas as pd
