@@ -61,10 +61,12 @@ def single(repeats):
     plant, ctrl = sc.true_plant(), sc.controller("fahv-afc")
     setup = sc.setup(plant)
     t_c, _ = timed(lambda: _run(plant, ctrl, setup, _key(0)))
+    c0 = time.process_time()
     t_r, out = timed(lambda: _run(plant, ctrl, setup, _key(0)), repeats)
+    cpu = (time.process_time() - c0) / repeats
     steps = setup.timing.n_log * setup.timing.n_cpl * setup.timing.n_sub
-    print(f"400-s run: compile+first {t_c:.1f} s, after compile {t_r:.3f} s "
-          f"({steps} RK4 steps, {1e6 * t_r / steps:.2f} µs/step), status {int(out['status'])}")
+    print(f"400-s run: compile+first {t_c:.1f} s, after compile {t_r:.3f} s wall (min of {repeats}), "
+          f"{cpu:.3f} s CPU (mean) ({steps} RK4 steps, {1e6 * t_r / steps:.2f} µs/step), status {int(out['status'])}")
 
 
 def step_check(T=60.0):
@@ -96,10 +98,13 @@ def batch(B, repeats):
         return sim.simulate_batch(stacked, ctrl, setup, B, batched_plant=True, metrics=d["metrics"], keep_logs=False)
 
     t_c, _ = timed(run)
+    c0 = time.process_time()
     t_r, out = timed(run, repeats)
+    cpu = (time.process_time() - c0) / repeats
     ok = np.asarray(out.completed)
     print(f"batch of {B} perturbed hypersonic-step runs (300 s, metrics only): compile+first {t_c:.1f} s, "
-          f"after compile {t_r:.2f} s on {len(jax.local_devices())} device(s); completed {ok.sum()}/{B}")
+          f"after compile {t_r:.2f} s wall (min of {repeats}), {cpu:.2f} s CPU of all threads (mean) on "
+          f"{len(jax.local_devices())} device(s); completed {ok.sum()}/{B}")
     if (~ok).any():
         tf = np.asarray(out.t_fail)[~ok]
         print(f"  failed runs: t_fail median {np.median(tf):.1f} s (min {tf.min():.1f}, max {tf.max():.1f}); "
