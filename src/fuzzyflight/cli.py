@@ -332,6 +332,9 @@ def _benchmark_parser(sub) -> None:
     s.add_argument("--dask", metavar="local|ADDRESS",
                    help="fly the controllers as tasks of a Dask cluster: 'local' starts a LocalCluster, else a "
                         "scheduler address")
+    s.add_argument("--store", metavar="DIR",
+                   help="keep each finished controller's runs in DIR; the same benchmark run again with DIR "
+                        "simulates only what is missing (resumable)")
     s.set_defaults(func="fuzzyflight.benchmark.cli:handler")
 
 

@@ -116,14 +116,22 @@ def test_benchmark_command_refuses_bad_input_before_simulating(capsys):
 
 
 @pytest.mark.slow
-def test_leaderboard_is_reproducible_and_every_cell_is_filled():
+def test_leaderboard_is_reproducible_and_every_cell_is_filled(tmp_path):
     import pandas as pd
 
     cases = bm.CASES + (bm.Case("rotor-too-weak", "rotor limit below hover: every run falls",
                                 omega_max=300.0),)
-    a = bm.cell_runs(["pid", "lqr"], runs=2, seed=3, cases=cases)
+    a = bm.cell_runs(["pid", "lqr"], runs=2, seed=3, cases=cases, store=tmp_path / "cells")
     b = bm.cell_runs(["pid", "lqr"], runs=2, seed=3, cases=cases)
     pd.testing.assert_frame_equal(a, b)
+    # resumed: what the store holds is read back, not simulated, and is the same
+    stored = sorted(p.name for p in (tmp_path / "cells").iterdir())
+    assert len(stored) == 3 and stored[0] == "benchmark.json" and stored[1].startswith("lqr-")
+    (tmp_path / "cells" / stored[2]).unlink()  # pid's: simulated again, lqr's read
+    pd.testing.assert_frame_equal(bm.cell_runs(["pid", "lqr"], runs=2, seed=3, cases=cases,
+                                               store=tmp_path / "cells"), a)
+    with pytest.raises(ConfigError, match="another benchmark"):
+        bm.cell_runs(["pid"], runs=2, seed=4, cases=cases, store=tmp_path / "cells")
     cells, overall = bm.leaderboard(a)
     assert len(cells) == 2 * len(cases) and set(overall["controller"]) == {"pid", "lqr"}
     weak = cells[cells["scenario"] == "rotor-too-weak"]

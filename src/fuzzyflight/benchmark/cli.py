@@ -35,6 +35,8 @@ def handler(args: argparse.Namespace) -> int:
         options["runs"] = int(args.runs)
     if args.dask:
         options["dask"] = args.dask
+    if args.store:
+        options["store"] = args.store
     out = Path(args.out) if args.out else Path("results") / f"benchmark-{args.name}"
     path, rep = run_experiment(PREFIX + args.name, out, options, argv=["fuzzyflight", *sys.argv[1:]])
     con = Console(width=None if sys.stdout.isatty() else 160)

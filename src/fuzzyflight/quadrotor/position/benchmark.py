@@ -119,12 +119,13 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, pd.
 
 
 def cell_runs(controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, scenario=None,
-              progress=None) -> pd.DataFrame:
+              progress=None, store=None) -> pd.DataFrame:
     """One row per run of every controller × case × replicate: the run's description, ``controller``,
     ``status`` (``completed``, ``non_finite``, ``out_of_bounds`` or ``error``), ``error``, ``t_fail``
     and ``metric.<name>`` for every metric of the base scenario (NaN for a run that did not complete).
     ``scenario``: the base case (default: the built-in ``quadrotor-benchmark``; a variant with another
-    time grid for convergence checks).
+    time grid for convergence checks). ``store``: a folder that keeps each controller's rows
+    (:class:`CellStore`) and is read instead of simulating them again.
 
     Each (controller, case) cell is one vmapped batch of ``runs`` runs; all of a controller's cells
     have one structure and one shape, so the controller's program is compiled once."""
@@ -137,13 +138,21 @@ def cell_runs(controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, 
     sc = load(BASE) if scenario is None else scenario
     for name in controllers:  # every name checked before anything is compiled
         sc.controller(name)
-    groups = [runs_of(sc, c, i, runs, seed) for i, c in enumerate(cases)]
+    kept = CellStore(store, sc, cases, runs, seed) if store else None
+    todo = [n for n in controllers if kept is None or not kept.has(n)]
+    groups = [runs_of(sc, c, i, runs, seed) for i, c in enumerate(cases)] if todo else []
     Tc = sc.timing().control_period
     u0 = np.full(4, float(sc.nominal_plant().hover_speed()))
     metrics = _metric_names(sc)
     out = []
     for name in controllers:
+        if name not in todo:
+            out.append(kept.load(name))
+            if progress is not None:
+                progress(name)
+            continue
         ctrl = sc.controller(name)
+        rows = []
         for case, (plants, setup, desc) in zip(cases, groups):
             df = desc.copy()
             df.insert(0, "controller", name)
@@ -159,10 +168,61 @@ def cell_runs(controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, 
                 df["status"], df["error"], df["t_fail"] = status, "", np.asarray(bm.t_fail, dtype=float)
                 for m in metrics:
                     df[f"metric.{m}"] = np.where(status == "completed", np.asarray(bm.values[m], dtype=float), math.nan)
-            out.append(df)
+            rows.append(df)
+        rows = pd.concat(rows, ignore_index=True)
+        if kept is not None:
+            kept.save(name, rows)
+        out.append(rows)
         if progress is not None:
             progress(name)
     return pd.concat(out, ignore_index=True)
+
+
+class CellStore:
+    """A folder of finished controllers' rows (one Parquet file per controller and gains, written
+    atomically) and ``benchmark.json``, the digest of what they answer (base scenario, cases, runs, seed): a
+    benchmark interrupted and run again with the same folder simulates only the controllers not yet
+    stored; a different benchmark is refused."""
+
+    def __init__(self, folder, sc, cases, runs: int, seed: int):
+        import hashlib
+        import json
+        from pathlib import Path
+
+        self.folder, self.sc = Path(folder), sc
+        what = {"scenario": sc.digest(), "cases": [dataclasses.asdict(c) for c in cases], "runs": runs,
+                "seed": seed}
+        digest = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()
+        meta = self.folder / "benchmark.json"
+        if meta.exists():
+            if json.loads(meta.read_text()).get("digest") != digest:
+                raise ConfigError(f"{self.folder} holds the runs of another benchmark (other scenario, cases, runs "
+                                  f"or seed); use another folder")
+        else:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            meta.write_text(json.dumps({"digest": digest, **what}, indent=1))
+
+    def _path(self, name: str):
+        """``<name>-<gains digest>.parquet``: a controller whose gains changed is simulated again."""
+        import hashlib
+        import json
+
+        ctrl = self.sc.controller(name)
+        gains = {k: np.asarray(getattr(ctrl, k)).tolist() for k in ctrl.parameters()}
+        return self.folder / f"{name}-{hashlib.sha256(json.dumps(gains, sort_keys=True).encode()).hexdigest()[:12]}.parquet"
+
+    def has(self, name: str) -> bool:
+        return self._path(name).exists()
+
+    def load(self, name: str) -> pd.DataFrame:
+        return pd.read_parquet(self._path(name))
+
+    def save(self, name: str, rows: pd.DataFrame) -> None:
+        import os
+
+        tmp = self.folder / f".{name}.parquet.tmp"  # renamed into place: a stored file is complete
+        rows.to_parquet(tmp, index=False)
+        os.replace(tmp, self._path(name))
 
 
 def _metric_names(sc) -> list[str]:
@@ -234,22 +294,35 @@ def heatmap(cells: pd.DataFrame):
     return fig
 
 
-def cells_on_dask(controllers: list[str], *, runs: int, seed: int, dask: str) -> pd.DataFrame:
+def cells_on_dask(controllers: list[str], *, runs: int, seed: int, dask: str, store=None) -> pd.DataFrame:
     """:func:`cell_runs` with one task per controller on a Dask cluster (the campaign's
     :class:`~fuzzyflight.campaign.DaskBackend`: ``dask = "local"`` starts a LocalCluster, else the
-    scheduler's address); the rows are those of a local run (every draw is a function of the seed)."""
+    scheduler's address); the rows are those of a local run (every draw is a function of the seed).
+    With ``store``, controllers already stored are read, the others stored as their tasks finish."""
     from fuzzyflight.campaign import DaskBackend
+    from fuzzyflight.scenarios import load
 
-    with DaskBackend(None if dask == "local" else dask) as be:
-        futures = [be.client.submit(cell_runs, [name], runs=runs, seed=seed, pure=False) for name in controllers]
-        return pd.concat(be.client.gather(futures), ignore_index=True)
+    kept = CellStore(store, load(BASE), CASES, runs, seed) if store else None
+    todo = [n for n in controllers if kept is None or not kept.has(n)]
+    got = {}
+    if todo:
+        from distributed import as_completed
+
+        with DaskBackend(None if dask == "local" else dask) as be:
+            futures = {be.client.submit(cell_runs, [name], runs=runs, seed=seed, pure=False): name for name in todo}
+            for fut in as_completed(futures):
+                got[futures[fut]] = fut.result()
+                if kept is not None:
+                    kept.save(futures[fut], got[futures[fut]])
+    return pd.concat([got[n] if n in got else kept.load(n) for n in controllers], ignore_index=True)
 
 
 def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
-               controllers: list[str] | None = None, dask: str = ""):
+               controllers: list[str] | None = None, dask: str = "", store: str = ""):
     """The benchmark as an experiment report: leaderboard, cells, every run; ``quick`` = 3 runs per
     cell (default 20); ``controllers`` default: the base scenario's list (all of them); ``dask``:
-    ``"local"`` or a scheduler address to fly the controllers as tasks of a Dask cluster."""
+    ``"local"`` or a scheduler address to fly the controllers as tasks of a Dask cluster; ``store``:
+    a folder that keeps each finished controller's runs (:class:`CellStore`: resumable)."""
     from fuzzyflight.experiments import ExperimentReport
     from fuzzyflight.scenarios import load
 
@@ -267,9 +340,9 @@ def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
     if dask:
         for name in names:  # checked before a cluster starts
             sc.controller(name)
-        df = cells_on_dask(names, runs=n, seed=int(seed), dask=str(dask))
+        df = cells_on_dask(names, runs=n, seed=int(seed), dask=str(dask), store=store or None)
     else:
-        df = cell_runs(names, runs=n, seed=int(seed), progress=progress)
+        df = cell_runs(names, runs=n, seed=int(seed), progress=progress, store=store or None)
     cells, overall = leaderboard(df)
     T = sc.timing().duration
     desc = (f"Every controller × every robustness scenario on the seed-000 quadrotor ({BASE}: the helix for "
@@ -285,4 +358,4 @@ def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
         data={"runs": df})
 
 
-__all__ = ["BASE", "CASES", "Case", "cell_runs", "cells_on_dask", "experiment", "heatmap", "leaderboard", "runs_of"]
+__all__ = ["BASE", "CASES", "Case", "CellStore", "cell_runs", "cells_on_dask", "experiment", "heatmap", "leaderboard", "runs_of"]
