@@ -98,7 +98,7 @@ def compile_parts() -> dict[str, float]:
     A, B, R = ctrl.ts_model().blended(jnp.zeros(6))
 
     def mpc(A, B, R, x, up, ref, Np):
-        return mpc_solve_tv(A, B, R, x, up, ref, Q=jnp.eye(3), W=jnp.eye(3) * ctrl.r_u, Cy=jnp.eye(3, 6),
+        return mpc_solve_tv(A, B, R, x, up, ref, Q=jnp.eye(3) * ctrl.q_y, W=jnp.eye(3) * ctrl.W, Cy=jnp.eye(3, 6),
                             S=jnp.eye(3) * ctrl.r_du, Nc=ctrl.Nc, Np_max=ctrl.Np_max, Np=Np, u_min=-u_max,
                             u_max=u_max, du_min=-du_max, du_max=du_max, warm=st.warm)
 
@@ -109,8 +109,8 @@ def compile_parts() -> dict[str, float]:
         "T-S blend": _compile_cpu(lambda x: ctrl.ts_model().blended(x), jnp.zeros(6)),
         "RK4 flow (one state)": _compile_cpu(ctrl._fx, jnp.zeros(6), z3),
         "AUKF step": _compile_cpu(lambda s, y, u: est.step(s, y, ctrl._fx, ctrl._hx, u), st.est, z3, z3),
-        "Q-learning step": _compile_cpu(lambda s, e, du, k: wgt.step(s, e, du, jnp.asarray(True), k), st.weight,
-                                        z3, z3, jax.random.key(0)),
+        "Q-learning step": _compile_cpu(lambda s, e, du, k: wgt.step(s, e, du, k), st.weight, z3, z3,
+                                        jax.random.key(0)),
         "QP alone (PDAS + Goldfarb–Idnani)": _compile_cpu(
             lambda q, l, u: qp_solve(qp_prepare(2.0 * jnp.eye(n), C), q, l, u), jnp.zeros(n), -jnp.ones(m),
             jnp.ones(m)),

@@ -1,9 +1,8 @@
-"""Seed-001 closed loops: ranking under attitude-disturbance, every input and rate bound
-over whole trajectories, and the mismatch family over 50 batched inertia draws.
-Short runs (20 s at t_s = 0.2 s) and few seeds; full-length experiments are the functions
-of fuzzyflight.quadrotor.attitude (docs/attitude.md).
+"""Seed-001 closed loops: the Table-4 orderings under attitude-disturbance over the seed's 60 s,
+every input and rate bound over whole trajectories, a case where the rate bound binds, and
+the mismatch family over 50 batched inertia draws.
 
-Compile time dominates these tests, so every run goes through one compiled closed loop per
+Compile time dominates these tests, so every 60-s run goes through one compiled closed loop per
 controller: attitude-mismatch is attitude-disturbance with batched true plants, so the
 disturbance runs use the same path (a batch of copies of the nominal plant, numerically the
 same runs) with the same duration and chunk size."""
@@ -16,48 +15,75 @@ from fuzzyflight.quadrotor.attitude import QuadrotorAttitude, mismatch_plants, r
 from fuzzyflight.sim import stack
 
 INPUTS = ("tau_phi", "tau_theta", "tau_psi")
-DURATION = 20.0  # s
+DURATION = 60.0  # s: the seed's duration of Table 4
+SEEDS = 5
 CHUNK = 10  # runs per compiled chunk (shared by every batch below)
+DU_MAX = np.array([0.709, 0.709, 0.709])  # N·m per sample (seed)
+
+
+def _du(b):
+    """(B, N, 3) input changes per control period, the first from u(−1) = 0."""
+    u = np.stack([b[f"cmd.{s}"] for s in INPUTS], axis=-1)
+    return u, np.diff(np.concatenate([np.zeros_like(u[:, :1]), u], axis=1), axis=1)
 
 
 @pytest.fixture(scope="module")
 def disturbance_runs():
     nominal = scenarios.load("attitude-disturbance").true_plant()
-    plants = stack([nominal, nominal])
-    return {c: run_batch("attitude-disturbance", c, np.arange(2), duration=DURATION, plants=plants, chunk_size=CHUNK)
-            for c in ("smpc", "afsmpc", "do-afsmpc")}
+    plants = stack([nominal] * SEEDS)
+    return {c: run_batch("attitude-disturbance", c, np.arange(SEEDS), duration=DURATION, plants=plants,
+                         chunk_size=CHUNK) for c in ("smpc", "afsmpc", "do-afsmpc")}
 
 
 @pytest.mark.slow
-def test_do_afsmpc_lowest_rmse_on_every_axis_under_disturbance(disturbance_runs):
-    med = {c: np.median(rmse_axes(b), axis=0) for c, b in disturbance_runs.items()}
+def test_table4_orderings_under_disturbance_over_60_s(disturbance_runs):
+    r = {c: rmse_axes(b) for c, b in disturbance_runs.items()}  # (seeds, 3) per controller
     for c, b in disturbance_runs.items():
         assert np.all(b.status == 0), c
-    # do-afsmpc beats both others by at least 10 % on every axis
-    assert np.all(med["do-afsmpc"] < 0.9 * med["afsmpc"])
-    assert np.all(med["do-afsmpc"] < 0.9 * med["smpc"])
-    # smpc is worse than do-afsmpc by at least 20 % on every axis
-    assert np.all(med["smpc"] > 1.2 * med["do-afsmpc"])
-    # the seed's "smpc highest" holds in 20 s only without a margin: afsmpc is never worse than
-    # smpc by more than 2 %, and never the paper's 25–28 % better (0.4–6 % here; 11–16 % over the
-    # seed's 60 s; docs/attitude.md, "Honest differences")
-    ratio = med["afsmpc"] / med["smpc"]
-    assert np.all(ratio < 1.02) and np.all(ratio > 0.85)
+    # measured on seeds 0–4 (docs/attitude.md, Table 4): do-afsmpc 0.02–0.06 rad against
+    # ≥ 0.11 for the two others, every seed; the margin 0.5 is several times the seed spread
+    assert np.all(r["do-afsmpc"].max(axis=0) < 0.5 * r["afsmpc"].min(axis=0))
+    assert np.all(r["do-afsmpc"].max(axis=0) < 0.5 * r["smpc"].min(axis=0))
+    # afsmpc below smpc on roll on every seed (measured 0.1441–0.1510 against 0.1546–0.1549);
+    # pitch and yaw are a tie within the seed spread, so no ordering is asserted there
+    assert r["afsmpc"][:, 0].max() < 0.99 * r["smpc"][:, 0].min()
+
+
+@pytest.mark.slow
+def test_adaptive_parts_act_under_disturbance(disturbance_runs):
+    for c in ("afsmpc", "do-afsmpc"):
+        Np, W = disturbance_runs[c]["tel.Np"], disturbance_runs[c]["tel.W"]
+        # the horizon and the weight move in a real share of the steps, not pinned at a bound
+        assert np.mean(np.diff(Np, axis=1) != 0) > 0.02, c
+        assert np.mean(np.diff(W, axis=1) != 0) > 0.1, c
+        assert len(np.unique(Np)) >= 3, c
 
 
 @pytest.mark.slow
 def test_qp_respects_every_input_and_rate_bound_over_whole_trajectories(disturbance_runs):
     p = QuadrotorAttitude.from_config()
     u_max = np.asarray(p.torque_limits())
-    du_max = np.array([0.709, 0.709, 0.709])
     for c, b in disturbance_runs.items():
-        u = np.stack([b[f"cmd.{s}"] for s in INPUTS], axis=-1)  # (B, N, 3), one sample per control period
+        u, du = _du(b)  # one sample per control period
         assert np.all(np.abs(u) <= u_max + 1e-9), c
-        du = np.diff(np.concatenate([np.zeros_like(u[:, :1]), u], axis=1), axis=1)
-        assert np.all(np.abs(du) <= du_max + 1e-9), c
+        assert np.all(np.abs(du) <= DU_MAX + 1e-9), c
         assert np.all(b["tel.qp_status"] == 0), c
         # the bounds were really reached: the checks are not vacuous
         assert np.max(np.abs(u[..., 2])) > 0.99 * u_max[2]
+
+
+@pytest.mark.slow
+def test_rate_bound_binds_and_holds_at_every_step():
+    # smpc (the plain QP) and do-afsmpc (the QP in u_c with its bounds shifted by d̂)
+    for c in ("smpc", "do-afsmpc"):
+        b = run_batch("attitude-rate-bound", c, np.arange(2))
+        assert np.all(b.status == 0), c
+        assert np.all(b["tel.qp_status"] == 0), c
+        _, du = _du(b)
+        # held at every step of both runs (the applied input, not only the QP's solution)
+        assert np.all(np.abs(du) <= DU_MAX + 1e-9), c
+        # and active: the roll torque changes by the full bound at some step of every run
+        assert np.all(np.max(np.abs(du[..., 0]), axis=1) > DU_MAX[0] - 1e-6), c
 
 
 @pytest.mark.slow
@@ -68,13 +94,17 @@ def test_mismatch_family_50_draws_do_afsmpc_ahead_on_median():
     assert J.shape == (n, 3) and np.all(J / np.array([0.029, 0.029, 0.055]) >= 0.8 - 1e-12)
     assert np.all(J / np.array([0.029, 0.029, 0.055]) <= 1.2 + 1e-12)
     med, done = {}, {}
-    for c in ("smpc", "do-afsmpc"):
-        b = run_batch("attitude-mismatch", c, np.arange(n), duration=DURATION, plants=plants, chunk_size=CHUNK)
+    for label, c, gains in (("smpc", "smpc", {}), ("do-afsmpc", "do-afsmpc", {}),
+                            ("do-afsmpc, N_p fixed", "do-afsmpc", {"dN": 0.0})):
+        b = run_batch("attitude-mismatch", c, np.arange(n), duration=DURATION, plants=plants, chunk_size=CHUNK,
+                      **gains)
         assert len(b) == n
-        done[c] = int(np.sum(b.status == 0))
+        done[label] = int(np.sum(b.status == 0))
         # a run that left its bounds is frozen there: its large RMSE counts against it
-        med[c] = np.median(rmse_axes(b), axis=0)
+        med[label] = np.median(rmse_axes(b), axis=0)
     assert done["smpc"] == n
-    # do-afsmpc lost 1 of the 50 draws (left the ±1.4 rad bounds; docs/attitude.md)
-    assert done["do-afsmpc"] >= n - 2
-    assert np.all(med["do-afsmpc"] < 0.9 * med["smpc"])
+    # the observer itself is robust to ±20 % inertias: with the horizon fixed every draw completes;
+    # the seed's shrinking horizon loses draws with a light roll axis (docs/attitude.md)
+    assert done["do-afsmpc, N_p fixed"] == n
+    assert np.all(med["do-afsmpc, N_p fixed"] < 0.5 * med["smpc"])
+    assert np.all(med["do-afsmpc"] < 0.5 * med["smpc"])

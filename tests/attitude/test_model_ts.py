@@ -77,7 +77,9 @@ def test_bad_controller_configuration_is_a_config_error_before_compiling():
 
     sc = load("attitude-tracking")
     with pytest.raises(ConfigError):
-        sc.controller("smpc", Np=2.0)  # below N_c = 3
+        sc.controller("smpc", Np=0.0)  # below the seed's floor N_p = 1
+    with pytest.raises(ConfigError):
+        sc.controller("smpc", Np=16.0)  # above the longest horizon built, 15
     with pytest.raises(ConfigError):
         sc.controller("do-afsmpc", ell=1.5)  # observer gain outside (0, 1]
     with pytest.raises(ConfigError):

@@ -16,6 +16,7 @@ from fuzzyflight.optim import (
     mpc_qp,
     mpc_set_weights,
     mpc_solve,
+    mpc_solve_tv,
     mpc_unconstrained,
     qp_prepare,
     qp_solve,
@@ -201,3 +202,59 @@ def test_config_errors():
         mpc_build(A, B, **dict(KW, W=[-1.0, 1.0, 1.0]))
     with pytest.raises(ConfigError, match="singular"):
         mpc_build(A, np.zeros((4, 3)), **dict(KW, W=[0.0] * 3, S=[0.0] * 3))
+
+
+def _simulated_qp(A, B, c, x0, up, ref, Q, W, S, Nc, Np):
+    """H, q of the MPC cost built by simulating the model column by column (independent of
+    the condensed matrices): y_k = C_y x_k, u held after Nc, k = 1..Np."""
+    nu = B.shape[1]
+    n = Nc * nu
+
+    def outputs(U):
+        x, ys = x0, []
+        for k in range(Np):
+            x = A @ x + B @ U[min(k, Nc - 1)] + c
+            ys.append(x[:3])
+        return np.concatenate(ys)
+
+    y0 = outputs(np.zeros((Nc, nu)))
+    G = np.stack([outputs(np.eye(n)[j].reshape(Nc, nu)) - y0 for j in range(n)], axis=1)
+    Qb = np.kron(np.eye(Np), Q)
+    D = np.eye(n) - np.eye(n, k=-nu)
+    E = np.eye(n, nu)
+    H = 2 * (G.T @ Qb @ G + np.kron(np.eye(Nc), W) + D.T @ np.kron(np.eye(Nc), S) @ D)
+    q = 2 * (G.T @ Qb @ (y0 - ref[:Np].reshape(-1)) - D.T @ np.kron(np.eye(Nc), S) @ E @ up)
+    return H, q, D, E
+
+
+@jax.jit
+def _solve_tv(A, B, c, x0, up, ref, Q, W, S, Cy, Np, u_min, u_max, du_min, du_max):
+    return mpc_solve_tv(A, B, c, x0, up, ref, Q=Q, W=W, S=S, Cy=Cy, Nc=3, Np_max=6, Np=Np, u_min=u_min,
+                        u_max=u_max, du_min=du_min, du_max=du_max)[0]
+
+
+@pytest.mark.parametrize("Np", [1, 2, 5])
+def test_mpc_solve_tv_matches_daqp_also_below_the_control_horizon(Np):
+    """Np < Nc is allowed at run time (seed 001's horizon floor is 1): the moves that reach no
+    weighted output are set by the input weight alone."""
+    rng = np.random.default_rng(7)
+    A, B = plant()
+    c = rng.normal(0, 1e-3, 4)
+    Cy = np.eye(3, 4)
+    Q, W, S = np.diag([10.0, 1.0, 5.0]), 0.1 * np.eye(3), 0.0 * np.eye(3)
+    lim = np.array([0.35, 0.30, 0.40])
+    dlim = np.array([0.02, 0.02, 0.03])
+    n_active = 0
+    for _ in range(30):
+        x0, up = rng.normal(0, 1.0, 4), rng.uniform(-1, 1, 3) * lim
+        ref = rng.normal(0, 0.5, (6, 3))
+        sol = _solve_tv(A, B, c, x0, up, ref, Q, W, S, Cy, jnp.asarray(Np), -lim, lim, -dlim, dlim)
+        H, q, D, E = _simulated_qp(A, B, c, x0, up, ref, Q, W, S, 3, Np)
+        C = np.vstack([np.eye(9), D])
+        lo = np.concatenate([np.tile(-lim, 3), np.tile(-dlim, 3) + E @ up])
+        hi = np.concatenate([np.tile(lim, 3), np.tile(dlim, 3) + E @ up])
+        x_ref, _ = _daqp(H, q, C, lo, hi)
+        assert int(sol.status) == QP_OPTIMAL
+        np.testing.assert_allclose(np.asarray(sol.U).reshape(-1), x_ref, atol=1e-6)
+        n_active += int(np.any(np.asarray(sol.active_upper) | np.asarray(sol.active_lower)))
+    assert n_active >= 10  # constrained problems, not only interior ones

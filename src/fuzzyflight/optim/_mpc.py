@@ -416,7 +416,9 @@ def mpc_solve_tv(A, B, c, x0, u_prev, ref, *, Q, W, S, Nc: int, Np_max: int, Np,
     A (nx, nx), B (nx, nu), c (nx,) : model of this step
     x0 (nx,), u_prev (nu,), ref (ny,) or (Np_max, ny)
     Q (ny, ny), W (nu, nu), S (nu, nu) : weights per step
-    Nc, Np_max : static ints; Np : int array, clipped to [Nc, Np_max]
+    Nc, Np_max : static ints; Np : int array, clipped to [1, Np_max]. With Np < Nc the moves
+        u_j, j ≥ Np, reach no weighted output and are set by W and S alone (H stays positive
+        definite while W is).
     u_min, u_max, du_min, du_max : (nu,) bounds (may change per step)
     """
     A, B = jnp.asarray(A), jnp.asarray(B)
@@ -424,7 +426,7 @@ def mpc_solve_tv(A, B, c, x0, u_prev, ref, *, Q, W, S, Nc: int, Np_max: int, Np,
     Cy = jnp.eye(nx) if Cy is None else jnp.asarray(Cy)
     ny = Cy.shape[0]
     Phi, Gamma_c, G, D, E = mpc_prediction_matrices(A, B, Cy, Np_max, Nc)
-    mask = (jnp.arange(Np_max) < jnp.clip(Np, Nc, Np_max)).astype(jnp.float64)
+    mask = (jnp.arange(Np_max) < jnp.clip(Np, 1, Np_max)).astype(jnp.float64)
     # Gᵀ Q̄ with Q̄ = blockdiag(mask_k Q): one product with the (ny, ny) block, no kron
     GtQ = jnp.einsum("kbn,ba->nka", G.reshape(Np_max, ny, Nc * nu), Q).reshape(Nc * nu, Np_max * ny)
     GtQ = GtQ * jnp.repeat(mask, ny)[None, :]

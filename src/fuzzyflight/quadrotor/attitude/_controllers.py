@@ -17,10 +17,12 @@ One control step at sample k (t = k t_s), measurement y(k) = [φ, θ, ψ] + nois
 1. x̂(k) from the (A)UKF on the nominal nonlinear model, torque u(k−1) + d̂(k−1) held;
 2. d̂(k) from the observer (0 without one), with the filter's one-step prediction
    f(x̂(k−1), u(k−1) + d̂(k−1)) (its central propagated sigma point);
-3. N_p(k) from the horizon policy, W(k) from the weight policy (Q-update of the last step);
+3. the tracking error e(k) = r(k) − y(k) (seed: from the measured outputs); N_p(k) from the
+   horizon policy, W(k) from the weight policy (Q-update of the last step);
 4. T-S blend (A, B, R)(x̂) = Σ h_i (A_i, B_i, R_i), frozen over the horizon;
-5. condensed prediction Ŷ = Φ x̂ + Γ_c R + G U (Liuping Wang 2009), cost
-   J = Σ_{j≤N_p} W‖r(k+j) − ŷ(k+j)‖² + Σ ΔUᵀ R̄ ΔU (+ a small input weight), QP with
+5. condensed prediction Ŷ = Φ x̂ + Γ_c R + G U (Liuping Wang 2009), the seed's cost
+   J = YᵀQY + UᵀWU with Y the predicted error r(k+j) − ŷ(k+j), j ≤ N_p, Q = q_y I and the
+   (learned) W on the inputs, plus an optional ΔUᵀR̄ΔU (r_du, 0 by default); QP with
    |u| ≤ u_max and |Δu| ≤ Δu_max, solved in u_c = u − F_d d̂ (bounds shifted by F_d d̂),
    so that the applied u = u_c + F_d d̂ (F_d = −I) meets every bound;
 6. the reference preview r(k+j) is the Taylor expansion of the current reference signals
@@ -51,7 +53,7 @@ from ._ts import TSModel, ts_model
 AXES = ("phi", "theta", "psi")
 REFERENCES = tuple(f"{p}{a}" for a in AXES for p in ("", "d", "d2"))
 TELEMETRY = tuple(sorted(
-    [Signal("Np", "-", "prediction horizon N_p"), Signal("W", "-", "output weight W"),
+    [Signal("Np", "-", "prediction horizon N_p"), Signal("W", "1/(N·m)^2", "input weight W of J = YᵀQY + UᵀWU"),
      Signal("qp_status", "-", "QP status (0 optimal, 1 iteration limit, 2 infeasible)"),
      Signal("qp_iterations", "-", "QP iterations")]
     + [Signal(f"d_hat_{a}", "N·m", f"disturbance estimate, {a} axis") for a in AXES]
@@ -84,14 +86,14 @@ class MPCGains:
     Nc: int = static(3)
     Np_max: int = static(15)
     preview_order: int = static(2)
-    Np: jnp.ndarray = param(6.0, unit="-", doc="prediction horizon N_p (Table 3: 6); fixed, or the adaptive start",
-                            bounds=(3.0, 15.0))
-    W: jnp.ndarray = param(1.0, unit="1/rad^2", doc="output (angle) weight W (fixed, or the Q-learning start)",
-                           bounds=(1e-6, 1e6), tunable=True, scale="log", tune_bounds=(0.1, 100.0))
-    r_du: jnp.ndarray = param(0.1, unit="1/(N·m)^2", doc="input-rate weight R̄ of the cost", bounds=(1e-9, 1e6),
-                              tunable=True, scale="log", tune_bounds=(1e-3, 10.0))
-    r_u: jnp.ndarray = param(1e-4, unit="1/(N·m)^2", doc="small input weight (keeps H positive definite)",
-                             bounds=(0.0, 1e6))
+    Np: jnp.ndarray = param(6.0, unit="-", doc="prediction horizon N_p (Table 2: 6); fixed, or the adaptive start",
+                            bounds=(1.0, 15.0), kind="integer")
+    q_y: jnp.ndarray = param(1.0, unit="1/rad^2", doc="output-error weight Q = q_y I of J = YᵀQY + UᵀWU",
+                             bounds=(1e-9, 1e6))
+    W: jnp.ndarray = param(0.01, unit="1/(N·m)^2", doc="input weight W of J = YᵀQY + UᵀWU (fixed, or the "
+                           "Q-learning start)", bounds=(1e-9, 1e6), tunable=True, scale="log", tune_bounds=(1e-4, 1.0))
+    r_du: jnp.ndarray = param(0.0, unit="1/(N·m)^2", doc="input-rate weight R̄ (not in the seed's cost: 0)",
+                              bounds=(0.0, 1e6), tunable=True, tune_bounds=(0.0, 1.0))
     du_max: jnp.ndarray = param(0.709, unit="N·m", doc="|Δu| bound per sample, roll and pitch (0.6 u_max)",
                                 bounds=(1e-6, 100.0))
     du_max_psi: jnp.ndarray = param(0.709, unit="N·m", doc="|Δu| bound per sample, yaw (as printed)",
@@ -111,26 +113,31 @@ class MPCGains:
 class AdaptiveGains:
     """Adaptive horizon, AUKF forgetting factor and Q-learning of W (``afsmpc``, ``do-afsmpc``)."""
 
-    e_th: jnp.ndarray = param(0.05, unit="rad", doc="adaptive-horizon threshold on ‖e‖", bounds=(0.0, 10.0))
-    dN: jnp.ndarray = param(1.0, unit="-", doc="adaptive-horizon step", bounds=(0.0, 12.0))
-    Np_min: jnp.ndarray = param(3.0, unit="-", doc="shortest adaptive horizon", bounds=(3.0, 15.0))
-    Np_top: jnp.ndarray = param(10.0, unit="-", doc="longest adaptive horizon", bounds=(3.0, 15.0))
+    e_th: jnp.ndarray = param(0.05, unit="rad", doc="error threshold ε of the adaptive horizon on e = ‖r − y‖; "
+                              "also the error scale of the Q-state bins and the reward", bounds=(1e-6, 10.0))
+    dN: jnp.ndarray = param(1.0, unit="-", doc="adaptive-horizon step", bounds=(0.0, 14.0), kind="integer")
+    Np_min: jnp.ndarray = param(1.0, unit="-", doc="shortest adaptive horizon (seed: 1)", bounds=(1.0, 15.0),
+                                kind="integer", at_most="Np_top")
+    Np_top: jnp.ndarray = param(15.0, unit="-", doc="longest adaptive horizon (seed: none; the built N_p,max)",
+                                bounds=(1.0, 15.0), kind="integer")
     kappa_R: jnp.ndarray = param(10.0, unit="-", doc="AUKF band: R̂ stays within [R₀/κ, κR₀]", bounds=(1.0, 1e6))
     b_aukf: jnp.ndarray = param(0.97, unit="-", doc="Sage–Husa forgetting factor b", bounds=(0.5, 0.9999))
     alpha: jnp.ndarray = param(0.3, unit="-", doc="Q-learning rate α (Table 3)", bounds=(1e-6, 1.0))
     gamma: jnp.ndarray = param(0.6, unit="-", doc="Q-learning discount γ (Table 3)", bounds=(0.0, 1.0))
     epsilon: jnp.ndarray = param(0.35, unit="-", doc="initial exploration ε (Table 3)", bounds=(0.0, 1.0))
     eps_decay: jnp.ndarray = param(0.997, unit="-", doc="ε decay per step (Table 3)", bounds=(1e-6, 1.0))
-    eps_min: jnp.ndarray = param(0.02, unit="-", doc="final exploration ε (Table 3)", bounds=(0.0, 1.0))
-    beta: jnp.ndarray = param(0.5, unit="1/rad^2", doc="W step per action β", bounds=(0.0, 1e6))
-    W_min: jnp.ndarray = param(0.5, unit="1/rad^2", doc="lowest W", bounds=(1e-9, 1e6))
-    W_max: jnp.ndarray = param(20.0, unit="1/rad^2", doc="highest W", bounds=(1e-9, 1e6))
+    eps_min: jnp.ndarray = param(0.02, unit="-", doc="final exploration ε (Table 3)", bounds=(0.0, 1.0),
+                                 at_most="epsilon")
+    beta: jnp.ndarray = param(0.01, unit="1/(N·m)^2", doc="W step per action β", bounds=(0.0, 1e6))
+    W_min: jnp.ndarray = param(0.001, unit="1/(N·m)^2", doc="lowest W", bounds=(1e-9, 1e6), at_most="W_max")
+    W_max: jnp.ndarray = param(0.2, unit="1/(N·m)^2", doc="highest W", bounds=(1e-9, 1e6))
     w1: jnp.ndarray = param(1.0, unit="-", doc="reward weight of r_t (tracking)", bounds=(0.0, 1e3))
     w2: jnp.ndarray = param(0.1, unit="-", doc="reward weight of r_s (smoothness)", bounds=(0.0, 1e3))
     w3: jnp.ndarray = param(0.5, unit="-", doc="reward weight of r_i (improvement)", bounds=(0.0, 1e3))
-    c_v: jnp.ndarray = param(1.0, unit="-", doc="r_v penalty when an input/rate bound is active", bounds=(0.0, 1e3))
-    c_p: jnp.ndarray = param(0.5, unit="-", doc="r_p bonus when ‖e‖ < e_tol", bounds=(0.0, 1e3))
-    e_tol: jnp.ndarray = param(0.02, unit="rad", doc="precision threshold of r_p", bounds=(0.0, 10.0))
+    c_v: jnp.ndarray = param(1.0, unit="-", doc="weight of the volatility term r_v = −c_v‖(Δu_k − Δu_{k−1})/Δu_max‖²",
+                             bounds=(0.0, 1e3))
+    c_p: jnp.ndarray = param(0.5, unit="-", doc="r_p bonus when ‖e‖ < tol·e_th", bounds=(0.0, 1e3))
+    tol: jnp.ndarray = param(0.4, unit="-", doc="precision threshold of r_p, as a fraction of e_th", bounds=(0.0, 1.0))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,9 +147,9 @@ class ObserverGains:
     ell: jnp.ndarray = param(0.5, unit="-", doc="observer gain ℓ (F G = ℓ I), 0 < ℓ ≤ 1", bounds=(1e-6, 1.0))
 
 
-#: Q-learning state bins: ‖e‖ [rad] and its one-step change [rad].
-E_BINS = (0.01, 0.03, 0.06)
-DE_BINS = (-0.002, 0.002)
+#: Q-learning state bins: ‖e‖ and its one-step change, in units of the error scale e_th.
+E_BINS = (0.2, 0.6, 1.2)
+DE_BINS = (-0.04, 0.04)
 
 
 class AttitudeMPC(Controller):
@@ -156,14 +163,7 @@ class AttitudeMPC(Controller):
     def create(cls, plant, control_period, **gains):
         if not isinstance(plant, QuadrotorAttitude):
             raise ConfigError(f"controller {cls.name!r} needs the quadrotor-attitude plant")
-        c = cls(nominal=plant, ts=float(control_period), **gains)
-        c.check()
-        return c
-
-    def check(self) -> None:
-        """Build-time checks of values that depend on each other."""
-        if float(self.Np) < self.Nc:
-            raise ConfigError(f"Np = {float(self.Np)} must be >= Nc = {self.Nc}", key="Np")
+        return cls(nominal=plant, ts=float(control_period), **gains)
 
     @abc.abstractmethod
     def parts(self) -> tuple[parts.Estimator, parts.Observer, parts.Horizon, parts.Weight]:
@@ -219,15 +219,14 @@ class AttitudeMPC(Controller):
         est, obs, hor, wgt = self.parts()
         est_s, x_hat, x_pred = est.step(state.est, y, self._fx, self._hx, state.u_prev + state.d_prev)
         d_hat = obs.estimate(state.obs, x_hat, x_pred)
-        e = jnp.stack([r[a] for a in AXES]) - x_hat[:3]
+        e = jnp.stack([r[a] for a in AXES]) - y
         hor_s, Np = hor.step(state.horizon, jnp.linalg.norm(e))
         u_max, du_max = self._limits()
-        bound_active = jnp.any(state.warm.active_upper | state.warm.active_lower)
-        wgt_s, W = wgt.step(state.weight, e, state.du_prev, bound_active, key)
+        wgt_s, W = wgt.step(state.weight, e, state.du_prev, key)
         A, B, R = self.ts_model().blended(x_hat)
         # u = u_c + F_d d̂ with F_d = −I: solve in u_c with the bounds shifted by d̂
         sol, _ = mpc_solve_tv(A, B, R, x_hat, state.u_prev + d_hat, self._preview(r),
-                              Q=jnp.eye(3) * W, W=jnp.eye(3) * self.r_u, Cy=jnp.eye(3, 6),
+                              Q=jnp.eye(3) * self.q_y, W=jnp.eye(3) * W, Cy=jnp.eye(3, 6),
                               S=jnp.eye(3) * self.r_du, Nc=self.Nc, Np_max=self.Np_max, Np=Np,
                               u_min=-u_max + d_hat, u_max=u_max + d_hat, du_min=-du_max, du_max=du_max,
                               warm=state.warm)
@@ -244,8 +243,8 @@ class AttitudeMPC(Controller):
 
 
 def _reward(g) -> parts.RewardWeights:
-    return parts.RewardWeights(w1=g.w1, w2=g.w2, w3=g.w3, c_v=g.c_v, c_p=g.c_p, e_tol=g.e_tol,
-                               e_n=jnp.asarray(0.05), du_n=g.du_max)
+    return parts.RewardWeights(w1=g.w1, w2=g.w2, w3=g.w3, c_v=g.c_v, c_p=g.c_p, tol=g.tol, e_n=g.e_th,
+                               du_n=g.du_max)
 
 
 def _adaptive_parts(g: AttitudeMPC):

@@ -1,4 +1,5 @@
-"""Seed-001 experiments as plain functions: Table 4, the fixed-horizon comparison, the
+"""Seed-001 experiments as plain functions: Table 4 (for the default and for every reading of
+the disturbance), how often the adaptive parts move, the fixed-horizon comparison, the
 mismatch family, the ablations and the α × γ sensitivity. Each returns a pandas DataFrame
 (tests call them with short durations; docs/attitude.md gives the full-length commands)."""
 
@@ -14,6 +15,14 @@ from ...sim import simulate_batch, stack
 
 AXES = ("phi", "theta", "psi")
 CONTROLLERS = ("smpc", "afsmpc", "do-afsmpc")
+
+#: The readings of the seed's disturbance (docs/attitude.md), one scenario each: injection point
+#: (torque, rate components ``accel`` or angle components of ẋ) × time base of k in the references
+#: × start (at rest, or ``-onref``). The chosen default, torque in samples from rest, is
+#: ``attitude-disturbance`` itself.
+READINGS = tuple("attitude-disturbance" if (inj, tb, start) == ("torque", "samples", "")
+                 else f"attitude-disturbance-{inj}-{tb}{start}" for inj in ("torque", "accel", "angle")
+                 for tb in ("samples", "seconds") for start in ("", "-onref"))
 
 #: Seed 001, Table 4: RMSE [rad] per axis, as printed.
 PAPER_TABLE4 = {"smpc": (0.0412, 0.0518, 0.0453), "afsmpc": (0.0307, 0.0377, 0.0326),
@@ -47,25 +56,48 @@ def run_batch(scenario: str, controller: str, seeds, *, duration=None, plants=No
     return simulate_batch(plants, ctrl, sc.setup(sc.true_plant()), seeds, batched_plant=True, chunk_size=chunk_size)
 
 
+def adaptation(batch) -> dict:
+    """How often the adaptive parts act in a batch: the fractions of control steps at which
+    N_p and W change, and at which they sit on a bound of their range (over all runs)."""
+    Np, W = np.asarray(batch["tel.Np"]), np.asarray(batch["tel.W"])
+    return dict(Np_moves=float(np.mean(np.diff(Np, axis=1) != 0)), W_moves=float(np.mean(np.diff(W, axis=1) != 0)),
+                Np_at_bound=float(np.mean((Np <= Np.min()) | (Np >= Np.max()))) if np.ptp(Np) else 1.0,
+                W_at_bound=float(np.mean((W <= W.min()) | (W >= W.max()))) if np.ptp(W) else 1.0)
+
+
 def table4(scenario: str = "attitude-disturbance", seeds: int = 10, duration=None) -> pd.DataFrame:
-    """Median (min–max) per-axis RMSE over noise seeds for the three controllers, next to Table 4."""
+    """Median (min–max) per-axis RMSE over noise seeds for the three controllers, next to Table 4,
+    with the fractions of :func:`adaptation` (NaN for the fixed ``smpc``)."""
     rows = []
     for c in CONTROLLERS:
-        r = rmse_axes(run_batch(scenario, c, seeds, duration=duration))
+        b = run_batch(scenario, c, seeds, duration=duration)
+        r = rmse_axes(b)
+        moves = adaptation(b) if c != "smpc" else dict.fromkeys(("Np_moves", "W_moves"), np.nan)
         for i, a in enumerate(AXES):
-            rows.append(dict(controller=c, axis=a, median=np.median(r[:, i]), min=r[:, i].min(), max=r[:, i].max(),
-                             paper=PAPER_TABLE4[c][i]))
+            rows.append(dict(scenario=scenario, controller=c, axis=a, median=np.median(r[:, i]), min=r[:, i].min(),
+                             max=r[:, i].max(), paper=PAPER_TABLE4[c][i], Np_moves=moves["Np_moves"],
+                             W_moves=moves["W_moves"]))
     return pd.DataFrame(rows)
 
 
-def horizon_comparison(seeds: int = 5, duration=None, horizons=(3, 6, 10, 15)) -> pd.DataFrame:
-    """attitude-tracking: ``smpc`` with fixed N_p against the adaptive horizon of ``afsmpc``."""
+def readings(seeds: int = 5, duration=None, names=READINGS) -> pd.DataFrame:
+    """:func:`table4` for every reading of the disturbance (:data:`READINGS`), one frame."""
+    return pd.concat([table4(n, seeds, duration) for n in names], ignore_index=True)
+
+
+def horizon_comparison(seeds: int = 5, duration=None, horizons=(1, 3, 6, 10, 15),
+                       scenario: str = "attitude-tracking") -> pd.DataFrame:
+    """``smpc`` with fixed N_p against the adaptive horizon: ``afsmpc`` with W fixed (the
+    horizon rule alone on top of the AUKF) and the full ``afsmpc``. Median RMSE per axis and
+    the median of ‖(roll, pitch, yaw)‖ ("total")."""
+    runs = [(f"fixed {Np}", "smpc", dict(Np=float(Np))) for Np in horizons]
+    runs += [("adaptive, W fixed (afsmpc)", "afsmpc", ABLATIONS["no Q-learning (W fixed)"]),
+             ("adaptive (afsmpc)", "afsmpc", {})]
     rows = []
-    for Np in horizons:
-        r = rmse_axes(run_batch("attitude-tracking", "smpc", seeds, duration=duration, Np=float(Np)))
-        rows.append(dict(horizon=f"fixed {Np}", **{a: np.median(r[:, i]) for i, a in enumerate(AXES)}))
-    r = rmse_axes(run_batch("attitude-tracking", "afsmpc", seeds, duration=duration))
-    rows.append(dict(horizon="adaptive (afsmpc)", **{a: np.median(r[:, i]) for i, a in enumerate(AXES)}))
+    for label, c, gains in runs:
+        r = rmse_axes(run_batch(scenario, c, seeds, duration=duration, **gains))
+        rows.append(dict(horizon=label, **{a: np.median(r[:, i]) for i, a in enumerate(AXES)},
+                         total=np.median(np.linalg.norm(r, axis=1))))
     return pd.DataFrame(rows)
 
 
@@ -93,11 +125,12 @@ def mismatch_summary(n: int = 50, seed: int = 0, duration=None) -> pd.DataFrame:
 #: Ablations of do-afsmpc: gains that switch one ingredient off.
 ABLATIONS = {
     "full": {},
+    "no adaptive horizon (N_p = 6 fixed)": {"dN": 0.0},
     "no Q-learning (W fixed)": {"beta": 0.0, "epsilon": 0.0, "eps_min": 0.0},
     "no r_t (w1 = 0)": {"w1": 0.0},
     "no r_s (w2 = 0)": {"w2": 0.0},
     "no r_i (w3 = 0)": {"w3": 0.0},
-    "no r_v (c_v = 0)": {"c_v": 0.0},
+    "no r_v, volatility (c_v = 0)": {"c_v": 0.0},
     "no r_p (c_p = 0)": {"c_p": 0.0},
 }
 
@@ -139,5 +172,5 @@ def tables(result) -> dict:
     return {"Table 4: RMSE [rad], ours vs paper": pd.DataFrame(rows)} if rows else {}
 
 
-__all__ = ["ABLATIONS", "PAPER_TABLE4", "ablations", "horizon_comparison", "mismatch_plants", "mismatch_summary",
+__all__ = ["ABLATIONS", "PAPER_TABLE4", "READINGS", "ablations", "adaptation", "horizon_comparison", "readings", "mismatch_plants", "mismatch_summary",
            "rmse_axes", "run_batch", "sensitivity", "table4", "tables"]

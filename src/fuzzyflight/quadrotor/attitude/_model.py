@@ -10,7 +10,9 @@ attitude model; standard form, e.g. Beard & McLain 2012, ch. 3)::
     q̇ = ((Jzz − Jxx) p r + τ_θ + d_θ) / Jyy
     ṙ = ((Jxx − Jyy) p q + τ_ψ + d_ψ) / Jzz
 
-The disturbance ``d`` is a torque (N·m) added to the rate dynamics. Torque limits follow
+The disturbance enters in one of the readings of the seed's ẋ = f(x, u) + d
+(docs/attitude.md): ``d_φ, d_θ, d_ψ`` a torque (N·m) added to τ, or ``d_φ̇ … d_r`` added
+to the components of ẋ themselves (rad/s on the angles, rad/s² on the rates). Torque limits follow
 from the motor range [ω_min, ω_max] of an X airframe with two rotors at ω_max and two at
 ω_min: ``τ_φ,max = τ_θ,max = √2 l k_T (ω_max² − ω_min²)``,
 ``τ_ψ,max = 2 k_D (ω_max² − ω_min²)`` (1.182 and 0.131 N·m with Table 2's values).
@@ -86,7 +88,13 @@ class QuadrotorAttitude(Plant):
     output_signals: ClassVar = _STATES[:3]
     disturbance_signals: ClassVar = (Signal("d_phi", "N·m", "roll disturbance torque"),
                                      Signal("d_theta", "N·m", "pitch disturbance torque"),
-                                     Signal("d_psi", "N·m", "yaw disturbance torque"))
+                                     Signal("d_psi", "N·m", "yaw disturbance torque"),
+                                     Signal("d_phi_dot", "rad/s", "additive term on φ̇ (angle component of ẋ)"),
+                                     Signal("d_theta_dot", "rad/s", "additive term on θ̇ (angle component of ẋ)"),
+                                     Signal("d_psi_dot", "rad/s", "additive term on ψ̇ (angle component of ẋ)"),
+                                     Signal("d_p", "rad/s^2", "additive term on ṗ (rate component of ẋ)"),
+                                     Signal("d_q", "rad/s^2", "additive term on q̇ (rate component of ẋ)"),
+                                     Signal("d_r", "rad/s^2", "additive term on ṙ (rate component of ẋ)"))
     presets: ClassVar = {"iris": {}}
     default_preset: ClassVar = "iris"
 
@@ -98,7 +106,7 @@ class QuadrotorAttitude(Plant):
     kT: jnp.ndarray = param(5.84e-6, unit="N·s^2", doc="thrust coefficient (Table 2)", bounds=(1e-12, 1.0))
     kD: jnp.ndarray = param(1.168e-7, unit="N·m·s^2", doc="drag-torque coefficient (Table 2)", bounds=(1e-14, 1.0))
     omega_min: jnp.ndarray = param(805.0, unit="rad/s", doc="lowest rotor speed (Table 2, read as [805, 1100])",
-                                   bounds=(0.0, 1e5))
+                                   bounds=(0.0, 1e5), at_most="omega_max")
     omega_max: jnp.ndarray = param(1100.0, unit="rad/s", doc="highest rotor speed (Table 2; Iris maxRotVelocity)",
                                    bounds=(1.0, 1e5))
 
@@ -120,4 +128,5 @@ class QuadrotorAttitude(Plant):
         return x[:3]
 
     def dynamics(self, t, x, u, d):
-        return attitude_rhs(x, u + d, self.J)
+        """ẋ = f(x, u + d_τ) + d_x: ``d[:3]`` a torque (N·m), ``d[3:]`` added to ẋ itself."""
+        return attitude_rhs(x, u + d[..., :3], self.J) + d[..., 3:]

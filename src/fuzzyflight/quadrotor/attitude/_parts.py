@@ -7,7 +7,7 @@ same interface. :class:`~._controllers.AttitudeMPC` calls, every control period 
    the MPC acts on the filtered mean x̂ of a model with process and measurement noise);
 2. observer   — disturbance estimate d̂ (none: 0) and its compensation u = u_c + F_d d̂;
 3. horizon    — prediction horizon N_p (fixed, or adapted by a threshold rule);
-4. weight     — output weight W (fixed, or learned by Q-learning);
+4. weight     — input weight W of J = YᵀQY + UᵀWU (fixed, or learned by Q-learning);
 5. the MPC core (T-S blend, condensed prediction, QP) in the controller itself.
 """
 
@@ -182,9 +182,10 @@ class HorizonState:
 
 @pytree_dataclass
 class AdaptiveHorizon(Horizon):
-    """Threshold rule: while ‖e‖ > e_th the horizon shrinks by ``step`` (faster, more aggressive
-    correction), otherwise it grows back by ``step`` (smoother tracking), within
-    [Np_min, Np_max]."""
+    """Seed-001 threshold rule: N_p(k+1) = max(N_p(k) − dN, N_p,min) while e(k) > e_th (faster,
+    more aggressive correction), otherwise min(N_p(k) + dN, N_p,max) (smoother tracking).
+    The seed's floor is 1 and it has no ceiling; N_p,max is the longest horizon the
+    prediction matrices are built for."""
 
     Np0: jax.Array
     e_th: jax.Array
@@ -208,8 +209,9 @@ class Weight(abc.ABC):
     def init(self): ...
 
     @abc.abstractmethod
-    def step(self, state, e, du, bound_active, key):
-        """Returns (state, W for this step)."""
+    def step(self, state, e, du, key):
+        """``e`` (3,) the tracking error r − y, ``du`` (3,) the last input change; returns
+        (state, W for this step)."""
 
 
 @pytree_dataclass
@@ -219,49 +221,59 @@ class FixedWeight(Weight):
     def init(self):
         return NoState()
 
-    def step(self, state, e, du, bound_active, key):
+    def step(self, state, e, du, key):
         return state, self.W
 
 
 @pytree_dataclass
 class QState:
-    """Q-learning state: the table, the current W, and the last (state, action, ‖e‖)."""
+    """Q-learning state: the table, the current W, the last (state, action, ‖e‖) and the last
+    input change Δu (for the volatility term)."""
 
     table: QTable
     W: jax.Array
     s_prev: jax.Array
     a_prev: jax.Array
     e_prev: jax.Array
+    du_prev: jax.Array
     started: jax.Array
 
 
 @pytree_dataclass
 class RewardWeights:
-    """r = w1 r_t + w2 r_s + w3 r_i + r_v + r_p with r_t = −‖e‖²/e_n², r_s = −‖Δu‖²/Δu_n²,
-    r_i = (‖e_{k−1}‖ − ‖e_k‖)/e_n, r_v = −c_v if a bound was active, r_p = c_p if ‖e‖ < e_tol."""
+    """Seed-001 reward r = w1 r_t + w2 r_s + w3 r_i + r_v + r_p with
+
+    * r_t = −‖e_k‖²/e_n² (tracking), r_s = −‖Δu_k/Δu_n‖² (smoothness),
+    * r_i = (‖e_{k−1}‖ − ‖e_k‖)/e_n (improvement),
+    * r_v = −c_v ‖(Δu_k − Δu_{k−1})/Δu_n‖² (volatility: the change of the input's change,
+      i.e. oscillation of the torque, which r_s alone does not separate from a steady slew),
+    * r_p = c_p if ‖e_k‖ < tol·e_n (precision bonus).
+
+    ``e_n`` is the error scale (the horizon threshold e_th), ``Δu_n`` the rate bound."""
 
     w1: jax.Array
     w2: jax.Array
     w3: jax.Array
     c_v: jax.Array
     c_p: jax.Array
-    e_tol: jax.Array
+    tol: jax.Array
     e_n: jax.Array
     du_n: jax.Array
 
-    def reward(self, e_norm, e_prev, du, bound_active):
+    def reward(self, e_norm, e_prev, du, du_prev):
         r_t = -(e_norm / self.e_n) ** 2
         r_s = -jnp.sum((du / self.du_n) ** 2)
         r_i = (e_prev - e_norm) / self.e_n
-        r_v = -self.c_v * bound_active.astype(jnp.float64)
-        r_p = self.c_p * (e_norm < self.e_tol).astype(jnp.float64)
+        r_v = -self.c_v * jnp.sum(((du - du_prev) / self.du_n) ** 2)
+        r_p = self.c_p * (e_norm < self.tol * self.e_n).astype(jnp.float64)
         return self.w1 * r_t + self.w2 * r_s + self.w3 * r_i + r_v + r_p
 
 
 @pytree_dataclass
 class QLearnedWeight(Weight):
-    """Tabular Q-learning of the output weight W. State [‖e‖, δ = ‖e_k‖ − ‖e_{k−1}‖] binned by
-    ``disc``; actions 0, 1, 2 = decrease, keep, increase W by β, clipped to [W_min, W_max]."""
+    """Tabular Q-learning of the input weight W (seed 001). State [‖e‖, δ = ‖e_k‖ − ‖e_{k−1}‖]
+    in units of the error scale e_n, binned by ``disc``; actions 0, 1, 2 = decrease, keep,
+    increase W by β, clipped to [W_min, W_max]."""
 
     W0: jax.Array
     beta: jax.Array
@@ -274,19 +286,20 @@ class QLearnedWeight(Weight):
     def init(self):
         z = jnp.zeros((), jnp.int32)
         return QState(table=self.table0, W=jnp.asarray(self.W0, jnp.float64), s_prev=z, a_prev=z + 1,
-                      e_prev=jnp.zeros(()), started=jnp.asarray(False))
+                      e_prev=jnp.zeros(()), du_prev=jnp.zeros(3), started=jnp.asarray(False))
 
-    def learn(self, state, e_norm, du, bound_active):
-        """Update Q(s_{k−1}, a_{k−1}) with the reward of the transition to s_k; returns (state, s_k, r)."""
-        s = discretise(self.disc, jnp.stack([e_norm, e_norm - jnp.where(state.started, state.e_prev, e_norm)]))
-        r = self.reward.reward(e_norm, jnp.where(state.started, state.e_prev, e_norm), du, bound_active)
+    def learn(self, state, e_norm, du):
+        """Update Q(s_{k−1}, a_{k−1}) with the reward of the transition to s_k; returns (table, s_k, r)."""
+        e_prev = jnp.where(state.started, state.e_prev, e_norm)
+        s = discretise(self.disc, jnp.stack([e_norm, e_norm - e_prev]) / self.reward.e_n)
+        r = self.reward.reward(e_norm, e_prev, du, jnp.where(state.started, state.du_prev, du))
         upd = q_decay(q_update(state.table, state.s_prev, state.a_prev, r, s))
         table = jax.tree.map(lambda a, b: jnp.where(state.started, a, b), upd, state.table)
         return table, s, r
 
-    def step(self, state, e, du, bound_active, key):
+    def step(self, state, e, du, key):
         e_norm = jnp.linalg.norm(e)
-        table, s, _ = self.learn(state, e_norm, du, bound_active)
+        table, s, _ = self.learn(state, e_norm, du)
         a = q_select(table, s, key)
         W = jnp.clip(state.W + (a - 1).astype(jnp.float64) * self.beta, self.W_min, self.W_max)
-        return QState(table=table, W=W, s_prev=s, a_prev=a, e_prev=e_norm, started=jnp.asarray(True)), W
+        return QState(table=table, W=W, s_prev=s, a_prev=a, e_prev=e_norm, du_prev=du, started=jnp.asarray(True)), W
