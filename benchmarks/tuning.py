@@ -17,6 +17,11 @@
    deterministic from the one start: one run each); figure ``--out``/tuning-wallclock.png, CSV of
    every history, and the Markdown table (stdout).
 
+5. Gradient check (``--fd-check [NAMES]``, parts 1-3 skipped): the reverse-mode (or forward-mode)
+   gradient of the default cost against central differences for every registered controller that
+   declares tunable gains, on its scenario cut to 20 control periods (the cut, step and tolerance of
+   ``tests/tuning/test_grad.py``); relative error per gain, CSV ``--out``/gradient-check.csv.
+
 Timings are the minimum over ``--repeats`` runs (the 2-core machine is shared).
 
 Run:  python benchmarks/tuning.py [--quick] [--controller afflc] [--iterations 200]
@@ -185,6 +190,31 @@ def wallclock(controller: str, seconds: float, restarts: int, out: str) -> None:
         print(f"| {m} | {n} | {a:.4g} | {b:.4g} | {c:.4g} | [{lo:.4g}, {hi:.4g}] | {ev} |")
 
 
+def fd_check(names: list[str], out: str) -> None:
+    """Part 5: per-gain relative error of the gradient against central differences."""
+    import sys
+    from pathlib import Path
+
+    import pandas as pd
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "tuning"))
+    from test_grad import FD_TOLERANCE, _tunable_controllers, fd_table
+
+    rows = []
+    for name in names or _tunable_controllers():
+        t0 = time.perf_counter()
+        table, value, bad, mode = fd_table(name)
+        size = np.maximum(table["grad"].abs(), table["fd"].abs())
+        checked = size >= 1e-2 * size.max()
+        worst = float(table.loc[checked, "rel_error"].max()) if checked.any() else float("nan")
+        print(f"{name:16s} {mode:8s} J = {value:.4g}  {int(checked.sum())}/{len(table)} gains checked, "
+              f"max rel. error {worst:.2e} ({'ok' if worst < FD_TOLERANCE else 'ABOVE'} {FD_TOLERANCE:g}), "
+              f"{time.perf_counter() - t0:.0f} s", flush=True)
+        rows.append(table.assign(controller=name, mode=mode, cost=value, checked=checked))
+        Path(out).mkdir(parents=True, exist_ok=True)
+        pd.concat(rows).to_csv(Path(out) / "gradient-check.csv", index=False)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="smaller budgets")
@@ -195,7 +225,11 @@ def main() -> None:
     ap.add_argument("--wallclock", type=float, help="part 4 only: seconds per run at equal wall-clock")
     ap.add_argument("--restarts", type=int, default=3, help="part 4: LAHC / CMA-ES optimiser seeds")
     ap.add_argument("--out", default="docs/img", help="part 4: folder of the figure and CSV")
+    ap.add_argument("--fd-check", nargs="*", metavar="NAME", help="part 5 only: gradient check (default: all)")
     a = ap.parse_args()
+    if a.fd_check is not None:
+        fd_check(a.fd_check, a.out)
+        return
     if a.wallclock:
         wallclock(a.controller, a.wallclock, a.restarts, a.out)
         return

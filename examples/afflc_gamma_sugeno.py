@@ -15,7 +15,6 @@ Run:  python examples/afflc_gamma_sugeno.py [--sets 5] [--epochs 200] [--seeds 3
 from __future__ import annotations
 
 import argparse
-import copy
 import dataclasses
 import platform
 import time
@@ -30,7 +29,7 @@ import fuzzyflight as ff
 from fuzzyflight import fuzzy as fz
 from fuzzyflight.quadrotor.position import afflc_gamma
 from fuzzyflight.quadrotor.position._inner import gamma_table
-from fuzzyflight.scenarios import from_dict, load
+from fuzzyflight.scenarios import load
 
 
 def fit_gamma(sets: int, epochs: int, out: Path):
@@ -104,7 +103,7 @@ def timing(mam, sug, n: int = 20000, reps: int = 5) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--sets", type=int, default=5)
+    ap.add_argument("--sets", type=int, default=7)
     ap.add_argument("--epochs", type=int, default=200)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--duration", type=float, default=60.0, help="60: the full scenario; less: its short cut (≥ 14)")

@@ -118,11 +118,18 @@ def _tunable_controllers():
     return sorted(n for n, c in registry.controllers().items() if any(p.tunable for p in c.parameters().values()))
 
 
+#: The scenario of a plant's controllers: the quadrotor's is the seed's Table 3 scenario (it starts on
+#: the path, with the rotors near hover, away from the Ω ≥ 0 clip).
+PLANT_SCENARIO = {"quadrotor-6dof": "quadrotor-payload-onpath"}
+
+
 def _scenario_of(name):
     from fuzzyflight import registry
     from fuzzyflight.scenarios import builtin_names, load
 
     cls = registry.controller(name)
+    if set(cls.plants) & set(PLANT_SCENARIO):
+        return load(PLANT_SCENARIO[next(p for p in cls.plants if p in PLANT_SCENARIO)])
     for n in builtin_names():
         sc = load(n)
         if name in sc.spec.controllers:
@@ -134,21 +141,45 @@ def _scenario_of(name):
     raise AssertionError(f"no built-in scenario runs {name!r}")
 
 
-#: Relative error per gain allowed between the reverse-mode gradient and central differences
-#: (step 1e-4 in the logistic coordinates: truncation O(1e-8), round-off O(1e-16/1e-4 · |J|/|g|)).
-FD_TOLERANCE = 1e-4
+#: Central differences: step in the logistic coordinates, and the relative error allowed per gain
+#: (truncation O(step²) ≈ 1e-6; round-off ≈ δJ/step with δJ the relative accuracy of the cost,
+#: ≈ 1e-8 for a tracking error that is a small difference of positions of order 1 m).
+FD_STEP, FD_TOLERANCE = 1e-3, 1e-3
+
+#: One controller per plant family, reverse mode (pd, afflc, fahv-afc) and forward mode (afsmpc: its
+#: QP solver's while_loop); every registered controller: ``python benchmarks/tuning.py --fd-check``.
+REPRESENTATIVE = ("pd", "afflc", "fahv-afc", "afsmpc")
+
+
+def test_every_representative_is_registered_with_tunable_gains():
+    assert set(REPRESENTATIVE) <= set(_tunable_controllers())
+
+
+def fd_table(name, periods=20):
+    sc = _short(_scenario_of(name), periods)
+    cost, _ = closed_loop_cost(sc, name)
+    table, value, bad = finite_difference_check(cost, cost.z_from_unit(cost.space.initial()), step=FD_STEP)
+    return table, value, bad, cost.mode
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", _tunable_controllers())
-def test_gradient_equals_central_differences_for_every_tunable_controller(name):
-    sc = _short(_scenario_of(name))
-    cost, _ = closed_loop_cost(sc, name)
-    table, value, bad = finite_difference_check(cost, cost.z_from_unit(cost.space.initial()))
-    assert not bad and np.isfinite(value)
-    # gains the cost depends on above the differences' round-off (≈ 1e-16·J / 1e-4); a gradient that
-    # wrongly vanishes where the differences do not is caught (max of both)
-    significant = np.maximum(table["grad"].abs(), table["fd"].abs()) > 1e-8 * abs(value)
-    worst = table.loc[significant, "rel_error"].max() if significant.any() else 0.0
-    assert worst < FD_TOLERANCE, table.to_string()
-    assert significant.any(), table.to_string()
+@pytest.mark.parametrize("name", REPRESENTATIVE)
+def test_gradient_equals_central_differences_per_gain(name):
+    table, value, bad, mode = fd_table(name)
+    assert not bad and np.isfinite(value) and value > 0
+    assert mode == ("forward" if name == "afsmpc" else "reverse")
+    # the gains the cost depends on: derivative at least 1 % of the largest one (weaker ones are
+    # below the differences' round-off)
+    size = np.maximum(table["grad"].abs(), table["fd"].abs())
+    checked = size >= 1e-2 * size.max()
+    assert checked.sum() >= 1 and table.loc[checked, "rel_error"].max() < FD_TOLERANCE, table.to_string()
+
+
+@pytest.mark.slow
+def test_adam_improves_afflc_from_its_defaults_on_the_table3_problem():
+    """The seed's Table 3 problem: afflc on the on-path payload scenario (60 s), the Table 3 cost."""
+    from fuzzyflight.quadrotor.position.table3 import table3_cost
+
+    res = tune("afflc", "quadrotor-payload-onpath", method="adam", budget=2, cost=table3_cost())
+    assert res.settings["status"] == "completed" and not res.history["diverged"].any()
+    assert res.best_cost < 0.8 * res.initial_cost  # one step: 0.0457 -> 0.026 (docs/tuning.md)

@@ -6,7 +6,10 @@ The cost is the one of :mod:`._cost` (the same metric plan, the same divergence 
 mean or max over scenarios × seeds), written as one JAX function of the gains: the closed loop of
 :func:`fuzzyflight.sim._closed_loop` with ``checkpoint=True`` (each log sample's block of control
 periods is recomputed in the backward pass, so a 60-s run at 1 kHz keeps 6000 carries instead of
-60 000 steps of residuals), ``vmap``-ed over the noise seeds, reduced by the metric plan.
+60 000 steps of residuals), ``vmap``-ed over the noise seeds, reduced by the metric plan. Where the
+backward pass cannot be traced (a controller whose step runs a ``while_loop`` of data-dependent
+length, as the MPC controllers' QP solver), the gradient is taken in forward mode instead
+(``jax.jacfwd``: one tangent per gain through one forward pass; no residuals at all).
 
 Bounds: the optimiser works on unconstrained ``z ∈ ℝⁿ``; a gain is ``x = D(σ(z))`` with σ the
 logistic function and ``D`` the search space's map from the unit box (linear, or logarithmic for
@@ -32,7 +35,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from typing import Any, Callable
 
 import jax
@@ -88,10 +90,15 @@ class ClosedLoopCost:
         Noise seeds of every evaluation.
     checkpoint
         Checkpoint each log block of the closed loop (bounded memory; default ``True``).
+    mode
+        ``"reverse"`` (one backward pass, any number of gains), ``"forward"`` (``jax.jacfwd``: n
+        tangents carried through one forward pass, no residuals; works through the ``while_loop``
+        of an iterative solver, e.g. the MPC controllers' QP) or ``"auto"`` (default: reverse
+        unless its backward pass cannot be traced).
     """
 
     def __init__(self, space: SearchSpace, runs: list[tuple], cost: CostSpec, seeds: tuple[int, ...], *,
-                 checkpoint: bool = True):
+                 checkpoint: bool = True, mode: str = "auto"):
         self.space, self.cost, self.seeds = space, cost, tuple(int(s) for s in seeds)
         self.labels = cost.labels
         keys = _keys(np.asarray(self.seeds, dtype=np.int64))
@@ -131,27 +138,47 @@ class ClosedLoopCost:
             agg = jnp.max(c) if cost.aggregate == "max" else jnp.mean(c)
             return agg, (jnp.mean(terms, axis=0), jnp.any(bad))
 
+        def reverse(z):
+            (v, (terms, bad)), g = jax.value_and_grad(value, has_aux=True)(z)
+            return v, g, terms, bad
+
+        def forward(z):  # n JVPs in one vmap: through loops reverse mode cannot transpose
+            g, (v, (terms, bad)) = jax.jacfwd(lambda q: (lambda out: (out[0], out))(value(q)), has_aux=True)(z)
+            return v, g, terms, bad
+
+        if mode == "auto":
+            try:  # tracing the backward pass is what fails (e.g. a QP solver's while_loop)
+                jax.eval_shape(reverse, jnp.zeros(space.n))
+                mode = "reverse"
+            except ValueError as e:
+                if "while_loop" not in str(e):
+                    raise
+                mode = "forward"
+        if mode not in ("reverse", "forward"):
+            raise ConfigError(f"mode must be 'auto', 'reverse' or 'forward', got {mode!r}")
+        self.mode = mode
+        grad_of = reverse if mode == "reverse" else forward
+
         @jax.custom_vjp
         def objective(z):
             return value(z)[0]
 
         def objective_fwd(z):
-            v, vjp, (_, bad) = jax.vjp(value, z, has_aux=True)
-            return v, (vjp, bad)
+            v, g, _, bad = grad_of(z)
+            return v, jnp.where(bad | ~jnp.isfinite(g), 0.0, g)
 
-        def objective_bwd(res, ct):
-            vjp, bad = res
-            (g,) = vjp(ct)
-            return (jnp.where(bad | ~jnp.isfinite(g), 0.0, g),)
+        def objective_bwd(g, ct):
+            return (ct * g,)
 
         objective.defvjp(objective_fwd, objective_bwd)
         self.objective = objective  # the cost of z; its gradient is finite (zero for a diverged run)
 
         @jax.jit
         def value_and_grad(z):
-            (v, (terms, bad)), g = jax.value_and_grad(value, has_aux=True)(z)
-            g = jnp.where(bad | ~jnp.isfinite(g), 0.0, g)
-            return v, g, terms, bad
+            """Cost, gradient (0 for a diverged run), mean term values, diverged, gradient non-finite."""
+            v, g, terms, bad = grad_of(z)
+            nonfinite = ~bad & ~jnp.all(jnp.isfinite(g))
+            return v, jnp.where(bad | nonfinite, 0.0, g), terms, bad, nonfinite
 
         self.value_and_grad = value_and_grad
         self.values = jax.jit(costs)
@@ -178,7 +205,10 @@ def finite_difference_check(cost: ClosedLoopCost, z, *, step: float = 1e-4):
     import pandas as pd
 
     z = jnp.asarray(z, dtype=float)
-    v, g, _, bad = cost.value_and_grad(z)
+    v, g, _, bad, nonfinite = cost.value_and_grad(z)
+    if bool(nonfinite):
+        raise ConfigError("the gradient of this cost is not finite at the start point (reverse mode met 0·∞, "
+                          "e.g. the square root of a quantity clipped to 0)")
     n = z.shape[0]
     E = jnp.eye(n) * step
     forward = jax.jit(jax.vmap(lambda q: cost.objective(q)))
@@ -202,8 +232,10 @@ def gradient_search(cost: ClosedLoopCost, u0, *, method: str = "adam", steps: in
     ``record(step, u, cost, terms, diverged)`` is called for the start (step 0) and every
     iteration; ``terms`` is ``None`` where the line search did not return them (L-BFGS).
     Raising ``KeyboardInterrupt`` in ``record`` stops the search (the caller keeps what was
-    recorded). Returns ``{"status": "completed" | "diverged" | "stalled", "steps": k,
-    "halvings": h}`` (``stalled``: the L-BFGS line search found no decrease).
+    recorded). Returns ``{"status": "completed" | "diverged" | "stalled" | "nonfinite-gradient",
+    "steps": k, "halvings": h}`` (``stalled``: the L-BFGS line search found no decrease;
+    ``nonfinite-gradient``: a completed run whose gradient is NaN or infinite, e.g. √ of a
+    quantity clipped to 0 in the model, where reverse mode gives 0·∞).
     """
     import optax
 
@@ -212,11 +244,13 @@ def gradient_search(cost: ClosedLoopCost, u0, *, method: str = "adam", steps: in
     if not (math.isfinite(learning_rate) and learning_rate > 0):
         raise ConfigError(f"learning_rate must be a finite number > 0, got {learning_rate!r}")
     z = jnp.asarray(cost.z_from_unit(u0))
-    v, g, terms, bad = cost.value_and_grad(z)
+    v, g, terms, bad, nonfinite = cost.value_and_grad(z)
     record(0, cost.unit_from_z(z), float(v), np.asarray(terms), bool(bad))
     status, k, halvings = "completed", 0, 0
     if bool(bad):
         return {"status": "diverged", "steps": 0, "halvings": 0}
+    if bool(nonfinite):
+        return {"status": "nonfinite-gradient", "steps": 0, "halvings": 0}
     if method == "adam":
         opt = optax.inject_hyperparams(optax.adam)(learning_rate=learning_rate)
         state = opt.init(z)
@@ -225,8 +259,11 @@ def gradient_search(cost: ClosedLoopCost, u0, *, method: str = "adam", steps: in
         for k in range(1, int(steps) + 1):
             updates, state = update(g, state, z)
             z_new = z + updates
-            v, g_new, terms, bad = cost.value_and_grad(z_new)
+            v, g_new, terms, bad, nonfinite = cost.value_and_grad(z_new)
             record(k, cost.unit_from_z(z_new), float(v), np.asarray(terms), bool(bad))
+            if bool(nonfinite):
+                status = "nonfinite-gradient"
+                break
             if bool(bad):  # undo the step, shorten the steps
                 halvings += 1
                 if halvings > 10:
