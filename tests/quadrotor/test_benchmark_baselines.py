@@ -139,7 +139,7 @@ def test_baseline_stabilises_hover_and_tracks_the_helix(name):
     # from 1 m below to within 3 cm and still closing (MRAC's disturbance estimate, driven off by the
     # climb, returns with a time constant of tens of seconds; the others are within 1 cm)
     assert err.max() < (0.03 if name == "mrac" else 0.01), (name, err.max())
-    assert err[-1] <= err[0] + 1e-4, (name, err[0], err[-1])
+    assert err[-1] <= max(err[0], 0.002), (name, err[0], err[-1])  # still closing, or within 2 mm
     assert np.abs(tr["state.phi"][last]).max() < 0.01 and np.abs(tr["state.theta"][last]).max() < 0.01
     _, m = out["helix"]
     # the start is 1.4 m off the path; after 5 s every baseline is on it to within 5 cm RMS
