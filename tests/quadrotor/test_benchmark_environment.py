@@ -156,3 +156,25 @@ def test_cells_on_a_dask_cluster_equal_the_local_cells():
     local = bm.cell_runs(["pid"], runs=1, seed=5)
     remote = bm.cells_on_dask(["pid"], runs=1, seed=5, dask="local")
     pd.testing.assert_frame_equal(local, remote)
+
+
+@pytest.mark.slow
+def test_delayed_closed_loop_applies_each_command_exactly_the_delay_later():
+    from fuzzyflight.quadrotor.position._model import rotor_speeds
+    from fuzzyflight.scenarios import from_dict, load
+    from fuzzyflight.sim import simulate
+
+    d = load(bm.BASE).resolved()
+    d["time"]["duration"], d["controllers"], d["metrics"] = 2.0, ["pid"], []
+    sc = from_dict(d)
+    plant = sc.nominal_plant()
+    u0 = np.full(4, float(plant.hover_speed()))
+    tr = simulate(plant, env.Delayed.around(sc.controller("pid"), bm.DELAY, 0.001, u0), sc.setup(plant), 0)
+    U = np.stack([tr[f"tel.U{i}"] for i in range(1, 5)], axis=-1)  # what the controller asked for at t
+    asked = np.asarray(rotor_speeds(U, plant.b, plant.d, plant.omega_min, plant.omega_max))
+    cmd = np.stack([tr[f"cmd.Omega{i}"] for i in range(1, 5)], axis=-1)  # what the plant got at t
+    k = round(bm.DELAY / 0.01)  # log samples per delay
+    # equal to the rounding of the allocation recomputed outside the loop; one sample off differs by ≫ 1e-12
+    np.testing.assert_allclose(cmd[k:], asked[:-k], rtol=1e-12)
+    assert np.abs(cmd[k + 1:] - asked[:-k - 1]).max() > 1.0
+    np.testing.assert_array_equal(cmd[:k], np.broadcast_to(u0, (k, 4)))
