@@ -125,8 +125,10 @@ def test_bad_configuration_is_a_config_error():
         plant(m=-1.0)
     base = dict(name="bad", time=dict(duration=1.0, dt=0.001), plant=dict(name="quadrotor-6dof"),
                 controllers=["afflc"], reference=dict(kind="helix"))
-    with pytest.raises(ConfigError, match="gamma_max must exceed gamma_min"):
+    with pytest.raises(ConfigError, match="gamma_min = 3 exceeds gamma_max = 1"):  # the declared limit pair
         from_dict({**base, "controller": {"afflc": {"gamma_min": 3.0, "gamma_max": 1.0}}})
+    with pytest.raises(ConfigError, match="gamma_max must exceed gamma_min"):  # an empty γ universe
+        from_dict({**base, "controller": {"afflc": {"gamma_min": 1.0, "gamma_max": 1.0}}})
     with pytest.raises(ConfigError, match="rule_table"):
         from_dict({**base, "controller": {"afflc": {"rule_table": [2, 1, 0, 1]}}})
     with pytest.raises(ConfigError, match="unknown parameter"):

@@ -25,15 +25,16 @@ def onpath_dict() -> dict:
 def short_payload(duration: float = 14.0, noise: bool = True, t_on: float = T_ON, t_off: float = T_OFF,
                   log_period: float | None = None):
     """The on-path payload scenario compressed to ``duration`` seconds (payload on [t_on, t_off);
-    metric windows moved with the events, ended at ``duration`` at the latest, and those that would
-    start after it left out);
+    metric windows moved with the events, ended at ``duration`` at the latest, and the events and
+    windows that would start after it left out);
     ``log_period`` overrides the 10-ms log grid (1 ms: the ripple sees control-rate chattering)."""
     d = copy.deepcopy(onpath_dict())
     d["name"] = "short-payload"
     d["time"]["duration"] = duration
     if log_period is not None:
         d["time"]["log_period"] = log_period
-    d["events"] = [dict(t=t_on, param="m", add=2.0), dict(t=t_off, param="m", add=-2.0)]
+    # an event at or after the end of a shortened run would never act: left out
+    d["events"] = [e for e in (dict(t=t_on, param="m", add=2.0), dict(t=t_off, param="m", add=-2.0)) if e["t"] < duration]
     if not noise:
         d.pop("noise")
     shift = {30.0: t_on, 40.0: t_off, 39.99: t_off - 0.01, 45.0: min(t_off + 5.0, duration), 10.0: 1.0,
