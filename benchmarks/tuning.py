@@ -197,13 +197,19 @@ def fd_check(names: list[str], out: str) -> None:
 
     import pandas as pd
 
+    from fuzzyflight.errors import FuzzyflightError
+
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "tuning"))
     from test_grad import FD_TOLERANCE, _tunable_controllers, fd_table
 
     rows = []
     for name in names or _tunable_controllers():
         t0 = time.perf_counter()
-        table, value, bad, mode = fd_table(name)
+        try:
+            table, value, bad, mode = fd_table(name)
+        except FuzzyflightError as e:  # e.g. a gradient that is not finite
+            print(f"{name:16s} no check: {e}", flush=True)
+            continue
         size = np.maximum(table["grad"].abs(), table["fd"].abs())
         checked = size >= 1e-2 * size.max()
         worst = float(table.loc[checked, "rel_error"].max()) if checked.any() else float("nan")

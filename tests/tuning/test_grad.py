@@ -183,3 +183,12 @@ def test_adam_improves_afflc_from_its_defaults_on_the_table3_problem():
     res = tune("afflc", "quadrotor-payload-onpath", method="adam", budget=2, cost=table3_cost())
     assert res.settings["status"] == "completed" and not res.history["diverged"].any()
     assert res.best_cost < 0.8 * res.initial_cost  # one step: 0.0457 -> 0.026 (docs/tuning.md)
+
+
+def test_gains_the_controller_rebuilds_outside_jax_are_refused():
+    """lqr designs its state-feedback matrix by a Riccati solve (NumPy) from its Bryson weights when its
+    gains change: replacing a weight's leaf would not move the matrix, so the gradient is refused."""
+    from fuzzyflight.scenarios import load
+
+    with pytest.raises(ConfigError, match="rebuilds derived fields from x_pos, x_ang"):
+        closed_loop_cost(load("quadrotor-payload-onpath"), "lqr")

@@ -75,6 +75,25 @@ def _with_gains(space: SearchSpace, base, x):
     return dataclasses.replace(base, **gains)
 
 
+def _rebuilt(space: SearchSpace, base) -> list[str]:
+    """Tuned gains from which the controller's ``with_gains`` rebuilds other fields (e.g. an LQR gain
+    designed by a Riccati solve when the controller is made): replacing the leaf alone, as the
+    traced cost must, would not change them, so the gradient cannot follow such a gain."""
+    out = []
+    for gain in dict.fromkeys(d.gain for d in space.dims):
+        i = next(j for j, d in enumerate(space.dims) if d.gain == gain)
+        u = np.array(space.initial())
+        u[i] = 0.5 if abs(u[i] - 0.5) > 0.1 else 0.9  # a clearly different admissible value
+        g = space.gains(u)[gain]
+        replaced = dataclasses.replace(base, **{gain: jnp.asarray(g, dtype=float)})
+        built = base.with_gains(**{gain: g})
+        a, b = jax.tree.leaves(replaced), jax.tree.leaves(built)
+        if len(a) != len(b) or any(np.shape(p) != np.shape(q) or not np.array_equal(np.asarray(p), np.asarray(q))
+                                   for p, q in zip(a, b)):
+            out.append(gain)
+    return out
+
+
 class ClosedLoopCost:
     """The tuning cost as a differentiable function of the unconstrained coordinates ``z``.
 
@@ -100,6 +119,12 @@ class ClosedLoopCost:
     def __init__(self, space: SearchSpace, runs: list[tuple], cost: CostSpec, seeds: tuple[int, ...], *,
                  checkpoint: bool = True, mode: str = "auto"):
         self.space, self.cost, self.seeds = space, cost, tuple(int(s) for s in seeds)
+        rebuilt = _rebuilt(space, space.controller)
+        if rebuilt:
+            raise ConfigError(f"controller {space.controller.name!r} rebuilds derived fields from "
+                              f"{', '.join(rebuilt)} outside JAX when its gains change: the gradient cannot "
+                              f"follow them; exclude them (a bounds file with exclude = [...]) or use a "
+                              f"derivative-free method (lahc, cma, ...)")
         self.labels = cost.labels
         keys = _keys(np.asarray(self.seeds, dtype=np.int64))
         parts = []
