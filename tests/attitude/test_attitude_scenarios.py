@@ -44,8 +44,8 @@ def test_table4_orderings_under_disturbance_over_60_s(disturbance_runs):
     # ≥ 0.11 for the two others, every seed; the margin 0.5 is several times the seed spread
     assert np.all(r["do-afsmpc"].max(axis=0) < 0.5 * r["afsmpc"].min(axis=0))
     assert np.all(r["do-afsmpc"].max(axis=0) < 0.5 * r["smpc"].min(axis=0))
-    # afsmpc below smpc on roll on every seed (measured 0.1441–0.1510 against 0.1546–0.1549);
-    # pitch and yaw are a tie within the seed spread, so no ordering is asserted there
+    # afsmpc below smpc on roll on every seed (measured 0.1407–0.1484 against 0.1546–0.1549;
+    # yaw 0.1164–0.1266 against 0.1279–0.1346 is too close for a margin, pitch overlaps)
     assert r["afsmpc"][:, 0].max() < 0.99 * r["smpc"][:, 0].min()
 
 

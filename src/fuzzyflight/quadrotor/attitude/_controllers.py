@@ -93,7 +93,7 @@ class MPCGains:
     W: jnp.ndarray = param(0.01, unit="1/(N·m)^2", doc="input weight W of J = YᵀQY + UᵀWU (fixed, or the "
                            "Q-learning start)", bounds=(1e-9, 1e6), tunable=True, scale="log", tune_bounds=(1e-4, 1.0))
     r_du: jnp.ndarray = param(0.0, unit="1/(N·m)^2", doc="input-rate weight R̄ (not in the seed's cost: 0)",
-                              bounds=(0.0, 1e6), tunable=True, tune_bounds=(0.0, 1.0))
+                              bounds=(0.0, 1e6))
     du_max: jnp.ndarray = param(0.709, unit="N·m", doc="|Δu| bound per sample, roll and pitch (0.6 u_max)",
                                 bounds=(1e-6, 100.0))
     du_max_psi: jnp.ndarray = param(0.709, unit="N·m", doc="|Δu| bound per sample, yaw (as printed)",
@@ -118,8 +118,8 @@ class AdaptiveGains:
     dN: jnp.ndarray = param(1.0, unit="-", doc="adaptive-horizon step", bounds=(0.0, 14.0), kind="integer")
     Np_min: jnp.ndarray = param(1.0, unit="-", doc="shortest adaptive horizon (seed: 1)", bounds=(1.0, 15.0),
                                 kind="integer", at_most="Np_top")
-    Np_top: jnp.ndarray = param(15.0, unit="-", doc="longest adaptive horizon (seed: none; the built N_p,max)",
-                                bounds=(1.0, 15.0), kind="integer")
+    Np_top: jnp.ndarray = param(10.0, unit="-", doc="longest adaptive horizon (seed: none; at most the built "
+                                "N_p,max = 15)", bounds=(1.0, 15.0), kind="integer")
     kappa_R: jnp.ndarray = param(10.0, unit="-", doc="AUKF band: R̂ stays within [R₀/κ, κR₀]", bounds=(1.0, 1e6))
     b_aukf: jnp.ndarray = param(0.97, unit="-", doc="Sage–Husa forgetting factor b", bounds=(0.5, 0.9999))
     alpha: jnp.ndarray = param(0.3, unit="-", doc="Q-learning rate α (Table 3)", bounds=(1e-6, 1.0))
