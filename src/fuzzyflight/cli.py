@@ -116,7 +116,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     plants, ctrls = registry.plants(), registry.controllers()
     if name in plants:
         cls = plants[name]
-        con.print(f"[bold]plant {name}[/bold]: {cls.description}")
+        con.print(f"[bold]plant {name}[/bold]: {cls.description}", soft_wrap=True)
         for group in ("state", "input", "output", "disturbance"):
             sigs = getattr(cls, f"{group}_signals")
             con.print(f"  {group}s: " + (escape(", ".join(s.label() for s in sigs)) or "(none)"))
@@ -126,7 +126,7 @@ def cmd_show(args: argparse.Namespace) -> int:
         return 0
     if name in ctrls:
         cls = ctrls[name]
-        con.print(f"[bold]controller {name}[/bold]: {cls.description}")
+        con.print(f"[bold]controller {name}[/bold]: {cls.description}", soft_wrap=True)
         con.print(f"  plants: {', '.join(cls.plants) or 'any'}")
         con.print("  telemetry: " + (escape(", ".join(s.label() for s in cls.telemetry_signals)) or "(none)"))
         con.print(_param_table("gains", cls.parameters()))
