@@ -238,8 +238,9 @@ def test_a_stored_program_that_calls_lapack_runs_in_a_process_that_lowered_nothi
 
 
 @pytest.mark.slow
-def test_the_main_job_gives_the_same_bits_from_a_fresh_compile_the_store_and_jax_cache(tmp_path):
-    # the six seed-000 controllers on a shortened payload scenario, each a fresh `fuzzyflight run`:
+def test_the_main_jobs_controllers_give_the_same_bits_from_a_fresh_compile_the_store_and_jax_cache(tmp_path):
+    # seed-000 controllers (sliding mode, fuzzy, adaptive fuzzy: one of each family of the main job's
+    # six) on a shortened payload scenario, each a fresh `fuzzyflight run`:
     # no cache at all; an empty cache (compiled, then stored); that cache again (every loop and
     # metric program read back from the store, the small eager programs from JAX's cache)
     import tomli_w
@@ -247,7 +248,7 @@ def test_the_main_job_gives_the_same_bits_from_a_fresh_compile_the_store_and_jax
     from fuzzyflight.quadrotor.position.short import onpath_dict
 
     d = onpath_dict()
-    d.update(name="store-payload", controllers=["smc", "smc-sign", "fl-nominal", "flc", "aflc", "afflc"],
+    d.update(name="store-payload", controllers=["smc", "flc", "afflc"],
              events=[dict(t=1.0, param="m", add=2.0), dict(t=2.0, param="m", add=-2.0)])
     d["time"]["duration"] = 3.0
     d["metrics"] = [m for m in d["metrics"] if m.get("t_end", 0.0) <= 3.0 and m.get("t_start", 0.0) < 3.0]

@@ -146,9 +146,10 @@ def _scenario_of(name):
 #: ≈ 1e-8 for a tracking error that is a small difference of positions of order 1 m).
 FD_STEP, FD_TOLERANCE = 1e-3, 1e-3
 
-#: One controller per plant family, reverse mode (pd, afflc, fahv-afc) and forward mode (afsmpc: its
-#: QP solver's while_loop); every registered controller: ``python benchmarks/tuning.py --fd-check``.
-REPRESENTATIVE = ("pd", "afflc", "fahv-afc", "afsmpc")
+#: Reverse mode (pd; afflc: fuzzy, adaptive) and forward mode (afsmpc: its QP solver's while_loop);
+#: every registered controller, fahv-afc included (90 s of compile, too much for the suite):
+#: ``python benchmarks/tuning.py --fd-check``.
+REPRESENTATIVE = ("pd", "afflc", "afsmpc")
 
 
 def test_every_representative_is_registered_with_tunable_gains():

@@ -128,7 +128,8 @@ class AdaptiveGains:
     eps_decay: jnp.ndarray = param(0.997, unit="-", doc="ε decay per step (Table 3)", bounds=(1e-6, 1.0))
     eps_min: jnp.ndarray = param(0.02, unit="-", doc="final exploration ε (Table 3)", bounds=(0.0, 1.0),
                                  at_most="epsilon")
-    beta: jnp.ndarray = param(0.01, unit="1/(N·m)^2", doc="W step per action β", bounds=(0.0, 1e6))
+    beta: jnp.ndarray = param(0.01, unit="1/(N·m)^2", doc="W step per action β", bounds=(0.0, 1e6), tunable=True,
+                              scale="log", tune_bounds=(1e-4, 0.1))
     W_min: jnp.ndarray = param(0.001, unit="1/(N·m)^2", doc="lowest W", bounds=(1e-9, 1e6), at_most="W_max")
     W_max: jnp.ndarray = param(0.2, unit="1/(N·m)^2", doc="highest W", bounds=(1e-9, 1e6))
     w1: jnp.ndarray = param(1.0, unit="-", doc="reward weight of r_t (tracking)", bounds=(0.0, 1e3))
