@@ -30,11 +30,10 @@ import numpy as np
 import scipy.linalg
 
 from fuzzyflight._pytree import pytree_dataclass
-from fuzzyflight.controller import Controller
 from fuzzyflight.params import param
 from fuzzyflight.signals import Signal
 from . import _inner as inner
-from ._controllers import REFERENCES, QuadBase, _check_nominal
+from ._controllers import REFERENCES, QuadBase, QuadrotorController
 from ._model import inverse_allocation, residual_speed, rotor_speeds
 from ._outer import attitude_references
 
@@ -84,24 +83,17 @@ def _stack3(r, fmt):
     return jnp.stack([r[fmt.format(a)] for a in ("x", "y", "z")])
 
 
-class Baseline(Controller):
+class Baseline(QuadrotorController):
     """A full-state law for ``U``; the rotor speeds come from the seed's allocation.
 
     Subclasses fill :meth:`law_init` and :meth:`wrench` and compose :class:`._controllers.QuadBase`
     (nominal model, control period) with their gain mixins.
     """
 
-    plants: ClassVar = ("quadrotor-6dof",)
     telemetry_signals: ClassVar = TELEMETRY
-    reference_signals: ClassVar = REFERENCES
-
-    @classmethod
-    def create(cls, plant, control_period, **gains):
-        _check_nominal(cls, plant)
-        return cls(nominal=plant, dt=float(control_period), **gains)
 
     def init(self, y0, r0) -> BaselineState:
-        return BaselineState(law=self.law_init(y0, r0), omega=jnp.full(4, self.nominal.hover_speed()) + 0.0 * y0[0])
+        return BaselineState(law=self.law_init(y0, r0), omega=self.hover_omega(y0))
 
     @abc.abstractmethod
     def law_init(self, y0, r0) -> Any:
@@ -264,11 +256,6 @@ class HoverDesign:
 class HoverLQ(Baseline):
     """LQ state feedback about hover, ``U = U_h + u_r − K (x − x_r)``; subclasses give the
     reference state and input ``(x_r (12,), u_r (4,))`` (:meth:`reference_state`)."""
-
-    @classmethod
-    def create(cls, plant, control_period, **gains):
-        _check_nominal(cls, plant)
-        return cls(nominal=plant, dt=float(control_period), **gains, **cls._design(plant, gains))
 
     @classmethod
     def _design(cls, plant, g) -> dict:
@@ -639,9 +626,8 @@ class FuzzyPD(Cascaded, QuadBase, Bandwidths, TiltLimit, FuzzyPDGains):
     table: jnp.ndarray = None
 
     @classmethod
-    def create(cls, plant, control_period, **gains):
-        _check_nominal(cls, plant)
-        return cls(nominal=plant, dt=float(control_period), table=fuzzy_pd_table(), **gains)
+    def _design(cls, plant, gains) -> dict:
+        return {"table": fuzzy_pd_table()}
 
     def position_init(self, y0):
         return ()

@@ -73,7 +73,31 @@ class QuadState:
     filt: jnp.ndarray  # (2, 2) roll/pitch command filter: rows (φ, θ), columns (position [rad], rate [rad/s])
 
 
-class QuadController(Controller):
+class QuadrotorController(Controller):
+    """What every controller of the ``quadrotor-6dof`` plant shares: the plant it runs on, the
+    reference it reads (x, y, z, ψ and two derivatives), its construction from the nominal model
+    (``nominal``, ``dt``: :class:`QuadBase`), and its first rotor command, hover (Ω_r starts at 0)."""
+
+    plants: ClassVar = ("quadrotor-6dof",)
+    reference_signals: ClassVar = REFERENCES
+
+    @classmethod
+    def create(cls, plant, control_period, **gains):
+        _check_nominal(cls, plant)
+        return cls(nominal=plant, dt=float(control_period), **gains, **cls._design(plant, gains))
+
+    @classmethod
+    def _design(cls, plant, gains) -> dict:
+        """Fields derived once from the nominal plant and the gains (an LQ gain, a FIS table);
+        none by default."""
+        return {}
+
+    def hover_omega(self, y0) -> jnp.ndarray:
+        """[rad/s] (4,) every rotor at the nominal hover speed (``y0`` only gives the dtype/trace)."""
+        return jnp.full(4, self.nominal.hover_speed()) + 0.0 * y0[0]
+
+
+class QuadController(QuadrotorController):
     """Common skeleton: measurement split, outer loop, command filter, allocation, telemetry.
 
     Subclasses fill three hooks: the altitude channel (:meth:`altitude_init`, :meth:`altitude_law`)
@@ -81,18 +105,10 @@ class QuadController(Controller):
     (:class:`QuadBase`, :class:`OuterGains`, ...) and decorate the final class with ``pytree_dataclass``.
     """
 
-    plants: ClassVar = ("quadrotor-6dof",)
     telemetry_signals: ClassVar = TELEMETRY
-    reference_signals: ClassVar = REFERENCES
-
-    @classmethod
-    def create(cls, plant, control_period, **gains):
-        _check_nominal(cls, plant)
-        return cls(nominal=plant, dt=float(control_period), **gains)
 
     def init(self, y0, r0) -> QuadState:
-        return QuadState(altitude=self.altitude_init(),
-                         omega=jnp.full(4, self.nominal.hover_speed()) + 0.0 * y0[0], filt=jnp.zeros((2, 2)))
+        return QuadState(altitude=self.altitude_init(), omega=self.hover_omega(y0), filt=jnp.zeros((2, 2)))
 
     @abc.abstractmethod
     def altitude_init(self) -> Any:
