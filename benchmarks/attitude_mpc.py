@@ -25,10 +25,10 @@ import jax
 import numpy as np
 
 from fuzzyflight import scenarios
+from fuzzyflight.core.sim import simulate_batch
 from fuzzyflight.optim import mpc_solve_tv, qp_prepare, qp_solve
-from fuzzyflight._devices import jit  # the library's jit (its XLA options), as the simulator's
 from fuzzyflight.quadrotor.attitude import mismatch_plants
-from fuzzyflight.sim import simulate_batch
+from fuzzyflight.runtime.devices import jit  # the library's jit (its XLA options), as the simulator's
 
 
 def step_time(n_rep: int = 300) -> tuple[float, float]:
@@ -67,6 +67,7 @@ def step_time_in_graph(n_steps: int = 1000, n_rep: int = 15) -> tuple[float, flo
         def body(s, k):
             s2, u, _ = ctrl.step(s, 1.0, y, r1, k)
             return s2, u
+
         # the keys of all steps split at once, as the simulator does for a chunk of steps
         return jax.lax.scan(body, st, jax.random.split(key, n_steps))
 
@@ -98,9 +99,26 @@ def compile_parts() -> dict[str, float]:
     A, B, R = ctrl.ts_model().blended(jnp.zeros(6))
 
     def mpc(A, B, R, x, up, ref, Np):
-        return mpc_solve_tv(A, B, R, x, up, ref, Q=jnp.eye(3) * ctrl.q_y, W=jnp.eye(3) * ctrl.W, Cy=jnp.eye(3, 6),
-                            S=jnp.eye(3) * ctrl.r_du, Nc=ctrl.Nc, Np_max=ctrl.Np_max, Np=Np, u_min=-u_max,
-                            u_max=u_max, du_min=-du_max, du_max=du_max, warm=st.warm)
+        return mpc_solve_tv(
+            A,
+            B,
+            R,
+            x,
+            up,
+            ref,
+            Q=jnp.eye(3) * ctrl.q_y,
+            W=jnp.eye(3) * ctrl.W,
+            Cy=jnp.eye(3, 6),
+            S=jnp.eye(3) * ctrl.r_du,
+            Nc=ctrl.Nc,
+            Np_max=ctrl.Np_max,
+            Np=Np,
+            u_min=-u_max,
+            u_max=u_max,
+            du_min=-du_max,
+            du_max=du_max,
+            warm=st.warm,
+        )
 
     n, m = 3 * ctrl.Nc, 6 * ctrl.Nc
     C = jnp.concatenate([jnp.eye(n), jnp.eye(n)])
@@ -109,13 +127,15 @@ def compile_parts() -> dict[str, float]:
         "T-S blend": _compile_cpu(lambda x: ctrl.ts_model().blended(x), jnp.zeros(6)),
         "RK4 flow (one state)": _compile_cpu(ctrl._fx, jnp.zeros(6), z3),
         "AUKF step": _compile_cpu(lambda s, y, u: est.step(s, y, ctrl._fx, ctrl._hx, u), st.est, z3, z3),
-        "Q-learning step": _compile_cpu(lambda s, e, du, k: wgt.step(s, e, du, k), st.weight, z3, z3,
-                                        jax.random.key(0)),
+        "Q-learning step": _compile_cpu(
+            lambda s, e, du, k: wgt.step(s, e, du, k), st.weight, z3, z3, jax.random.key(0)
+        ),
         "QP alone (PDAS + Goldfarb–Idnani)": _compile_cpu(
-            lambda q, l, u: qp_solve(qp_prepare(2.0 * jnp.eye(n), C), q, l, u), jnp.zeros(n), -jnp.ones(m),
-            jnp.ones(m)),
-        "MPC (prediction + QP)": _compile_cpu(mpc, A, B, R, jnp.zeros(6), z3, jnp.zeros((ctrl.Np_max, 3)),
-                                              jnp.asarray(6)),
+            lambda q, l, u: qp_solve(qp_prepare(2.0 * jnp.eye(n), C), q, l, u), jnp.zeros(n), -jnp.ones(m), jnp.ones(m)
+        ),
+        "MPC (prediction + QP)": _compile_cpu(
+            mpc, A, B, R, jnp.zeros(6), z3, jnp.zeros((ctrl.Np_max, 3)), jnp.asarray(6)
+        ),
         "whole step": _compile_cpu(ctrl.step, st, 0.0, z3, r0, jax.random.key(0)),
     }
 
@@ -124,9 +144,11 @@ class _CompileClock:
     """Seconds JAX spends tracing, lowering to MLIR and compiling (XLA) while active, from its
     ``jax.monitoring`` duration events."""
 
-    EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace",
-              "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
-              "/jax/core/compile/backend_compile_duration": "compile"}
+    EVENTS = {
+        "/jax/core/compile/jaxpr_trace_duration": "trace",
+        "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
+        "/jax/core/compile/backend_compile_duration": "compile",
+    }
 
     def __init__(self):
         self.s = dict.fromkeys(self.EVENTS.values(), 0.0)
@@ -179,9 +201,11 @@ def main() -> None:
     subprocess.run([sys.executable, __file__, "--step-only"], check=True)
     first, again, c = batch_time(a.draws, a.duration)
     total = sum(c.values())
-    print(f"{a.draws} mismatch draws × {a.duration:.0f} s batched: first call {first:.1f} s, of which trace "
-          f"{c['trace']:.2f} + lower {c['lower']:.2f} + XLA compile {c['compile']:.2f} = {total:.1f} s   (goal ≤ 5 s); "
-          f"after compile {again:.2f} s   (goal ≤ 5 s)")
+    print(
+        f"{a.draws} mismatch draws × {a.duration:.0f} s batched: first call {first:.1f} s, of which trace "
+        f"{c['trace']:.2f} + lower {c['lower']:.2f} + XLA compile {c['compile']:.2f} = {total:.1f} s   (goal ≤ 5 s); "
+        f"after compile {again:.2f} s   (goal ≤ 5 s)"
+    )
 
 
 if __name__ == "__main__":

@@ -59,8 +59,9 @@ def bench_ukf(n_steps=2000, batch=1000, batch_steps=200):
     rng = np.random.default_rng(0)
     zs = rng.normal(0, 0.1, (n_steps, 3)) + np.array([0.0, 1.0, 0.0])
     Q, R = np.eye(6) * 1e-4, np.eye(3) * 1e-2
-    kf = UnscentedKalmanFilter(dim_x=6, dim_z=3, dt=DT, hx=hx_np, fx=fx_np,
-                               points=MerweScaledSigmaPoints(6, 0.3, 2.0, 0.0))
+    kf = UnscentedKalmanFilter(
+        dim_x=6, dim_z=3, dt=DT, hx=hx_np, fx=fx_np, points=MerweScaledSigmaPoints(6, 0.3, 2.0, 0.0)
+    )
     kf.Q, kf.R, kf.x, kf.P = Q, R, np.full(6, 0.1), np.eye(6) * 0.1
     n_fp = 300
 
@@ -83,7 +84,9 @@ def bench_ukf(n_steps=2000, batch=1000, batch_steps=200):
     t_j = best(lambda: jax.block_until_ready(run(st0, zj)))[0] / n_steps
     stb = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (batch,) + a.shape), st0)
     zb = jnp.asarray(rng.normal(0, 0.1, (batch_steps, batch, 3)))
-    runb = jax.jit(lambda st, zs: jax.lax.scan(lambda s, z: (jax.vmap(lambda a, b: step(a, b)[0])(s, z), None), st, zs)[0])
+    runb = jax.jit(
+        lambda st, zs: jax.lax.scan(lambda s, z: (jax.vmap(lambda a, b: step(a, b)[0])(s, z), None), st, zs)[0]
+    )
     jax.block_until_ready(runb(stb, zb))
     t_b = best(lambda: jax.block_until_ready(runb(stb, zb)), 3)[0] / (batch * batch_steps)
     return t_fp, t_j, t_b
@@ -101,6 +104,7 @@ def bench_mpc(n=300, batch=100):
             x, up, warm = c
             s = mpc_solve(mpc, x, up, r, warm=warm)
             return (mpc.A @ x + mpc.B @ s.u, s.u, s), (x, up, s.U.reshape(-1), s.status, s.iterations)
+
         s0 = mpc_solve(mpc, x0, jnp.zeros(3), refs[0])
         return jax.lax.scan(body, (x0, jnp.zeros(3), s0), refs)[1]
 
@@ -110,6 +114,7 @@ def bench_mpc(n=300, batch=100):
             x, up, r = a
             s = mpc_solve(mpc, x, up, r, warm=warm)
             return s, s.U
+
         s0 = mpc_solve(mpc, xs[0], ups[0], refs[0])
         return jax.lax.scan(body, s0, (xs, ups, refs))[1]
 
@@ -139,14 +144,25 @@ def bench_mpc(n=300, batch=100):
     loopb = jax.jit(lambda m, x0, r: jax.vmap(lambda rr: loop(m, x0, rr)[2], in_axes=1)(r))
     jax.block_until_ready(loopb(mpc, x0, rb))
     t_b = best(lambda: jax.block_until_ready(loopb(mpc, x0, rb)), 3)[0] / (n * batch)
-    return dict(t_loop=t_loop, t_qp=t_qp, t_daqp=t_daqp, err=err, status=np.bincount(st, minlength=3),
-                iters_mean=float(np.mean(its)), iters_max=int(np.max(its)), n_active=float(np.mean(n_act)),
-                daqp_iters=float(np.mean(it_d)), t_batch=t_b)
+    return dict(
+        t_loop=t_loop,
+        t_qp=t_qp,
+        t_daqp=t_daqp,
+        err=err,
+        status=np.bincount(st, minlength=3),
+        iters_mean=float(np.mean(its)),
+        iters_max=int(np.max(its)),
+        n_active=float(np.mean(n_act)),
+        daqp_iters=float(np.mean(it_d)),
+        t_batch=t_b,
+    )
 
 
 def main():
-    print(f"machine: {platform.processor() or platform.machine()}, {jax.devices()[0].device_kind}, "
-          f"python {platform.python_version()}, jax {jax.__version__}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {jax.devices()[0].device_kind}, "
+        f"python {platform.python_version()}, jax {jax.__version__}"
+    )
     t_fp, t_j, t_b = bench_ukf()
     print("\nUKF predict+update, 6 states, 3 measurements (Merwe α=0.3, β=2, κ=0)")
     print(f"  FilterPy 2.0.0 per step            {t_fp * 1e6:9.2f} µs")
@@ -154,12 +170,18 @@ def main():
     print(f"  fuzzyflight batch 1000, per filter-step {t_b * 1e6:6.3f} µs ratio {t_fp / t_b:7.1f}×  (goal ≥ 1000×)")
     r = bench_mpc()
     print("\nMPC QP, seed-001 shape (9 variables, 18 two-sided rows), 300-step closed loop, warm start")
-    print(f"  DAQP native (prebuilt arrays)       {r['t_daqp'] * 1e6:9.2f} µs per solve (mean iterations {r['daqp_iters']:.1f})")
-    print(f"  fuzzyflight solver only, jitted     {r['t_qp'] * 1e6:9.2f} µs per solve   ratio to DAQP {r['t_qp'] / r['t_daqp']:5.2f}  (goal ≤ 2)")
+    print(
+        f"  DAQP native (prebuilt arrays)       {r['t_daqp'] * 1e6:9.2f} µs per solve (mean iterations {r['daqp_iters']:.1f})"
+    )
+    print(
+        f"  fuzzyflight solver only, jitted     {r['t_qp'] * 1e6:9.2f} µs per solve   ratio to DAQP {r['t_qp'] / r['t_daqp']:5.2f}  (goal ≤ 2)"
+    )
     print(f"  fuzzyflight closed loop incl. plant {r['t_loop'] * 1e6:9.2f} µs per step")
     print(f"  fuzzyflight batch 100 loops         {r['t_batch'] * 1e6:9.2f} µs per solve")
-    print(f"  max |U - U_daqp| = {r['err']:.2e}; status counts (optimal, max-iter, infeasible) = {r['status'].tolist()}; "
-          f"active rows mean {r['n_active']:.2f}; iterations mean {r['iters_mean']:.2f}, max {r['iters_max']}")
+    print(
+        f"  max |U - U_daqp| = {r['err']:.2e}; status counts (optimal, max-iter, infeasible) = {r['status'].tolist()}; "
+        f"active rows mean {r['n_active']:.2f}; iterations mean {r['iters_mean']:.2f}, max {r['iters_max']}"
+    )
 
 
 if __name__ == "__main__":

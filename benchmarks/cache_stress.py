@@ -41,14 +41,20 @@ def checkout(version: str, where: Path) -> Path:
         return ROOT
     path = where / version
     if not path.exists():
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-f", str(path), version],
-                       check=True, capture_output=True)
+        subprocess.run(
+            ["git", "-C", str(ROOT), "worktree", "add", "--detach", "-f", str(path), version],
+            check=True,
+            capture_output=True,
+        )
     return path
 
 
 def start(tree: Path, scenario: str, out: Path, cache: str, extra: list[str], hashseed: str | None = None):
-    env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": cache,
-           "PYTHONPATH": os.pathsep.join([str(tree / "src"), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    env = {
+        **os.environ,
+        "FUZZYFLIGHT_JAX_CACHE": cache,
+        "PYTHONPATH": os.pathsep.join([str(tree / "src"), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep),
+    }
     if hashseed is not None:
         env["PYTHONHASHSEED"] = hashseed
     cmd = [sys.executable, "-m", "fuzzyflight.cli", "run", scenario, "--out", str(out), *extra]
@@ -70,8 +76,11 @@ def finish(p: subprocess.Popen, out: Path) -> dict | None:
 
 
 def differences(ref: dict, got: dict) -> list[str]:
-    return [f"{c}/{m}: {ref.get((c, m))} -> {got.get((c, m))}" for c, m in sorted(set(ref) | set(got))
-            if ref.get((c, m)) != got.get((c, m))]
+    return [
+        f"{c}/{m}: {ref.get((c, m))} -> {got.get((c, m))}"
+        for c, m in sorted(set(ref) | set(got))
+        if ref.get((c, m)) != got.get((c, m))
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -105,15 +114,23 @@ def main(argv: list[str] | None = None) -> int:
                     diff = differences(refs[v], got or {})
                     if diff:
                         summary["deviations"].append({"version": v, "hashseed": s, "differences": diff})
-                    print(f"PYTHONHASHSEED={s} {v}: {'DEVIATES ' + str(len(diff)) + ' metrics' if diff else 'equal'}"
-                          + (f"  e.g. {diff[0]}" if diff else ""), flush=True)
+                    print(
+                        f"PYTHONHASHSEED={s} {v}: {'DEVIATES ' + str(len(diff)) + ' metrics' if diff else 'equal'}"
+                        + (f"  e.g. {diff[0]}" if diff else ""),
+                        flush=True,
+                    )
                     shutil.rmtree(out, ignore_errors=True)
         for r in range(a.rounds):
             cache = work / f"cache-{r}"
             for phase in ("cold", "warm"):
                 t0 = time.perf_counter()
-                procs = {v: (start(tree, a.scenario, work / f"r{r}-{phase}-{v.replace('/', '_')}", str(cache), extra),
-                             work / f"r{r}-{phase}-{v.replace('/', '_')}") for v, tree in trees.items()}
+                procs = {
+                    v: (
+                        start(tree, a.scenario, work / f"r{r}-{phase}-{v.replace('/', '_')}", str(cache), extra),
+                        work / f"r{r}-{phase}-{v.replace('/', '_')}",
+                    )
+                    for v, tree in trees.items()
+                }
                 line = []
                 for v, (p, out) in procs.items():
                     got = finish(p, out)
@@ -128,7 +145,9 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         for v, tree in trees.items():
             if tree != ROOT:
-                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], capture_output=True)
+                subprocess.run(
+                    ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], capture_output=True
+                )
         shutil.rmtree(work, ignore_errors=True)
     n_dev = len(summary["deviations"])
     print(f"{summary['runs']} runs, {n_dev} deviation(s) from the solo references")

@@ -24,10 +24,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import jax
 import numpy as np
 
 import fuzzyflight  # noqa: F401
-import jax
 
 sys.path.insert(0, str(Path(__file__).parent))
 
@@ -40,11 +40,17 @@ def payload_campaign(runs: int, chunk: int, duration: float | None = None):
     if duration is not None:
         d = sc.resolved()
         d["time"]["duration"] = duration
-        from fuzzyflight._toml import drop_none as _drop_none
+        from fuzzyflight.core.tomlio import drop_none as _drop_none
 
         sc = from_dict(_drop_none(d), source="quadrotor-payload (shortened)")
-    spec = CampaignSpec(name=f"bench-payload-{runs}", scenarios=["quadrotor-payload"], controllers=["afflc"],
-                        runs=runs, seed=0, chunk_size=chunk)
+    spec = CampaignSpec(
+        name=f"bench-payload-{runs}",
+        scenarios=["quadrotor-payload"],
+        controllers=["afflc"],
+        runs=runs,
+        seed=0,
+        chunk_size=chunk,
+    )
     return Campaign.build(spec, scenarios=[sc])
 
 
@@ -65,14 +71,16 @@ def load_note() -> str:
 
 
 def goal_local(runs: int, chunk: int | None) -> None:
-    from fuzzyflight.metrics import default_chunk_size
-    from fuzzyflight.sim import simulate_batch
+    from fuzzyflight.core.metrics import default_chunk_size
+    from fuzzyflight.core.sim import simulate_batch
 
     if chunk is None:  # the library's default, as `fuzzyflight campaign run` chooses it
         chunk = default_chunk_size(payload_campaign(1, 1).log_bytes_per_run(), jax.local_device_count(), runs)
 
-    print(f"== 1. {runs} runs of quadrotor-payload (60 s, 1 kHz) with afflc, local backend, chunk {chunk} "
-          f"({jax.local_device_count()} host devices; {load_note()})")
+    print(
+        f"== 1. {runs} runs of quadrotor-payload (60 s, 1 kHz) with afflc, local backend, chunk {chunk} "
+        f"({jax.local_device_count()} host devices; {load_note()})"
+    )
     t_first, _ = timed_campaign(payload_campaign(chunk, chunk))
     camp = payload_campaign(runs, chunk)
     wall, res = timed_campaign(camp)
@@ -81,14 +89,19 @@ def goal_local(runs: int, chunk: int | None) -> None:
     sc = camp.scenarios[0]
     inp = camp.inputs(camp.cases[0], np.arange(chunk))
     t0 = time.perf_counter()
-    simulate_batch(inp["plant"], inp["controller"], inp["setup"], inp["seeds"], metrics=sc.spec.metrics,
-                   chunk_size=chunk)
+    simulate_batch(
+        inp["plant"], inp["controller"], inp["setup"], inp["seeds"], metrics=sc.spec.metrics, chunk_size=chunk
+    )
     t_sim = (time.perf_counter() - t0) * runs / chunk
     print(f"  warm-up chunk (compile + {chunk} runs): {t_first:.1f} s")
-    print(f"  {runs} runs after compile: {wall:.1f} s = {steps / wall / 1e6:.2f} M vehicle-steps/s "
-          f"(goal <= 15 s: {'met' if wall <= 15 else f'not met, {wall / 15:.1f}x over'}); failed {res.failed}")
-    print(f"  of which the metrics-only batched simulation: {t_sim:.1f} s ({steps / t_sim / 1e6:.2f} M steps/s); "
-          f"campaign overhead (inputs, rows, Parquet): {wall - t_sim:.1f} s")
+    print(
+        f"  {runs} runs after compile: {wall:.1f} s = {steps / wall / 1e6:.2f} M vehicle-steps/s "
+        f"(goal <= 15 s: {'met' if wall <= 15 else f'not met, {wall / 15:.1f}x over'}); failed {res.failed}"
+    )
+    print(
+        f"  of which the metrics-only batched simulation: {t_sim:.1f} s ({steps / t_sim / 1e6:.2f} M steps/s); "
+        f"campaign overhead (inputs, rows, Parquet): {wall - t_sim:.1f} s"
+    )
     print(f"  with the compile: {wall + t_first:.1f} s  [{load_note()}]\n")
 
 
@@ -97,21 +110,36 @@ def numba_ratio(runs: int, duration: float) -> None:
     from numba import prange
 
     from fuzzyflight.campaign import Campaign, CampaignSpec
-    from sim_core import M, G, gain_matrix, make_numba, scenario
-
-    from fuzzyflight._toml import drop_none as _drop_none
+    from fuzzyflight.core.tomlio import drop_none as _drop_none
     from fuzzyflight.scenarios import from_dict
+    from sim_core import G, M, gain_matrix, make_numba, scenario
 
     d = _drop_none(scenario(duration, noise=1e-3).resolved())
-    d["metrics"] = [dict(kind="rmse", signals=["state.x", "state.y", "state.z"], references=["ref.x", "ref.y", "ref.z"],
-                         per_signal=False, aggregate="norm", aggregate_name="rmse_3d")]
+    d["metrics"] = [
+        dict(
+            kind="rmse",
+            signals=["state.x", "state.y", "state.z"],
+            references=["ref.x", "ref.y", "ref.z"],
+            per_signal=False,
+            aggregate="norm",
+            aggregate_name="rmse_3d",
+        )
+    ]
     sc = from_dict(d, source="bench-rigid-body + rmse")
     n = int(round(duration / 1e-3))
-    spec = CampaignSpec(name="bench-rigid", scenarios=["bench-rigid-body"], controllers=["state-feedback"],
-                        runs=runs, seed=0, chunk_size=min(runs, 250))
+    spec = CampaignSpec(
+        name="bench-rigid",
+        scenarios=["bench-rigid-body"],
+        controllers=["state-feedback"],
+        runs=runs,
+        seed=0,
+        chunk_size=min(runs, 250),
+    )
     camp = Campaign.build(spec, scenarios=[sc])
-    print(f"== 2. rigid-body-12 + LQR, {runs} runs x {duration:g} s ({n} RK4 steps), campaign path vs numba prange "
-          f"({load_note()})")
+    print(
+        f"== 2. rigid-body-12 + LQR, {runs} runs x {duration:g} s ({n} RK4 steps), campaign path vs numba prange "
+        f"({load_note()})"
+    )
     timed_campaign(Campaign.build(spec.model_copy(update={"runs": spec.chunk_size}), scenarios=[sc]))  # compile
     wall, _ = timed_campaign(camp)
     run1 = make_numba()
@@ -129,10 +157,14 @@ def numba_ratio(runs: int, duration: float) -> None:
     batch(2, K, u0, xref, 1e-3, out[:2])
     t_nb = min(_t(lambda: batch(runs, K, u0, xref, 1e-3, out)) for _ in range(3))
     steps = runs * n
-    print(f"  campaign (local, chunks of {spec.chunk_size}, metric rmse_3d): {wall:.2f} s = "
-          f"{steps / wall / 1e6:.2f} M steps/s")
-    print(f"  numba prange over the batch ({numba.get_num_threads()} threads): {t_nb:.3f} s = "
-          f"{steps / t_nb / 1e6:.1f} M steps/s")
+    print(
+        f"  campaign (local, chunks of {spec.chunk_size}, metric rmse_3d): {wall:.2f} s = "
+        f"{steps / wall / 1e6:.2f} M steps/s"
+    )
+    print(
+        f"  numba prange over the batch ({numba.get_num_threads()} threads): {t_nb:.3f} s = "
+        f"{steps / t_nb / 1e6:.1f} M steps/s"
+    )
     print(f"  ratio campaign / numba = {wall / t_nb:.1f}  [{load_note()}]\n")
 
 
@@ -155,19 +187,27 @@ def dask_vs_local(runs: int, chunk: int, workers: list[int]) -> None:
             timed_campaign(payload_campaign(chunk * w, chunk), backend=b)  # every worker compiles once
             t, _ = timed_campaign(payload_campaign(runs, chunk), backend=b)
         rates[w] = runs / t
-        print(f"  dask, {w} worker(s) x 1 device: {t:.1f} s ({rates[w]:.2f} runs/s, "
-              f"{rates[w] / rates[workers[0]]:.2f}x of {workers[0]} worker)  [{load_note()}]")
+        print(
+            f"  dask, {w} worker(s) x 1 device: {t:.1f} s ({rates[w]:.2f} runs/s, "
+            f"{rates[w] / rates[workers[0]]:.2f}x of {workers[0]} worker)  [{load_note()}]"
+        )
         if w == os.cpu_count():
-            print(f"  dask ({w} workers) / local = {t / t_local:.3f} (goal within 10 %: "
-                  f"{'met' if t <= 1.1 * t_local else 'not met'})")
+            print(
+                f"  dask ({w} workers) / local = {t / t_local:.3f} (goal within 10 %: "
+                f"{'met' if t <= 1.1 * t_local else 'not met'})"
+            )
     print()
 
 
 def memory(cases: list[tuple[int, int]]) -> None:
     print(f"== 4. peak memory (max RSS of a fresh process; payload scenario 60 s; {load_note()})")
     for runs, chunk in cases:
-        p = subprocess.run([sys.executable, __file__, "--memory-probe", str(runs), str(chunk)], capture_output=True,
-                           text=True, check=True)
+        p = subprocess.run(
+            [sys.executable, __file__, "--memory-probe", str(runs), str(chunk)],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         print(f"  runs {runs:5d}, chunk {chunk:4d}: {p.stdout.strip()}")
     print()
 
@@ -189,8 +229,12 @@ def memory_probe(runs: int, chunk: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=1000, help="runs of the goal measurement (default 1000)")
-    ap.add_argument("--chunk", type=int, default=None,
-                    help="chunk size (default: the library's, 256 runs per device within 1 GiB of logs)")
+    ap.add_argument(
+        "--chunk",
+        type=int,
+        default=None,
+        help="chunk size (default: the library's, 256 runs per device within 1 GiB of logs)",
+    )
     ap.add_argument("--dask-runs", type=int, default=600, help="runs of the Dask comparison (default 600)")
     ap.add_argument("--rigid-runs", type=int, default=1000)
     ap.add_argument("--skip-memory", action="store_true")

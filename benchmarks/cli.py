@@ -58,16 +58,25 @@ def main() -> None:
         for i in range(a.repeat):
             prof = a.profile if a.profile and i == a.repeat - 1 else None
             rows.append((f"warm {i + 1}", one_run(a.scenario, cache, out, extra, prof)))
-    keys = ["wall_s", "cpu_s", "trace", "compile_and_simulate", "metrics_and_tables", "draw_figures", "save_figures",
-            "write_files"]
+    keys = [
+        "wall_s",
+        "cpu_s",
+        "trace",
+        "compile_and_simulate",
+        "metrics_and_tables",
+        "draw_figures",
+        "save_figures",
+        "write_files",
+    ]
     print(f"fuzzyflight run {a.scenario} {' '.join(extra)}".rstrip())
     print("phases [s]: " + ", ".join(keys))
     for label, r in rows:
         print(f"{label:8}" + "".join(f"{r.get(k, float('nan')):9.2f}" for k in keys))
     cold, warm = rows[0][1], rows[-1][1]
     figs = warm.get("draw_figures", 0.0) + warm.get("save_figures", 0.0)
-    print(f"goals: cold {cold['wall_s']:.1f} s (<= 10), warm {warm['wall_s']:.1f} s (<= 5), "
-          f"figures {figs:.1f} s (<= 2)")
+    print(
+        f"goals: cold {cold['wall_s']:.1f} s (<= 10), warm {warm['wall_s']:.1f} s (<= 5), figures {figs:.1f} s (<= 2)"
+    )
 
 
 if __name__ == "__main__":

@@ -96,8 +96,9 @@ def mackey_glass(epochs: int, out: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from pathlib import Path
+
+    import matplotlib.pyplot as plt
 
     X, y = fz.mackey_glass_dataset()
     Xt, yt, Xc, yc = X[:500], y[:500], X[500:], y[500:]
@@ -109,9 +110,14 @@ def mackey_glass(epochs: int, out: str) -> None:
         wall = time.perf_counter() - t0
         fits[method] = res
         first = res.history["wall_s"].iloc[1]
-        rows.append((f"ANFIS, {method} (ours, {epochs} epochs, kept epoch {res.best_epoch})",
-                     fz.ndei(yt, np.asarray(res.fis(Xt))), fz.ndei(yc, np.asarray(res.fis(Xc))),
-                     f"{wall:.1f} s ({first:.1f} s to the first epoch: compilation)"))
+        rows.append(
+            (
+                f"ANFIS, {method} (ours, {epochs} epochs, kept epoch {res.best_epoch})",
+                fz.ndei(yt, np.asarray(res.fis(Xt))),
+                fz.ndei(yc, np.asarray(res.fis(Xc))),
+                f"{wall:.1f} s ({first:.1f} s to the first epoch: compilation)",
+            )
+        )
     A = np.column_stack([Xt, np.ones(len(Xt))])
     theta, *_ = np.linalg.lstsq(A, yt, rcond=None)
     lin = lambda Z: np.column_stack([Z, np.ones(len(Z))]) @ theta  # noqa: E731
@@ -151,12 +157,19 @@ def main():
     rng = np.random.default_rng(0)
     B = 20_000 if args.quick else 100_000
     steps = 2_000 if args.quick else 10_000
-    cases = [("tipping", fz.load_builtin("tipping"), 11, 300), ("pd49", pd49(), 201, 20),
-             ("afflc_gamma", afflc_gamma(), 201, 300)]
-    print(f"machine: {platform.processor() or platform.machine()}, {jax.device_count()} JAX device(s) "
-          f"{jax.devices()[0].platform}, jax {jax.__version__}, skfuzzy {skf.__version__}")
-    print(f"{'system':12s} {'skfuzzy':>10s} {'jit loop':>10s} {'x':>8s} {'vmap 1e5':>10s} {'x':>8s} "
-          f"{'batch fn':>10s} {'x':>8s} {'1 call':>10s} {'x':>6s}")
+    cases = [
+        ("tipping", fz.load_builtin("tipping"), 11, 300),
+        ("pd49", pd49(), 201, 20),
+        ("afflc_gamma", afflc_gamma(), 201, 300),
+    ]
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {jax.device_count()} JAX device(s) "
+        f"{jax.devices()[0].platform}, jax {jax.__version__}, skfuzzy {skf.__version__}"
+    )
+    print(
+        f"{'system':12s} {'skfuzzy':>10s} {'jit loop':>10s} {'x':>8s} {'vmap 1e5':>10s} {'x':>8s} "
+        f"{'batch fn':>10s} {'x':>8s} {'1 call':>10s} {'x':>6s}"
+    )
     for name, fis, n_sk, reps in cases:
         lo = np.array([float(v.range[0]) for v in fis.inputs])
         hi = np.array([float(v.range[1]) for v in fis.inputs])
@@ -169,6 +182,7 @@ def main():
         def loop(xs):
             def body(acc, x):
                 return acc + fz.evaluate(fis, x)[0], None
+
             return jax.lax.scan(body, 0.0, xs)[0]
 
         xs = Xj[:steps]
@@ -183,8 +197,10 @@ def main():
             fz.evaluate(fis, x1).block_until_ready()
         t_one = (time.perf_counter() - t0) / n1
         us = lambda t: f"{t * 1e6:8.3f}us"  # noqa: E731
-        print(f"{name:12s} {us(t_sk):>10s} {us(t_loop):>10s} {t_sk / t_loop:8.0f} {us(t_vmap):>10s} "
-              f"{t_sk / t_vmap:8.0f} {us(t_batch):>10s} {t_sk / t_batch:8.0f} {us(t_one):>10s} {t_sk / t_one:6.1f}")
+        print(
+            f"{name:12s} {us(t_sk):>10s} {us(t_loop):>10s} {t_sk / t_loop:8.0f} {us(t_vmap):>10s} "
+            f"{t_sk / t_vmap:8.0f} {us(t_batch):>10s} {t_sk / t_batch:8.0f} {us(t_one):>10s} {t_sk / t_one:6.1f}"
+        )
 
 
 if __name__ == "__main__":

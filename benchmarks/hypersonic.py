@@ -31,9 +31,10 @@ import jax
 import numpy as np
 
 import fuzzyflight  # noqa: F401  (x64)
-from fuzzyflight import scenarios, sim
+from fuzzyflight import scenarios
+from fuzzyflight.core import sim
+from fuzzyflight.core.sim import _key, _run
 from fuzzyflight.hypersonic._trim import linearize
-from fuzzyflight.sim import _key, _run
 
 PERTURBED = ("C_L_a", "C_L_0", "C_D_a2", "C_D_a", "C_D_0", "C_M_a2", "C_M_a", "C_M_0", "c_e")
 
@@ -65,8 +66,10 @@ def single(repeats):
     t_r, out = timed(lambda: _run(plant, ctrl, setup, _key(0)), repeats)
     cpu = (time.process_time() - c0) / repeats
     steps = setup.timing.n_log * setup.timing.n_cpl * setup.timing.n_sub
-    print(f"400-s run: compile+first {t_c:.1f} s, after compile {t_r:.3f} s wall (min of {repeats}), "
-          f"{cpu:.3f} s CPU (mean) ({steps} RK4 steps, {1e6 * t_r / steps:.2f} µs/step), status {int(out['status'])}")
+    print(
+        f"400-s run: compile+first {t_c:.1f} s, after compile {t_r:.3f} s wall (min of {repeats}), "
+        f"{cpu:.3f} s CPU (mean) ({steps} RK4 steps, {1e6 * t_r / steps:.2f} µs/step), status {int(out['status'])}"
+    )
 
 
 def step_check(T=60.0):
@@ -77,8 +80,15 @@ def step_check(T=60.0):
         res[dt] = sim.simulate(plant, sc.controller("fahv-afc"), sc.setup(plant), 0)
     a, b = res[0.005], res[0.0005]
     print(f"integration step, {T:.0f} s, dt = 5 ms vs 0.5 ms (control period 10 ms both):")
-    for s, unit in (("state.V", "ft/s"), ("state.h", "ft"), ("state.gamma", "rad"), ("state.eta1", "ft·slug^0.5"),
-                    ("state.eta3", "ft·slug^0.5"), ("cmd.delta_e", "rad"), ("cmd.Phi", "-")):
+    for s, unit in (
+        ("state.V", "ft/s"),
+        ("state.h", "ft"),
+        ("state.gamma", "rad"),
+        ("state.eta1", "ft·slug^0.5"),
+        ("state.eta3", "ft·slug^0.5"),
+        ("cmd.delta_e", "rad"),
+        ("cmd.Phi", "-"),
+    ):
         d = np.max(np.abs(a[s] - b[s]))
         print(f"  max |Δ{s}| = {d:.3e} {unit}  (signal range {np.ptp(b[s]):.3e})")
 
@@ -89,8 +99,10 @@ def batch(B, repeats):
     nominal = sc.nominal_plant()  # C0: what the controller knows; each vehicle is C0 (1 + Δ)
     ctrl = sc.controller("fahv-afc")
     rng = np.random.default_rng(0)
-    plants = [dataclasses.replace(nominal, **{k: getattr(nominal, k) * (1.0 + rng.uniform(-0.1, 0.1)) for k in PERTURBED})
-              for _ in range(B)]
+    plants = [
+        dataclasses.replace(nominal, **{k: getattr(nominal, k) * (1.0 + rng.uniform(-0.1, 0.1)) for k in PERTURBED})
+        for _ in range(B)
+    ]
     stacked = sim.stack(plants)
     setup = sc.setup(nominal)
 
@@ -102,13 +114,17 @@ def batch(B, repeats):
     t_r, out = timed(run, repeats)
     cpu = (time.process_time() - c0) / repeats
     ok = np.asarray(out.completed)
-    print(f"batch of {B} perturbed hypersonic-step runs (300 s, metrics only): compile+first {t_c:.1f} s, "
-          f"after compile {t_r:.2f} s wall (min of {repeats}), {cpu:.2f} s CPU of all threads (mean) on "
-          f"{len(jax.local_devices())} device(s); completed {ok.sum()}/{B}")
+    print(
+        f"batch of {B} perturbed hypersonic-step runs (300 s, metrics only): compile+first {t_c:.1f} s, "
+        f"after compile {t_r:.2f} s wall (min of {repeats}), {cpu:.2f} s CPU of all threads (mean) on "
+        f"{len(jax.local_devices())} device(s); completed {ok.sum()}/{B}"
+    )
     if (~ok).any():
         tf = np.asarray(out.t_fail)[~ok]
-        print(f"  failed runs: t_fail median {np.median(tf):.1f} s (min {tf.min():.1f}, max {tf.max():.1f}); "
-              "mean perturbation (failed − completed):")
+        print(
+            f"  failed runs: t_fail median {np.median(tf):.1f} s (min {tf.min():.1f}, max {tf.max():.1f}); "
+            "mean perturbation (failed − completed):"
+        )
         for k in PERTURBED:
             v = np.array([float(getattr(pl, k)) / float(getattr(nominal, k)) - 1.0 for pl in plants])
             print(f"    {k}: {np.mean(v[~ok]) - np.mean(v[ok]):+.3f}")
@@ -118,8 +134,18 @@ def batch(B, repeats):
             print(f"  {name}: median {np.median(v):.4g}, max {np.max(v):.4g} {out.units.get(name, '')}")
 
 
-COLUMNS = ("rms_e_h", "peak_e_h", "final_e_h", "rms_e_V", "peak_e_V", "final_e_V", "sat_time_Phi", "excess_Phi",
-           "sat_time_delta_e", "excess_delta_e")
+COLUMNS = (
+    "rms_e_h",
+    "peak_e_h",
+    "final_e_h",
+    "rms_e_V",
+    "peak_e_V",
+    "final_e_V",
+    "sat_time_Phi",
+    "excess_Phi",
+    "sat_time_delta_e",
+    "excess_delta_e",
+)
 
 
 def measure(name, controller, *, period=None, timing=None, params=None, gains=None):
@@ -148,8 +174,12 @@ def header(first):
     print("|---" * (len(COLUMNS) + 2) + "|")
 
 
-SEED_RUNS = (("hypersonic-square-case1", "fahv-afc"), ("hypersonic-square-case2", "fahv-afc"),
-             ("hypersonic-square-case3", "fahv-afc-noaux"), ("hypersonic-step", "fahv-afc"))
+SEED_RUNS = (
+    ("hypersonic-square-case1", "fahv-afc"),
+    ("hypersonic-square-case2", "fahv-afc"),
+    ("hypersonic-square-case3", "fahv-afc-noaux"),
+    ("hypersonic-step", "fahv-afc"),
+)
 
 
 def period_study(periods=(0.01, 0.005, 0.002, 0.001, 0.0005)):
@@ -206,8 +236,10 @@ def _departure(name, lo, hi, duration, axes, window):
     plant = sc.true_plant()
     tr0, lam_u, w, b_u = _unstable_mode(plant)
     edges = sorted((-b_u * (hi - tr0.delta_e) / lam_u, -b_u * (lo - tr0.delta_e) / lam_u))
-    print(f"{name}, δe ∈ [{lo:g}, {hi:g}]: λ_u = {lam_u:.4f} 1/s, b_u = {b_u:.4f} 1/s, trim δe* = "
-          f"{tr0.delta_e:.4f} rad; x_u recoverable in ({edges[0]:.3e}, {edges[1]:.3e})")
+    print(
+        f"{name}, δe ∈ [{lo:g}, {hi:g}]: λ_u = {lam_u:.4f} 1/s, b_u = {b_u:.4f} 1/s, trim δe* = "
+        f"{tr0.delta_e:.4f} rad; x_u recoverable in ({edges[0]:.3e}, {edges[1]:.3e})"
+    )
     n = N_RIGID + 2 * N_MODES
     for ctrl, style in (("fahv-afc", "-"), ("fahv-afc-noaux", "--")):
         tr = sim.simulate(plant, sc.controller(ctrl), sc.setup(plant), 0)
@@ -219,9 +251,11 @@ def _departure(name, lo, hi, duration, axes, window):
         t_sat = float(t[sat][0]) if sat.any() else float("nan")
         t_out = float(t[out][0]) if out.any() else float("nan")
         back = t[(t > t_sat) & ~sat]
-        print(f"  {ctrl}: {tr.status}{'' if np.isnan(tr.t_fail) else f' at {tr.t_fail:.2f} s'}; δe_c first beyond its "
-              f"limits at {t_sat:.2f} s, {'back inside at %.2f s' % back[0] if back.size else 'never back inside'}; "
-              f"x_u {'leaves the recoverable set at %.2f s' % t_out if out.any() else 'stays in the recoverable set'}")
+        print(
+            f"  {ctrl}: {tr.status}{'' if np.isnan(tr.t_fail) else f' at {tr.t_fail:.2f} s'}; δe_c first beyond its "
+            f"limits at {t_sat:.2f} s, {'back inside at %.2f s' % back[0] if back.size else 'never back inside'}; "
+            f"x_u {'leaves the recoverable set at %.2f s' % t_out if out.any() else 'stays in the recoverable set'}"
+        )
         m = (t > t_sat - 1.0) & (t < t_sat + window)
         axes[0].plot(t[m], c[m], style, label=ctrl)
         axes[1].plot(t[m], x_u[m], style, label=ctrl)
@@ -234,8 +268,9 @@ def _departure(name, lo, hi, duration, axes, window):
     axes[2].set_xlabel("t [s]")
 
 
-def elevator_study(limits=((0.18, 0.245), (0.18, 0.232), (0.18, 0.228), (0.2, 0.245)),
-                   figure="docs/img/seed002_elevator.png"):
+def elevator_study(
+    limits=((0.18, 0.245), (0.18, 0.232), (0.18, 0.228), (0.2, 0.245)), figure="docs/img/seed002_elevator.png"
+):
     """``hypersonic-step-elevator`` at two control periods; case 1 with tighter δe limits, with and
     without the auxiliary systems; and the mechanism: the linearised unstable short-period mode
     x_u = w_uᵀ(x − x*) (w_u the left eigenvector of λ_u > 0, b_u = w_uᵀB_δe) can be brought back
@@ -281,10 +316,18 @@ def main():
     ap.add_argument("--devices", default="cores", help="host devices for the batch (fuzzyflight.configure)")
     a = ap.parse_args()
     fuzzyflight.configure(devices=int(a.devices) if a.devices.isdigit() else a.devices)
-    print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores visible, "
-          f"affinity {len(os.sched_getaffinity(0))}, jax {jax.__version__}, load {os.getloadavg()[0]:.1f}")
-    run = {"single": lambda: single(a.repeats), "step": step_check, "batch": lambda: batch(a.batch, a.repeats),
-           "period": period_study, "fraction": fraction_study, "elevator": elevator_study}
+    print(
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores visible, "
+        f"affinity {len(os.sched_getaffinity(0))}, jax {jax.__version__}, load {os.getloadavg()[0]:.1f}"
+    )
+    run = {
+        "single": lambda: single(a.repeats),
+        "step": step_check,
+        "batch": lambda: batch(a.batch, a.repeats),
+        "period": period_study,
+        "fraction": fraction_study,
+        "elevator": elevator_study,
+    }
     for part in parts:
         if part in a.only:
             run[part]()

@@ -48,7 +48,7 @@ else:
     vals = bm.values
     log_mb = sum(a.nbytes for a in tb.signals.values()) / 2**20
 wall = time.perf_counter() - t0
-from fuzzyflight.setup import signal_table
+from fuzzyflight.core.run_setup import signal_table
 per_run_mb = 8 * setup.timing.n_log * (len(signal_table(plant, ctrl, setup)) + 1) / 2**20
 print(json.dumps(dict(mode=mode, n=n, chunk=chunk if mode == "metrics" else n, wall_s=wall,
                       rss_before_mb=rss0, rss_peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
@@ -58,8 +58,12 @@ print(json.dumps(dict(mode=mode, n=n, chunk=chunk if mode == "metrics" else n, w
 
 
 def run(mode: str, n: int, chunk: int, controller: str, duration: float) -> dict:
-    out = subprocess.run([sys.executable, "-c", CHILD, mode, str(n), str(chunk), controller, str(duration)],
-                         capture_output=True, text=True, env={**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0"})
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD, mode, str(n), str(chunk), controller, str(duration)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0"},
+    )
     if out.returncode != 0:
         raise SystemExit(out.stderr)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -74,23 +78,30 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=60.0, help="simulated time [s] (the scenario: 60)")
     ap.add_argument("--json", help="also write the rows to this file")
     a = ap.parse_args()
-    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; quadrotor-payload "
-          f"({a.duration:g} s), controller {a.controller}, chunk {a.chunk}")
+    print(
+        f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; quadrotor-payload "
+        f"({a.duration:g} s), controller {a.controller}, chunk {a.chunk}"
+    )
     rows = []
     for mode, ns in (("metrics", a.n), ("full", a.full_n)):
         for n in ns:
             t0 = time.perf_counter()
             r = run(mode, n, a.chunk, a.controller, a.duration)
             rows.append(r)
-            print(f"{mode:8s} N={n:5d}  peak RSS {r['rss_peak_mb']:8.0f} MiB (before the batch {r['rss_before_mb']:5.0f})"
-                  f"  logs of the whole batch {n * r['log_mb_per_run']:8.0f} MiB, of one chunk "
-                  f"{r['chunk'] * r['log_mb_per_run']:6.0f} MiB  batch {r['wall_s']:6.1f} s  "
-                  f"(process {time.perf_counter() - t0:5.1f} s)  mean rmse_3d {r['rmse_3d_mean']:.4f}  "
-                  f"completed {r['completed']}/{n}", flush=True)
+            print(
+                f"{mode:8s} N={n:5d}  peak RSS {r['rss_peak_mb']:8.0f} MiB (before the batch {r['rss_before_mb']:5.0f})"
+                f"  logs of the whole batch {n * r['log_mb_per_run']:8.0f} MiB, of one chunk "
+                f"{r['chunk'] * r['log_mb_per_run']:6.0f} MiB  batch {r['wall_s']:6.1f} s  "
+                f"(process {time.perf_counter() - t0:5.1f} s)  mean rmse_3d {r['rmse_3d_mean']:.4f}  "
+                f"completed {r['completed']}/{n}",
+                flush=True,
+            )
     m = [r for r in rows if r["mode"] == "metrics"]
     if len(m) > 1:
         grow = (m[-1]["rss_peak_mb"] - m[0]["rss_peak_mb"]) / (m[-1]["n"] - m[0]["n"])
-        print(f"metrics-only: peak RSS grows {grow:.2f} MiB per extra run (logs: {m[0]['log_mb_per_run']:.2f} MiB per run)")
+        print(
+            f"metrics-only: peak RSS grows {grow:.2f} MiB per extra run (logs: {m[0]['log_mb_per_run']:.2f} MiB per run)"
+        )
     f = [r for r in rows if r["mode"] == "full"]
     if len(f) > 1:
         grow = (f[-1]["rss_peak_mb"] - f[0]["rss_peak_mb"]) / (f[-1]["n"] - f[0]["n"])

@@ -6,7 +6,7 @@ Prints, in this process, for 12 noise channels per control step (the quadrotor's
    CDF, the float64 one it used before (same bits, 53 of them), and Threefry;
 2. cost per vehicle-step inside a ``scan`` over 60 000 steps for a batch of 100 runs, drawn as
    the simulator does it now (the step's 12 numbers in a kernel of their own,
-   ``fuzzyflight.plant.computed_once``), as it did before (the numbers of a chunk of 1000 steps
+   ``fuzzyflight.core.plant.computed_once``), as it did before (the numbers of a chunk of 1000 steps
    in one call), and with Threefry (one ``normal(fold_in(key, chunk), (100, 10, 12))`` per chunk
    of 100 log blocks);
 3. XLA compile time of each of those programs (with the simulator's XLA options).
@@ -19,12 +19,12 @@ from __future__ import annotations
 import os
 import time
 
-import fuzzyflight  # noqa: F401  (float64)
 import jax
 import jax.numpy as jnp
 
-from fuzzyflight import _noise
-from fuzzyflight._devices import computed_once, jit
+import fuzzyflight  # noqa: F401  (float64)
+from fuzzyflight.runtime import noise as _noise
+from fuzzyflight.runtime.devices import computed_once, jit
 
 B, STEPS, NY = 100, 60_000, 12
 
@@ -87,15 +87,19 @@ def main() -> None:
     t_sm = cpu_time(jax.jit(lambda s: _noise.standard_normal(s, idx)), jnp.uint64(1))
     t_64 = cpu_time(jax.jit(lambda s: float64_normal(s, idx)), jnp.uint64(1))
     t_tf = cpu_time(jax.jit(lambda s: jax.random.normal(jax.random.key(s), (n,))), 1)
-    print(f"bulk, ns per normal: SplitMix64 + float32 erf^-1 (the stream) {t_sm / n * 1e9:5.1f}, "
-          f"+ float64 erf^-1 (before) {t_64 / n * 1e9:5.1f} ({t_64 / t_sm:.1f}x), "
-          f"Threefry {t_tf / n * 1e9:5.1f} ({t_tf / t_sm:.1f}x)")
+    print(
+        f"bulk, ns per normal: SplitMix64 + float32 erf^-1 (the stream) {t_sm / n * 1e9:5.1f}, "
+        f"+ float64 erf^-1 (before) {t_64 / n * 1e9:5.1f} ({t_64 / t_sm:.1f}x), "
+        f"Threefry {t_tf / n * 1e9:5.1f} ({t_tf / t_sm:.1f}x)"
+    )
     seeds = jnp.arange(B, dtype=jnp.uint64) * 7919
     keys = jax.vmap(jax.random.key)(jnp.arange(B))
     rows = []
-    for label, prog, arg in (("per step, own kernel", inline_program(), seeds),
-                             ("chunks of 1000 steps", chunked_program(), seeds),
-                             ("chunked Threefry", threefry_program(), keys)):
+    for label, prog, arg in (
+        ("per step, own kernel", inline_program(), seeds),
+        ("chunks of 1000 steps", chunked_program(), seeds),
+        ("chunked Threefry", threefry_program(), keys),
+    ):
         lowered = prog.lower(arg)
         t0 = time.perf_counter()
         compiled = lowered.compile()
@@ -106,6 +110,7 @@ def main() -> None:
         print(f"in a scan, {label:20s}: {us:.3f} us CPU per vehicle-step ({NY} normals), compile {tc:.2f} s")
     for label, tc, us in rows[1:]:
         print(f"ratio {label} / {rows[0][0]}: run {us / rows[0][2]:.1f}x, compile {tc / rows[0][1]:.1f}x")
+
 
 if __name__ == "__main__":
     main()

@@ -21,9 +21,11 @@ import jax
 import numpy as np
 
 import fuzzyflight  # noqa: F401  (x64)
+
 fuzzyflight.configure(devices="cores")  # batches sharded over every core (before JAX starts)
+from fuzzyflight.core.sim import _batched, _key, _run
+from fuzzyflight.runtime.batch import _shard
 from fuzzyflight.scenarios import load
-from fuzzyflight.sim import _batched, _key, _run, _shard
 
 CONTROLLERS = ("smc", "flc", "aflc", "afflc")
 DESIGN_ROTORPY_US = 2066.0  # RotorPy 3.0 per-step cost measured when the design was sketched (docs/performance.md)
@@ -78,8 +80,9 @@ def rotorpy_flight(seconds, rate=1000):
 
     world = World.empty([-10, 10, -10, 10, -10, 10])
     traj = ThreeDCircularTraj(radius=np.array([1.0, 1.0, 0.0]), freq=np.array([0.3 / (2 * np.pi)] * 3))
-    env = Environment(vehicle=Multirotor(quad_params), controller=SE3Control(quad_params), trajectory=traj,
-                      world=world, sim_rate=rate)
+    env = Environment(
+        vehicle=Multirotor(quad_params), controller=SE3Control(quad_params), trajectory=traj, world=world, sim_rate=rate
+    )
     t0 = time.perf_counter()
     env.run(t_final=seconds, plot=False, animate_bool=False, verbose=False)
     dt = time.perf_counter() - t0
@@ -93,8 +96,10 @@ def main():
     ap.add_argument("--rotorpy-seconds", type=float, default=60.0)
     ap.add_argument("--no-rotorpy", action="store_true")
     args = ap.parse_args()
-    print(f"platform {platform.platform()}, {os.cpu_count()} CPUs visible, jax {jax.__version__}, "
-          f"backend {jax.default_backend()}")
+    print(
+        f"platform {platform.platform()}, {os.cpu_count()} CPUs visible, jax {jax.__version__}, "
+        f"backend {jax.default_backend()}"
+    )
     sc = load("quadrotor-payload")
     res, steps = single(sc, args.repeats)
     print(f"\nquadrotor-payload: 60 s at dt = 1 ms = {steps} steps, RK4, control 1 kHz, log 100 Hz")
@@ -111,11 +116,15 @@ def main():
 
             ver = md.version("rotorpy")
             rs, rus = rotorpy_flight(args.rotorpy_seconds)
-            print(f"\nRotorPy {ver}: {args.rotorpy_seconds:.0f}-s flight at 1 kHz in {rs:.2f} s = {rus:.1f} µs/step; "
-                  f"ratio to afflc single run: {rus / res['afflc'][2]:.0f}×")
+            print(
+                f"\nRotorPy {ver}: {args.rotorpy_seconds:.0f}-s flight at 1 kHz in {rs:.2f} s = {rus:.1f} µs/step; "
+                f"ratio to afflc single run: {rus / res['afflc'][2]:.0f}×"
+            )
         except ImportError as e:
-            print(f"\nRotorPy not available ({e}); design-doc reference: {DESIGN_ROTORPY_US} µs/step → ratio "
-                  f"{DESIGN_ROTORPY_US / res['afflc'][2]:.0f}×")
+            print(
+                f"\nRotorPy not available ({e}); design-doc reference: {DESIGN_ROTORPY_US} µs/step → ratio "
+                f"{DESIGN_ROTORPY_US / res['afflc'][2]:.0f}×"
+            )
 
 
 if __name__ == "__main__":

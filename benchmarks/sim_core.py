@@ -22,10 +22,12 @@ import time
 import numpy as np
 
 import fuzzyflight  # noqa: F401
+
 fuzzyflight.configure(devices="cores")  # batches sharded over every core (before JAX starts)
 import jax
+
+from fuzzyflight.core.sim import simulate, simulate_batch
 from fuzzyflight.scenarios import from_dict
-from fuzzyflight.sim import simulate, simulate_batch
 
 M, G, IXX, IYY, IZZ = 2.0, 9.81, 7.5e-3, 7.5e-3, 1.3e-2
 
@@ -48,15 +50,21 @@ def gain_matrix() -> np.ndarray:
 def scenario(duration: float, n_log_every: int = 10, noise: float = 0.0):
     """The benchmark closed loop; ``noise`` > 0 adds measurement noise on x, y, z (so that the
     runs of a batch differ and vmap does real work)."""
-    return from_dict({
-        "noise": {"x": noise, "y": noise, "z": noise} if noise > 0 else {},
-        "name": "bench-rigid-body",
-        "controllers": ["state-feedback"],
-        "time": {"duration": duration, "dt": 1e-3, "control_period": 1e-3, "log_period": 1e-3 * n_log_every},
-        "plant": {"name": "rigid-body-12"},
-        "controller": {"state-feedback": {"K": gain_matrix().tolist(), "u0": [M * G, 0.0, 0.0, 0.0]}},
-        "reference": {"kind": "setpoint", "values": {"x": 1.0, "y": -0.5, "z": 2.0}, "units": {"x": "m", "y": "m", "z": "m"}},
-    })
+    return from_dict(
+        {
+            "noise": {"x": noise, "y": noise, "z": noise} if noise > 0 else {},
+            "name": "bench-rigid-body",
+            "controllers": ["state-feedback"],
+            "time": {"duration": duration, "dt": 1e-3, "control_period": 1e-3, "log_period": 1e-3 * n_log_every},
+            "plant": {"name": "rigid-body-12"},
+            "controller": {"state-feedback": {"K": gain_matrix().tolist(), "u0": [M * G, 0.0, 0.0, 0.0]}},
+            "reference": {
+                "kind": "setpoint",
+                "values": {"x": 1.0, "y": -0.5, "z": 2.0},
+                "units": {"x": "m", "y": "m", "z": "m"},
+            },
+        }
+    )
 
 
 # -- reference implementations of the same closed loop -----------------------------------
@@ -97,8 +105,14 @@ def make_numba():
     def f(x, u, out):
         phi, theta, psi = x[3], x[4], x[5]
         dphi, dtheta, dpsi = x[9], x[10], x[11]
-        cph, sph, cth, sth, cps, sps = (np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta),
-                                        np.cos(psi), np.sin(psi))
+        cph, sph, cth, sth, cps, sps = (
+            np.cos(phi),
+            np.sin(phi),
+            np.cos(theta),
+            np.sin(theta),
+            np.cos(psi),
+            np.sin(psi),
+        )
         for i in range(6):
             out[i] = x[6 + i]
         out[6] = (cph * sth * cps + sph * sps) * u[0] / M
@@ -175,7 +189,7 @@ def main() -> None:
     print(f"machine: {os.cpu_count()} cores, jax {jax.__version__} on {jax.default_backend()}")
     print(f"closed loop: rigid-body-12 + state feedback, RK4 1 kHz, {duration:g} s = {n_steps} steps\n")
 
-    from fuzzyflight.sim import _run
+    from fuzzyflight.core.sim import _run
 
     t0 = time.perf_counter()
     tr = simulate(plant, ctrl, setup, 0)
@@ -197,10 +211,16 @@ def main() -> None:
         assert np.max(np.abs(tr.x_final[:3] - xref[:3])) < 1e-2, "benchmark loop did not converge to the set-point"
     per = {"jax": t_jax / n_steps * 1e6, "numpy": t_np / n_np * 1e6, "numba": t_nb / n_steps * 1e6}
     print("single run, per RK4 step (control + integration + logging):")
-    print(f"  fuzzyflight (jit nested scan): {per['jax']:8.3f} µs   (through simulate(), with the Trajectory: "
-          f"{t_api / n_steps * 1e6:.3f} µs)")
-    print(f"  numba scalar loop:             {per['numba']:8.3f} µs   -> fuzzyflight / numba = {per['jax'] / per['numba']:.2f}")
-    print(f"  NumPy Python loop:             {per['numpy']:8.3f} µs   -> NumPy / fuzzyflight = {per['numpy'] / per['jax']:.0f}x")
+    print(
+        f"  fuzzyflight (jit nested scan): {per['jax']:8.3f} µs   (through simulate(), with the Trajectory: "
+        f"{t_api / n_steps * 1e6:.3f} µs)"
+    )
+    print(
+        f"  numba scalar loop:             {per['numba']:8.3f} µs   -> fuzzyflight / numba = {per['jax'] / per['numba']:.2f}"
+    )
+    print(
+        f"  NumPy Python loop:             {per['numpy']:8.3f} µs   -> NumPy / fuzzyflight = {per['numpy'] / per['jax']:.0f}x"
+    )
     print(f"  final-state agreement with numba: {err:.2e}")
     print(f"  compile: fuzzyflight {compile_s:.2f} s, numba {nb_compile:.2f} s\n")
 
@@ -214,11 +234,15 @@ def main() -> None:
         simulate_batch(plant, ctrl, sb, B)
         c = time.perf_counter() - t0
         tb, _ = best_of(lambda: simulate_batch(plant, ctrl, sb, B), repeats=3)
-        print(f"  B = {B:5d}: {B * n / tb / 1e6:7.2f} M vehicle-steps/s  ({tb:.3f} s for {B} x {n} steps, "
-              f"first call {c:.2f} s)")
+        print(
+            f"  B = {B:5d}: {B * n / tb / 1e6:7.2f} M vehicle-steps/s  ({tb:.3f} s for {B} x {n} steps, "
+            f"first call {c:.2f} s)"
+        )
 
     t1, t2 = cli_cache_timing()
-    print(f"\nCLI `fuzzyflight run oscillator-regulation`: first {t1:.2f} s, second (compilation cache warm) {t2:.2f} s")
+    print(
+        f"\nCLI `fuzzyflight run oscillator-regulation`: first {t1:.2f} s, second (compilation cache warm) {t2:.2f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -32,8 +32,9 @@ CASES = [
 
 def _time(code: str, env: dict) -> float:
     t0 = time.perf_counter()
-    p = subprocess.run([sys.executable, "-c", code], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                       text=True)
+    p = subprocess.run(
+        [sys.executable, "-c", code], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
     dt = time.perf_counter() - t0
     if p.returncode not in (0,) and "SystemExit" not in p.stderr:
         raise SystemExit(f"{code!r} failed:\n{p.stderr}")
@@ -41,8 +42,10 @@ def _time(code: str, env: dict) -> float:
 
 
 def _heavy(code: str, env: dict) -> list[str]:
-    probe = (f"import sys\ntry:\n    {code}\nexcept SystemExit:\n    pass\n"
-             f"print('HEAVY:', *(h for h in {HEAVY!r} if any(m == h or m.startswith(h + '.') for m in sys.modules)))")
+    probe = (
+        f"import sys\ntry:\n    {code}\nexcept SystemExit:\n    pass\n"
+        f"print('HEAVY:', *(h for h in {HEAVY!r} if any(m == h or m.startswith(h + '.') for m in sys.modules)))"
+    )
     p = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True)
     line = [ln for ln in p.stdout.splitlines() if ln.startswith("HEAVY:")]
     return line[-1].split()[1:] if line else []

@@ -38,24 +38,31 @@ from importlib import resources
 import numpy as np
 
 import fuzzyflight  # noqa: F401
+
 fuzzyflight.configure(devices="cores")  # batches sharded over every core (before JAX starts)
-from fuzzyflight.scenarios import from_dict, load
-from fuzzyflight.sim import simulate_batch, stack
+from fuzzyflight.core.sim import simulate_batch, stack
 from fuzzyflight.quadrotor.position.table3 import table3_cost
+from fuzzyflight.scenarios import from_dict, load
 from fuzzyflight.tuning import compare_methods, tune
 
 PD = {
-    "name": "pd-step", "controllers": ["pd"], "seed": 0,
+    "name": "pd-step",
+    "controllers": ["pd"],
+    "seed": 0,
     "time": {"duration": 3.0, "dt": 0.01, "control_period": 0.01, "log_period": 0.05},
-    "plant": {"name": "damped-oscillator"}, "controller": {"pd": {"kp": 0.2, "kd": 0.02, "u0": 0.0}},
-    "reference": {"kind": "setpoint", "values": {"q": 0.0}}, "initial_state": {"q": 1.0},
+    "plant": {"name": "damped-oscillator"},
+    "controller": {"pd": {"kp": 0.2, "kd": 0.02, "u0": 0.0}},
+    "reference": {"kind": "setpoint", "values": {"q": 0.0}},
+    "initial_state": {"q": 1.0},
     "bounds": {"q": [-3.0, 3.0]},
 }
 
 
 def payload_cut(duration: float):
     """The payload scenario shortened to ``duration`` s (payload on at 40 %, off at 60 % of it)."""
-    d = tomllib.loads((resources.files("fuzzyflight.quadrotor.position") / "scenarios" / "quadrotor-payload.toml").read_text())
+    d = tomllib.loads(
+        (resources.files("fuzzyflight.quadrotor.position") / "scenarios" / "quadrotor-payload.toml").read_text()
+    )
     d["time"]["duration"] = duration
     d["events"] = [{"t": 0.4 * duration, "param": "m", "add": 2.0}, {"t": 0.6 * duration, "param": "m", "add": -2.0}]
     d["metrics"] = []
@@ -110,8 +117,9 @@ def scaling(controller: str, repeats: int, chains=(1, 2, 4, 8)) -> None:
 
 def comparison(name: str, controller: str, scenario, budget: int, chains: int, cost=None) -> None:
     print(f"\n== 3. optimisers, {controller} on {scenario.name}, budget {budget}, batch {chains} ==")
-    table, _ = compare_methods(controller, scenario, ("lahc", "random", "cma", "tpe"), budget=budget,
-                               chains=chains, seed=0, cost=cost)
+    table, _ = compare_methods(
+        controller, scenario, ("lahc", "random", "cma", "tpe"), budget=budget, chains=chains, seed=0, cost=cost
+    )
     # warm start of the compile is in the first method's wall time: rerun LAHC last for a fair time
     again = tune(controller, scenario, method="lahc", budget=budget, chains=chains, seed=0, cost=cost)
     table.loc[table.method == "lahc", "wall_time_s"] = again.wall_time
@@ -137,23 +145,31 @@ def wallclock(controller: str, seconds: float, restarts: int, out: str) -> None:
         def cb(info):
             if time.perf_counter() - t0 > seconds:
                 raise KeyboardInterrupt
+
         return cb
 
     # interleaved, so that a change of the shared machine's load over the hour hits every method
-    runs = [("lahc", 0, dict(chains=4, history_length=10)), ("cma", 0, dict(chains=4)),
-            ("adam", 0, dict(options={"learning_rate": 0.05})), ("lbfgs", 0, {})]
+    runs = [
+        ("lahc", 0, dict(chains=4, history_length=10)),
+        ("cma", 0, dict(chains=4)),
+        ("adam", 0, dict(options={"learning_rate": 0.05})),
+        ("lbfgs", 0, {}),
+    ]
     for s in range(1, restarts):
         runs += [("lahc", s, dict(chains=4, history_length=10)), ("cma", s, dict(chains=4))]
     hist = []
     for method, seed, kw in runs:
         t0 = time.perf_counter()
-        res = tune(controller, sc, method=method, budget=100000, seed=seed, cost=table3_cost(),
-                   callback=stop_after(t0), **kw)
+        res = tune(
+            controller, sc, method=method, budget=100000, seed=seed, cost=table3_cost(), callback=stop_after(t0), **kw
+        )
         h = res.history.assign(method=method, restart=seed)
         hist.append(h)
-        print(f"{method:6s} seed {seed}: {res.initial_cost:.5g} -> {res.best_cost:.5g} in {res.n_evaluations} "
-              f"evaluations, {h['wall_s'].iloc[-1]:.0f} s (first result after {h['wall_s'].iloc[0]:.0f} s), "
-              f"status {res.settings.get('status', 'completed')}")
+        print(
+            f"{method:6s} seed {seed}: {res.initial_cost:.5g} -> {res.best_cost:.5g} in {res.n_evaluations} "
+            f"evaluations, {h['wall_s'].iloc[-1]:.0f} s (first result after {h['wall_s'].iloc[0]:.0f} s), "
+            f"status {res.settings.get('status', 'completed')}"
+        )
     H = pd.concat(hist, ignore_index=True)
     Path(out).mkdir(parents=True, exist_ok=True)
     H.to_csv(Path(out) / "tuning-wallclock.csv", index=False)
@@ -173,8 +189,18 @@ def wallclock(controller: str, seconds: float, restarts: int, out: str) -> None:
             ax.fill_between(grid, np.nanmin(C, axis=0), np.nanmax(C, axis=0), step="post", alpha=0.15)
         at = {f: np.nanmedian(C[:, int(f * (len(grid) - 1))]) for f in (1 / 3, 2 / 3, 1.0)}
         last = C[:, -1]
-        rows.append((method, len(curves), at[1 / 3], at[2 / 3], at[1.0], np.nanmin(last), np.nanmax(last),
-                     int(np.median([len(r) - 1 for _, r in g.groupby("restart")]))))
+        rows.append(
+            (
+                method,
+                len(curves),
+                at[1 / 3],
+                at[2 / 3],
+                at[1.0],
+                np.nanmin(last),
+                np.nanmax(last),
+                int(np.median([len(r) - 1 for _, r in g.groupby("restart")])),
+            )
+        )
     ax.set_yscale("log")
     ax.set_xlabel("wall-clock time (s, compilation included)")
     ax.set_ylabel("best cost so far")
@@ -184,8 +210,10 @@ def wallclock(controller: str, seconds: float, restarts: int, out: str) -> None:
     fig.savefig(Path(out) / "tuning-wallclock.png", dpi=110)
     start = float(H["cost"].iloc[0])
     print(f"start cost {start:.5g}")
-    print(f"| method | runs | best at {seconds / 3:.0f} s | best at {2 * seconds / 3:.0f} s | best at {seconds:.0f} s "
-          f"(median) | range at {seconds:.0f} s | evaluations (median) |\n|---|---|---|---|---|---|---|")
+    print(
+        f"| method | runs | best at {seconds / 3:.0f} s | best at {2 * seconds / 3:.0f} s | best at {seconds:.0f} s "
+        f"(median) | range at {seconds:.0f} s | evaluations (median) |\n|---|---|---|---|---|---|---|"
+    )
     for m, n, a, b, c, lo, hi, ev in rows:
         print(f"| {m} | {n} | {a:.4g} | {b:.4g} | {c:.4g} | [{lo:.4g}, {hi:.4g}] | {ev} |")
 
@@ -197,7 +225,7 @@ def fd_check(names: list[str], out: str) -> None:
 
     import pandas as pd
 
-    from fuzzyflight.errors import FuzzyflightError
+    from fuzzyflight.core.errors import FuzzyflightError
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "tuning"))
     from test_grad import FD_TOLERANCE, _tunable_controllers, fd_table
@@ -213,9 +241,12 @@ def fd_check(names: list[str], out: str) -> None:
         size = np.maximum(table["grad"].abs(), table["fd"].abs())
         checked = size >= 1e-2 * size.max()
         worst = float(table.loc[checked, "rel_error"].max()) if checked.any() else float("nan")
-        print(f"{name:16s} {mode:8s} J = {value:.4g}  {int(checked.sum())}/{len(table)} gains checked, "
-              f"max rel. error {worst:.2e} ({'ok' if worst < FD_TOLERANCE else 'ABOVE'} {FD_TOLERANCE:g}), "
-              f"{time.perf_counter() - t0:.0f} s", flush=True)
+        print(
+            f"{name:16s} {mode:8s} J = {value:.4g}  {int(checked.sum())}/{len(table)} gains checked, "
+            f"max rel. error {worst:.2e} ({'ok' if worst < FD_TOLERANCE else 'ABOVE'} {FD_TOLERANCE:g}), "
+            f"{time.perf_counter() - t0:.0f} s",
+            flush=True,
+        )
         rows.append(table.assign(controller=name, mode=mode, cost=value, checked=checked))
         Path(out).mkdir(parents=True, exist_ok=True)
         pd.concat(rows).to_csv(Path(out) / "gradient-check.csv", index=False)

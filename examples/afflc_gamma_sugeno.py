@@ -36,17 +36,21 @@ def fit_gamma(sets: int, epochs: int, out: Path):
     mam = afflc_gamma()
     z = np.linspace(-1.0, 1.0, 401)
     g = np.asarray(mam(z))
-    start = fz.grid_sugeno(z[::2, None], g[::2], sets, kind="gaussmf", input_names=("Z",), output_name="gamma",
-                           name="afflc_gamma_sugeno")
-    res = fz.fit(start, z[::2], g[::2], X_check=z[1::2], y_check=g[1::2], method="hybrid", epochs=epochs,
-                 learning_rate=0.01)
+    start = fz.grid_sugeno(
+        z[::2, None], g[::2], sets, kind="gaussmf", input_names=("Z",), output_name="gamma", name="afflc_gamma_sugeno"
+    )
+    res = fz.fit(
+        start, z[::2], g[::2], X_check=z[1::2], y_check=g[1::2], method="hybrid", epochs=epochs, learning_rate=0.01
+    )
     fz.save(res.fis, out / "afflc_gamma_sugeno.fis")
     res.plot(out / "afflc_gamma_sugeno_learning.png", title="ANFIS fit of γ_n(Z_n)")
     fine = np.linspace(-1.0, 1.0, 2001)
     err = np.asarray(res.fis(fine)) - np.asarray(mam(fine))
-    print(f"Sugeno γ_n: {sets} rules, kept epoch {res.best_epoch} of {epochs} ({res.wall_time:.1f} s); "
-          f"on 2001 points max |error| {np.max(np.abs(err)):.3g}, RMS {np.sqrt(np.mean(err ** 2)):.3g} "
-          f"(γ_n ∈ [0, 1])")
+    print(
+        f"Sugeno γ_n: {sets} rules, kept epoch {res.best_epoch} of {epochs} ({res.wall_time:.1f} s); "
+        f"on 2001 points max |error| {np.max(np.abs(err)):.3g}, RMS {np.sqrt(np.mean(err**2)):.3g} "
+        f"(γ_n ∈ [0, 1])"
+    )
     return mam, res.fis
 
 
@@ -58,8 +62,7 @@ def closed_loop(sugeno, seeds: int, duration: float) -> pd.DataFrame:
         sc = short_payload(duration=duration)
     plant = sc.true_plant()
     base = sc.controller("afflc")
-    variants = {"Mamdani γ(Z)": base,
-                "Sugeno γ(Z)": dataclasses.replace(base, fis=sugeno, table=gamma_table(sugeno))}
+    variants = {"Mamdani γ(Z)": base, "Sugeno γ(Z)": dataclasses.replace(base, fis=sugeno, table=gamma_table(sugeno))}
     cols = {}
     for label, ctrl in variants.items():
         m = ff.simulate_batch(plant, ctrl, sc, seeds=list(range(seeds)), metrics=sc.spec.metrics)
@@ -72,8 +75,16 @@ def closed_loop(sugeno, seeds: int, duration: float) -> pd.DataFrame:
             continue
         va, vb = a[name].to_numpy(float), b[name].to_numpy(float)
         rel = (vb - va) / np.where(va != 0, np.abs(va), 1.0)
-        rows.append(dict(metric=name, mamdani=np.median(va), sugeno=np.median(vb),
-                         rel_diff_median=np.median(rel), rel_diff_min=rel.min(), rel_diff_max=rel.max()))
+        rows.append(
+            dict(
+                metric=name,
+                mamdani=np.median(va),
+                sugeno=np.median(vb),
+                rel_diff_median=np.median(rel),
+                rel_diff_min=rel.min(),
+                rel_diff_max=rel.max(),
+            )
+        )
     print(f"\nAFFLC on {sc.name}, {seeds} noise seeds (median; relative difference Sugeno − Mamdani per seed):")
     return pd.DataFrame(rows)
 
@@ -85,6 +96,7 @@ def timing(mam, sug, n: int = 20000, reps: int = 5) -> None:
         @jax.jit
         def run(zs):
             return jax.lax.scan(lambda acc, z: (acc + fz.evaluate(fis, z)[0], None), 0.0, zs)[0]
+
         return run
 
     runs = {"mamdani": loop(mam), "sugeno": loop(sug)}
@@ -96,9 +108,11 @@ def timing(mam, sug, n: int = 20000, reps: int = 5) -> None:
             t0 = time.perf_counter()
             f(zs).block_until_ready()
             best[k] = min(best[k], time.perf_counter() - t0)
-    print(f"\nγ evaluation in a jitted loop ({platform.processor() or platform.machine()}, best of {reps}, "
-          f"alternated): Mamdani {best['mamdani'] / n * 1e6:.3f} µs, Sugeno {best['sugeno'] / n * 1e6:.3f} µs, "
-          f"ratio {best['mamdani'] / best['sugeno']:.1f}")
+    print(
+        f"\nγ evaluation in a jitted loop ({platform.processor() or platform.machine()}, best of {reps}, "
+        f"alternated): Mamdani {best['mamdani'] / n * 1e6:.3f} µs, Sugeno {best['sugeno'] / n * 1e6:.3f} µs, "
+        f"ratio {best['mamdani'] / best['sugeno']:.1f}"
+    )
 
 
 def main() -> None:

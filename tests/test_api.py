@@ -9,7 +9,7 @@ import textwrap
 import pytest
 
 import fuzzyflight
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 
 
 def _python(code: str) -> str:
@@ -23,12 +23,12 @@ def test_import_is_lazy_and_every_public_name_resolves():
         import os, sys
         flags = os.environ.get("XLA_FLAGS")
         import fuzzyflight as ff
-        print(sorted(m for m in ("jax", "matplotlib", "pandas", "fuzzyflight.quadrotor", "fuzzyflight.sim")
+        print(sorted(m for m in ("jax", "matplotlib", "pandas", "fuzzyflight.quadrotor", "fuzzyflight.core.sim")
                      if m in sys.modules))
         print(os.environ.get("XLA_FLAGS") != flags)  # no device setting changed by the import
         for n in ff.__all__:
             getattr(ff, n)
-        print("matplotlib" in sys.modules, ff.simulate is __import__("fuzzyflight.sim").sim.simulate)
+        print("matplotlib" in sys.modules, ff.simulate is __import__("fuzzyflight.core.sim").core.sim.simulate)
         import jax.numpy as jnp
         print(jnp.asarray(1.0).dtype)
     """).split("\n")
@@ -74,7 +74,7 @@ def test_gc_pause_nests_across_threads_and_restores_the_collector():
     import gc
     import threading
 
-    from fuzzyflight._devices import gc_paused
+    from fuzzyflight.runtime.devices import gc_paused
 
     assert gc.isenabled()
     inside, leave = threading.Event(), threading.Event()

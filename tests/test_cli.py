@@ -14,8 +14,9 @@ import pytest
 
 def cli(*args, cwd=None):
     env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0"}
-    return subprocess.run([sys.executable, "-m", "fuzzyflight.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, env=env, timeout=900)
+    return subprocess.run(
+        [sys.executable, "-m", "fuzzyflight.cli", *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=900
+    )
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +39,15 @@ def test_results_folder_contract(results):
     assert set(df.status) == {"completed"} and df.t_fail.isna().all()
     assert set(df.scenario) == {"oscillator-regulation"} and "settling_time_q" in set(df.metric)
     js = json.loads((out / "metrics.json").read_text())
-    assert len(js) == len(df) and js[0].keys() == {"scenario", "controller", "metric", "value", "unit", "status",
-                                                  "t_fail"}
+    assert len(js) == len(df) and js[0].keys() == {
+        "scenario",
+        "controller",
+        "metric",
+        "value",
+        "unit",
+        "status",
+        "t_fail",
+    }
     traj = pd.read_parquet(out / "trajectories.parquet")
     assert list(traj.columns[:2]) == ["controller", "t"] and "state.q" in traj.columns and len(traj) == 1000
     pngs = sorted((out / "figures").glob("*.png"))
@@ -72,10 +80,14 @@ def test_list_and_show():
     "toml, expect",
     [
         ("name = 'x'\n[time\n", "not valid TOML"),
-        ("name='x'\ncontrollers=['state-feedback']\n[time]\nduration=1.0\ndt=-0.1\n[plant]\nname='double-integrator'\n",
-         "time.dt"),
-        ("name='x'\ncontrollers=['nope']\n[time]\nduration=1.0\ndt=0.1\n[plant]\nname='double-integrator'\n",
-         "unknown controller 'nope'"),
+        (
+            "name='x'\ncontrollers=['state-feedback']\n[time]\nduration=1.0\ndt=-0.1\n[plant]\nname='double-integrator'\n",
+            "time.dt",
+        ),
+        (
+            "name='x'\ncontrollers=['nope']\n[time]\nduration=1.0\ndt=0.1\n[plant]\nname='double-integrator'\n",
+            "unknown controller 'nope'",
+        ),
     ],
 )
 def test_bad_scenario_file_exits_2_without_traceback(tmp_path, toml, expect):
@@ -180,9 +192,23 @@ def test_plugin_module_runs_a_users_controller_from_a_toml_file(tmp_path):
     (tmp_path / "my_pid_plugin.py").write_text(PLUGIN)
     (tmp_path / "step.toml").write_text(PLUGIN_SCENARIO)
     env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0", "PYTHONPATH": str(tmp_path)}
-    p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "--plugin", "my_pid_plugin", "run",
-                        str(tmp_path / "step.toml"), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True, env=env, timeout=900)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fuzzyflight.cli",
+            "--plugin",
+            "my_pid_plugin",
+            "run",
+            str(tmp_path / "step.toml"),
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
     assert p.returncode == 0, p.stderr
     traj = pd.read_parquet(tmp_path / "o" / "trajectories.parquet")
     assert set(traj.controller) == {"my-pid"} and len(traj) == 200
@@ -196,38 +222,66 @@ def test_plugin_module_runs_a_users_controller_from_a_toml_file(tmp_path):
 def test_plugins_from_the_environment_variable_and_a_py_file(tmp_path):
     (tmp_path / "my_pid_plugin.py").write_text(PLUGIN)
     env = {**os.environ, "FUZZYFLIGHT_PLUGINS": str(tmp_path / "my_pid_plugin.py")}
-    p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "show", "my-pid"], capture_output=True,
-                       text=True, env=env, timeout=900)
+    p = subprocess.run(
+        [sys.executable, "-m", "fuzzyflight.cli", "show", "my-pid"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
     assert p.returncode == 0, p.stderr
     assert "a user's PI-D" in p.stdout and "integral gain" in p.stdout
 
 
-@pytest.mark.parametrize("source, expect", [
-    (None, "cannot import plugin module 'no_such_plugin_mod'"),
-    ("X = 1\n", "has no callable 'register'"),
-    ("import no_such_dependency_xyz\n", "needs module 'no_such_dependency_xyz'"),
-    ("def register(reg):\n    reg.controller(int)\n", "expected a subclass of fuzzyflight.controller.Controller"),
-    ("def register(reg):\n    raise RuntimeError('boom')\n", "register(reg) failed: RuntimeError: boom"),
-])
+@pytest.mark.parametrize(
+    "source, expect",
+    [
+        (None, "cannot import plugin module 'no_such_plugin_mod'"),
+        ("X = 1\n", "has no callable 'register'"),
+        ("import no_such_dependency_xyz\n", "needs module 'no_such_dependency_xyz'"),
+        (
+            "def register(reg):\n    reg.controller(int)\n",
+            "expected a subclass of fuzzyflight.core.controller.Controller",
+        ),
+        ("def register(reg):\n    raise RuntimeError('boom')\n", "register(reg) failed: RuntimeError: boom"),
+    ],
+)
 def test_a_bad_plugin_exits_2_with_one_line(tmp_path, source, expect):
     name = "no_such_plugin_mod"
     if source is not None:
         name = "bad_plugin_mod"
         (tmp_path / f"{name}.py").write_text(source)
     env = {**os.environ, "PYTHONPATH": str(tmp_path)}
-    p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "--plugin", name, "list"], capture_output=True,
-                       text=True, env=env, timeout=900)
+    p = subprocess.run(
+        [sys.executable, "-m", "fuzzyflight.cli", "--plugin", name, "list"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert expect in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
 def test_help_imports_no_subcommand_code():
     """`fuzzyflight --help` builds every subcommand's parser without importing their code or JAX."""
-    heavy = ("jax", "numpy", "matplotlib", "pandas", "pydantic", "fuzzyflight.fuzzy", "fuzzyflight.tuning",
-             "fuzzyflight.quadrotor", "fuzzyflight.experiments", "fuzzyflight.registry")
-    code = ("import sys; from fuzzyflight import cli; p = cli.build_parser(); "
-            "p.parse_args(['tune', 'pd', '--method', 'lahc']); p.parse_args(['fis', 'show', 'tipping']); "
-            f"print(sorted(m for m in sys.modules if m.startswith({heavy!r})))")
+    heavy = (
+        "jax",
+        "numpy",
+        "matplotlib",
+        "pandas",
+        "pydantic",
+        "fuzzyflight.fuzzy",
+        "fuzzyflight.tuning",
+        "fuzzyflight.quadrotor",
+        "fuzzyflight.experiments",
+        "fuzzyflight.core.registry",
+    )
+    code = (
+        "import sys; from fuzzyflight import cli; p = cli.build_parser(); "
+        "p.parse_args(['tune', 'pd', '--method', 'lahc']); p.parse_args(['fis', 'show', 'tipping']); "
+        f"print(sorted(m for m in sys.modules if m.startswith({heavy!r})))"
+    )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == "[]"

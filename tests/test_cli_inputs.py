@@ -101,7 +101,7 @@ def test_a_list_for_a_scalar_gain_is_refused_before_tracing(tmp_path, capsys):
 def test_a_controller_that_cannot_run_is_named_inside_a_group(tmp_path, capsys, monkeypatch, order):
     # several controllers in one program: the error names the one that fails while tracing, wherever it is
     import fuzzyflight.experiments._run as run
-    from fuzzyflight import registry
+    from fuzzyflight.core import registry
 
     monkeypatch.setattr(run, "_groups", lambda names, n_devices: [tuple(names)])
     flc = registry.controller("flc")
@@ -119,8 +119,10 @@ def test_gains_combination_rejected_at_build_names_the_gains_file(tmp_path, caps
     g = tmp_path / "gains.toml"
     g.write_text("[controller.afflc]\ngamma_min = 3.0\ngamma_max = 2.5\n")
     err = fails(capsys, "run", scenario(tmp_path, QUAD), "--controllers", "afflc", "--gains", g)
-    assert ("gains.toml: controller.afflc.gamma_min: gamma_min = 3 exceeds gamma_max = 2.5: a lower limit must "
-            "not be above its upper limit") in err
+    assert (
+        "gains.toml: controller.afflc.gamma_min: gamma_min = 3 exceeds gamma_max = 2.5: a lower limit must "
+        "not be above its upper limit"
+    ) in err
 
 
 def test_gains_for_an_unknown_controller(tmp_path, capsys):
@@ -230,7 +232,7 @@ def test_scenario_that_is_a_folder(tmp_path, capsys):
 
 
 def test_seed_in_scenario_negative(tmp_path, capsys):
-    err = fails(capsys, "run", scenario(tmp_path, 'seed = -3\n' + OSC))
+    err = fails(capsys, "run", scenario(tmp_path, "seed = -3\n" + OSC))
     assert "seed: Input should be greater than or equal to 0" in err
 
 
@@ -254,7 +256,8 @@ def test_fis_eval_binary_or_empty_csv(tmp_path, capsys):
 def test_fis_eval_bad_grid_and_output(tmp_path, capsys):
     assert "--n must be >= 2" in fails(capsys, "fis", "eval", "tipping", "--grid", "--n", "0")
     assert "--output: not a file in an existing folder" in fails(
-        capsys, "fis", "eval", "tipping", "--grid", "--output", tmp_path / "nope" / "o.csv")
+        capsys, "fis", "eval", "tipping", "--grid", "--output", tmp_path / "nope" / "o.csv"
+    )
     assert "--plot needs a .png" in fails(capsys, "fis", "show", "tipping", "--plot", tmp_path / "m.pdf")
 
 
@@ -268,12 +271,15 @@ def test_fis_show_writes_nothing_unless_asked(tmp_path, capsys, monkeypatch):
 
 
 # -- tune flags --------------------------------------------------------------------------------
-@pytest.mark.parametrize("argv, expect", [
-    (["--budget", "0"], "--budget must be >= 1, got 0"),
-    (["--chains", "0"], "--chains must be >= 1"),
-    (["--budget", "2", "--chains", "4"], "--budget (2) must be at least --chains (4)"),
-    (["--compare", ","], "--compare is empty"),
-])
+@pytest.mark.parametrize(
+    "argv, expect",
+    [
+        (["--budget", "0"], "--budget must be >= 1, got 0"),
+        (["--chains", "0"], "--chains must be >= 1"),
+        (["--budget", "2", "--chains", "4"], "--budget (2) must be at least --chains (4)"),
+        (["--compare", ","], "--compare is empty"),
+    ],
+)
 def test_tune_flags(tmp_path, capsys, argv, expect):
     assert expect in fails(capsys, "tune", "state-feedback", "--scenario", scenario(tmp_path), *argv)
 
@@ -319,12 +325,22 @@ def test_wide_tables_are_stacked_at_80_columns_and_never_cut(monkeypatch, capsys
     from fuzzyflight.report.tables import print_table
 
     ctrls = ["smc", "flc", "aflc", "afflc"]
-    df = pd.DataFrame([{"metric": "settling_time_payload_z", "unit": "s",
-                        **{c: v for c, v in zip(ctrls, (0.0, float("inf"), 1.2712345, 1.0912345))},
-                        **{f"{c} paper": p for c, p in zip(ctrls, (3.6, 5.8, 4.1, 2.6))}},
-                       {"metric": "peak_deviation_payload_z", "unit": "m",
-                        **{c: v for c, v in zip(ctrls, (0.006329, 0.9811, 0.1839, 0.1579))},
-                        **{f"{c} paper": p for c, p in zip(ctrls, (0.18, 0.32, 0.23, 0.14))}}])
+    df = pd.DataFrame(
+        [
+            {
+                "metric": "settling_time_payload_z",
+                "unit": "s",
+                **{c: v for c, v in zip(ctrls, (0.0, float("inf"), 1.2712345, 1.0912345))},
+                **{f"{c} paper": p for c, p in zip(ctrls, (3.6, 5.8, 4.1, 2.6))},
+            },
+            {
+                "metric": "peak_deviation_payload_z",
+                "unit": "m",
+                **{c: v for c, v in zip(ctrls, (0.006329, 0.9811, 0.1839, 0.1579))},
+                **{f"{c} paper": p for c, p in zip(ctrls, (0.18, 0.32, 0.23, 0.14))},
+            },
+        ]
+    )
     df = df[["metric", "unit"] + [x for c in ctrls for x in (c, f"{c} paper")]]
     df.attrs["notes"] = [(0, "smc", "0: the signal never left the settling band in this window")]
     con = Console(width=80, record=True, force_terminal=False)
@@ -332,8 +348,16 @@ def test_wide_tables_are_stacked_at_80_columns_and_never_cut(monkeypatch, capsys
     text = con.export_text()
     assert all(len(line) <= 80 for line in text.splitlines())
     assert "…" not in text and "Table 2 (1/" in text
-    for cell in ("settling_time_payload_z", "peak_deviation_payload_z", "0.006329", "0.9811", "1.271", "∞",
-                 "0 (a)", "(a) 0: the signal never left"):
+    for cell in (
+        "settling_time_payload_z",
+        "peak_deviation_payload_z",
+        "0.006329",
+        "0.9811",
+        "1.271",
+        "∞",
+        "0 (a)",
+        "(a) 0: the signal never left",
+    ):
         assert cell in text, cell
     # "flc" stays in the same part as "flc paper"
     for part in text.split("Table 2 (")[1:]:

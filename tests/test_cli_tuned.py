@@ -31,9 +31,27 @@ def test_tuned_runs_with_the_registered_file_and_the_manifest_names_it(tmp_path)
     (tmp_path / "osc_plugin.py").write_text(PLUGIN)
     out = tmp_path / "res"
     env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0"}
-    p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "--plugin", str(tmp_path / "osc_plugin.py"), "run",
-                        "oscillator-regulation", "--tuned", "--out", str(out), "--no-figures", "--noise-seeds", "0"],
-                       capture_output=True, text=True, env=env, timeout=900)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fuzzyflight.cli",
+            "--plugin",
+            str(tmp_path / "osc_plugin.py"),
+            "run",
+            "oscillator-regulation",
+            "--tuned",
+            "--out",
+            str(out),
+            "--no-figures",
+            "--noise-seeds",
+            "0",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
     assert p.returncode == 0, p.stderr
     man = json.loads((out / "manifest.json").read_text())
     assert man["gains_file"] == str(tmp_path / "osc_tuned.toml")

@@ -19,8 +19,14 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "quadrotor_pid"
 def cli(*args, cache):
     env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": str(cache)}
     env.pop("FUZZYFLIGHT_PLUGINS", None)
-    p = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "--plugin", "fl_pid", *args], capture_output=True,
-                       text=True, cwd=EXAMPLE, env=env, timeout=600)
+    p = subprocess.run(
+        [sys.executable, "-m", "fuzzyflight.cli", "--plugin", "fl_pid", *args],
+        capture_output=True,
+        text=True,
+        cwd=EXAMPLE,
+        env=env,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr
     return p
 
@@ -37,14 +43,37 @@ def test_example_plugin_runs_and_tunes_from_the_cli(tmp_path):
     assert m.loc["rmse_z", "fl-pid"] < 0.7 * m.loc["rmse_z", "fl-nominal"]
 
     tune_out = tmp_path / "tune"
-    cli("tune", "fl-pid", "--scenario", "payload-short.toml", "--bounds", "bounds.toml", "--budget", "4",
-        "--chains", "2", "--quiet", "--out", str(tune_out), cache=cache)
+    cli(
+        "tune",
+        "fl-pid",
+        "--scenario",
+        "payload-short.toml",
+        "--bounds",
+        "bounds.toml",
+        "--budget",
+        "4",
+        "--chains",
+        "2",
+        "--quiet",
+        "--out",
+        str(tune_out),
+        cache=cache,
+    )
     summary = json.loads((tune_out / "summary.json").read_text())
     assert summary["best_cost"] <= summary["initial_cost"]
     gains = tomllib.loads((tune_out / "best_gains.toml").read_text())["controller"]["fl-pid"]
     assert {"kp_z", "kd_z", "ki_z"} <= set(gains) and 0.1 <= gains["ki_z"] <= 50.0
 
-    cli("run", "payload-short.toml", "--controllers", "fl-pid", "--gains", str(tune_out / "best_gains.toml"),
-        "--out", str(tmp_path / "tuned"), cache=cache)
+    cli(
+        "run",
+        "payload-short.toml",
+        "--controllers",
+        "fl-pid",
+        "--gains",
+        str(tune_out / "best_gains.toml"),
+        "--out",
+        str(tmp_path / "tuned"),
+        cache=cache,
+    )
     manifest = json.loads((tmp_path / "tuned" / "manifest.json").read_text())
     assert manifest["controllers"]["fl-pid"]["status"] == "completed"

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from fuzzyflight.cli import build_parser, main
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -23,15 +23,22 @@ def fails(capsys, *argv) -> str:
 
 def test_misspelt_scenario_gets_a_did_you_mean(tmp_path, capsys):
     err = fails(capsys, "run", "quadrotor-helixx", "--out", tmp_path / "o")
-    assert err.startswith("fuzzyflight: error: unknown scenario 'quadrotor-helixx'; did you mean 'quadrotor-helix'? "
-                          "known: ")
+    assert err.startswith(
+        "fuzzyflight: error: unknown scenario 'quadrotor-helixx'; did you mean 'quadrotor-helix'? known: "
+    )
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("argv, expect", [
-    (["run", "quadrotor-helix", "--controllers", "aflcc"], "unknown controller 'aflcc'; did you mean 'aflc'? known: "),
-    (["show", "afflcc"], "unknown scenario, plant or controller 'afflcc'; did you mean 'afflc'? known: "),
-])
+@pytest.mark.parametrize(
+    "argv, expect",
+    [
+        (
+            ["run", "quadrotor-helix", "--controllers", "aflcc"],
+            "unknown controller 'aflcc'; did you mean 'aflc'? known: ",
+        ),
+        (["show", "afflcc"], "unknown scenario, plant or controller 'afflcc'; did you mean 'afflc'? known: "),
+    ],
+)
 def test_misspelt_controller_gets_a_did_you_mean(tmp_path, capsys, argv, expect):
     assert expect in fails(capsys, *argv, *(["--out", tmp_path / "o"] if argv[0] == "run" else []))
 
@@ -43,13 +50,15 @@ def test_no_did_you_mean_for_a_name_like_none(tmp_path, capsys):
 
 def test_controller_of_another_plant_names_its_plant(tmp_path, capsys):
     err = fails(capsys, "run", "quadrotor-payload", "--controllers", "smpc", "--out", tmp_path / "o")
-    assert ("controllers: controller 'smpc' belongs to plant quadrotor-attitude; this scenario simulates "
-            "'quadrotor-6dof' (its controllers: ") in err
+    assert (
+        "controllers: controller 'smpc' belongs to plant quadrotor-attitude; this scenario simulates "
+        "'quadrotor-6dof' (its controllers: "
+    ) in err
     assert "reference signal" not in err and "afflc" in err.split("its controllers: ")[1]
 
 
 def _osc(tmp_path, old, new) -> Path:
-    from fuzzyflight import registry
+    from fuzzyflight.core import registry
 
     text = registry.scenario_file("oscillator-regulation").read_text()
     assert old in text
@@ -86,15 +95,19 @@ def test_fis_trimf_out_of_order_shows_plain_numbers():
     assert "MF2='average':'trimf',[0 5 10]" in text
     with pytest.raises(ConfigError) as e:
         from_fis(text.replace("MF2='average':'trimf',[0 5 10]", "MF2='average':'trimf',[5 0 10]", 1), source="t.fis")
-    assert str(e.value) == ("t.fis: Input1 (quality).average: trimf parameters must be non-decreasing (a <= b <= c), "
-                            "got [5.0, 0.0, 10.0]")
+    assert str(e.value) == (
+        "t.fis: Input1 (quality).average: trimf parameters must be non-decreasing (a <= b <= c), got [5.0, 0.0, 10.0]"
+    )
 
 
-@pytest.mark.parametrize("value, expect", [
-    ("5", "t.fis: System.NumRules: NumRules=5 but [Rules] holds 3 rule(s)"),
-    ("2", "t.fis: System.NumRules: NumRules=2 but [Rules] holds 3 rule(s)"),
-    ("x", "t.fis: System.NumRules: NumRules must be a whole number >= 0, got 'x'"),
-])
+@pytest.mark.parametrize(
+    "value, expect",
+    [
+        ("5", "t.fis: System.NumRules: NumRules=5 but [Rules] holds 3 rule(s)"),
+        ("2", "t.fis: System.NumRules: NumRules=2 but [Rules] holds 3 rule(s)"),
+        ("x", "t.fis: System.NumRules: NumRules must be a whole number >= 0, got 'x'"),
+    ],
+)
 def test_fis_rule_count_must_match_its_rules(value, expect):
     from fuzzyflight.fuzzy import from_fis
 

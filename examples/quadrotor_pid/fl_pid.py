@@ -25,8 +25,7 @@ from typing import ClassVar
 import jax.numpy as jnp
 
 from fuzzyflight import param, pytree_dataclass
-from fuzzyflight.quadrotor.position import (FLGains, OuterGains, QuadBase, QuadController, fl_altitude,
-                                            fl_attitude_accel)
+from fuzzyflight.quadrotor.position import FLGains, OuterGains, QuadBase, QuadController, fl_altitude, fl_attitude_accel
 
 
 @pytree_dataclass
@@ -35,8 +34,15 @@ class FLPID(QuadController, QuadBase, OuterGains, FLGains):
 
     name: ClassVar[str] = "fl-pid"
     description: ClassVar[str] = "feedback linearization, PID altitude (integral action instead of adaptation)"
-    ki_z: jnp.ndarray = param(5.0, unit="1/s^3", doc="altitude integral gain k_iz (stable for k_iz < k_pz k_dz)",
-                              bounds=(0.0, 1e4), tunable=True, scale="log", tune_bounds=(0.1, 50.0))
+    ki_z: jnp.ndarray = param(
+        5.0,
+        unit="1/s^3",
+        doc="altitude integral gain k_iz (stable for k_iz < k_pz k_dz)",
+        bounds=(0.0, 1e4),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.1, 50.0),
+    )
 
     def altitude_init(self):
         return jnp.zeros(())  # ∫ e_z dt [m·s]

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os as _os
 import sys as _sys
 
-from ._lazy import lazy_namespace as _lazy_namespace
+from .core.lazy import lazy_namespace as _lazy_namespace
 
 if "jax" in _sys.modules:
     _sys.modules["jax"].config.update("jax_enable_x64", True)
@@ -30,34 +30,34 @@ __version__ = "0.1.0"
 
 #: public name -> (module, attribute)
 _LAZY = {
-    "configure": ("._devices", "configure"),
+    "configure": (".runtime.devices", "configure"),
     "load_scenario": (".scenarios", "load"),
     "Scenario": (".scenarios", "Scenario"),
-    "simulate": (".sim", "simulate"),
-    "simulate_batch": (".sim", "simulate_batch"),
-    "stack": (".sim", "stack"),
-    "Setup": (".setup", "Setup"),
-    "Timing": (".setup", "Timing"),
-    "Events": (".setup", "Events"),
-    "Channels": (".setup", "Channels"),
-    "RunStatus": (".setup", "RunStatus"),
-    "resolve_signal": (".setup", "resolve_signal"),
-    "Trajectory": (".trajectory", "Trajectory"),
-    "TrajectoryBatch": (".trajectory", "TrajectoryBatch"),
-    "BatchMetrics": (".metrics", "BatchMetrics"),
-    "MetricOptions": (".metrics", "MetricOptions"),
-    "MetricKind": (".metrics", "MetricKind"),
-    "metric_kind": (".metrics", "metric_kind"),
-    "evaluate_metrics": (".metrics", "evaluate"),
-    "pytree_dataclass": ("._pytree", "pytree_dataclass"),
-    "static": ("._pytree", "static"),
-    "param": (".params", "param"),
-    "Plant": (".plant", "Plant"),
-    "Controller": (".controller", "Controller"),
-    "Signal": (".signals", "Signal"),
-    "Reference": (".reference", "Reference"),
-    "ConfigError": (".errors", "ConfigError"),
-    "load_plugin": (".registry", "load_plugin"),
+    "simulate": (".core.sim", "simulate"),
+    "simulate_batch": (".core.sim", "simulate_batch"),
+    "stack": (".core.sim", "stack"),
+    "Setup": (".core.run_setup", "Setup"),
+    "Timing": (".core.run_setup", "Timing"),
+    "Events": (".core.run_setup", "Events"),
+    "Channels": (".core.run_setup", "Channels"),
+    "RunStatus": (".core.run_setup", "RunStatus"),
+    "resolve_signal": (".core.run_setup", "resolve_signal"),
+    "Trajectory": (".core.trajectory", "Trajectory"),
+    "TrajectoryBatch": (".core.trajectory", "TrajectoryBatch"),
+    "BatchMetrics": (".core.metrics", "BatchMetrics"),
+    "MetricOptions": (".core.metrics", "MetricOptions"),
+    "MetricKind": (".core.metrics", "MetricKind"),
+    "metric_kind": (".core.metrics", "metric_kind"),
+    "evaluate_metrics": (".core.metrics", "evaluate"),
+    "pytree_dataclass": (".core.pytree", "pytree_dataclass"),
+    "static": (".core.pytree", "static"),
+    "param": (".core.params", "param"),
+    "Plant": (".core.plant", "Plant"),
+    "Controller": (".core.controller", "Controller"),
+    "Signal": (".core.signals", "Signal"),
+    "Reference": (".core.reference", "Reference"),
+    "ConfigError": (".core.errors", "ConfigError"),
+    "load_plugin": (".core.registry", "load_plugin"),
 }
 
 __all__ = ["__version__", *_LAZY]

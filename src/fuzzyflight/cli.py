@@ -19,7 +19,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import ConfigError, FuzzyflightError
+from .core.errors import ConfigError, FuzzyflightError
 
 
 def _enable_compilation_cache() -> None:
@@ -46,18 +46,21 @@ def _console():
 def _scenario_summary(name: str) -> tuple[str, str]:
     """``(plant, controllers)`` of a registered scenario, read from its file (nothing validated or
     built: listing compiles nothing)."""
-    from . import _toml, registry
+    from .core import registry
+    from .core import tomlio as _toml
 
     f = registry.scenario_file(name)
     d = _toml.parse(f.read_text(encoding="utf-8"), str(f))
     plant = d.get("plant", {})
-    return str(plant.get("name", "?") if isinstance(plant, dict) else "?"), ", ".join(map(str, d.get("controllers", [])))
+    return str(plant.get("name", "?") if isinstance(plant, dict) else "?"), ", ".join(
+        map(str, d.get("controllers", []))
+    )
 
 
 def cmd_list(args: argparse.Namespace) -> int:
     from rich.table import Table
 
-    from . import registry
+    from .core import registry
 
     con = _console()
     t = Table(title="scenarios")
@@ -87,8 +90,14 @@ def _param_table(title: str, info: dict) -> "object":
     for c in ("parameter", "default", "unit", "range", "tunable", "description"):
         t.add_column(c)
     for p in info.values():
-        t.add_row(p.name, str(p.default), p.unit, f"[{p.bounds[0]:g}, {p.bounds[1]:g}]",
-                  f"yes ({p.scale})" if p.tunable else "", p.doc)
+        t.add_row(
+            p.name,
+            str(p.default),
+            p.unit,
+            f"[{p.bounds[0]:g}, {p.bounds[1]:g}]",
+            f"yes ({p.scale})" if p.tunable else "",
+            p.doc,
+        )
     return t
 
 
@@ -96,8 +105,9 @@ def cmd_show(args: argparse.Namespace) -> int:
     import tomli_w
     from rich.markup import escape
 
-    from . import _toml, registry
-    from .errors import UnknownNameError
+    from .core import registry
+    from .core import tomlio as _toml
+    from .core.errors import UnknownNameError
     from .scenarios import builtin_names, load
 
     con = _console()
@@ -140,8 +150,10 @@ def _controller_list(text: str | None) -> list[str] | None:
         return None
     names = [c.strip() for c in text.split(",")]
     if not any(names):
-        raise FuzzyflightError("--controllers is empty; give comma-separated names (or leave the option out "
-                               "for the scenario's controllers)")
+        raise FuzzyflightError(
+            "--controllers is empty; give comma-separated names (or leave the option out "
+            "for the scenario's controllers)"
+        )
     if not all(names):
         raise FuzzyflightError(f"--controllers {text!r} has an empty name")
     return names
@@ -158,12 +170,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.seed is not None and not 0 <= args.seed < 2**63:
         raise FuzzyflightError(f"--seed must be in [0, 2**63), got {args.seed}")
     if args.tuned and args.gains:
-        raise ConfigError("--tuned and --gains exclude each other: --tuned uses the gains file registered "
-                               "for the scenario's plant")
+        raise ConfigError(
+            "--tuned and --gains exclude each other: --tuned uses the gains file registered for the scenario's plant"
+        )
     sc = load(args.scenario)
     out = check_output_folder(args.out if args.out else Path("results") / sc.name)
     if args.tuned:
-        from . import registry
+        from .core import registry
 
         args.gains = str(registry.tuned_gains_file(sc.spec.plant.name))
     gains = load_gains(args.gains) if args.gains else None
@@ -171,22 +184,48 @@ def cmd_run(args: argparse.Namespace) -> int:
     if gains and ctrls is None:
         ctrls = [c for c in sc.spec.controllers if c in gains] or list(gains)
         if ctrls != list(sc.spec.controllers):
-            con.print(f"note: running only {', '.join(ctrls)} (the controllers in {args.gains}); "
-                      f"use --controllers to run others with their scenario gains", markup=False, highlight=False, soft_wrap=True)
+            con.print(
+                f"note: running only {', '.join(ctrls)} (the controllers in {args.gains}); "
+                f"use --controllers to run others with their scenario gains",
+                markup=False,
+                highlight=False,
+                soft_wrap=True,
+            )
     replaced = (out / "manifest.json").is_file()
     if replaced:
-        con.print(f"note: {out}/ holds earlier results: the files its manifest.json lists will be replaced, "
-                  f"other files kept", markup=False, highlight=False, soft_wrap=True)
-    result = run_scenario(sc, ctrls, seed=args.seed, gains=gains, gains_source=args.gains,
-                          noise_seeds=args.noise_seeds, progress=sys.stderr.isatty())
+        con.print(
+            f"note: {out}/ holds earlier results: the files its manifest.json lists will be replaced, other files kept",
+            markup=False,
+            highlight=False,
+            soft_wrap=True,
+        )
+    result = run_scenario(
+        sc,
+        ctrls,
+        seed=args.seed,
+        gains=gains,
+        gains_source=args.gains,
+        noise_seeds=args.noise_seeds,
+        progress=sys.stderr.isatty(),
+    )
     failed = result.failures()
     _print_failures(con, failed, len(result.seeds) * len(result.trajectories))
     _print_result(con, result)
-    write_results(result, out, argv=["fuzzyflight", *sys.argv[1:]], formats=formats, dpi=args.dpi,
-                  figures=not args.no_figures, progress=sys.stderr.isatty())
-    con.print(f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)"
-              + (" — the previous results' files replaced, other files kept" if replaced else ""),
-              markup=False, highlight=False)
+    write_results(
+        result,
+        out,
+        argv=["fuzzyflight", *sys.argv[1:]],
+        formats=formats,
+        dpi=args.dpi,
+        figures=not args.no_figures,
+        progress=sys.stderr.isatty(),
+    )
+    con.print(
+        f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)"
+        + (" — the previous results' files replaced, other files kept" if replaced else ""),
+        markup=False,
+        highlight=False,
+    )
     if failed:
         _print_failures(con, failed, len(result.seeds) * len(result.trajectories))
         return EXIT_RUN_FAILED
@@ -201,8 +240,11 @@ def _print_failures(con, failed: list, n_runs: int) -> None:
     """The failed runs, one line each, in red: printed before the tables and again at the end."""
     if not failed:
         return
-    con.print(f"[bold red]{len(failed)} of {n_runs} run(s) FAILED[/bold red] — their metrics are empty (NaN) and "
-              f"marked 'failed at t = …' in every table:", highlight=False)
+    con.print(
+        f"[bold red]{len(failed)} of {n_runs} run(s) FAILED[/bold red] — their metrics are empty (NaN) and "
+        f"marked 'failed at t = …' in every table:",
+        highlight=False,
+    )
     for c, seed, status, t_fail in failed:
         con.print(f"  [red]{c}[/red], seed {seed}: {status} at t = {t_fail:.3f} s", highlight=False)
 
@@ -221,26 +263,40 @@ TUNE_METHODS = ("adam", "cma", "lahc", "lbfgs", "random", "tpe")
 
 
 def _tune_parser(sub) -> None:
-    s = sub.add_parser("tune", help="tune a controller's gains (LAHC, random search, CMA-ES, TPE, Adam, L-BFGS)",
-                       description="Tune the declared tunable gains of CONTROLLER on a scenario. Writes "
-                                   "best_gains.toml (for `run --gains`), history.parquet, convergence.png.")
+    s = sub.add_parser(
+        "tune",
+        help="tune a controller's gains (LAHC, random search, CMA-ES, TPE, Adam, L-BFGS)",
+        description="Tune the declared tunable gains of CONTROLLER on a scenario. Writes "
+        "best_gains.toml (for `run --gains`), history.parquet, convergence.png.",
+    )
     s.add_argument("controller", nargs="?", help="controller name (with --table3: optional comma-separated list)")
-    s.add_argument("--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload-onpath)")
+    s.add_argument(
+        "--scenario", help="built-in scenario name or TOML path (--table3: default quadrotor-payload-onpath)"
+    )
     s.add_argument("--method", default="lahc", choices=TUNE_METHODS, help="optimiser (default lahc)")
-    s.add_argument("--budget", type=int, default=200,
-                   help="candidate evaluations after the start; adam/lbfgs: gradient steps (default 200)")
-    s.add_argument("--learning-rate", type=float,
-                   help="adam: step size in the logistic coordinates of the gains (default 0.05)")
+    s.add_argument(
+        "--budget",
+        type=int,
+        default=200,
+        help="candidate evaluations after the start; adam/lbfgs: gradient steps (default 200)",
+    )
+    s.add_argument(
+        "--learning-rate", type=float, help="adam: step size in the logistic coordinates of the gains (default 0.05)"
+    )
     s.add_argument("--history", type=int, default=20, help="LAHC history length L (default 20)")
-    s.add_argument("--chains", type=int, default=1,
-                   help="LAHC chains / candidates simulated together in one batch (default 1)")
+    s.add_argument(
+        "--chains", type=int, default=1, help="LAHC chains / candidates simulated together in one batch (default 1)"
+    )
     s.add_argument("--seed", type=int, default=0, help="optimiser seed (default 0)")
     s.add_argument("--cost", help="cost file (TOML with a [cost] table; default: ISE of the tracked signals)")
     s.add_argument("--bounds", help="bounds file (TOML: only/exclude lists and a [bounds] table)")
     s.add_argument("--out", help="output folder (default results/tune-CONTROLLER-SCENARIO)")
     s.add_argument("--compare", metavar="METHODS", help="comma-separated methods to compare on the same budget")
-    s.add_argument("--table3", action="store_true",
-                   help="reproduce the seed's Table 3 (LAHC on smc, flc, aflc, afflc; payload scenario)")
+    s.add_argument(
+        "--table3",
+        action="store_true",
+        help="reproduce the seed's Table 3 (LAHC on smc, flc, aflc, afflc; payload scenario)",
+    )
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func="fuzzyflight.tuning.cli:handler")
 
@@ -261,36 +317,55 @@ def _fis_parser(sub) -> None:
     ev.add_argument("--output", "-o", help="CSV output path (default stdout)")
     ev.add_argument("--plot", help="with --grid: PNG path for the control curve/surface (default: no plot)")
     ev.set_defaults(func="fuzzyflight.fuzzy.cli:evaluate")
-    ft = fsub.add_parser("fit", help="fit membership and consequent parameters to data (ANFIS hybrid / Adam)",
-                         description="Fit a system's input sets and output terms to CSV data; the fitted system "
-                                     "is written as .fis (MATLAB) or .toml. docs/fuzzy.md, 'Learning from data'.")
-    ft.add_argument("data", help="CSV with the input and output columns of --fis (header, or bare columns: "
-                                 "inputs then outputs)")
+    ft = fsub.add_parser(
+        "fit",
+        help="fit membership and consequent parameters to data (ANFIS hybrid / Adam)",
+        description="Fit a system's input sets and output terms to CSV data; the fitted system "
+        "is written as .fis (MATLAB) or .toml. docs/fuzzy.md, 'Learning from data'.",
+    )
+    ft.add_argument(
+        "data", help="CSV with the input and output columns of --fis (header, or bare columns: inputs then outputs)"
+    )
     ft.add_argument("--fis", required=True, help="start system: .fis or .toml file, or a built-in / registered name")
     ft.add_argument("--out", required=True, help="fitted system, .fis or .toml")
-    ft.add_argument("--method", choices=("hybrid", "adam"), default="hybrid",
-                    help="hybrid: least squares for Sugeno consequents + gradient for the sets (Jang 1993; "
-                         "default); adam: gradient for everything (Mamdani or Sugeno)")
+    ft.add_argument(
+        "--method",
+        choices=("hybrid", "adam"),
+        default="hybrid",
+        help="hybrid: least squares for Sugeno consequents + gradient for the sets (Jang 1993; "
+        "default); adam: gradient for everything (Mamdani or Sugeno)",
+    )
     ft.add_argument("--epochs", type=int, default=100, help="passes over the training rows (default 100)")
     ft.add_argument("--learning-rate", type=float, default=0.01, help="Adam step size (default 0.01)")
-    ft.add_argument("--check-fraction", type=float, default=0.5,
-                    help="last fraction of the rows kept for checking and early stopping (default 0.5; 0: none)")
+    ft.add_argument(
+        "--check-fraction",
+        type=float,
+        default=0.5,
+        help="last fraction of the rows kept for checking and early stopping (default 0.5; 0: none)",
+    )
     ft.add_argument("--patience", type=int, help="stop after this many epochs without a better check RMSE")
     ft.add_argument("--plot", help="PNG path for the learning curves (default: no plot)")
     ft.set_defaults(func="fuzzyflight.fuzzy.cli:fit")
 
 
 def _campaign_parser(sub) -> None:
-    s = sub.add_parser("campaign", help="Monte Carlo and parameter sweeps (run, report)",
-                       description="Run a campaign spec into a resumable Parquet results folder, "
-                                   "or write the report of one.")
+    s = sub.add_parser(
+        "campaign",
+        help="Monte Carlo and parameter sweeps (run, report)",
+        description="Run a campaign spec into a resumable Parquet results folder, or write the report of one.",
+    )
     csub = s.add_subparsers(dest="campaign_command", required=True)
     r = csub.add_parser("run", help="run or resume a campaign (runs already stored are skipped)")
     r.add_argument("spec", help="campaign TOML file")
     r.add_argument("--out", help="results folder (default results/campaign-NAME)")
-    r.add_argument("--runs", type=int, help="replicates per scenario × controller × grid point (default: the spec's runs)")
-    r.add_argument("--chunk-size", type=int,
-                   help="runs per vmapped batch (default: the spec's chunk_size, else 256 per device within 1 GiB of logs)")
+    r.add_argument(
+        "--runs", type=int, help="replicates per scenario × controller × grid point (default: the spec's runs)"
+    )
+    r.add_argument(
+        "--chunk-size",
+        type=int,
+        help="runs per vmapped batch (default: the spec's chunk_size, else 256 per device within 1 GiB of logs)",
+    )
     r.add_argument("--dask", choices=["local"], help="start a Dask LocalCluster on 127.0.0.1")
     r.add_argument("--scheduler", metavar="ADDRESS", help="join an existing Dask cluster (e.g. tcp://HOST:8786)")
     r.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
@@ -303,9 +378,12 @@ def _campaign_parser(sub) -> None:
 
 
 def _experiment_parser(sub) -> None:
-    s = sub.add_parser("experiment", help="named experiments that write a report (list, run)",
-                       description="Run an experiment a plugin registers (sweeps with their own simulations) into "
-                                   "a results folder: report.html, figures/, tables as CSV/Markdown/LaTeX.")
+    s = sub.add_parser(
+        "experiment",
+        help="named experiments that write a report (list, run)",
+        description="Run an experiment a plugin registers (sweeps with their own simulations) into "
+        "a results folder: report.html, figures/, tables as CSV/Markdown/LaTeX.",
+    )
     esub = s.add_subparsers(dest="experiment_command", required=True)
     ls = esub.add_parser("list", help="registered experiments, their options and defaults")
     ls.set_defaults(func="fuzzyflight.experiments._experiment:cmd_list")
@@ -313,28 +391,40 @@ def _experiment_parser(sub) -> None:
     r.add_argument("name", help="experiment name (see `fuzzyflight experiment list`)")
     r.add_argument("--out", help="results folder (default results/experiment-NAME)")
     r.add_argument("--seeds", type=int, help="noise seeds per configuration (default: the experiment's)")
-    r.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="an experiment option, VALUE as TOML (e.g. --set 'gammas=[0.5, 1.0]'); repeatable")
+    r.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="an experiment option, VALUE as TOML (e.g. --set 'gammas=[0.5, 1.0]'); repeatable",
+    )
     r.set_defaults(func="fuzzyflight.experiments._experiment:cmd_run")
 
 
 def _benchmark_parser(sub) -> None:
-    s = sub.add_parser("benchmark", help="every controller × every robustness scenario: a leaderboard",
-                       description="Run a benchmark a plugin registers (e.g. `quadrotor`): every controller on "
-                                   "every scenario, each cell a Monte Carlo over seeds and sampled parameters; "
-                                   "prints the leaderboard and writes report.html, tables as CSV/Markdown/LaTeX, "
-                                   "a heatmap and every run (runs.csv).")
+    s = sub.add_parser(
+        "benchmark",
+        help="every controller × every robustness scenario: a leaderboard",
+        description="Run a benchmark a plugin registers (e.g. `quadrotor`): every controller on "
+        "every scenario, each cell a Monte Carlo over seeds and sampled parameters; "
+        "prints the leaderboard and writes report.html, tables as CSV/Markdown/LaTeX, "
+        "a heatmap and every run (runs.csv).",
+    )
     s.add_argument("name", help="benchmark name (registered as the experiment benchmark-NAME)")
     s.add_argument("--quick", action="store_true", help="a few runs per cell (the benchmark's quick setting)")
     s.add_argument("--runs", type=int, help="runs per cell (default: the benchmark's; overrides --quick)")
     s.add_argument("--seed", type=int, default=0, help="campaign seed of the draws and noise (default 0)")
     s.add_argument("--out", help="results folder (default results/benchmark-NAME)")
-    s.add_argument("--dask", metavar="local|ADDRESS",
-                   help="fly the controllers as tasks of a Dask cluster: 'local' starts a LocalCluster, else a "
-                        "scheduler address")
-    s.add_argument("--store", metavar="DIR",
-                   help="keep each finished controller's runs in DIR; the same benchmark run again with DIR "
-                        "simulates only what is missing (resumable)")
+    s.add_argument(
+        "--dask",
+        metavar="local|ADDRESS",
+        help="fly the controllers as tasks of a Dask cluster: 'local' starts a LocalCluster, else a scheduler address",
+    )
+    s.add_argument(
+        "--store",
+        metavar="DIR",
+        help="keep each finished controller's runs in DIR; the same benchmark run again with DIR "
+        "simulates only what is missing (resumable)",
+    )
     s.set_defaults(func="fuzzyflight.benchmark.cli:handler")
 
 
@@ -343,14 +433,21 @@ def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     p = argparse.ArgumentParser(
-        prog="fuzzyflight", description="Adaptive fuzzy flight control: simulate, compare, tune.",
+        prog="fuzzyflight",
+        description="Adaptive fuzzy flight control: simulate, compare, tune.",
         epilog="Plugins add plants, controllers, references, metrics and scenarios: "
-               "`fuzzyflight --plugin my_controller run my.toml` (see docs/extending.md).")
+        "`fuzzyflight --plugin my_controller run my.toml` (see docs/extending.md).",
+    )
     p.add_argument("--version", action="version", version=f"fuzzyflight {__version__}")
-    p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
-                   help="load a plugin before the command: a module name (on PYTHONPATH or installed), "
-                        "MODULE:FUNCTION or a .py file, defining register(reg); repeatable; also the "
-                        "FUZZYFLIGHT_PLUGINS environment variable (comma-separated)")
+    p.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="load a plugin before the command: a module name (on PYTHONPATH or installed), "
+        "MODULE:FUNCTION or a .py file, defining register(reg); repeatable; also the "
+        "FUZZYFLIGHT_PLUGINS environment variable (comma-separated)",
+    )
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("list", help="list scenarios, plants and controllers (every plugin's)")
     s.set_defaults(func=cmd_list)
@@ -364,12 +461,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="results folder (default results/<scenario>)")
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
-    s.add_argument("--tuned", action="store_true",
-                   help="use the tuned gains the scenario's plant ships (registered by its plugin; not with --gains)")
-    s.add_argument("--noise-seeds", type=int, default=7, metavar="N",
-                   help="extra sensor-noise seeds simulated in the same batch, for the effort-accuracy "
-                        "figure and the seed-000 Table 2 medians (default 7: 8 seeds in all; 0: none; "
-                        "ignored without noise)")
+    s.add_argument(
+        "--tuned",
+        action="store_true",
+        help="use the tuned gains the scenario's plant ships (registered by its plugin; not with --gains)",
+    )
+    s.add_argument(
+        "--noise-seeds",
+        type=int,
+        default=7,
+        metavar="N",
+        help="extra sensor-noise seeds simulated in the same batch, for the effort-accuracy "
+        "figure and the seed-000 Table 2 medians (default 7: 8 seeds in all; 0: none; "
+        "ignored without noise)",
+    )
     s.add_argument("--formats", default="png", help="figure formats, comma-separated: png, svg, pdf (default png)")
     s.add_argument("--dpi", type=int, default=200, help="PNG resolution (default 200)")
     s.add_argument("--no-figures", action="store_true", help="write no figures")
@@ -421,10 +526,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     hook, sys.unraisablehook = sys.unraisablehook, _unraisable
     try:
-        from ._devices import DEVICES_ENV, configure
+        from .runtime.devices import DEVICES_ENV, configure
 
         configure(os.environ.get(DEVICES_ENV, "cores"), strict=False)  # batches use every core
-        from . import registry
+        from .core import registry
 
         for spec in args.plugin:
             registry.load_plugin(spec)

@@ -48,8 +48,9 @@ def test_killed_worker_still_completes_every_run_once(tmp_path, backend):
         os.kill(pid, signal.SIGKILL)
         killed.append(pid)
 
-    res = run_campaign(Campaign.from_dict(camp), tmp_path / "killed", backend=backend, chunk_size=2,
-                       on_chunk=kill_a_busy_worker)
+    res = run_campaign(
+        Campaign.from_dict(camp), tmp_path / "killed", backend=backend, chunk_size=2, on_chunk=kill_a_busy_worker
+    )
     assert killed and res.simulated == 60
     assert killed[0] not in backend.client.run(os.getpid).values()  # the nanny started a new worker
     df = load_results(tmp_path / "killed")

@@ -25,9 +25,14 @@ def test_cvar_by_hand():
 
 
 def test_summary_per_controller_counts_failures():
-    df = pd.DataFrame({"scenario": "s", "controller": ["a"] * 5 + ["b"] * 3,
-                       "status": ["completed"] * 4 + ["non_finite"] + ["completed"] * 3,
-                       "metric.e": [1.0, 2.0, 3.0, 4.0, np.nan, 5.0, 5.0, 8.0]})
+    df = pd.DataFrame(
+        {
+            "scenario": "s",
+            "controller": ["a"] * 5 + ["b"] * 3,
+            "status": ["completed"] * 4 + ["non_finite"] + ["completed"] * 3,
+            "metric.e": [1.0, 2.0, 3.0, 4.0, np.nan, 5.0, 5.0, 8.0],
+        }
+    )
     s = summary(df, level=0.5).set_index("controller")
     assert s.loc["a", "runs"] == 5 and s.loc["a", "failed"] == 1 and s.loc["b", "failed"] == 0
     assert s.loc["a", "mean"] == pytest.approx(2.5) and s.loc["a", "std"] == pytest.approx(np.std([1, 2, 3, 4], ddof=1))
@@ -75,8 +80,15 @@ cvar_level = 0.9
     assert row["mean"] == pytest.approx(v.mean()) and row["p95"] == pytest.approx(np.percentile(v, 95))
     assert row["cvar90"] == pytest.approx(cvar(v, 0.9)) and row["unit"] == "m"
     figs = sorted(p.name for p in (out / "report" / "figures").glob("*.png"))
-    assert figs == sorted(["box-osc-short-rmse_q.png", "box-osc-short-control_energy_F.png",
-                           "box-osc-short-overshoot_q.png", "scatter-osc-short.png", "heatmap-osc-short.png"])
+    assert figs == sorted(
+        [
+            "box-osc-short-rmse_q.png",
+            "box-osc-short-control_energy_F.png",
+            "box-osc-short-overshoot_q.png",
+            "scatter-osc-short.png",
+            "heatmap-osc-short.png",
+        ]
+    )
     page = (out / "report" / "report.html").read_text()
     assert page.count("data:image/png;base64,") == 5 and "cvar90" in page and "<script" not in page
     assert main(["campaign", "run", str(spec), "--out", str(out), "--quiet"]) == 0  # resumed: nothing to do

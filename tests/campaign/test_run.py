@@ -10,12 +10,12 @@ import pandas as pd
 import pytest
 import tomli_w
 
-from fuzzyflight import _toml
 from fuzzyflight.campaign import Campaign, Store, load_results, run_campaign
-from fuzzyflight.errors import ConfigError
-from fuzzyflight.metrics import evaluate
+from fuzzyflight.core import tomlio as _toml
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.metrics import evaluate
+from fuzzyflight.core.sim import simulate
 from fuzzyflight.scenarios import from_dict
-from fuzzyflight.sim import simulate
 
 from .conftest import SCENARIO, campaign_dict
 
@@ -56,7 +56,7 @@ def test_default_chunk_size_is_runs_per_device_within_the_log_budget(reference_s
     is the same as with any other chunking."""
     import jax
 
-    from fuzzyflight import metrics
+    from fuzzyflight.core import metrics
 
     n_dev = len(jax.local_devices())
     assert metrics.default_chunk_size(1000, 2) == 2 * metrics.DEFAULT_RUNS_PER_DEVICE
@@ -69,8 +69,11 @@ def test_default_chunk_size_is_runs_per_device_within_the_log_budget(reference_s
     _, ref = reference_store
     monkeypatch.setattr(metrics, "DEFAULT_RUNS_PER_DEVICE", 5)
     sizes = []
-    run_campaign(Campaign.from_dict(campaign_dict(chunk_size=None)), tmp_path / "auto",
-                 on_chunk=lambda runs, rows: sizes.append(len(runs)))
+    run_campaign(
+        Campaign.from_dict(campaign_dict(chunk_size=None)),
+        tmp_path / "auto",
+        on_chunk=lambda runs, rows: sizes.append(len(runs)),
+    )
     per = metrics.default_chunk_size(1000, n_dev, runs=12)  # 5 per device at most, even chunks
     assert per <= 5 * n_dev and sizes == [min(per, 12 - i) for i in range(0, 12, per)]
     pd.testing.assert_frame_equal(load_results(tmp_path / "auto"), ref, check_exact=True)
@@ -104,7 +107,7 @@ def test_resumed_campaign_equals_an_uninterrupted_one(reference_store, tmp_path)
 
 
 def test_a_store_refuses_another_campaign(reference_store):
-    from fuzzyflight.errors import ConfigError
+    from fuzzyflight.core.errors import ConfigError
 
     out, _ = reference_store
     with pytest.raises(ConfigError, match="holds another campaign"):
@@ -135,10 +138,20 @@ def test_cli_runs_option_run_count_and_eta(tmp_path, capsys):
 def test_a_diverging_run_keeps_the_others(tmp_path):
     """K[0,1] = -30 N·s/m is negative damping: without a force limit those runs leave the
     bounds |q| <= 10 m."""
+
     def camp(values):
-        return Campaign.from_dict(campaign_dict(controllers=["state-feedback"], runs=3, chunk_size=6, params={
-            "controller.state-feedback.K[0,1]": {"dist": "grid", "values": values},
-            "plant.k": {"dist": "uniform", "rel": 0.2}, "plant.u_max": {"dist": "choice", "values": [1e6]}}))
+        return Campaign.from_dict(
+            campaign_dict(
+                controllers=["state-feedback"],
+                runs=3,
+                chunk_size=6,
+                params={
+                    "controller.state-feedback.K[0,1]": {"dist": "grid", "values": values},
+                    "plant.k": {"dist": "uniform", "rel": 0.2},
+                    "plant.u_max": {"dist": "choice", "values": [1e6]},
+                },
+            )
+        )
 
     run_campaign(camp([6.0, -30.0]), tmp_path / "mixed")
     run_campaign(camp([6.0, 5.0]), tmp_path / "stable")  # same batch shape: compiled once
@@ -208,11 +221,15 @@ def test_sampled_disturbance_fields_reach_the_waveform(tmp_path):
     ]
     scen = tmp_path / "osc-dist.toml"
     scen.write_text(tomli_w.dumps(base))
-    spec = campaign_dict(runs=3, scenarios=[str(scen)], params={
-        "scenario.disturbances.0.amplitude": {"dist": "uniform", "low": 0.0, "high": 2.0},
-        "scenario.disturbances.2.frequency": {"dist": "uniform", "rel": 0.5},
-        "scenario.disturbances.1.value": {"dist": "uniform", "low": -0.05, "high": 0.05},
-    })
+    spec = campaign_dict(
+        runs=3,
+        scenarios=[str(scen)],
+        params={
+            "scenario.disturbances.0.amplitude": {"dist": "uniform", "low": 0.0, "high": 2.0},
+            "scenario.disturbances.2.frequency": {"dist": "uniform", "rel": 0.5},
+            "scenario.disturbances.1.value": {"dist": "uniform", "low": -0.05, "high": 0.05},
+        },
+    )
     out = tmp_path / "dist"
     run_campaign(Campaign.from_dict(spec), out)
     df = load_results(out)
@@ -232,5 +249,9 @@ def test_sampled_disturbance_fields_reach_the_waveform(tmp_path):
             Campaign.from_dict(campaign_dict(scenarios=[str(scen)], params={path: {"dist": "uniform", "rel": 0.1}}))
     # a negative frequency is outside the declared range
     with pytest.raises(ConfigError, match="outside the declared range"):
-        Campaign.from_dict(campaign_dict(scenarios=[str(scen)], params={
-            "scenario.disturbances.0.frequency": {"dist": "uniform", "low": -1.0, "high": 1.0}}))
+        Campaign.from_dict(
+            campaign_dict(
+                scenarios=[str(scen)],
+                params={"scenario.disturbances.0.frequency": {"dist": "uniform", "low": -1.0, "high": 1.0}},
+            )
+        )

@@ -24,8 +24,9 @@ def dist(**kw):
 
 def test_inverse_cdfs_equal_scipy():
     np.testing.assert_allclose(dist(dist="uniform", rel=0.25).ppf(U), stats.uniform(3.0, 2.0).ppf(U), rtol=1e-14)
-    np.testing.assert_allclose(dist(dist="loguniform", low=1e-3, high=10.0).ppf(U),
-                               stats.loguniform(1e-3, 10.0).ppf(U), rtol=1e-12)
+    np.testing.assert_allclose(
+        dist(dist="loguniform", low=1e-3, high=10.0).ppf(U), stats.loguniform(1e-3, 10.0).ppf(U), rtol=1e-12
+    )
     np.testing.assert_allclose(dist(dist="normal", std=0.5).ppf(U), stats.norm(4.0, 0.5).ppf(U), rtol=1e-12)
     tn = dist(dist="normal", mean=1.0, std=2.0, low=0.0, high=3.0).ppf(U)
     np.testing.assert_allclose(tn, stats.truncnorm(-0.5, 1.0, loc=1.0, scale=2.0).ppf(U), rtol=1e-10)
@@ -73,9 +74,11 @@ def test_draws_depend_only_on_seed_replicate_and_path():
 
 def test_grid_is_the_full_factorial_design():
     d = campaign_dict(runs=2)
-    d["params"] = {"controller.pd.kp": {"dist": "grid", "values": [1.0, 2.0, 3.0]},
-                   "controller.pd.kd": {"dist": "grid", "low": 0.5, "high": 1.0, "n": 2},
-                   "plant.k": {"dist": "uniform", "rel": 0.1}}
+    d["params"] = {
+        "controller.pd.kp": {"dist": "grid", "values": [1.0, 2.0, 3.0]},
+        "controller.pd.kd": {"dist": "grid", "low": 0.5, "high": 1.0, "n": 2},
+        "plant.k": {"dist": "uniform", "rel": 0.1},
+    }
     c = Campaign.from_dict(d)
     assert c.per_case == 12 and c.n_runs == 12
     v = c.designs[0].values(np.arange(12))

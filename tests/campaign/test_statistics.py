@@ -50,7 +50,7 @@ def test_quantile_and_cvar_by_hand_with_one_infinity():
 
 
 def test_cvar_level_outside_0_1_is_refused():
-    from fuzzyflight.errors import ConfigError
+    from fuzzyflight.core.errors import ConfigError
 
     for level in (0.0, 1.0, 1.5):
         with pytest.raises(ConfigError, match=r"the CVaR level must lie in \(0, 1\)"):
@@ -80,9 +80,14 @@ def test_finite_values_agree_with_numpy():
 
 
 def test_summary_counts_failed_undefined_infinite():
-    df = pd.DataFrame({"scenario": "s", "controller": ["smc"] * 6 + ["afflc"] * 3,
-                       "status": ["completed"] * 5 + ["out_of_bounds"] + ["completed"] * 3,
-                       "metric.settling_time_payload_z": [0.0, 0.0, INF, INF, INF, np.nan, 1.0, np.nan, 3.0]})
+    df = pd.DataFrame(
+        {
+            "scenario": "s",
+            "controller": ["smc"] * 6 + ["afflc"] * 3,
+            "status": ["completed"] * 5 + ["out_of_bounds"] + ["completed"] * 3,
+            "metric.settling_time_payload_z": [0.0, 0.0, INF, INF, INF, np.nan, 1.0, np.nan, 3.0],
+        }
+    )
     s = summary(df).set_index("controller")
     smc, afflc = s.loc["smc"], s.loc["afflc"]
     assert (smc["runs"], smc["failed"], smc["undefined"], smc["n"], smc["infinite"]) == (6, 1, 0, 5, 3)
@@ -95,8 +100,13 @@ def _store(root, rows: pd.DataFrame, grid=()) -> Store:
     """A results folder holding ``rows`` (what `campaign run` would have stored)."""
     root.mkdir()
     (root / "runs").mkdir()
-    meta = dict(name="inf", n_runs=len(rows), digest="0" * 64, grid=list(grid),
-                spec=dict(description="", seed=0, sampler="random", runs=1, report={}))
+    meta = dict(
+        name="inf",
+        n_runs=len(rows),
+        digest="0" * 64,
+        grid=list(grid),
+        spec=dict(description="", seed=0, sampler="random", runs=1, report={}),
+    )
     (root / "campaign.json").write_text(json.dumps(meta))
     rows = rows.assign(run=np.arange(len(rows)))
     rows.attrs["units"] = {"settling_time_z": "s", "control_energy": "J"}
@@ -107,10 +117,15 @@ def _store(root, rows: pd.DataFrame, grid=()) -> Store:
 def test_report_figures_name_what_they_leave_out(tmp_path):
     """smc has no finite settling time: its box is empty and the figure and the page say why;
     a controller whose every run failed is named too; summary.csv holds inf, not blanks."""
-    rows = pd.DataFrame({"scenario": "s", "controller": ["smc"] * 5 + ["afflc"] * 3 + ["flc"] * 2,
-                         "status": ["completed"] * 8 + ["non_finite"] * 2,
-                         "metric.settling_time_z": [0.0, 0.0, INF, INF, INF, 1.0, 2.0, 3.0, np.nan, np.nan],
-                         "metric.control_energy": [1.0, 2.0, 3.0, 4.0, 5.0, 1.0, 2.0, 3.0, np.nan, np.nan]})
+    rows = pd.DataFrame(
+        {
+            "scenario": "s",
+            "controller": ["smc"] * 5 + ["afflc"] * 3 + ["flc"] * 2,
+            "status": ["completed"] * 8 + ["non_finite"] * 2,
+            "metric.settling_time_z": [0.0, 0.0, INF, INF, INF, 1.0, 2.0, 3.0, np.nan, np.nan],
+            "metric.control_energy": [1.0, 2.0, 3.0, 4.0, 5.0, 1.0, 2.0, 3.0, np.nan, np.nan],
+        }
+    )
     store = _store(tmp_path / "c", rows)
     page = write_report(store.root).read_text()
     summ = pd.read_csv(store.root / "report" / "summary.csv")
@@ -118,27 +133,48 @@ def test_report_figures_name_what_they_leave_out(tmp_path):
     assert smc["p50"] == INF and smc["p95"] == INF and smc["cvar95"] == INF and smc["infinite"] == 3
     note = "not shown: smc: 3 infinite (±∞) of 5 runs; flc: 2 failed of 2 runs"
     assert f"s: settling_time_z per controller (completed runs, finite values); {note}" in page
-    assert "s: control_energy per controller (completed runs, finite values); not shown: flc: 2 failed of 2 runs" in page
+    assert (
+        "s: control_energy per controller (completed runs, finite values); not shown: flc: 2 failed of 2 runs" in page
+    )
     assert (store.root / "report" / "figures" / "box-s-settling_time_z.png").is_file()
 
 
 def test_report_says_which_box_plot_it_could_not_draw(tmp_path):
-    rows = pd.DataFrame({"scenario": "s", "controller": ["smc"] * 2, "status": "completed",
-                         "metric.settling_time_z": [INF, INF], "metric.control_energy": [1.0, 2.0]})
+    rows = pd.DataFrame(
+        {
+            "scenario": "s",
+            "controller": ["smc"] * 2,
+            "status": "completed",
+            "metric.settling_time_z": [INF, INF],
+            "metric.control_energy": [1.0, 2.0],
+        }
+    )
     store = _store(tmp_path / "c", rows)
     page = write_report(store.root).read_text()
-    assert ("s: no box plot of settling_time_z, no completed run has a finite value "
-            "(not shown: smc: 2 infinite (±∞) of 2 runs)") in page
+    assert (
+        "s: no box plot of settling_time_z, no completed run has a finite value "
+        "(not shown: smc: 2 infinite (±∞) of 2 runs)"
+    ) in page
     assert not (store.root / "report" / "figures" / "box-s-settling_time_z.png").exists()
 
 
 def test_heatmap_leaves_non_finite_cells_blank_and_says_so(tmp_path):
     kp, kd = [1.0, 1.0, 2.0, 2.0], [1.0, 2.0, 1.0, 2.0]
-    rows = pd.DataFrame({"scenario": "s", "controller": "smc", "status": "completed",
-                         "param.kp": kp, "param.kd": kd, "metric.settling_time_z": [1.0, INF, 2.0, 3.0],
-                         "metric.control_energy": [1.0, 2.0, 3.0, 4.0]})
+    rows = pd.DataFrame(
+        {
+            "scenario": "s",
+            "controller": "smc",
+            "status": "completed",
+            "param.kp": kp,
+            "param.kd": kd,
+            "metric.settling_time_z": [1.0, INF, 2.0, 3.0],
+            "metric.control_energy": [1.0, 2.0, 3.0, 4.0],
+        }
+    )
     store = _store(tmp_path / "c", rows, grid=("kp", "kd"))
     page = write_report(store.root).read_text()
-    assert ("s: mean settling_time_z over the kp × kd grid; not shown: smc: 1 infinite (±∞) of 4 runs; "
-            "blank cells: no value, or a mean that is not finite") in page
+    assert (
+        "s: mean settling_time_z over the kp × kd grid; not shown: smc: 1 infinite (±∞) of 4 runs; "
+        "blank cells: no value, or a mean that is not finite"
+    ) in page
     assert (store.root / "report" / "figures" / "heatmap-s.png").is_file()

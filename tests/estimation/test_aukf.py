@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.estimation import adaptive_noise, aukf_init, aukf_step, merwe_scaled_sigma_points, ukf_init
 
 DT = 0.1
@@ -32,6 +32,7 @@ def _run(st, zs, cfg):
     def body(st, z):
         st = aukf_step(st, z, lambda x: F @ x, lambda x: H @ x, PTS, cfg)
         return st, (st.R[0, 0], jnp.min(jnp.linalg.eigvalsh(st.R)), jnp.min(jnp.linalg.eigvalsh(st.Q)))
+
     return jax.lax.scan(body, st, zs)
 
 

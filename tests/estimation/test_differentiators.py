@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.estimation import (
     ft_diff_init,
     ft_diff_step,
@@ -23,6 +23,7 @@ def _run_ft(d, dt, ts):
     def body(x, t):
         x = ft_diff_step(d, x, jnp.sin(t), dt)
         return x, x
+
     return jax.lax.scan(body, ft_diff_init(d, 0.0), ts)[1]
 
 
@@ -52,11 +53,11 @@ def test_nonlinear_case_error_shrinks_with_eps():
 
 
 def test_routh_hurwitz_and_exponents():
-    assert routh_hurwitz_stable([1, 3, 3, 1])          # (s+1)^3
+    assert routh_hurwitz_stable([1, 3, 3, 1])  # (s+1)^3
     assert routh_hurwitz_stable([1, 4, 6, 4, 1])
-    assert not routh_hurwitz_stable([1, 1, 1, 5])      # a2 a1 < a0 (2nd Routh column entry 1 - 5 < 0)
+    assert not routh_hurwitz_stable([1, 1, 1, 5])  # a2 a1 < a0 (2nd Routh column entry 1 - 5 < 0)
     assert not routh_hurwitz_stable([1, -1, 2])
-    assert not routh_hurwitz_stable([1, 0, 1])         # marginal
+    assert not routh_hurwitz_stable([1, 0, 1])  # marginal
     for c in ([1, 2, 3, 1], [1, 0.5, 2, 0.3, 0.1], [1, 1, 4, 1, 2]):
         assert routh_hurwitz_stable(c) == bool(np.all(np.roots(c).real < 0))
     a = homogeneous_exponents(3, 0.9)
@@ -77,6 +78,7 @@ def _run_levant(d, dt, ts):
     def body(z, t):
         z = levant_step(d, z, jnp.sin(t), dt)
         return z, z
+
     return jax.lax.scan(body, levant_init(d, 0.0), ts)[1]
 
 
@@ -133,14 +135,15 @@ def test_linear_hold_matches_the_continuous_differentiator_on_a_sine():
     w, T = 2.0, 0.01
     d = ft_differentiator(_A4, eps=_EPS4, alpha=1.0, substeps=2)
     s = 1j * w * _EPS4
-    H = np.array([(1j * w) ** i * _A4[0] / (s**4 + _A4[3] * s**3 + _A4[2] * s**2 + _A4[1] * s + _A4[0])
-                  for i in range(4)])
+    H = np.array(
+        [(1j * w) ** i * _A4[0] / (s**4 + _A4[3] * s**3 + _A4[2] * s**2 + _A4[1] * s + _A4[0]) for i in range(4)]
+    )
     errs = {}
     for hold in (False, True):
         t, x = _run_sampled(d, T, 400, lambda t: jnp.sin(w * t), hold)
         ref = np.imag(H[None, :] * np.exp(1j * w * t)[:, None])
         m = t > 2.0
         errs[hold] = np.max(np.abs(x[m] - ref[m]), axis=0) / np.max(np.abs(ref[m]), axis=0)
-    assert np.all(errs[True] < 1e-3), errs[True]          # all four estimates
-    assert errs[False][3] > 0.3                           # held samples: the 3rd derivative is off
+    assert np.all(errs[True] < 1e-3), errs[True]  # all four estimates
+    assert errs[False][3] > 0.3  # held samples: the 3rd derivative is off
     assert errs[False][3] > 100 * errs[True][3]

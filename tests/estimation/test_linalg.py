@@ -30,12 +30,15 @@ def test_unrolled_cholesky_and_solves_match_scipy_for_any_leading_shape():
             np.testing.assert_allclose(L[idx], Lr, rtol=1e-12, atol=1e-13)
             np.testing.assert_allclose(piv[idx], np.diag(Lr) ** 2, rtol=1e-12)
             np.testing.assert_allclose(x[idx], np.linalg.solve(P[idx], b[idx]), rtol=1e-9, atol=1e-11)
-            np.testing.assert_allclose(w[idx], scipy.linalg.solve_triangular(Lr, b[idx][:, 0], lower=True),
-                                       rtol=1e-10, atol=1e-12)
+            np.testing.assert_allclose(
+                w[idx], scipy.linalg.solve_triangular(Lr, b[idx][:, 0], lower=True), rtol=1e-10, atol=1e-12
+            )
     A, B = rng.normal(size=(2, 4, 3)), rng.normal(size=(2, 3, 5))
     np.testing.assert_allclose(np.asarray(mm(jnp.asarray(A), jnp.asarray(B))), A @ B, rtol=1e-13)
     np.testing.assert_allclose(np.asarray(mmt(jnp.asarray(A), jnp.asarray(A))), A @ np.swapaxes(A, 1, 2), rtol=1e-13)
-    np.testing.assert_allclose(np.asarray(mv(jnp.asarray(A), jnp.asarray(B[:, :, 0]))), np.einsum("bij,bj->bi", A, B[:, :, 0]), rtol=1e-13)
+    np.testing.assert_allclose(
+        np.asarray(mv(jnp.asarray(A), jnp.asarray(B[:, :, 0]))), np.einsum("bij,bj->bi", A, B[:, :, 0]), rtol=1e-13
+    )
 
 
 def test_guarded_cholesky_batched_fires_only_on_the_bad_matrix():

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.estimation import (
     discrete_do_from_model,
     discrete_do_init,

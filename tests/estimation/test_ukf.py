@@ -8,7 +8,7 @@ import pytest
 import scipy.linalg
 from filterpy.kalman import JulierSigmaPoints, KalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.estimation import (
     FLAG_INNOVATION_FACTOR,
     FLAG_POSTERIOR_FACTOR,
@@ -80,6 +80,7 @@ def _run_ours(pts, zs):
             xp = st.x
             st = ukf_update(st, z, h_jx, R, pts)
             return st, (xp, st.x, st.P, st.flags)
+
         return jax.lax.scan(body, st, zs)
 
     st = ukf_init(jnp.array([0.5, 0.1, 0.0]), jnp.diag(jnp.array([0.3, 0.5, 0.2])), pts, 3)
@@ -157,8 +158,14 @@ def test_guards_keep_P_positive_definite_where_filterpy_raises():
     F = np.array([[1.0, DT], [0.0, 1.0]])
     H = np.array([[1.0, 0.0], [1.0, 1.0]])
     z = H @ np.array([0.3, 0.1])
-    kf = UnscentedKalmanFilter(dim_x=2, dim_z=2, dt=DT, hx=lambda x: H @ x, fx=lambda x, dt: F @ x,
-                               points=MerweScaledSigmaPoints(2, 0.1, 2.0, 0.0))
+    kf = UnscentedKalmanFilter(
+        dim_x=2,
+        dim_z=2,
+        dt=DT,
+        hx=lambda x: H @ x,
+        fx=lambda x, dt: F @ x,
+        points=MerweScaledSigmaPoints(2, 0.1, 2.0, 0.0),
+    )
     kf.x = np.array([0.5, 0.2])
     kf.P = np.eye(2) * 1e4
     kf.Q = np.zeros((2, 2))
@@ -182,7 +189,7 @@ def test_guards_keep_P_positive_definite_where_filterpy_raises():
 
 
 def test_jitter_guard_fires_and_flags_on_indefinite_covariances():
-    from fuzzyflight._pytree import replace
+    from fuzzyflight.core.pytree import replace
 
     pts = merwe_scaled_sigma_points(2, 0.5)
     st = ukf_init(jnp.zeros(2), jnp.eye(2), pts, 1)
@@ -209,10 +216,14 @@ def test_vmap_over_filters_and_config_errors():
     st = ukf_init(jnp.zeros(3), jnp.eye(3), pts, 3)
     batch = jax.tree_util.tree_map(lambda a: jnp.stack([a] * 4), st)
     zs = jnp.arange(12.0).reshape(4, 3) * 0.01
-    out = jax.jit(jax.vmap(lambda s, z: ukf_update(ukf_predict(s, f_jx, jnp.eye(3) * 1e-3, pts, DT), z, h_jx,
-                                           jnp.eye(3) * 0.01, pts)))(batch, zs)
-    single = jax.jit(lambda s, z: ukf_update(ukf_predict(s, f_jx, jnp.eye(3) * 1e-3, pts, DT), z, h_jx,
-                                             jnp.eye(3) * 0.01, pts))(st, zs[2])
+    out = jax.jit(
+        jax.vmap(
+            lambda s, z: ukf_update(ukf_predict(s, f_jx, jnp.eye(3) * 1e-3, pts, DT), z, h_jx, jnp.eye(3) * 0.01, pts)
+        )
+    )(batch, zs)
+    single = jax.jit(
+        lambda s, z: ukf_update(ukf_predict(s, f_jx, jnp.eye(3) * 1e-3, pts, DT), z, h_jx, jnp.eye(3) * 0.01, pts)
+    )(st, zs[2])
     np.testing.assert_allclose(out.x[2], single.x, atol=1e-13)
     with pytest.raises(ConfigError, match="kappa"):
         merwe_scaled_sigma_points(3, 0.5, 2.0, -3.0)

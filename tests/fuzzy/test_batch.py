@@ -1,12 +1,14 @@
 """evaluate_batch (batch-vectorized discrete centroid) agrees with evaluate."""
+
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from fuzzyflight import fuzzy as fz
-from fuzzyflight.quadrotor.position import afflc_gamma  # a real system from a vehicle
 from fuzzyflight.fuzzy import _batch
+from fuzzyflight.quadrotor.position import afflc_gamma  # a real system from a vehicle
 
 from .conftest import tipping
 from .test_mamdani import random_system
@@ -30,8 +32,13 @@ def test_tipping_golden_and_chunked_batch(rng):
     np.testing.assert_allclose(out, fz.evaluate(fis, X), atol=TOL, rtol=0)
 
 
-@pytest.mark.parametrize("kw", [dict(imp_method="prod", agg_method="sum", and_method="prod", or_method="probor"),
-                                dict(agg_method="probor", or_method="bsum", clip_inputs=False, n_points=37)])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(imp_method="prod", agg_method="sum", and_method="prod", or_method="probor"),
+        dict(agg_method="probor", or_method="bsum", clip_inputs=False, n_points=37),
+    ],
+)
 def test_tipping_methods(kw, rng):
     fis = tipping(**kw)
     X = _inputs(fis, 64, rng)
@@ -49,9 +56,11 @@ def test_falls_back_to_evaluate(rng):
 
 
 def test_empty_aggregate_and_unused_output():
-    fis = fz.mamdani([("x", (0, 1), {"A": ("trimf", [0, 0, 0.5])})],
-                     [("y", (2, 4), {"B": ("trimf", [2, 3, 4])}), ("z", (-1, 0), {"C": ("trimf", [-1, -0.5, 0])})],
-                     ["if x is A then y is B"])
+    fis = fz.mamdani(
+        [("x", (0, 1), {"A": ("trimf", [0, 0, 0.5])})],
+        [("y", (2, 4), {"B": ("trimf", [2, 3, 4])}), ("z", (-1, 0), {"C": ("trimf", [-1, -0.5, 0])})],
+        ["if x is A then y is B"],
+    )
     x = jnp.array([0.1, 0.9])
     out = np.asarray(fz.evaluate_batch(fis, x))  # midpoint (default) where nothing fires / no rule concludes
     np.testing.assert_allclose(out, fz.evaluate(fis, x), atol=TOL, rtol=0)
@@ -60,14 +69,21 @@ def test_empty_aggregate_and_unused_output():
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(random_system(), st.sampled_from(["min", "prod"]), st.sampled_from(["max", "sum", "probor"]),
-       st.sampled_from(["min", "prod"]), st.booleans(), st.integers(0, 2**32 - 1))
+@given(
+    random_system(),
+    st.sampled_from(["min", "prod"]),
+    st.sampled_from(["max", "sum", "probor"]),
+    st.sampled_from(["min", "prod"]),
+    st.booleans(),
+    st.integers(0, 2**32 - 1),
+)
 def test_random_systems_match_evaluate(sysdef, imp, agg, and_method, negate, seed):
     ins, outs, rules, n_points, _ = sysdef
     if negate:  # NOT in a consequent (discrete convention only)
         ante, cons, w, conn = rules[0]
         rules = [(ante, [-c for c in cons], w, conn)] + rules[1:]
-    fis = fz.mamdani(ins, outs, rules, n_points=n_points, imp_method=imp, agg_method=agg, and_method=and_method,
-                     empty="nan")
+    fis = fz.mamdani(
+        ins, outs, rules, n_points=n_points, imp_method=imp, agg_method=agg, and_method=and_method, empty="nan"
+    )
     X = _inputs(fis, 33, np.random.default_rng(seed))
     np.testing.assert_allclose(fz.evaluate_batch(fis, X), fz.evaluate(fis, X), atol=TOL, rtol=0)

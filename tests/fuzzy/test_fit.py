@@ -7,17 +7,23 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from fuzzyflight import fuzzy as fz
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 
 BELL = {"lo": ("gbellmf", [0.6, 2.0, -0.5]), "hi": ("gbellmf", [0.7, 2.5, 0.6])}
 
 
 def truth():
     """A first-order Sugeno system: the data below is exactly what it computes."""
-    terms = {f"r{i}": ("linear", list(p)) for i, p in enumerate(
-        [[1.0, -2.0, 0.5], [0.3, 0.8, -1.0], [-1.5, 0.2, 2.0], [0.7, 1.1, 0.1]], 1)}
-    return fz.sugeno([("a", (-1, 1), BELL), ("b", (-1, 1), BELL)], [("z", (-6, 6), terms)],
-                     [((1, 1), (1,)), ((1, 2), (2,)), ((2, 1), (3,)), ((2, 2), (4,))], name="truth")
+    terms = {
+        f"r{i}": ("linear", list(p))
+        for i, p in enumerate([[1.0, -2.0, 0.5], [0.3, 0.8, -1.0], [-1.5, 0.2, 2.0], [0.7, 1.1, 0.1]], 1)
+    }
+    return fz.sugeno(
+        [("a", (-1, 1), BELL), ("b", (-1, 1), BELL)],
+        [("z", (-6, 6), terms)],
+        [((1, 1), (1,)), ((1, 2), (2,)), ((2, 1), (3,)), ((2, 2), (4,))],
+        name="truth",
+    )
 
 
 def data(n=120, seed=0):
@@ -27,8 +33,13 @@ def data(n=120, seed=0):
 
 def test_hybrid_recovers_a_representable_system_to_round_off():
     X, y = data()
-    start = truth().replace(outputs=(fz.variable("z", (-6, 6), {f"r{i}": ("linear", [0, 0, 0]) for i in range(1, 5)},
-                                                 sugeno_output=True, n_inputs=2),))
+    start = truth().replace(
+        outputs=(
+            fz.variable(
+                "z", (-6, 6), {f"r{i}": ("linear", [0, 0, 0]) for i in range(1, 5)}, sugeno_output=True, n_inputs=2
+            ),
+        )
+    )
     res = fz.fit(start, X, y, method="hybrid", epochs=1)
     got = np.concatenate([np.asarray(mf.params) for mf in res.fis.outputs[0].terms])
     want = np.concatenate([np.asarray(mf.params) for mf in truth().outputs[0].terms])
@@ -49,12 +60,14 @@ def test_hybrid_premise_steps_lower_the_error_of_shifted_sets():
 def test_adam_fits_a_mamdani_system_and_the_check_set_picks_the_epoch():
     sets = {"N": ("gaussmf", [0.5, -1.0]), "Z": ("gaussmf", [0.5, 0.0]), "P": ("gaussmf", [0.5, 1.0])}
     out = {"N": ("trimf", [-1.5, -1.0, -0.5]), "Z": ("trimf", [-0.5, 0.0, 0.5]), "P": ("trimf", [0.5, 1.0, 1.5])}
-    fis = fz.mamdani([("x", (-1, 1), sets)], [("u", (-2, 2), out)],
-                     ["if x is N then u is N", "if x is Z then u is Z", "if x is P then u is P"])
+    fis = fz.mamdani(
+        [("x", (-1, 1), sets)],
+        [("u", (-2, 2), out)],
+        ["if x is N then u is N", "if x is Z then u is Z", "if x is P then u is P"],
+    )
     x = np.linspace(-1, 1, 81)
     y = 1.6 * np.tanh(2.0 * x)  # steeper than the start system's map
-    res = fz.fit(fis, x[::2], y[::2], X_check=x[1::2], y_check=y[1::2], method="adam", epochs=150,
-                 learning_rate=0.02)
+    res = fz.fit(fis, x[::2], y[::2], X_check=x[1::2], y_check=y[1::2], method="adam", epochs=150, learning_rate=0.02)
     h = res.history
     assert h["check_rmse"].min() < 0.5 * h["check_rmse"].iloc[0]
     assert res.best_epoch == int(h["check_rmse"].idxmin())
@@ -90,7 +103,9 @@ def test_fit_rejects_bad_input():
 def test_mackey_glass_first_delay_interval_matches_scipy():
     """On [τ, 2τ] the delayed state is the analytic x(t − τ) = 1.2 e^{−0.1 (t − τ)}: an ODE SciPy solves."""
     t, x = fz.mackey_glass(34.0)
-    np.testing.assert_allclose(x[t <= 17.0 + 1e-9], 1.2 * np.exp(-0.1 * t[t <= 17.0 + 1e-9]), rtol=1e-9)  # RK4 truncation
+    np.testing.assert_allclose(
+        x[t <= 17.0 + 1e-9], 1.2 * np.exp(-0.1 * t[t <= 17.0 + 1e-9]), rtol=1e-9
+    )  # RK4 truncation
 
     def f(s, z):
         xd = 1.2 * np.exp(-0.1 * (s - 17.0))
@@ -124,13 +139,35 @@ def test_fis_fit_command_writes_a_fis_that_reproduces_the_data(tmp_path, capsys)
     from fuzzyflight.cli import main
 
     X, y = data(80)
-    start = truth().replace(outputs=(fz.variable("z", (-6, 6), {f"r{i}": ("linear", [0, 0, 0]) for i in range(1, 5)},
-                                                 sugeno_output=True, n_inputs=2),))
+    start = truth().replace(
+        outputs=(
+            fz.variable(
+                "z", (-6, 6), {f"r{i}": ("linear", [0, 0, 0]) for i in range(1, 5)}, sugeno_output=True, n_inputs=2
+            ),
+        )
+    )
     fz.save(start, tmp_path / "start.fis")
     csv = tmp_path / "data.csv"
-    csv.write_text("b,z,a\n" + "".join(f"{float(b)!r},{float(z)!r},{float(a)!r}\n" for (a, b), z in zip(X, y)))  # columns by name
-    rc = main(["fis", "fit", str(csv), "--fis", str(tmp_path / "start.fis"), "--out", str(tmp_path / "fit.fis"),
-               "--epochs", "2", "--check-fraction", "0.25", "--plot", str(tmp_path / "curves.png")])
+    csv.write_text(
+        "b,z,a\n" + "".join(f"{float(b)!r},{float(z)!r},{float(a)!r}\n" for (a, b), z in zip(X, y))
+    )  # columns by name
+    rc = main(
+        [
+            "fis",
+            "fit",
+            str(csv),
+            "--fis",
+            str(tmp_path / "start.fis"),
+            "--out",
+            str(tmp_path / "fit.fis"),
+            "--epochs",
+            "2",
+            "--check-fraction",
+            "0.25",
+            "--plot",
+            str(tmp_path / "curves.png"),
+        ]
+    )
     cap = capsys.readouterr()
     assert rc == 0, cap.err
     assert "60 training rows, 20 checking rows" in cap.out
@@ -151,6 +188,8 @@ def test_fis_fit_command_rejects_bad_input(tmp_path, capsys):
         assert rc == 2 and err.startswith("fuzzyflight: error:") and "Traceback" not in err
         return err
 
-    assert "lacks input/output column(s) ['quality', 'service', 'tip']" in fails(csv, "--fis", "tipping", "--out", tmp_path / "f.fis")
+    assert "lacks input/output column(s) ['quality', 'service', 'tip']" in fails(
+        csv, "--fis", "tipping", "--out", tmp_path / "f.fis"
+    )
     assert "--out needs a .fis or .toml" in fails(csv, "--fis", "tipping", "--out", tmp_path / "f.txt")
     assert "--check-fraction" in fails(csv, "--fis", "tipping", "--out", tmp_path / "f.fis", "--check-fraction", "1")

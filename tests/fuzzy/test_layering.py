@@ -55,8 +55,9 @@ def test_evaluate_dispatches_to_the_systems_own_inference():
     x_var = fz.variable("x", (0.0, 1.0), {"lo": ("trimf", [0.0, 0.0, 1.0]), "hi": ("trimf", [0.0, 1.0, 1.0])})
     y_var = fz.variable("y", (0.0, 1.0), {"a": ("trimf", [0.0, 0.5, 1.0])})
     rules = tuple(fz.parse_rule(r, (x_var,), (y_var,)) for r in ("if x is lo then y is a", "if x is hi then y is a"))
-    s = NearestRule(name="n", inputs=(x_var,), outputs=(y_var,), rules=rules, weights=jnp.ones(2),
-                    values=jnp.array([-3.0, 7.0]))
+    s = NearestRule(
+        name="n", inputs=(x_var,), outputs=(y_var,), rules=rules, weights=jnp.ones(2), values=jnp.array([-3.0, 7.0])
+    )
     xs = np.array([0.1, 0.4, 0.6, 0.9])
     np.testing.assert_array_equal(np.asarray(fz.evaluate(s, xs))[:, 0], np.where(xs < 0.5, -3.0, 7.0))
     np.testing.assert_array_equal(np.asarray(s(xs)), np.where(xs < 0.5, -3.0, 7.0))  # __call__ too

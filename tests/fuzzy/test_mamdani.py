@@ -1,24 +1,28 @@
 """Mamdani inference: golden tipping values, random systems against scikit-fuzzy, invariants, errors."""
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 import skfuzzy as skf
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from skfuzzy import control as ctrl
 
 from fuzzyflight import fuzzy as fz
+from fuzzyflight.core.errors import ConfigError, UnknownNameError
 from fuzzyflight.quadrotor.position import afflc_gamma  # a real system from a vehicle
-from fuzzyflight.errors import ConfigError, UnknownNameError
 
-from .conftest import TIP_RULES, sk_mf, tipping
+from .conftest import sk_mf, tipping
 
 X_TIP = jnp.array([6.5, 9.8])
 
 
 # ---------------------------------------------------------------- golden values (building-blocks.md §1.3)
-@pytest.mark.parametrize("convention,n,expected", [
-    ("exact", 26, 19.857759), ("skfuzzy", 26, 19.847607), ("discrete", 101, 19.952539), ("skfuzzy", 2501, 19.857759)])
+@pytest.mark.parametrize(
+    "convention,n,expected",
+    [("exact", 26, 19.857759), ("skfuzzy", 26, 19.847607), ("discrete", 101, 19.952539), ("skfuzzy", 2501, 19.857759)],
+)
 def test_tipping_golden(convention, n, expected):
     assert float(tipping(convention=convention, n_points=n)(X_TIP)) == pytest.approx(expected, abs=5e-7)
 
@@ -38,8 +42,11 @@ def _sk_tipping(step=1.0):
     t["low"] = skf.trimf(t.universe, [0, 0, 13])
     t["medium"] = skf.trimf(t.universe, [0, 13, 25])
     t["high"] = skf.trimf(t.universe, [13, 25, 25])
-    rules = [ctrl.Rule(q["poor"] | s["poor"], t["low"]), ctrl.Rule(s["average"], t["medium"]),
-             ctrl.Rule(s["good"] | q["good"], t["high"])]
+    rules = [
+        ctrl.Rule(q["poor"] | s["poor"], t["low"]),
+        ctrl.Rule(s["average"], t["medium"]),
+        ctrl.Rule(s["good"] | q["good"], t["high"]),
+    ]
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
 
 
@@ -48,7 +55,9 @@ def test_tipping_defuzzifiers_vs_skfuzzy(method):
     sim = _sk_tipping()
     sim.input["quality"], sim.input["service"] = 6.5, 9.8
     sim.compute()
-    tip = sim.ctrl.consequents.__next__() if hasattr(sim.ctrl.consequents, "__next__") else list(sim.ctrl.consequents)[0]
+    tip = (
+        sim.ctrl.consequents.__next__() if hasattr(sim.ctrl.consequents, "__next__") else list(sim.ctrl.consequents)[0]
+    )
     tip.defuzzify_method = method
     sim2 = ctrl.ControlSystemSimulation(sim.ctrl)
     sim2.input["quality"], sim2.input["service"] = 6.5, 9.8
@@ -83,8 +92,16 @@ def random_system(draw):
             kind = draw(st.sampled_from(["trimf", "trapmf"]))
             # strictly increasing corners on the grid: skfuzzy interpolates the sampled MF, which equals the
             # analytic MF only without interior vertical edges
-            p = sorted(draw(st.lists(st.sampled_from(grid), min_size=3 + (kind == "trapmf"),
-                                     max_size=3 + (kind == "trapmf"), unique=True)))
+            p = sorted(
+                draw(
+                    st.lists(
+                        st.sampled_from(grid),
+                        min_size=3 + (kind == "trapmf"),
+                        max_size=3 + (kind == "trapmf"),
+                        unique=True,
+                    )
+                )
+            )
             terms[f"t{k}"] = (kind, p)
         ins.append((f"x{j}", (0, n - 1), terms))
     outs = []
@@ -179,8 +196,9 @@ def test_random_systems_match_skfuzzy(sysdef):
 def test_exact_convention_is_the_continuous_centroid(sysdef, imp, agg):
     """'exact' equals a brute-force trapezoid centroid of the same aggregate on a 200x finer grid."""
     ins, outs, rules, n_points, x = sysdef
-    fis = fz.mamdani(ins, outs, rules, convention="exact", n_points=n_points, imp_method=imp, agg_method=agg,
-                     empty="nan")
+    fis = fz.mamdani(
+        ins, outs, rules, convention="exact", n_points=n_points, imp_method=imp, agg_method=agg, empty="nan"
+    )
     ours = np.asarray(fz.evaluate(fis, jnp.asarray(x)))
     w = np.asarray(fz.rule_firing(fis, jnp.asarray(x)))
     for o, var in enumerate(fis.outputs):
@@ -221,8 +239,11 @@ def test_probor_and_bsum():
 
 
 def test_empty_aggregate_policy():
-    fis = fz.mamdani([("x", (0, 1), {"A": ("trimf", [0, 0, 0.5])})], [("y", (2, 4), {"B": ("trimf", [2, 3, 4])})],
-                     ["if x is A then y is B"])
+    fis = fz.mamdani(
+        [("x", (0, 1), {"A": ("trimf", [0, 0, 0.5])})],
+        [("y", (2, 4), {"B": ("trimf", [2, 3, 4])})],
+        ["if x is A then y is B"],
+    )
     assert float(fis(0.9)) == pytest.approx(3.0)  # MATLAB: midpoint of the output range
     assert np.isnan(float(fis.replace(empty="nan")(0.9)))
     assert float(fis.replace(empty="zero")(0.9)) == 0.0
@@ -231,18 +252,26 @@ def test_empty_aggregate_policy():
 
 
 @settings(max_examples=20, deadline=None)
-@given(st.floats(-20, 30), st.floats(-20, 30), st.sampled_from(["discrete", "skfuzzy", "exact"]),
-       st.sampled_from(["centroid", "bisector", "mom", "som", "lom"]))
+@given(
+    st.floats(-20, 30),
+    st.floats(-20, 30),
+    st.sampled_from(["discrete", "skfuzzy", "exact"]),
+    st.sampled_from(["centroid", "bisector", "mom", "som", "lom"]),
+)
 def test_outputs_inside_range(q, s, conv, method):
     v = float(tipping(convention=conv, n_points=26, defuzz_method=method)(jnp.array([q, s])))
     assert 0.0 <= v <= 25.0
 
 
 def test_multi_output_and_batch_and_jit():
-    fis = fz.mamdani([("a", (0, 1), {"L": ("trimf", [0, 0, 1]), "H": ("trimf", [0, 1, 1])})],
-                     [("u", (0, 1), {"L": ("trimf", [0, 0, 1]), "H": ("trimf", [0, 1, 1])}),
-                      ("v", (-1, 1), {"N": ("gaussmf", [0.3, -1]), "P": ("gaussmf", [0.3, 1])})],
-                     ["if a is L then u is H, v is N", "if a is H then u is L, v is P"])
+    fis = fz.mamdani(
+        [("a", (0, 1), {"L": ("trimf", [0, 0, 1]), "H": ("trimf", [0, 1, 1])})],
+        [
+            ("u", (0, 1), {"L": ("trimf", [0, 0, 1]), "H": ("trimf", [0, 1, 1])}),
+            ("v", (-1, 1), {"N": ("gaussmf", [0.3, -1]), "P": ("gaussmf", [0.3, 1])}),
+        ],
+        ["if a is L then u is H, v is N", "if a is H then u is L, v is P"],
+    )
     xs = jnp.linspace(0, 1, 7)
     out = jax.jit(fz.evaluate)(fis, xs)
     assert out.shape == (7, 2)
@@ -260,11 +289,18 @@ def test_grad_wrt_inputs_and_parameters():
     for k, mf in enumerate(fis.inputs[0].terms):
         e = np.zeros(2)
         e[0] = h
+
         def with_p(p, k=k):
             terms = list(fis.inputs[0].terms)
             terms[k] = mf.__class__(kind=mf.kind, params=p)
-            return fis.replace(inputs=(fis.inputs[0].__class__(name="Z", term_names=fis.inputs[0].term_names,
-                                                             range=fis.inputs[0].range, terms=tuple(terms)),))(z)
+            return fis.replace(
+                inputs=(
+                    fis.inputs[0].__class__(
+                        name="Z", term_names=fis.inputs[0].term_names, range=fis.inputs[0].range, terms=tuple(terms)
+                    ),
+                )
+            )(z)
+
         fd = (with_p(mf.params + e) - with_p(mf.params - e)) / (2 * h)
         assert float(g.inputs[0].terms[k].params[0]) == pytest.approx(float(fd), abs=1e-6)
     # exact/skfuzzy conventions are differentiable too
@@ -285,8 +321,11 @@ def test_malformed_systems():
     with pytest.raises(ConfigError, match="non-empty universe"):
         fz.mamdani([("q", (5, 5), q)], [("t", (0, 1), q)], ["if q is poor then t is good"])
     with pytest.raises(ConfigError, match="one connective"):
-        fz.mamdani([("q", (0, 10), q), ("r", (0, 10), q)], [("t", (0, 1), q)],
-                   ["if q is poor and r is good or q is good then t is good"])
+        fz.mamdani(
+            [("q", (0, 10), q), ("r", (0, 10), q)],
+            [("t", (0, 1), q)],
+            ["if q is poor and r is good or q is good then t is good"],
+        )
     with pytest.raises(UnknownNameError, match="unknown defuzzification method 'cog'"):
         tipping(defuzz_method="cog")
     with pytest.raises(ConfigError, match="only has min implication"):

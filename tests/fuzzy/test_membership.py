@@ -1,13 +1,15 @@
 """Membership functions against scikit-fuzzy 0.5.0 (independent implementation) and finite differences."""
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 import skfuzzy
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fuzzyflight import fuzzy as fz
-from fuzzyflight.errors import ConfigError, UnknownNameError
+from fuzzyflight.core.errors import ConfigError, UnknownNameError
 
 X = np.linspace(-3.0, 3.0, 241)
 
@@ -70,11 +72,22 @@ def test_shoulders_and_peaks():
     assert float(fz.dsigmf(0.0, 5, 1, 5, -1)) == pytest.approx(abs(float(fz.sigmf(0.0, 5, 1) - fz.sigmf(0.0, 5, -1))))
 
 
-@pytest.mark.parametrize("kind,p,x", [
-    ("trimf", [-1.0, 0.2, 1.5], 0.7), ("trapmf", [-1.0, -0.2, 0.4, 1.5], 0.9), ("gaussmf", [0.5, 0.1], 0.3),
-    ("gauss2mf", [0.4, -0.2, 0.7, 0.3], 0.8), ("gbellmf", [0.8, 2.5, 0.1], 0.45), ("sigmf", [3.0, 0.2], 0.5),
-    ("dsigmf", [4.0, -0.5, 4.0, 0.6], 0.1), ("psigmf", [4.0, -0.5, -3.0, 0.6], 0.1), ("smf", [-0.5, 0.9], 0.1),
-    ("zmf", [-0.5, 0.9], 0.5), ("pimf", [-1.0, -0.3, 0.2, 1.1], 0.6)])
+@pytest.mark.parametrize(
+    "kind,p,x",
+    [
+        ("trimf", [-1.0, 0.2, 1.5], 0.7),
+        ("trapmf", [-1.0, -0.2, 0.4, 1.5], 0.9),
+        ("gaussmf", [0.5, 0.1], 0.3),
+        ("gauss2mf", [0.4, -0.2, 0.7, 0.3], 0.8),
+        ("gbellmf", [0.8, 2.5, 0.1], 0.45),
+        ("sigmf", [3.0, 0.2], 0.5),
+        ("dsigmf", [4.0, -0.5, 4.0, 0.6], 0.1),
+        ("psigmf", [4.0, -0.5, -3.0, 0.6], 0.1),
+        ("smf", [-0.5, 0.9], 0.1),
+        ("zmf", [-0.5, 0.9], 0.5),
+        ("pimf", [-1.0, -0.3, 0.2, 1.1], 0.6),
+    ],
+)
 def test_grad_matches_finite_differences(kind, p, x):
     p = jnp.asarray(p)
     f = lambda xx, pp: fz.membership(kind, np.asarray(p)).__class__(kind=kind, params=pp)(xx)  # noqa: E731

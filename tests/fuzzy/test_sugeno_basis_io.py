@@ -1,4 +1,5 @@
 """Sugeno (hand computation, simpful), T-S blending, fuzzy basis functions, .fis/TOML round trips, CLI."""
+
 import subprocess
 import sys
 
@@ -9,8 +10,8 @@ import pytest
 import simpful as sf
 
 from fuzzyflight import fuzzy as fz
+from fuzzyflight.core.errors import ConfigError, UnknownNameError
 from fuzzyflight.quadrotor.position import afflc_gamma  # a real system from a vehicle
-from fuzzyflight.errors import ConfigError, UnknownNameError
 
 from .conftest import tipping
 
@@ -18,9 +19,12 @@ IN = {"L": ("trimf", [0, 0, 10]), "H": ("trimf", [0, 10, 10])}
 
 
 def _sug(**kw):
-    return fz.sugeno([("x", (0, 10), IN), ("y", (0, 10), IN)],
-                     [("z", (-100, 100), {"c": ("constant", [2.0]), "l": ("linear", [1.5, -0.5, 3.0])})],
-                     ["if x is L and y is L then z is c", "if x is H or y is H then z is l"], **kw)
+    return fz.sugeno(
+        [("x", (0, 10), IN), ("y", (0, 10), IN)],
+        [("z", (-100, 100), {"c": ("constant", [2.0]), "l": ("linear", [1.5, -0.5, 3.0])})],
+        ["if x is L and y is L then z is c", "if x is H or y is H then z is l"],
+        **kw,
+    )
 
 
 def test_sugeno_hand_computation():
@@ -36,8 +40,13 @@ def test_sugeno_hand_computation():
 def test_sugeno_vs_simpful(x, y):
     fs = sf.FuzzySystem(show_banner=False, verbose=False)
     for v in ("x", "y"):
-        fs.add_linguistic_variable(v, sf.LinguisticVariable(
-            [sf.TriangleFuzzySet(0, 0, 10, term="L"), sf.TriangleFuzzySet(0, 10, 10, term="H")], universe_of_discourse=[0, 10]))
+        fs.add_linguistic_variable(
+            v,
+            sf.LinguisticVariable(
+                [sf.TriangleFuzzySet(0, 0, 10, term="L"), sf.TriangleFuzzySet(0, 10, 10, term="H")],
+                universe_of_discourse=[0, 10],
+            ),
+        )
     fs.set_crisp_output_value("c", 2.0)
     fs.set_output_function("l", "1.5*x-0.5*y+3.0")
     fs.add_rules(["IF (x IS L) AND (y IS L) THEN (z IS c)", "IF (x IS H) OR (y IS H) THEN (z IS l)"])
@@ -82,14 +91,30 @@ def test_fuzzy_basis_definition_and_grad():
         fz.fuzzy_basis([[0.0]], [0.0])
 
 
-SYSTEMS = [lambda: tipping(), lambda: tipping(convention="exact", n_points=26, defuzz_method="bisector", empty="nan"),
-           lambda: afflc_gamma(), lambda: _sug(), lambda: _sug(defuzz_method="wtsum", and_method="min"),
-           lambda: fz.mamdani([("a", (-1.5, 2.25), {"n": ("gauss2mf", [0.1234567891234, -0.3, 0.7, 0.2]),
-                                                    "p": ("psigmf", [3.3, -0.1, -2.0, 1.1])})],
-                              [("u", (0, 1), {"s": ("smf", [0.1, 0.9]), "z": ("zmf", [0.2, 0.6])}),
-                               ("v", (0, 1), {"b": ("gbellmf", [0.2, 2.0, 0.5])})],
-                              ["if a is not n then u is s, v is b (0.3)", "if a is p then u is z"], agg_method="probor",
-                              imp_method="prod", clip_inputs=False)]
+SYSTEMS = [
+    lambda: tipping(),
+    lambda: tipping(convention="exact", n_points=26, defuzz_method="bisector", empty="nan"),
+    lambda: afflc_gamma(),
+    lambda: _sug(),
+    lambda: _sug(defuzz_method="wtsum", and_method="min"),
+    lambda: fz.mamdani(
+        [
+            (
+                "a",
+                (-1.5, 2.25),
+                {"n": ("gauss2mf", [0.1234567891234, -0.3, 0.7, 0.2]), "p": ("psigmf", [3.3, -0.1, -2.0, 1.1])},
+            )
+        ],
+        [
+            ("u", (0, 1), {"s": ("smf", [0.1, 0.9]), "z": ("zmf", [0.2, 0.6])}),
+            ("v", (0, 1), {"b": ("gbellmf", [0.2, 2.0, 0.5])}),
+        ],
+        ["if a is not n then u is s, v is b (0.3)", "if a is p then u is z"],
+        agg_method="probor",
+        imp_method="prod",
+        clip_inputs=False,
+    ),
+]
 
 
 @pytest.mark.parametrize("make", SYSTEMS)
@@ -121,7 +146,7 @@ def test_afflc_gamma_shape():
     np.testing.assert_allclose(vals, vals[::-1], atol=1e-12)  # symmetric in |Z|
     assert float(vals[20]) < float(vals[30]) < float(vals[40])  # small near 0, grows with |Z|
     assert float(g(5.0)) == pytest.approx(float(g(1.0)))  # clipped
-    from fuzzyflight import registry
+    from fuzzyflight.core import registry
 
     shipped = fz.load(registry.fuzzy_system_file("afflc_gamma"))  # the plugin's file is the same system
     np.testing.assert_allclose(vals, fz.evaluate(shipped, zs)[:, 0], atol=1e-12)
@@ -130,12 +155,21 @@ def test_afflc_gamma_shape():
 
 
 BAD_FIS = [
-    ("[System]\nType='mamdani'\nNumInputs=1\nNumOutputs=1\n[Input1]\nName='x'\nRange=[0 1]\nNumMFs=1\nMF1='a':'trimf',[0 1]\n"
-     "[Output1]\nName='y'\nRange=[0 1]\nNumMFs=1\nMF1='b':'trimf',[0 0.5 1]\n[Rules]\n1, 1 (1) : 1\n", "trimf takes 3 parameters"),
-    ("[System]\nType='mamdani'\nNumInputs=1\nNumOutputs=1\n[Input1]\nName='x'\nRange=[1 1]\nNumMFs=1\nMF1='a':'trimf',[0 0 1]\n"
-     "[Output1]\nName='y'\nRange=[0 1]\nNumMFs=1\nMF1='b':'trimf',[0 0.5 1]\n[Rules]\n1, 1 (1) : 1\n", "non-empty universe"),
-    ("[System]\nType='mamdani'\nNumInputs=1\nNumOutputs=1\n[Input1]\nName='x'\nRange=[0 1]\nNumMFs=1\nMF1='a':'trimf',[0 0 1]\n"
-     "[Output1]\nName='y'\nRange=[0 1]\nNumMFs=1\nMF1='b':'trimf',[0 0.5 1]\n[Rules]\n2, 1 (1) : 1\n", "refers to term 2"),
+    (
+        "[System]\nType='mamdani'\nNumInputs=1\nNumOutputs=1\n[Input1]\nName='x'\nRange=[0 1]\nNumMFs=1\nMF1='a':'trimf',[0 1]\n"
+        "[Output1]\nName='y'\nRange=[0 1]\nNumMFs=1\nMF1='b':'trimf',[0 0.5 1]\n[Rules]\n1, 1 (1) : 1\n",
+        "trimf takes 3 parameters",
+    ),
+    (
+        "[System]\nType='mamdani'\nNumInputs=1\nNumOutputs=1\n[Input1]\nName='x'\nRange=[1 1]\nNumMFs=1\nMF1='a':'trimf',[0 0 1]\n"
+        "[Output1]\nName='y'\nRange=[0 1]\nNumMFs=1\nMF1='b':'trimf',[0 0.5 1]\n[Rules]\n1, 1 (1) : 1\n",
+        "non-empty universe",
+    ),
+    (
+        "[System]\nType='mamdani'\nNumInputs=1\nNumOutputs=1\n[Input1]\nName='x'\nRange=[0 1]\nNumMFs=1\nMF1='a':'trimf',[0 0 1]\n"
+        "[Output1]\nName='y'\nRange=[0 1]\nNumMFs=1\nMF1='b':'trimf',[0 0.5 1]\n[Rules]\n2, 1 (1) : 1\n",
+        "refers to term 2",
+    ),
     ("[System]\nType='type2'\n[Rules]\n", "unknown FIS type"),
     ("[System]\nType='mamdani'\nNumInputs=2\nNumOutputs=1\n[Rules]\n", r"missing \[Input1\]"),
 ]
@@ -155,6 +189,7 @@ def test_malformed_toml(tmp_path):
     d["rules"][0] = "if quality is awful then tip is low"
     p = tmp_path / "bad.toml"
     import tomli_w
+
     p.write_text(tomli_w.dumps(d))
     with pytest.raises(UnknownNameError, match=r"bad.toml: rules\[0\]: unknown term of variable 'quality' 'awful'"):
         fz.load(p)
@@ -192,5 +227,6 @@ def test_cli_show_eval(tmp_path, monkeypatch, capsys):
 
 def test_rule_firing_plot(tmp_path):
     from fuzzyflight.fuzzy._plot import plot_rule_firing
+
     assert plot_rule_firing(tipping(), [6.5, 9.8], tmp_path / "r.png").stat().st_size > 1000
     assert plot_rule_firing(_sug(), [3.0, 6.0], tmp_path / "s.png").stat().st_size > 1000

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fuzzyflight import metrics, scenarios, sim
+from fuzzyflight import scenarios
+from fuzzyflight.core import metrics, sim
 from fuzzyflight.hypersonic import AuxiliarySystems, NoCompensation
 from fuzzyflight.hypersonic._controllers import AuxState
 from fuzzyflight.hypersonic._metrics import saturation_times, summary, tracking_errors
@@ -45,7 +46,10 @@ def small_step():
     d = scenarios.load("hypersonic-square-case2").resolved()
     d["time"]["duration"] = 40.0
     d["plant"]["params"].update(Phi_min=0.0, Phi_max=1.2, de_min=-0.5, de_max=0.5)
-    d["reference"]["signals"]["h"] = [{"kind": "constant", "value": 85000.0}, {"kind": "step", "value": 100.0, "t0": 0.0}]
+    d["reference"]["signals"]["h"] = [
+        {"kind": "constant", "value": 85000.0},
+        {"kind": "step", "value": 100.0, "t0": 0.0},
+    ]
     sc = scenarios.from_dict(d)
     plant = sc.true_plant()
     return plant, {c: sim.simulate(plant, sc.controller(c), sc.setup(plant), 0) for c in ("fahv-afc", "fahv-afc-noaux")}
@@ -61,9 +65,9 @@ def test_unsaturated_altitude_step_is_tracked(small_step):
     err = tracking_errors(tr, final_window=5.0)
     # measured: peak 17 ft, final 12 ft (a steady offset the MLP term has not removed after 40 s;
     # 37 and 23 ft with the differentiators fed held samples)
-    assert err["peak_e_h"] < 30.0      # ft, against the pre-filtered command (100-ft step)
+    assert err["peak_e_h"] < 30.0  # ft, against the pre-filtered command (100-ft step)
     assert err["final_e_h"] < 20.0
-    assert err["peak_e_V"] < 1.0       # ft/s, velocity held (measured 0.25)
+    assert err["peak_e_V"] < 1.0  # ft/s, velocity held (measured 0.25)
     assert 85050.0 < tr["state.h"][-1] < 85140.0  # it climbed most of the 100 ft
     # the RMS of our helper equals the generic metric on the same signals
     assert err["rms_e_h"] == pytest.approx(float(metrics.rmse(tr.t, tr["state.h"], tr["tel.h_d"])), rel=1e-12)
@@ -84,7 +88,7 @@ def test_noaux_is_the_same_controller_without_saturation(small_step):
 def test_figures_and_table_hooks(small_step):
     import types
 
-    from fuzzyflight import registry
+    from fuzzyflight.core import registry
 
     plant, runs = small_step
     sc = types.SimpleNamespace(true_plant=lambda: plant)

@@ -50,8 +50,9 @@ def test_differentiator_tracks_gamma_derivatives_of_the_plant():
     dt, sig = _plant_gamma()
     n_sub = 10  # the controller samples every 10 plant steps (control period 0.01 s)
     g = sig[::n_sub]
-    d = ft_differentiator((1.0, 4.0, 6.0, 4.0), eps=_AFCBase.diff_eps, alpha=_AFCBase.diff_alpha,
-                          substeps=_AFCBase.diff_substeps)
+    d = ft_differentiator(
+        (1.0, 4.0, 6.0, 4.0), eps=_AFCBase.diff_eps, alpha=_AFCBase.diff_alpha, substeps=_AFCBase.diff_substeps
+    )
     x0 = ft_diff_init(d, g[0, 0])
     step = jax.jit(lambda x, v: ft_diff_step(d, x, v, dt * n_sub))
     xs = []

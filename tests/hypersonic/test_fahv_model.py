@@ -12,8 +12,8 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
-from fuzzyflight import registry
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core import registry
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.hypersonic import FAHV, linearize, trim
 
 DEG = np.pi / 180
@@ -37,8 +37,13 @@ def _rigid_numpy(alpha, Phi, de, V=7702.0808, h=85000.0):
     CL = 4.6773 * alpha + 0.76224 * de - 1.8714e-2
     CD = 5.8224 * alpha**2 - 4.5315e-2 * alpha + 0.81993 * de**2 + 2.7699e-4 * de + 1.0131e-2
     CM = 6.2926 * alpha**2 + 2.1335 * alpha + 0.18979 - 1.2897 * de
-    T = ((-3.7693e5 * Phi - 3.7225e4) * alpha**3 + (2.6814e4 * Phi - 1.7277e4) * alpha**2
-         + (3.5542e4 * Phi - 2.4216e3) * alpha + 6.3785e3 * Phi - 1.0090e2)
+    T = (
+        (-3.7693e5 * Phi - 3.7225e4) * alpha**3
+        + (2.6814e4 * Phi - 1.7277e4) * alpha**2
+        + (3.5542e4 * Phi - 2.4216e3) * alpha
+        + 6.3785e3 * Phi
+        - 1.0090e2
+    )
     L, D, M = q * S * CL, q * S * CD, zT * T + q * S * c * CM
     return np.array([(T * np.cos(alpha) - D) / m, (L + T * np.sin(alpha)) / (m * V) - g / V, M / Iyy])
 
@@ -80,14 +85,17 @@ def test_linearisation_short_period_and_phugoid(rigid):
     # the same A from central finite differences of the NumPy restatement (γ̇ row)
     tr = trim(rigid)
     eps = 1e-6
-    dg = (_rigid_numpy(tr.alpha + eps, tr.Phi, tr.delta_e)[1] - _rigid_numpy(tr.alpha - eps, tr.Phi, tr.delta_e)[1]) / (2 * eps)
+    dg = (_rigid_numpy(tr.alpha + eps, tr.Phi, tr.delta_e)[1] - _rigid_numpy(tr.alpha - eps, tr.Phi, tr.delta_e)[1]) / (
+        2 * eps
+    )
     assert A[2, 3] == pytest.approx(dg, rel=1e-6)  # ∂γ̇/∂θ = ∂γ̇/∂α at γ = 0
 
 
 @pytest.mark.parametrize("coupling", [0.0, 1.0])
 def test_linearised_flexible_modes_have_configured_frequency_and_damping(flexible, coupling):
-    p = dataclasses.replace(flexible, flex_coupling=jnp.asarray(coupling), zeta2=jnp.asarray(0.05),
-                            omega1=jnp.asarray(18.0))
+    p = dataclasses.replace(
+        flexible, flex_coupling=jnp.asarray(coupling), zeta2=jnp.asarray(0.05), omega1=jnp.asarray(18.0)
+    )
     A, _ = linearize(p, trim(p))
     ev = np.linalg.eigvals(A)
     osc = ev[ev.imag > 5.0]
@@ -107,11 +115,12 @@ def test_open_loop_trim_held_for_10_s(flexible):
     tr = trim(p)
     u = jnp.asarray([tr.Phi, tr.delta_e])
     f = jax.jit(lambda x: p.dynamics(0.0, x, u, jnp.zeros(0)))
-    sol = solve_ivp(lambda t, x: np.asarray(f(jnp.asarray(x))), (0.0, 10.0), tr.state, rtol=1e-10, atol=1e-12,
-                    method="RK45")
+    sol = solve_ivp(
+        lambda t, x: np.asarray(f(jnp.asarray(x))), (0.0, 10.0), tr.state, rtol=1e-10, atol=1e-12, method="RK45"
+    )
     dev = np.abs(sol.y[:, -1] - tr.state)
-    assert dev[0] < 1e-3 and dev[1] < 1e-3          # V [ft/s], h [ft]
-    assert np.max(dev[2:5]) < 1e-6                  # γ, θ [rad], Q [rad/s]
+    assert dev[0] < 1e-3 and dev[1] < 1e-3  # V [ft/s], h [ft]
+    assert np.max(dev[2:5]) < 1e-6  # γ, θ [rad], Q [rad/s]
     # while a 0.1° elevator offset leaves the trim (unstable short period): the check can fail
     u2 = u + jnp.asarray([0.0, 0.1 * DEG])
     f2 = jax.jit(lambda x: p.dynamics(0.0, x, u2, jnp.zeros(0)))
@@ -120,15 +129,22 @@ def test_open_loop_trim_held_for_10_s(flexible):
 
 
 def test_actuators_limits_lag_and_rate(flexible):
-    p = dataclasses.replace(flexible, Phi_min=jnp.asarray(0.1), Phi_max=jnp.asarray(0.3), de_min=jnp.asarray(-0.2),
-                            de_max=jnp.asarray(0.25), tau_Phi=jnp.asarray(0.5), tau_de=jnp.asarray(0.1),
-                            rate_de=jnp.asarray(0.2))
+    p = dataclasses.replace(
+        flexible,
+        Phi_min=jnp.asarray(0.1),
+        Phi_max=jnp.asarray(0.3),
+        de_min=jnp.asarray(-0.2),
+        de_max=jnp.asarray(0.25),
+        tau_Phi=jnp.asarray(0.5),
+        tau_de=jnp.asarray(0.1),
+        rate_de=jnp.asarray(0.2),
+    )
     np.testing.assert_allclose(np.asarray(p.saturate(jnp.asarray([0.9, -1.0]))), [0.3, -0.2])
     x = jnp.asarray(trim(p).state)
     u = p.saturate(jnp.asarray([0.9, 0.25]))
     dx = np.asarray(p.dynamics(0.0, x, u, jnp.zeros(0)))
-    assert dx[11] == pytest.approx((0.3 - float(x[11])) / 0.5, rel=1e-12)   # first-order lag
-    assert dx[12] == pytest.approx(0.2, rel=1e-12)                          # rate-limited
+    assert dx[11] == pytest.approx((0.3 - float(x[11])) / 0.5, rel=1e-12)  # first-order lag
+    assert dx[12] == pytest.approx(0.2, rel=1e-12)  # rate-limited
     # without lag the clipped command acts directly and the actuator states do not move
     p0 = dataclasses.replace(p, tau_Phi=jnp.asarray(0.0), tau_de=jnp.asarray(0.0))
     d0 = np.asarray(p0.dynamics(0.0, x, u, jnp.zeros(0)))
@@ -139,8 +155,9 @@ def test_actuators_limits_lag_and_rate(flexible):
 def test_registry_and_config_errors():
     assert registry.plant("fahv") is FAHV
     assert {"fahv-afc", "fahv-afc-noaux"} <= set(registry.controllers())
-    assert {"hypersonic-square-case1", "hypersonic-square-case2", "hypersonic-square-case3",
-            "hypersonic-step"} <= set(registry.scenario_names())
+    assert {"hypersonic-square-case1", "hypersonic-square-case2", "hypersonic-square-case3", "hypersonic-step"} <= set(
+        registry.scenario_names()
+    )
     with pytest.raises(ConfigError, match="flex_coupling"):
         FAHV.from_config(flex_coupling=2.0)
     with pytest.raises(ConfigError, match="tau_de"):

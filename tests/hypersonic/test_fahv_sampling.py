@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fuzzyflight import scenarios, sim
+from fuzzyflight import scenarios
+from fuzzyflight.core import sim
 from fuzzyflight.hypersonic._metrics import saturation_times, tracking_errors
 
 
@@ -62,7 +63,7 @@ def test_auxiliary_system_41_recovers_a_saturated_elevator(elevator_runs):
     t = np.asarray(aux.t)
     assert np.all(np.asarray(aux["cmd.delta_e"])[t > 8.0] < de_max)
     assert np.max(np.abs(aux["state.Q"])) < 0.05
-    assert np.max(np.abs(aux["tel.chi_1"])) > 0.0          # the auxiliary system was driven
+    assert np.max(np.abs(aux["tel.chi_1"])) > 0.0  # the auxiliary system was driven
     # without it: the same vehicle and limits depart within seconds, the command winds up
     assert str(noaux.status) != "completed" and noaux.t_fail < 10.0
     assert np.max(np.abs(noaux["cmd.delta_e"])) > 10 * de_max

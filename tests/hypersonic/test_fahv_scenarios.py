@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fuzzyflight import scenarios, sim
+from fuzzyflight import scenarios
+from fuzzyflight.core import sim
 from fuzzyflight.hypersonic._metrics import summary
 
 
@@ -28,9 +29,11 @@ def _run(name, controller, duration):
 
 @pytest.fixture(scope="module")
 def square():
-    runs = {"case1": _run("hypersonic-square-case1", "fahv-afc", 130.0),
-            "case2": _run("hypersonic-square-case2", "fahv-afc", 130.0),
-            "case3": _run("hypersonic-square-case3", "fahv-afc-noaux", 130.0)}
+    runs = {
+        "case1": _run("hypersonic-square-case1", "fahv-afc", 130.0),
+        "case2": _run("hypersonic-square-case2", "fahv-afc", 130.0),
+        "case3": _run("hypersonic-square-case3", "fahv-afc-noaux", 130.0),
+    }
     return {k: (p, tr, summary(tr, p)) for k, (p, tr) in runs.items()}
 
 
@@ -86,8 +89,8 @@ def test_step_converges_under_perturbation():
     m = summary(tr, plant)
     # the simulated vehicle is perturbed, the controller's model is nominal
     assert float(plant.C_M_a) == pytest.approx(1.1 * 2.1335) and float(plant.c_e) == pytest.approx(0.9 * -1.2897)
-    assert m["sat_time_Phi"] > 5.0                      # Φ saturates during the speed-up
+    assert m["sat_time_Phi"] > 5.0  # Φ saturates during the speed-up
     # final (last 20 s) errors against the raw commands 8200 ft/s, 87 000 ft
-    assert m["final_ref_e_h"] < 5.0                     # ft, of a 2000-ft step
-    assert m["final_ref_e_V"] < 2.0                     # ft/s, of a 500-ft/s step
+    assert m["final_ref_e_h"] < 5.0  # ft, of a 2000-ft step
+    assert m["final_ref_e_V"] < 2.0  # ft/s, of a 500-ft/s step
     assert abs(float(tr["state.V"][-1]) - 8200.0) < 2.0 and abs(float(tr["state.h"][-1]) - 87000.0) < 10.0

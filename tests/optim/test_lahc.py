@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.optim import lahc_accept, lahc_init, lahc_minimize, lahc_propose
 
 B2 = (np.array([-5.0, -5.0]), np.array([5.0, 5.0]))
@@ -34,7 +34,7 @@ def test_late_acceptance_by_hand_2017():
     # L = 3, C0 = 10: history [10,10,10].
     st = lahc_init(np.zeros(2), 10.0, B2, history_length=3)
     x = jnp.ones((1, 2))
-    st = lahc_accept(st, x, jnp.array([5.0]))      # v=0: 5 < 10 accept, f[0]=5
+    st = lahc_accept(st, x, jnp.array([5.0]))  # v=0: 5 < 10 accept, f[0]=5
     assert float(st.cost[0]) == 5.0 and st.history.tolist() == [[5.0, 10.0, 10.0]]
     st = lahc_accept(st, 2 * x, jnp.array([8.0]))  # v=1: 8 < f[1]=10 accept (worse than C)
     assert float(st.cost[0]) == 8.0 and st.history.tolist() == [[5.0, 8.0, 10.0]]
@@ -50,10 +50,10 @@ def test_late_acceptance_by_hand_2017():
 def test_late_acceptance_by_hand_2008():
     st = lahc_init(np.zeros(2), 10.0, B2, history_length=2, variant="2008")
     x = jnp.ones((1, 2))
-    st = lahc_accept(st, x, jnp.array([4.0]))       # v=0 accept, f[0]=4
-    st = lahc_accept(st, x, jnp.array([10.0]))      # v=1: 10 <= 10 accept (non-strict), f[1]=10
+    st = lahc_accept(st, x, jnp.array([4.0]))  # v=0 accept, f[0]=4
+    st = lahc_accept(st, x, jnp.array([10.0]))  # v=1: 10 <= 10 accept (non-strict), f[1]=10
     assert float(st.cost[0]) == 10.0 and st.history.tolist() == [[4.0, 10.0]]
-    st = lahc_accept(st, x, jnp.array([7.0]))       # v=0: 7 <= 4 no, 7 <= 10 yes, f[0]=7 (always overwrite)
+    st = lahc_accept(st, x, jnp.array([7.0]))  # v=0: 7 <= 4 no, 7 <= 10 yes, f[0]=7 (always overwrite)
     assert st.history.tolist() == [[7.0, 10.0]]
 
 
@@ -64,8 +64,9 @@ def test_nan_cost_is_rejected_and_proposals_stay_in_box():
     assert np.all(cand >= -5) and np.all(cand <= 5)
     st2 = lahc_accept(st, cand, jnp.array([np.nan, np.inf, 0.5, 2.0]))
     assert st2.cost.tolist()[:3] == [1.0, 1.0, 0.5]
-    one = lahc_propose(lahc_init(np.zeros((3, 5)), np.ones(3), (-np.ones(5), np.ones(5)), history_length=2),
-                       jax.random.PRNGKey(2))
+    one = lahc_propose(
+        lahc_init(np.zeros((3, 5)), np.ones(3), (-np.ones(5), np.ones(5)), history_length=2), jax.random.PRNGKey(2)
+    )
     assert np.all(np.count_nonzero(np.asarray(one), axis=1) <= 1)
 
 
@@ -87,11 +88,27 @@ def rastrigin(X):
 
 
 def test_converges_on_sphere_and_rosenbrock():
-    r = lahc_minimize(sphere, np.full(4, 3.0), (-5 * np.ones(4), 5 * np.ones(4)), key=0,
-                      history_length=5, n_iter=600, step_fraction=0.05)
+    r = lahc_minimize(
+        sphere,
+        np.full(4, 3.0),
+        (-5 * np.ones(4), 5 * np.ones(4)),
+        key=0,
+        history_length=5,
+        n_iter=600,
+        step_fraction=0.05,
+    )
     assert float(r.cost) < 1e-3
-    r = lahc_minimize(rosenbrock, np.array([-1.5, 2.0]), B2, key=1, history_length=20, n_iter=1500,
-                      n_chains=4, step_fraction=0.02, neighbour="all")
+    r = lahc_minimize(
+        rosenbrock,
+        np.array([-1.5, 2.0]),
+        B2,
+        key=1,
+        history_length=20,
+        n_iter=1500,
+        n_chains=4,
+        step_fraction=0.02,
+        neighbour="all",
+    )
     np.testing.assert_allclose(r.x, [1.0, 1.0], atol=0.05)
     assert r.best_trace.shape == (1500, 4)
     assert np.all(np.diff(np.asarray(r.best_trace), axis=0) <= 0)
@@ -100,13 +117,15 @@ def test_converges_on_sphere_and_rosenbrock():
 
 def test_multi_chain_rastrigin_and_unbatched_callable_agree():
     b = (-5.12 * np.ones(2), 5.12 * np.ones(2))
-    r = lahc_minimize(rastrigin, np.array([3.0, -3.0]), b, key=3, history_length=20, n_iter=800,
-                      n_chains=8, step_fraction=0.1)
+    r = lahc_minimize(
+        rastrigin, np.array([3.0, -3.0]), b, key=3, history_length=20, n_iter=800, n_chains=8, step_fraction=0.1
+    )
     assert float(r.cost) < 1e-2
     # same seed, same candidates -> same result with a per-row Python cost
     r1 = lahc_minimize(sphere, np.ones(2), b, key=5, n_iter=50, n_chains=3)
-    r2 = lahc_minimize(lambda x: float(np.sum(np.asarray(x) ** 2)), np.ones(2), b, key=5, n_iter=50,
-                       n_chains=3, batched=False)
+    r2 = lahc_minimize(
+        lambda x: float(np.sum(np.asarray(x) ** 2)), np.ones(2), b, key=5, n_iter=50, n_chains=3, batched=False
+    )
     np.testing.assert_array_equal(r1.state.x, r2.state.x)
 
 

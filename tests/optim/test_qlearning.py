@@ -5,16 +5,16 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.optim import discretise, discretiser, q_decay, q_init, q_select, q_update
 
 
 def test_updates_equal_hand_computation():
     t = q_init(3, 2, alpha=0.3, gamma=0.6)
     t = t.__class__(**{**t.__dict__, "Q": jnp.array([[1.0, 2.0], [0.5, -1.0], [4.0, 3.0]])})
-    t1 = q_update(t, 0, 1, 1.5, 2)            # 2 + 0.3 (1.5 + 0.6·4 − 2) = 2.57
+    t1 = q_update(t, 0, 1, 1.5, 2)  # 2 + 0.3 (1.5 + 0.6·4 − 2) = 2.57
     np.testing.assert_allclose(t1.Q[0, 1], 2.57, rtol=1e-15)
-    t2 = q_update(t1, 1, 0, -1.0, 0)          # 0.5 + 0.3 (−1 + 0.6·2.57 − 0.5) = 0.5126
+    t2 = q_update(t1, 1, 0, -1.0, 0)  # 0.5 + 0.3 (−1 + 0.6·2.57 − 0.5) = 0.5126
     np.testing.assert_allclose(t2.Q[1, 0], 0.5 + 0.3 * (-1.0 + 0.6 * 2.57 - 0.5), rtol=1e-15)
     t3 = q_update(t2, 2, 0, 2.0, 0, terminated=True)  # no bootstrap: 4 + 0.3 (2 − 4) = 3.4
     np.testing.assert_allclose(t3.Q[2, 0], 3.4, rtol=1e-15)
@@ -96,8 +96,11 @@ def test_q_select_draws_exactly_what_choice_and_randint_draw():
     from fuzzyflight.optim._qlearning import _q_select_reference
 
     keys = jax.random.split(jax.random.key(11), 5000)
-    for eps, Q in ((0.0, [[0.0, 1.0, 1.0], [2.0, 2.0, 2.0]]), (0.4, [[0.0, 1.0, 1.0, 0.5]]),
-                   (1.0, [[1.0, 1, 1, 1, 1, 1, 0]])):
+    for eps, Q in (
+        (0.0, [[0.0, 1.0, 1.0], [2.0, 2.0, 2.0]]),
+        (0.4, [[0.0, 1.0, 1.0, 0.5]]),
+        (1.0, [[1.0, 1, 1, 1, 1, 1, 0]]),
+    ):
         t = q_init(len(Q), len(Q[0]), epsilon=eps)
         t = t.__class__(**{**t.__dict__, "Q": jnp.array(Q)})
         for s in range(len(Q)):

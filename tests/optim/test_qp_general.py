@@ -19,8 +19,9 @@ DAQP_INFEASIBLE = -1
 
 
 def _daqp(H, q, C, l, u):
-    x, _, flag, _ = daqp.solve(np.array(H, float), np.array(q, float), np.array(C, float),
-                               np.array(u, float), np.array(l, float))
+    x, _, flag, _ = daqp.solve(
+        np.array(H, float), np.array(q, float), np.array(C, float), np.array(u, float), np.array(l, float)
+    )
     return x, flag
 
 
@@ -110,8 +111,14 @@ def test_generated_infeasible_problems_are_reported_infeasible():
 def test_iteration_limit_is_never_optimal():
     rng = np.random.default_rng(4)
     H, q, C, l, u = _random_problem(rng, 6, 14, "random")
-    s = qp_solve(qp_prepare(jnp.asarray(H), jnp.asarray(C)), jnp.asarray(q), jnp.asarray(l), jnp.asarray(u),
-                 max_iter=1, max_iter_dual=1)
+    s = qp_solve(
+        qp_prepare(jnp.asarray(H), jnp.asarray(C)),
+        jnp.asarray(q),
+        jnp.asarray(l),
+        jnp.asarray(u),
+        max_iter=1,
+        max_iter_dual=1,
+    )
     x_ref, _ = _daqp(H, q, C, l, u)
     if int(s.status) == QP_OPTIMAL:
         np.testing.assert_allclose(np.asarray(s.x), x_ref, atol=1e-6)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from _seed001 import KW, plant
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.optim import (
     QP_INFEASIBLE,
     QP_OPTIMAL,
@@ -168,6 +168,7 @@ def test_closed_loop_warm_start_infeasible_status_and_weights():
             s = mpc_solve(mpc, x, up, r, warm=warm)
             cold = mpc_solve(mpc, x, up, r)
             return (A @ x + B @ s.u, s.u, s), (s.U, cold.U, s.status, up)
+
         s0 = mpc_solve(mpc, x0, jnp.zeros(3), refs[0])
         return jax.lax.scan(body, (x0, jnp.zeros(3), s0), refs)[1]
 
@@ -229,8 +230,25 @@ def _simulated_qp(A, B, c, x0, up, ref, Q, W, S, Nc, Np):
 
 @jax.jit
 def _solve_tv(A, B, c, x0, up, ref, Q, W, S, Cy, Np, u_min, u_max, du_min, du_max):
-    return mpc_solve_tv(A, B, c, x0, up, ref, Q=Q, W=W, S=S, Cy=Cy, Nc=3, Np_max=6, Np=Np, u_min=u_min,
-                        u_max=u_max, du_min=du_min, du_max=du_max)[0]
+    return mpc_solve_tv(
+        A,
+        B,
+        c,
+        x0,
+        up,
+        ref,
+        Q=Q,
+        W=W,
+        S=S,
+        Cy=Cy,
+        Nc=3,
+        Np_max=6,
+        Np=Np,
+        u_min=u_min,
+        u_max=u_max,
+        du_min=du_min,
+        du_max=du_max,
+    )[0]
 
 
 @pytest.mark.parametrize("Np", [1, 2, 5])

@@ -62,11 +62,15 @@ def pd_scenario(pd_path):
 @pytest.fixture
 def sf_scenario():
     """State feedback (array gain K, not declared tunable) on the same plant."""
-    return from_dict({
-        "name": "sf", "controllers": ["state-feedback"],
-        "time": {"duration": 2.0, "dt": 0.01, "log_period": 0.05},
-        "plant": {"name": "damped-oscillator"},
-        "controller": {"state-feedback": {"K": [[1.0, 0.5]], "u0": [0.0]}},
-        "initial_state": {"q": 1.0},
-        "reference": {"kind": "setpoint", "values": {"q": 0.0}},
-    }, source="sf.toml")
+    return from_dict(
+        {
+            "name": "sf",
+            "controllers": ["state-feedback"],
+            "time": {"duration": 2.0, "dt": 0.01, "log_period": 0.05},
+            "plant": {"name": "damped-oscillator"},
+            "controller": {"state-feedback": {"K": [[1.0, 0.5]], "u0": [0.0]}},
+            "initial_state": {"q": 1.0},
+            "reference": {"kind": "setpoint", "values": {"q": 0.0}},
+        },
+        source="sf.toml",
+    )

@@ -10,14 +10,34 @@ import pandas as pd
 
 
 def _tune(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "tune", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, timeout=900)
+    return subprocess.run(
+        [sys.executable, "-m", "fuzzyflight.cli", "tune", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=900,
+    )
 
 
 def test_tune_writes_outputs_that_run_accepts(pd_path, tmp_path):
     out = tmp_path / "tuned"
-    p = _tune("pd", "--scenario", pd_path, "--budget", 12, "--chains", 2, "--history", 5, "--seed", 1,
-              "--out", out, "--quiet", cwd=tmp_path)
+    p = _tune(
+        "pd",
+        "--scenario",
+        pd_path,
+        "--budget",
+        12,
+        "--chains",
+        2,
+        "--history",
+        5,
+        "--seed",
+        1,
+        "--out",
+        out,
+        "--quiet",
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     assert "cost" in p.stdout and "kp" in p.stdout
     summary = json.loads((out / "summary.json").read_text())
@@ -25,9 +45,23 @@ def test_tune_writes_outputs_that_run_accepts(pd_path, tmp_path):
     assert summary["best_cost"] <= summary["initial_cost"]
     assert len(pd.read_parquet(out / "history.parquet")) == 13
     assert (out / "convergence.png").stat().st_size > 1000
-    r = subprocess.run([sys.executable, "-m", "fuzzyflight.cli", "run", str(pd_path), "--gains",
-                        str(out / "best_gains.toml"), "--out", str(tmp_path / "run")],
-                       capture_output=True, text=True, cwd=tmp_path, timeout=900)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fuzzyflight.cli",
+            "run",
+            str(pd_path),
+            "--gains",
+            str(out / "best_gains.toml"),
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr
     manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
     assert manifest["controllers"]["pd"]["status"] == "completed"

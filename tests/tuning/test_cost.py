@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.tuning import CostSpec, CostTerm, cost_from_dict, evaluate_cost, load_cost
 
 T = np.arange(0.0, 2.0, 0.1)  # 20 samples, dt = 0.1
@@ -18,8 +18,9 @@ def _sig(y, r=None):
 
 
 def _cost(kind, y, **kw):
-    spec = CostSpec(terms=(CostTerm(kind=kind, signals=("state.q",) if kind not in ("saturation_time",)
-                                    else ("cmd.F",), **kw),)).resolved(["state.q", "ref.q", "cmd.F", "input.F"])
+    spec = CostSpec(
+        terms=(CostTerm(kind=kind, signals=("state.q",) if kind not in ("saturation_time",) else ("cmd.F",), **kw),)
+    ).resolved(["state.q", "ref.q", "cmd.F", "input.F"])
     B = np.atleast_2d(y).shape[0]
     c, terms = evaluate_cost(spec, T, _sig(y), np.zeros(B, int), np.full(B, np.nan), 2.0)
     return c, terms
@@ -48,21 +49,33 @@ def test_overshoot_saturation_and_weights():
     assert c[0] == pytest.approx(3.0 * terms[0, 0])
 
 
-OPTIONS = {"settling_time": {"band": 0.3, "band_relative": False}, "ripple": {"window": 0.5},
-           "steady_state_error": {"window": 0.5}, "saturation_time": {"upper": 0.2}, "rotor_ripple": {"window": 0.2}}
+OPTIONS = {
+    "settling_time": {"band": 0.3, "band_relative": False},
+    "ripple": {"window": 0.5},
+    "steady_state_error": {"window": 0.5},
+    "saturation_time": {"upper": 0.2},
+    "rotor_ripple": {"window": 0.2},
+}
 
 
-@pytest.mark.parametrize("kind", sorted(k for k in __import__("fuzzyflight.registry").registry.metric_kinds()
-                                        if k != "abs_quantile"))
+@pytest.mark.parametrize(
+    "kind",
+    sorted(k for k in __import__("fuzzyflight.core.registry").core.registry.metric_kinds() if k != "abs_quantile"),
+)
 def test_every_cost_term_equals_the_metric_of_the_same_kind(kind):
     """One implementation: a term is its metric kind combined over its signals (sum; norm for RMS kinds)."""
-    from fuzzyflight import metrics, registry
+    from fuzzyflight.core import metrics, registry
 
     rng = np.random.default_rng(7)
     r = 0.2 * np.sin(T) * np.ones((3, 2, 1))
     y = r + np.exp(-2 * T) * (1 + np.cumsum(rng.normal(scale=0.2, size=(3, 2, T.size)), axis=-1))  # 3 runs, q, v
-    sig = {"state.q": y[:, 0], "state.v": y[:, 1], "ref.q": r[:, 0], "ref.v": r[:, 1],
-           "param.m": np.where(T >= 1.0, 3.0, 2.0) * np.ones((3, 1))}
+    sig = {
+        "state.q": y[:, 0],
+        "state.v": y[:, 1],
+        "ref.q": r[:, 0],
+        "ref.v": r[:, 1],
+        "param.m": np.where(T >= 1.0, 3.0, 2.0) * np.ones((3, 1)),
+    }
     opts = dict(OPTIONS.get(kind, {}), t_start=0.2)
     names = list(sig)
     spec = CostSpec(terms=(CostTerm(kind, ("q", "v"), weight=2.5, **opts),)).resolved(names)
@@ -92,22 +105,25 @@ def test_diverged_runs_get_a_finite_penalty_ordered_by_failure_time():
 
 def test_cost_file_round_trip_and_errors(tmp_path):
     f = tmp_path / "cost.toml"
-    f.write_text('[cost]\ndivergence_penalty = 50.0\nseeds = [1, 2]\n[[cost.terms]]\nkind = "itae"\n'
-                 'signals = ["q"]\nweight = 2.0\n[[cost.terms]]\nkind = "ripple"\nsignals = ["cmd.F"]\nwindow = 0.5\n')
+    f.write_text(
+        '[cost]\ndivergence_penalty = 50.0\nseeds = [1, 2]\n[[cost.terms]]\nkind = "itae"\n'
+        'signals = ["q"]\nweight = 2.0\n[[cost.terms]]\nkind = "ripple"\nsignals = ["cmd.F"]\nwindow = 0.5\n'
+    )
     spec = load_cost(f)
     assert spec.seeds == (1, 2) and spec.divergence_penalty == 50.0
     assert cost_from_dict(spec.to_dict()) == spec
     r = spec.resolved(["state.q", "ref.q", "cmd.F"])
     assert r.terms[0].signals == ("state.q",) and r.terms[0].references == ("ref.q",)
-    for bad, match in [({"terms": [{"kind": "ise2", "signals": ["q"]}]}, "unknown cost term kind"),
-                       ({"terms": [{"kind": "ise", "signals": ["q"], "window": 1.0}]}, "cost.terms.0.window: unknown"),
-                       ({"terms": [{"kind": "ripple", "signals": ["q"], "window": 0.0}]}, "greater than 0"),
-                       ({"terms": [{"kind": "ise", "signals": ["q"], "aggregate": "max"}]}, "unknown key"),
-                       ({"terms": []}, "non-empty"),
-                       ({"terms": [{"kind": "ise", "signals": ["q"], "wieght": 1}]}, "unknown key"),
-                       ({"terms": [{"kind": "ise", "signals": ["q"]}], "divergence_penalty": float("inf")},
-                        "finite"),
-                       ({"terms": [{"kind": "ise", "signals": ["q"], "weight": -1.0}]}, "weight")]:
+    for bad, match in [
+        ({"terms": [{"kind": "ise2", "signals": ["q"]}]}, "unknown cost term kind"),
+        ({"terms": [{"kind": "ise", "signals": ["q"], "window": 1.0}]}, "cost.terms.0.window: unknown"),
+        ({"terms": [{"kind": "ripple", "signals": ["q"], "window": 0.0}]}, "greater than 0"),
+        ({"terms": [{"kind": "ise", "signals": ["q"], "aggregate": "max"}]}, "unknown key"),
+        ({"terms": []}, "non-empty"),
+        ({"terms": [{"kind": "ise", "signals": ["q"], "wieght": 1}]}, "unknown key"),
+        ({"terms": [{"kind": "ise", "signals": ["q"]}], "divergence_penalty": float("inf")}, "finite"),
+        ({"terms": [{"kind": "ise", "signals": ["q"], "weight": -1.0}]}, "weight"),
+    ]:
         with pytest.raises(ConfigError, match=match):
             cost_from_dict(bad)
     with pytest.raises(ConfigError, match="no signal named 'zz'"):

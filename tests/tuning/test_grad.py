@@ -10,10 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzyflight import sim
-from fuzzyflight.errors import ConfigError
-from fuzzyflight.tuning import (ClosedLoopCost, Evaluator, SearchSpace, default_cost, finite_difference_check,
-                                tune)
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.runtime import fast_loop
+from fuzzyflight.tuning import ClosedLoopCost, Evaluator, SearchSpace, default_cost, finite_difference_check, tune
 
 
 def closed_loop_cost(sc, name, seeds=(0,), cost=None, checkpoint=True):
@@ -41,7 +40,9 @@ def test_checkpointed_closed_loop_gives_the_same_values_and_gradients(pd_scenari
     key = jax.random.key(3)
 
     def loss(kp, checkpoint):
-        out = sim._closed_loop(plant, (dataclasses.replace(ctrl, kp=kp),), setup, key, checkpoint=checkpoint)[0]
+        out = fast_loop.grouped_closed_loop(
+            plant, (dataclasses.replace(ctrl, kp=kp),), setup, key, checkpoint=checkpoint
+        )[0]
         return jnp.sum(out["logs"]["x"] ** 2)
 
     kp = jnp.asarray(1.3)
@@ -80,8 +81,14 @@ def test_adam_improves_the_pd_cost_from_its_start(pd_scenario):
 def test_diverged_steps_are_undone_and_reported(pd_scenario):
     """A huge learning rate throws the gains to the box edges, where the loop leaves its state bounds:
     the step is undone (the best point kept), the step size halved, and every such row is marked."""
-    res = tune("pd", pd_scenario, method="adam", budget=6, options={"learning_rate": 50.0},
-               bounds={"bounds": {"kd": [0.01, 1.0e6]}})
+    res = tune(
+        "pd",
+        pd_scenario,
+        method="adam",
+        budget=6,
+        options={"learning_rate": 50.0},
+        bounds={"bounds": {"kd": [0.01, 1.0e6]}},
+    )
     h = res.history
     assert h["diverged"].any()
     assert res.settings["halvings"] == int(h["diverged"].sum())
@@ -113,7 +120,7 @@ def _short(sc, periods: int = 6):
 
 
 def _tunable_controllers():
-    from fuzzyflight import registry
+    from fuzzyflight.core import registry
 
     return sorted(n for n, c in registry.controllers().items() if any(p.tunable for p in c.parameters().values()))
 
@@ -124,7 +131,7 @@ PLANT_SCENARIO = {"quadrotor-6dof": "quadrotor-payload-onpath"}
 
 
 def _scenario_of(name):
-    from fuzzyflight import registry
+    from fuzzyflight.core import registry
     from fuzzyflight.scenarios import builtin_names, load
 
     cls = registry.controller(name)

@@ -8,9 +8,10 @@ import tomllib
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.scenarios import from_dict
 from fuzzyflight.tuning import SearchSpace
 
@@ -33,8 +34,9 @@ def test_array_gain_made_tunable_by_bounds_and_flattened(sf_scenario):
     ctrl = sf_scenario.controller("state-feedback")
     with pytest.raises(ConfigError, match="nothing to tune"):
         SearchSpace.from_controller(ctrl)
-    sp = SearchSpace.from_controller(ctrl, {"bounds": {"K": [0.0, 50.0], "K[0,1]": {"lo": 0.1, "hi": 10.0,
-                                                                                     "scale": "log"}}})
+    sp = SearchSpace.from_controller(
+        ctrl, {"bounds": {"K": [0.0, 50.0], "K[0,1]": {"lo": 0.1, "hi": 10.0, "scale": "log"}}}
+    )
     assert sp.names == ["K[0,0]", "K[0,1]"]
     assert [d.scale for d in sp.dims] == ["linear", "log"]
     g = sp.gains(np.array([0.5, 1.0]))
@@ -59,19 +61,22 @@ def test_decoded_gains_never_leave_the_bounds(u):
     np.testing.assert_allclose(sp.to_unit(sp.to_physical(uc)), uc, atol=1e-12)
 
 
-@pytest.mark.parametrize("content, match", [
-    ("[bounds]\nkq = [0.1, 1.0]\n", "unknown parameter 'kq'"),
-    ("[bounds]\nkp = [5.0, 1.0]\n", "lo < hi"),
-    ("[bounds]\nkp = [1.0, 1.0]\n", "lo < hi"),
-    ("[bounds]\nkp = { lo = 0.0, hi = 1.0, scale = \"log\" }\n", "log scale needs lo > 0"),
-    ("[bounds]\nkp = { lo = 1.0, hi = 2.0, scale = \"cubic\" }\n", "scale must be"),
-    ("[bounds]\nkp = [1.0]\n", "expected \\[lo, hi\\]"),
-    ("[bounds]\nkp = [-1.0, 2.0]\n", "admissible range"),
-    ("[bounds]\nkp = [\"a\", 2.0]\n", "finite numbers"),
-    ("only = [\"kp\", \"kz\"]\n", "unknown parameter 'kz'"),
-    ("limits = 3\n", "unknown key"),
-    ("[bounds]\nkp = [0.1, 2.0\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        ("[bounds]\nkq = [0.1, 1.0]\n", "unknown parameter 'kq'"),
+        ("[bounds]\nkp = [5.0, 1.0]\n", "lo < hi"),
+        ("[bounds]\nkp = [1.0, 1.0]\n", "lo < hi"),
+        ('[bounds]\nkp = { lo = 0.0, hi = 1.0, scale = "log" }\n', "log scale needs lo > 0"),
+        ('[bounds]\nkp = { lo = 1.0, hi = 2.0, scale = "cubic" }\n', "scale must be"),
+        ("[bounds]\nkp = [1.0]\n", "expected \\[lo, hi\\]"),
+        ("[bounds]\nkp = [-1.0, 2.0]\n", "admissible range"),
+        ('[bounds]\nkp = ["a", 2.0]\n', "finite numbers"),
+        ('only = ["kp", "kz"]\n', "unknown parameter 'kz'"),
+        ("limits = 3\n", "unknown key"),
+        ("[bounds]\nkp = [0.1, 2.0\n", "not valid TOML"),
+    ],
+)
 def test_malformed_bounds_file_is_a_clear_error(pd_scenario, tmp_path, content, match):
     f = tmp_path / "bounds.toml"
     f.write_text(content)

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.experiments import load_gains, run_scenario
 from fuzzyflight.tuning import evaluate_cost, make_optimizer, tune
 
@@ -50,8 +50,16 @@ def test_diverging_candidates_are_penalised_not_fatal(pd_scenario):
     # kp up to 1e6 with a 10 ms RK4 step: many candidates blow up (non-finite state);
     # large |u0| pushes q out of the scenario's bounds [-3, 3]
     cost = {"terms": [{"kind": "ise", "signals": ["q"]}], "divergence_penalty": 1e3}
-    res = tune("pd", pd_scenario, method="random", budget=24, chains=4, seed=0, cost=cost,
-               bounds={"bounds": {"kp": [1e3, 1e6], "u0": [-1e3, 1e3]}})
+    res = tune(
+        "pd",
+        pd_scenario,
+        method="random",
+        budget=24,
+        chains=4,
+        seed=0,
+        cost=cost,
+        bounds={"bounds": {"kp": [1e3, 1e6], "u0": [-1e3, 1e3]}},
+    )
     h = res.history
     assert h["diverged"].sum() >= 3
     bad = h[h["diverged"]]
@@ -81,8 +89,14 @@ def test_best_gains_file_round_trips_into_run(pd_path, tmp_path):
     assert gains == {"pd": res.best_gains}
     run = run_scenario(str(pd_path), ["pd"], gains=gains)
     tr = run.trajectories["pd"]
-    c, _ = evaluate_cost(res.cost, tr.t, {k: v[None] for k, v in tr.signals.items()}, np.array([int(tr.status)]),
-                         np.array([tr.t_fail]), 3.0)
+    c, _ = evaluate_cost(
+        res.cost,
+        tr.t,
+        {k: v[None] for k, v in tr.signals.items()},
+        np.array([int(tr.status)]),
+        np.array([tr.t_fail]),
+        3.0,
+    )
     assert c[0] == pytest.approx(res.best_cost, rel=1e-9)
     # and it is better than the scenario's own gains
     assert run.value("pd", "rmse_q") < run_scenario(str(pd_path), ["pd"]).value("pd", "rmse_q")
@@ -117,7 +131,8 @@ def test_lahc_with_history_one_never_accepts_a_worse_candidate():
 
 
 def test_table3_plumbing_on_a_validation_controller(pd_path, tmp_path):
-    from fuzzyflight.quadrotor.position.table3 import PAPER as TABLE3_PAPER, table3
+    from fuzzyflight.quadrotor.position.table3 import PAPER as TABLE3_PAPER
+    from fuzzyflight.quadrotor.position.table3 import table3
 
     cost = {"terms": [{"kind": "ise", "signals": ["q"]}]}
     table, results = table3(str(pd_path), ("pd",), budget=6, chains=2, seed=0, cost=cost, out=tmp_path / "t3")

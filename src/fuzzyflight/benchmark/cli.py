@@ -8,13 +8,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from . import PREFIX
 
 
 def names() -> list[str]:
     """The registered benchmarks (experiments named ``benchmark-<NAME>``)."""
-    from .. import registry
+    from ..core import registry
 
     return sorted(n.removeprefix(PREFIX) for n in registry.experiments() if n.startswith(PREFIX))
 
@@ -42,6 +42,9 @@ def handler(args: argparse.Namespace) -> int:
     con = Console(width=None if sys.stdout.isatty() else 160)
     title, df = next(iter(rep.tables.items()))
     print_table(con, df, title, keys=2)
-    con.print(f"results written to {path}/ (report.html, tables as CSV/Markdown/LaTeX, figures/, runs.csv)",
-              markup=False, highlight=False)
+    con.print(
+        f"results written to {path}/ (report.html, tables as CSV/Markdown/LaTeX, figures/, runs.csv)",
+        markup=False,
+        highlight=False,
+    )
     return 0

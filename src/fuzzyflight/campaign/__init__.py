@@ -13,7 +13,7 @@ neither JAX nor pandas).
 
 from __future__ import annotations
 
-from fuzzyflight._lazy import lazy_namespace as _lazy_namespace
+from fuzzyflight.core.lazy import lazy_namespace as _lazy_namespace
 
 #: public name -> (module, attribute)
 _LAZY = {

@@ -37,10 +37,11 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _toml, registry
-from ..errors import ConfigError
+from ..core import registry
+from ..core import tomlio as _toml
+from ..core.errors import ConfigError
+from ..core.signals import names
 from ..scenarios import Scenario, disturbance_channels, from_dict, load
-from ..signals import names
 from ._sampling import Design, Distribution, make_distribution
 from ._spec import CampaignSpec, load_spec, spec_from_dict, split_element, unknown_path
 
@@ -80,12 +81,19 @@ def _base_value(base: Any, index: tuple[int, ...] | None, path: str, source: str
     arr = np.asarray(base, dtype=float)
     if index is None:
         if arr.ndim != 0:
-            raise ConfigError(f"{path!r} is an array of shape {arr.shape}; address one element, e.g. "
-                              f"{path}[{','.join('0' for _ in arr.shape)}]", source=source, key=f"params.{path}")
+            raise ConfigError(
+                f"{path!r} is an array of shape {arr.shape}; address one element, e.g. "
+                f"{path}[{','.join('0' for _ in arr.shape)}]",
+                source=source,
+                key=f"params.{path}",
+            )
         return float(arr)
     if len(index) != arr.ndim or any(i >= n for i, n in zip(index, arr.shape)):
-        raise ConfigError(f"index {list(index)} is outside the shape {arr.shape} of {path.split('[')[0]!r}",
-                          source=source, key=f"params.{path}")
+        raise ConfigError(
+            f"index {list(index)} is outside the shape {arr.shape} of {path.split('[')[0]!r}",
+            source=source,
+            key=f"params.{path}",
+        )
     return float(arr[index])
 
 
@@ -131,8 +139,9 @@ class Campaign:
         return cls.build(spec_from_dict(data, source=source), source=source)
 
     @classmethod
-    def build(cls, spec: CampaignSpec, *, source: str | None = None,
-              scenarios: list[Scenario] | None = None) -> "Campaign":
+    def build(
+        cls, spec: CampaignSpec, *, source: str | None = None, scenarios: list[Scenario] | None = None
+    ) -> "Campaign":
         """Check every name, path and bound of ``spec``; nothing is compiled.
 
         Raises
@@ -163,8 +172,15 @@ class Campaign:
             designs.append(d)
         pairs = [(si, c) for si in range(len(scenarios)) for c in ctrls[si]]
         cases = [Case(k, si, c) for k, (si, c) in enumerate(pairs)]
-        camp = cls(spec=spec, scenarios=scenarios, controllers=ctrls, targets=targets, designs=designs,
-                   cases=cases, source=source)
+        camp = cls(
+            spec=spec,
+            scenarios=scenarios,
+            controllers=ctrls,
+            targets=targets,
+            designs=designs,
+            cases=cases,
+            source=source,
+        )
         for case in camp.cases:  # every configured controller builds (gains, plant compatibility), and the
             camp._metric_plan(case)  # metrics read signals it has: errors now, not in every run's row
         return camp
@@ -193,8 +209,11 @@ class Campaign:
 
     def payload(self) -> dict[str, Any]:
         """Everything a worker needs to rebuild this campaign (JSON-compatible; scenarios inline)."""
-        return dict(digest=self.digest(), spec=self.spec.model_dump(mode="json"),
-                    scenarios=[dict(source=sc.source, data=sc.resolved()) for sc in self.scenarios])
+        return dict(
+            digest=self.digest(),
+            spec=self.spec.model_dump(mode="json"),
+            scenarios=[dict(source=sc.source, data=sc.resolved()) for sc in self.scenarios],
+        )
 
     @classmethod
     def from_payload(cls, payload: dict[str, Any]) -> "Campaign":
@@ -215,8 +234,14 @@ class Campaign:
     def recorded_values(self, case: Case, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """The values of every path as recorded for ``case`` (``NaN`` for another controller's gains)."""
         targets = self.targets[case.scenario]
-        return {p: (v if targets[p].group != "controller" or targets[p].controller == case.controller
-                    else np.full(len(v), np.nan)) for p, v in values.items()}
+        return {
+            p: (
+                v
+                if targets[p].group != "controller" or targets[p].controller == case.controller
+                else np.full(len(v), np.nan)
+            )
+            for p, v in values.items()
+        }
 
     def _base(self, case: Case) -> tuple:
         """The nominal plant, setup and controller of ``case``, built once per case (AFFLC builds
@@ -229,19 +254,20 @@ class Campaign:
 
     def _metric_plan(self, case: Case):
         """The metrics of ``case``'s scenario resolved against its signals (names checked)."""
-        from ..metrics import MetricPlan
-        from ..setup import signal_table
+        from ..core.metrics import MetricPlan
+        from ..core.run_setup import signal_table
 
         sc = self.scenarios[case.scenario]
         plant, setup, ctrl = self._base(case)
-        return MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in signal_table(plant, ctrl, setup)},
-                          source=sc.source)
+        return MetricPlan(
+            sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in signal_table(plant, ctrl, setup)}, source=sc.source
+        )
 
     def log_bytes_per_run(self) -> int:
-        """The largest log of one run over the cases (:func:`fuzzyflight.sim.log_bytes`): what
+        """The largest log of one run over the cases (:func:`fuzzyflight.core.sim.log_bytes`): what
         bounds the default chunk size."""
-        from ..setup import signal_table
-        from ..sim import log_bytes
+        from ..core.run_setup import signal_table
+        from ..core.sim import log_bytes
 
         out = 0
         for case in self.cases:
@@ -253,7 +279,7 @@ class Campaign:
         """Plant, controller and setup of the runs ``local`` of ``case``, stacked where they vary,
         with the noise seeds and the parameter values ``{path: (n,)}`` (``NaN`` where a path does
         not apply to this case's controller)."""
-        from ..sim import stack
+        from ..core.sim import stack
 
         sc = self.scenarios[case.scenario]
         design = self.designs[case.scenario]
@@ -266,15 +292,26 @@ class Campaign:
         for t in targets.values():
             if t.group != "controller" or t.controller == case.controller:
                 by_group.setdefault(t.group, []).append(t)
-        out: dict[str, Any] = dict(plant=plant, controller=ctrl, setup=setup, batched_plant=False,
-                                   batched_controller=False, batched_setup=False,
-                                   seeds=design.seeds(local), values=recorded)
+        out: dict[str, Any] = dict(
+            plant=plant,
+            controller=ctrl,
+            setup=setup,
+            batched_plant=False,
+            batched_controller=False,
+            batched_setup=False,
+            seeds=design.seeds(local),
+            values=recorded,
+        )
         if "plant" in by_group:
-            out.update(plant=_vary(plant, by_group["plant"], values, n, lambda p, ch: dataclasses.replace(p, **ch)),
-                       batched_plant=True)
+            out.update(
+                plant=_vary(plant, by_group["plant"], values, n, lambda p, ch: dataclasses.replace(p, **ch)),
+                batched_plant=True,
+            )
         if "controller" in by_group:
-            out.update(controller=_vary(ctrl, by_group["controller"], values, n, lambda c, ch: c.with_gains(**ch)),
-                       batched_controller=True)
+            out.update(
+                controller=_vary(ctrl, by_group["controller"], values, n, lambda c, ch: c.with_gains(**ch)),
+                batched_controller=True,
+            )
         scen = [t for g in ("noise", "initial_state", "event", "event_time") for t in by_group.get(g, [])]
         if scen:
             setups = []
@@ -282,24 +319,32 @@ class Campaign:
                 noise, x0 = np.array(setup.noise_std), np.array(setup.x0)
                 ev, ev_t = np.array(setup.events.value), np.array(setup.events.t)
                 for t in scen:
-                    {"noise": noise, "initial_state": x0, "event": ev, "event_time": ev_t}[t.group][t.slot] = \
-                        values[t.path][i]
-                setups.append(dataclasses.replace(
-                    setup, noise_std=jnp.asarray(noise), x0=jnp.asarray(x0),
-                    events=dataclasses.replace(setup.events, value=jnp.asarray(ev), t=jnp.asarray(ev_t)),
-                    has_noise=setup.has_noise or "noise" in by_group))
+                    {"noise": noise, "initial_state": x0, "event": ev, "event_time": ev_t}[t.group][t.slot] = values[
+                        t.path
+                    ][i]
+                setups.append(
+                    dataclasses.replace(
+                        setup,
+                        noise_std=jnp.asarray(noise),
+                        x0=jnp.asarray(x0),
+                        events=dataclasses.replace(setup.events, value=jnp.asarray(ev), t=jnp.asarray(ev_t)),
+                        has_noise=setup.has_noise or "noise" in by_group,
+                    )
+                )
             out.update(setup=stack(setups), batched_setup=True)
         if "disturbance" in by_group:
             base = out["setup"]
-            out.update(setup=_vary_disturbances(base, by_group["disturbance"], values, n, out["batched_setup"]),
-                       batched_setup=True)
+            out.update(
+                setup=_vary_disturbances(base, by_group["disturbance"], values, n, out["batched_setup"]),
+                batched_setup=True,
+            )
         return out
 
 
 def _vary_disturbances(setup, targets, values, n: int, batched: bool):
     """``setup`` (stacked over ``n`` runs if ``batched``) with the sampled disturbance-term values
     of ``targets`` written into the waveform leaves of their channels."""
-    from ..sim import stack
+    from ..core.sim import stack
 
     changed: dict[tuple[str, int, str], np.ndarray] = {}
     for t in targets:
@@ -321,11 +366,10 @@ def _vary_disturbances(setup, targets, values, n: int, batched: bool):
     return setup
 
 
-
 def _vary(base, targets, values, n: int, rebuild):
     """``n`` copies of ``base`` (a plant or controller) with the sampled values of ``targets``
     written in by ``rebuild(base, changes)``, stacked along a leading batch axis."""
-    from ..sim import stack
+    from ..core.sim import stack
 
     copies = []
     for i in range(n):
@@ -335,9 +379,9 @@ def _vary(base, targets, values, n: int, rebuild):
         copies.append(rebuild(base, ch))
     return stack(copies)
 
-#: numeric fields of a ``[[disturbances]]`` entry -> the Waveform leaf they fill (fuzzyflight.signals.waveform)
-_DIST_FIELDS = {"value": "a", "amplitude": "a", "slope": "a", "t0": "t0", "t1": "t1",
-                "frequency": "f", "phase": "phi"}
+
+#: numeric fields of a ``[[disturbances]]`` entry -> the Waveform leaf they fill (fuzzyflight.core.signals.waveform)
+_DIST_FIELDS = {"value": "a", "amplitude": "a", "slope": "a", "t0": "t0", "t1": "t1", "frequency": "f", "phase": "phi"}
 
 
 def _disturbance_target(path: str, sc: Scenario, i: int, field: str):
@@ -346,25 +390,35 @@ def _disturbance_target(path: str, sc: Scenario, i: int, field: str):
     group, _, sig = entry.channel.partition(".")
     signals = disturbance_channels(sc.plant_class())[group]
     unit = {"frequency": "Hz", "phase": "rad", "t0": "s", "t1": "s"}.get(field, signals[names(signals).index(sig)].unit)
-    bounds = {"frequency": (0.0, math.inf), "t0": (0.0, math.inf), "t1": (0.0, math.inf)}.get(field, (-math.inf, math.inf))
+    bounds = {"frequency": (0.0, math.inf), "t0": (0.0, math.inf), "t1": (0.0, math.inf)}.get(
+        field, (-math.inf, math.inf)
+    )
     t = Target(path, "disturbance", _DIST_FIELDS[field], term=sc.disturbance_slot(i))
     return t, float(getattr(entry, field)), bounds, unit
 
 
-def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
-                    source: str | None) -> tuple[dict[str, Target], Design]:
+def _resolve_params(
+    spec: CampaignSpec, sc: Scenario, ctrls: list[str], source: str | None
+) -> tuple[dict[str, Target], Design]:
     """Targets and distributions of every path for scenario ``sc``."""
     pcls = sc.plant_class()
     pinfo = pcls.parameters()
     true = sc.true_plant()
     nominal = sc.nominal_plant()
     states, outputs = names(pcls.state_signals), names(pcls.output_signals)
-    known = ([f"plant.{p}" for p in pinfo] + [f"controller.{c}.{g}" for c in ctrls
-                                              for g in registry.controller(c).parameters()]
-             + [f"scenario.noise.{o}" for o in outputs] + [f"scenario.initial_state.{s}" for s in states]
-             + [f"scenario.events.{i}.{f}" for i in range(len(sc.spec.events)) for f in ("value", "t")]
-             + [f"scenario.disturbances.{i}.{f}" for i, d in enumerate(sc.spec.disturbances)
-                for f in _DIST_FIELDS if getattr(d, f) is not None])
+    known = (
+        [f"plant.{p}" for p in pinfo]
+        + [f"controller.{c}.{g}" for c in ctrls for g in registry.controller(c).parameters()]
+        + [f"scenario.noise.{o}" for o in outputs]
+        + [f"scenario.initial_state.{s}" for s in states]
+        + [f"scenario.events.{i}.{f}" for i in range(len(sc.spec.events)) for f in ("value", "t")]
+        + [
+            f"scenario.disturbances.{i}.{f}"
+            for i, d in enumerate(sc.spec.disturbances)
+            for f in _DIST_FIELDS
+            if getattr(d, f) is not None
+        ]
+    )
     setup = sc.setup(true)
     order = sorted(range(len(sc.spec.events)), key=lambda i: sc.spec.events[i].t)  # Setup sorts events by time
     targets: dict[str, Target] = {}
@@ -386,8 +440,11 @@ def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
             gname, idx = split_element(gain, source=where, key=f"params.{path}")
             if cname not in ctrls:
                 if cname in registry.controllers():
-                    raise ConfigError(f"controller {cname!r} is not run by this campaign (running: "
-                                      f"{', '.join(ctrls)})", source=where, key=f"params.{path}")
+                    raise ConfigError(
+                        f"controller {cname!r} is not run by this campaign (running: {', '.join(ctrls)})",
+                        source=where,
+                        key=f"params.{path}",
+                    )
                 raise unknown_path(path, known, source=where)
             cinfo = registry.controller(cname).parameters()
             if gname not in cinfo:
@@ -407,21 +464,36 @@ def _resolve_params(spec: CampaignSpec, sc: Scenario, ctrls: list[str],
                 t = Target(path, "initial_state", parts[1], slot=slot)
                 bounds = tuple(sc.spec.bounds.get(parts[1], (-math.inf, math.inf)))
                 base, unit = float(setup.x0[slot]), pcls.state_signals[slot].unit
-            elif (len(parts) == 3 and parts[0] == "events" and parts[2] == "value" and parts[1].isdigit()
-                  and int(parts[1]) < len(sc.spec.events)):
+            elif (
+                len(parts) == 3
+                and parts[0] == "events"
+                and parts[2] == "value"
+                and parts[1].isdigit()
+                and int(parts[1]) < len(sc.spec.events)
+            ):
                 ev = sc.spec.events[int(parts[1])]
                 t = Target(path, "event", ev.param, slot=order.index(int(parts[1])))
                 base = ev.value
                 bounds = pinfo[ev.param].bounds if ev.op == "set" else (-math.inf, math.inf)
                 unit = pinfo[ev.param].unit if ev.op != "scale" else "-"
-            elif (len(parts) == 3 and parts[0] == "events" and parts[2] == "t" and parts[1].isdigit()
-                  and int(parts[1]) < len(sc.spec.events)):
+            elif (
+                len(parts) == 3
+                and parts[0] == "events"
+                and parts[2] == "t"
+                and parts[1].isdigit()
+                and int(parts[1]) < len(sc.spec.events)
+            ):
                 # the events keep the order of their nominal times (the Setup's static order)
                 t = Target(path, "event_time", sc.spec.events[int(parts[1])].param, slot=order.index(int(parts[1])))
                 base, bounds, unit = sc.spec.events[int(parts[1])].t, (0.0, sc.spec.time.duration), "s"
-            elif (len(parts) == 3 and parts[0] == "disturbances" and parts[1].isdigit()
-                  and int(parts[1]) < len(sc.spec.disturbances) and parts[2] in _DIST_FIELDS
-                  and getattr(sc.spec.disturbances[int(parts[1])], parts[2]) is not None):
+            elif (
+                len(parts) == 3
+                and parts[0] == "disturbances"
+                and parts[1].isdigit()
+                and int(parts[1]) < len(sc.spec.disturbances)
+                and parts[2] in _DIST_FIELDS
+                and getattr(sc.spec.disturbances[int(parts[1])], parts[2]) is not None
+            ):
                 t, base, bounds, unit = _disturbance_target(path, sc, int(parts[1]), parts[2])
             else:
                 raise unknown_path(path, known, source=where)

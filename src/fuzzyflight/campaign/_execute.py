@@ -26,8 +26,9 @@ import dataclasses
 import os
 import re
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -39,25 +40,39 @@ __all__ = ["LocalBackend", "DaskBackend", "run_campaign", "simulate_runs", "plan
 
 
 # -- the one place that talks to the simulator ---------------------------------------------
-def _simulate_chunk(inputs: dict[str, Any], metric_specs) -> tuple[dict[str, np.ndarray], dict[str, str],
-                                                                   np.ndarray, np.ndarray]:
+def _simulate_chunk(
+    inputs: dict[str, Any], metric_specs
+) -> tuple[dict[str, np.ndarray], dict[str, str], np.ndarray, np.ndarray]:
     """Simulate one chunk and return ``(metrics {name: (B,)}, units {name: unit}, status (B,), t_fail (B,))``.
 
     The metrics-only batch of :func:`fuzzyflight.simulate_batch`: the metrics are reduced inside
     the jitted simulation, so the chunk's logs never reach the host. The chunk is one call
     (``chunk_size`` = its length), already padded by the caller to the case's chunk shape.
     """
-    from ..sim import simulate_batch
+    from ..core.sim import simulate_batch
 
     if not metric_specs:  # nothing to reduce: only the statuses are kept
-        tb = simulate_batch(inputs["plant"], inputs["controller"], inputs["setup"], inputs["seeds"],
-                            batched_plant=inputs["batched_plant"], batched_controller=inputs["batched_controller"],
-                            batched_setup=inputs["batched_setup"])
+        tb = simulate_batch(
+            inputs["plant"],
+            inputs["controller"],
+            inputs["setup"],
+            inputs["seeds"],
+            batched_plant=inputs["batched_plant"],
+            batched_controller=inputs["batched_controller"],
+            batched_setup=inputs["batched_setup"],
+        )
         return {}, {}, np.asarray(tb.status), np.asarray(tb.t_fail, dtype=float)
-    bm = simulate_batch(inputs["plant"], inputs["controller"], inputs["setup"], inputs["seeds"],
-                        batched_plant=inputs["batched_plant"], batched_controller=inputs["batched_controller"],
-                        batched_setup=inputs["batched_setup"], metrics=metric_specs,
-                        chunk_size=len(inputs["seeds"]))
+    bm = simulate_batch(
+        inputs["plant"],
+        inputs["controller"],
+        inputs["setup"],
+        inputs["seeds"],
+        batched_plant=inputs["batched_plant"],
+        batched_controller=inputs["batched_controller"],
+        batched_setup=inputs["batched_setup"],
+        metrics=metric_specs,
+        chunk_size=len(inputs["seeds"]),
+    )
     return dict(bm.values), dict(bm.units), np.asarray(bm.status), np.asarray(bm.t_fail, dtype=float)
 
 
@@ -81,8 +96,17 @@ def simulate_runs(campaign: Campaign, runs: np.ndarray, pad_to: int | None = Non
     g, r = np.divmod(local, design.n_replicates)
     seeds = design.seeds(local)
     values = campaign.recorded_values(case, design.values(local))
-    df = pd.DataFrame({"run": runs, "scenario": sc.name, "controller": case.controller, "grid": g,
-                       "replicate": r, "seed": seeds, **{f"param.{p}": v for p, v in values.items()}})
+    df = pd.DataFrame(
+        {
+            "run": runs,
+            "scenario": sc.name,
+            "controller": case.controller,
+            "grid": g,
+            "replicate": r,
+            "seed": seeds,
+            **{f"param.{p}": v for p, v in values.items()},
+        }
+    )
     try:
         metrics, units, status, t_fail = _simulate_chunk(campaign.inputs(case, padded), sc.spec.metrics)
     except Exception as e:  # recorded, never raised: the campaign goes on
@@ -91,7 +115,7 @@ def simulate_runs(campaign: Campaign, runs: np.ndarray, pad_to: int | None = Non
         df["t_fail"] = np.nan
         df.attrs["units"] = {}
         return df
-    from ..sim import RunStatus
+    from ..core.run_setup import RunStatus
 
     status, t_fail = status[:n], t_fail[:n]
     names = [RunStatus(int(s)).name for s in status]
@@ -111,7 +135,7 @@ def plan_chunks(campaign: Campaign, done: np.ndarray, chunk_size: int) -> list[n
     chunks = []
     for c in range(len(campaign.cases)):
         sel = missing[(missing // campaign.per_case) == c]
-        chunks += [sel[i: i + chunk_size] for i in range(0, len(sel), chunk_size)]
+        chunks += [sel[i : i + chunk_size] for i in range(0, len(sel), chunk_size)]
     return chunks
 
 
@@ -145,7 +169,9 @@ class LocalBackend:
     def __exit__(self, *exc) -> None:
         return None
 
-    def map(self, campaign: Campaign, chunks: list[np.ndarray], pad_to: int) -> Iterator[tuple[np.ndarray, pd.DataFrame]]:
+    def map(
+        self, campaign: Campaign, chunks: list[np.ndarray], pad_to: int
+    ) -> Iterator[tuple[np.ndarray, pd.DataFrame]]:
         for ch in chunks:
             yield ch, simulate_runs(campaign, ch, pad_to)
 
@@ -173,9 +199,11 @@ def _worker_env(devices: int) -> dict[str, str]:
     env = {"XLA_FLAGS": _xla_flags(devices), "OMP_NUM_THREADS": "1"}
     cache = jax.config.jax_compilation_cache_dir
     if cache:
-        env.update(JAX_COMPILATION_CACHE_DIR=str(cache),
-                   JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=str(jax.config.jax_persistent_cache_min_compile_time_secs),
-                   JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES=str(jax.config.jax_persistent_cache_min_entry_size_bytes))
+        env.update(
+            JAX_COMPILATION_CACHE_DIR=str(cache),
+            JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=str(jax.config.jax_persistent_cache_min_compile_time_secs),
+            JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES=str(jax.config.jax_persistent_cache_min_entry_size_bytes),
+        )
     return env
 
 
@@ -191,7 +219,7 @@ def _pin_worker(devices: int) -> None:
     pinned, against 16–17 s for the local backend (docs/performance.md, campaigns)."""
     from distributed import get_worker
 
-    from .._devices import _backend_started
+    from ..runtime.devices import _backend_started
 
     name = get_worker().name
     if _backend_started() or not isinstance(name, int) or not hasattr(os, "sched_setaffinity"):
@@ -243,9 +271,15 @@ class DaskBackend:
         from distributed import Client, LocalCluster
 
         if self.scheduler is None:
-            self._cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
-                                         host="127.0.0.1", dashboard_address=None, silence_logs=40,
-                                         env=_worker_env(self.devices))
+            self._cluster = LocalCluster(
+                n_workers=self.n_workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=40,
+                env=_worker_env(self.devices),
+            )
             self.client = Client(self._cluster)
         else:
             self.client = Client(self.scheduler)
@@ -266,16 +300,25 @@ class DaskBackend:
             self._cluster.close()
         self.client = self._cluster = None
 
-    def map(self, campaign: Campaign, chunks: list[np.ndarray], pad_to: int) -> Iterator[tuple[np.ndarray, pd.DataFrame]]:
+    def map(
+        self, campaign: Campaign, chunks: list[np.ndarray], pad_to: int
+    ) -> Iterator[tuple[np.ndarray, pd.DataFrame]]:
         from distributed import as_completed
 
         payload = campaign.payload()
         [pf] = self.client.scatter([payload], broadcast=True)
         futures = {}
         for ch in chunks:
-            f = self.client.submit(_dask_task, pf, [int(x) for x in ch], pad_to, self.devices,
-                                   self._cluster is not None, pure=False,
-                                   key=f"fuzzyflight-chunk-{payload['digest'][:10]}-{int(ch[0])}-{len(ch)}")
+            f = self.client.submit(
+                _dask_task,
+                pf,
+                [int(x) for x in ch],
+                pad_to,
+                self.devices,
+                self._cluster is not None,
+                pure=False,
+                key=f"fuzzyflight-chunk-{payload['digest'][:10]}-{int(ch[0])}-{len(ch)}",
+            )
             futures[f.key] = (f, ch)
         try:
             for f in as_completed([f for f, _ in futures.values()]):
@@ -297,9 +340,15 @@ class CampaignRun:
     wall_s: float
 
 
-def run_campaign(campaign: Campaign | str | Path, out: str | Path, *, backend=None, chunk_size: int | None = None,
-                 progress: bool = False,
-                 on_chunk: Callable[[np.ndarray, pd.DataFrame], None] | None = None) -> CampaignRun:
+def run_campaign(
+    campaign: Campaign | str | Path,
+    out: str | Path,
+    *,
+    backend=None,
+    chunk_size: int | None = None,
+    progress: bool = False,
+    on_chunk: Callable[[np.ndarray, pd.DataFrame], None] | None = None,
+) -> CampaignRun:
     """Run (or resume) ``campaign`` into the results folder ``out``.
 
     Parameters
@@ -312,20 +361,20 @@ def run_campaign(campaign: Campaign | str | Path, out: str | Path, *, backend=No
         :class:`LocalBackend` (default) or :class:`DaskBackend`.
     chunk_size
         Runs per vmapped batch (default: the spec's ``chunk_size``, else
-        :func:`fuzzyflight.metrics.default_chunk_size` for the backend's devices per chunk);
+        :func:`fuzzyflight.core.metrics.default_chunk_size` for the backend's devices per chunk);
         peak memory grows with it, not with the number of runs.
     progress
         Show a progress bar: runs done, failures, throughput.
     on_chunk
         Called with ``(runs, rows)`` after each chunk is written.
     """
-    from ..progress import progress_bar
+    from ..core.progress import progress_bar
 
     camp = campaign if isinstance(campaign, Campaign) else Campaign.load(campaign)
     store = Store.open(out, camp)
     size = chunk_size or camp.spec.chunk_size
     if size is not None and (int(size) != size or size < 1):
-        from ..errors import ConfigError
+        from ..core.errors import ConfigError
 
         raise ConfigError(f"chunk size must be an integer >= 1, got {size!r}")
     done = store.done_runs()
@@ -334,7 +383,7 @@ def run_campaign(campaign: Campaign | str | Path, out: str | Path, *, backend=No
     t0 = time.perf_counter()
     with backend:
         if size is None:
-            from ..metrics import default_chunk_size
+            from ..core.metrics import default_chunk_size
 
             size = default_chunk_size(camp.log_bytes_per_run(), backend.devices_per_chunk, camp.per_case)
         size = int(size)
@@ -349,5 +398,6 @@ def run_campaign(campaign: Campaign | str | Path, out: str | Path, *, backend=No
                 bar.update(advance=len(df), status=f"{failed} failed · {rate:.1f} runs/s")
                 if on_chunk is not None:
                     on_chunk(ch, df)
-    return CampaignRun(store=store, simulated=simulated, skipped=len(done), failed=failed,
-                       wall_s=time.perf_counter() - t0)
+    return CampaignRun(
+        store=store, simulated=simulated, skipped=len(done), failed=failed, wall_s=time.perf_counter() - t0
+    )

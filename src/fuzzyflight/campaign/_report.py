@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from ._store import Store
 
 __all__ = ["cvar", "describe", "quantile", "summary", "write_report"]
@@ -115,8 +115,16 @@ def describe(values: np.ndarray, level: float = 0.95) -> dict[str, float]:
             std = 0.0 if lo == hi else math.inf
         else:
             std = float(np.std(x, ddof=1))
-    out.update(mean=mean, std=std, min=lo, p5=quantile(x, 0.05), p50=quantile(x, 0.5), p95=quantile(x, 0.95),
-               max=hi, **{f"cvar{round(level * 100):d}": cvar(x, level)})
+    out.update(
+        mean=mean,
+        std=std,
+        min=lo,
+        p5=quantile(x, 0.05),
+        p50=quantile(x, 0.5),
+        p95=quantile(x, 0.95),
+        max=hi,
+        **{f"cvar{round(level * 100):d}": cvar(x, level)},
+    )
     return out
 
 
@@ -130,16 +138,27 @@ def summary(df: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
         ok = part["status"] == "completed"
         for m in metrics:
             v = part.loc[ok, m].to_numpy(dtype=float)
-            rows.append(dict(scenario=sc, controller=ctrl, metric=m.removeprefix("metric."), runs=len(part),
-                             failed=int((~ok).sum()), undefined=int(np.isnan(v).sum()), **describe(v, level)))
+            rows.append(
+                dict(
+                    scenario=sc,
+                    controller=ctrl,
+                    metric=m.removeprefix("metric."),
+                    runs=len(part),
+                    failed=int((~ok).sum()),
+                    undefined=int(np.isnan(v).sum()),
+                    **describe(v, level),
+                )
+            )
     return pd.DataFrame(rows)
 
 
 def _pick(metrics: list[str], wanted: str | None, fallback: list[str], what: str) -> str | None:
     if wanted is not None:
         if wanted not in metrics:
-            raise ConfigError(f"report {what} metric {wanted!r} is not in the results; known: {', '.join(metrics)}",
-                              key=f"report.{what}")
+            raise ConfigError(
+                f"report {what} metric {wanted!r} is not in the results; known: {', '.join(metrics)}",
+                key=f"report.{what}",
+            )
         return wanted
     return next((m for m in fallback if m in metrics), None)
 
@@ -198,8 +217,15 @@ def _write_report(root, html_page) -> Path:
                 patch.set(facecolor=colours(c), alpha=0.75)
             for i, d in enumerate(data):
                 if not len(d):
-                    ax.text(i + 1, 0.5, "no finite\nvalue", transform=ax.get_xaxis_transform(), ha="center",
-                            va="center", fontsize=7)
+                    ax.text(
+                        i + 1,
+                        0.5,
+                        "no finite\nvalue",
+                        transform=ax.get_xaxis_transform(),
+                        ha="center",
+                        va="center",
+                        fontsize=7,
+                    )
             ax.set_ylabel(f"{m} [{units.get(m, '')}]")
             ax.set_title(f"{sc}: {m}")
             _note(fig, note)
@@ -233,8 +259,13 @@ def _write_report(root, html_page) -> Path:
             fig, axes = plt.subplots(1, len(ctrls), figsize=(3.6 * len(ctrls), 3.2), squeeze=False)
             for ax, c in zip(axes[0], ctrls):
                 p = part[part.controller == c]
-                piv = p.pivot_table(index=b, columns=a, values=col, dropna=False,
-                                    aggfunc=lambda v: describe(v.to_numpy(dtype=float))["mean"])
+                piv = p.pivot_table(
+                    index=b,
+                    columns=a,
+                    values=col,
+                    dropna=False,
+                    aggfunc=lambda v: describe(v.to_numpy(dtype=float))["mean"],
+                )
                 if piv.empty:
                     ax.set_axis_off()
                     continue
@@ -252,16 +283,18 @@ def _write_report(root, html_page) -> Path:
             _save(fig, f)
             files[_caption(f"{sc}: mean {acc} over the {grid[0]} × {grid[1]} grid", note)] = f
     spec = meta["spec"]
-    intro = [f"<p>{html.escape(spec.get('description', ''))}</p>",
-             f"<p>{len(df)} of {meta['n_runs']} runs stored · seed <code>{spec['seed']}</code> · sampler "
-             f"<code>{spec['sampler']}</code> · {spec['runs']} replicates per scenario × controller × grid point · "
-             f"digest <code>{meta['digest'][:16]}</code></p>",
-             "<p>Statistics over the completed runs; <em>failed</em> counts the others, <em>undefined</em> "
-             "the completed runs whose metric is NaN (left out), <em>infinite</em> the values ±∞ (kept: a "
-             "mean, a percentile or a CVaR that reaches one is ∞). "
-             f"CVaR{round(level * 100)}: mean of the worst {100 * (1 - level):.3g} % of the runs. The figures "
-             "show finite values of completed runs; each says what it leaves out.</p>",
-             *(f"<p>{html.escape(x)}</p>" for x in skipped)]
+    intro = [
+        f"<p>{html.escape(spec.get('description', ''))}</p>",
+        f"<p>{len(df)} of {meta['n_runs']} runs stored · seed <code>{spec['seed']}</code> · sampler "
+        f"<code>{spec['sampler']}</code> · {spec['runs']} replicates per scenario × controller × grid point · "
+        f"digest <code>{meta['digest'][:16]}</code></p>",
+        "<p>Statistics over the completed runs; <em>failed</em> counts the others, <em>undefined</em> "
+        "the completed runs whose metric is NaN (left out), <em>infinite</em> the values ±∞ (kept: a "
+        "mean, a percentile or a CVaR that reaches one is ∞). "
+        f"CVaR{round(level * 100)}: mean of the worst {100 * (1 - level):.3g} % of the runs. The figures "
+        "show finite values of completed runs; each says what it leaves out.</p>",
+        *(f"<p>{html.escape(x)}</p>" for x in skipped),
+    ]
     params = [c for c in df.columns if c.startswith("param.")]
     tables = {"Summary": summ, "Run status": statuses}
     if params:
@@ -281,8 +314,15 @@ def _left_out(rows: pd.DataFrame, ctrls: list[str], cols: list[str]) -> str:
         v = p.loc[ok, cols].to_numpy(dtype=float)
         nan = np.isnan(v).any(axis=1)
         inf = np.isinf(v).any(axis=1) & ~nan
-        items = [f"{n} {what}" for n, what in ((int((~ok).sum()), "failed"), (int(nan.sum()), "undefined (NaN)"),
-                                                (int(inf.sum()), "infinite (±∞)")) if n]
+        items = [
+            f"{n} {what}"
+            for n, what in (
+                (int((~ok).sum()), "failed"),
+                (int(nan.sum()), "undefined (NaN)"),
+                (int(inf.sum()), "infinite (±∞)"),
+            )
+            if n
+        ]
         if items:
             parts.append(f"{c}: {', '.join(items)} of {len(p)} runs")
     return f"not shown: {'; '.join(parts)}" if parts else ""

@@ -28,7 +28,7 @@ import zlib
 import numpy as np
 from scipy import special
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from ._spec import ParamSpec, finite
 
 #: Largest |z| the inverse normal CDF returns for a float64 uniform in (0, 1).
@@ -78,8 +78,9 @@ class Distribution:
         return self.low, self.high
 
 
-def make_distribution(path: str, p: ParamSpec, base: float, bounds: tuple[float, float], unit: str,
-                      *, source: str | None) -> Distribution:
+def make_distribution(
+    path: str, p: ParamSpec, base: float, bounds: tuple[float, float], unit: str, *, source: str | None
+) -> Distribution:
     """Check ``p`` against the parameter's base value and declared range and resolve it.
 
     Raises
@@ -93,13 +94,20 @@ def make_distribution(path: str, p: ParamSpec, base: float, bounds: tuple[float,
         return ConfigError(msg, source=source, key=key)
 
     given = {k for k in ("low", "high", "rel", "mean", "std", "values", "n") if getattr(p, k) is not None}
-    forms = {"uniform": [{"low", "high"}, {"rel"}], "loguniform": [{"low", "high"}],
-             "normal": [{"std"}, {"std", "mean", "low", "high"}], "choice": [{"values"}],
-             "grid": [{"values"}, {"low", "high", "n"}]}[p.dist]
+    forms = {
+        "uniform": [{"low", "high"}, {"rel"}],
+        "loguniform": [{"low", "high"}],
+        "normal": [{"std"}, {"std", "mean", "low", "high"}],
+        "choice": [{"values"}],
+        "grid": [{"values"}, {"low", "high", "n"}],
+    }[p.dist]
     ok = ("std" in given and given <= forms[1]) if p.dist == "normal" else given in forms
     if not ok:
-        need = ("std and optionally mean, low, high" if p.dist == "normal"
-                else " or ".join("{" + ", ".join(sorted(a)) + "}" for a in forms))
+        need = (
+            "std and optionally mean, low, high"
+            if p.dist == "normal"
+            else " or ".join("{" + ", ".join(sorted(a)) + "}" for a in forms)
+        )
         raise err(f"{p.dist!r} needs {need}, got {{{', '.join(sorted(given))}}}")
     if p.scale == "log" and not (p.dist == "grid" and p.values is None):
         raise err("scale = 'log' applies to a grid given by low/high/n only")
@@ -114,8 +122,9 @@ def make_distribution(path: str, p: ParamSpec, base: float, bounds: tuple[float,
             raise err("rel must be finite")
         lo, hi = sorted((base * (1 - p.rel), base * (1 + p.rel)))
         if base == 0 or p.rel == 0:
-            raise err(f"rel = {p.rel} about the base value {base} {unit} gives an empty interval; "
-                      "give low/high instead")
+            raise err(
+                f"rel = {p.rel} about the base value {base} {unit} gives an empty interval; give low/high instead"
+            )
         d = Distribution(path, "uniform", low=lo, high=hi)
     elif p.dist in ("uniform", "loguniform"):
         if not (finite(p.low) and finite(p.high) and p.low < p.high):
@@ -140,7 +149,7 @@ def make_distribution(path: str, p: ParamSpec, base: float, bounds: tuple[float,
                 raise err(f"grid needs finite low < high, got [{p.low}, {p.high}]")
             if p.scale == "log" and p.low <= 0:
                 raise err(f"a log grid needs low > 0, got {p.low}")
-            pts = (np.geomspace(p.low, p.high, p.n) if p.scale == "log" else np.linspace(p.low, p.high, p.n))
+            pts = np.geomspace(p.low, p.high, p.n) if p.scale == "log" else np.linspace(p.low, p.high, p.n)
             vals = tuple(float(v) for v in pts)
         if len(set(vals)) != len(vals):
             raise err("grid values must be distinct")
@@ -148,8 +157,11 @@ def make_distribution(path: str, p: ParamSpec, base: float, bounds: tuple[float,
     lo, hi = d.support()
     blo, bhi = bounds
     if lo < blo or hi > bhi:
-        what = ("normal(mean, std) reaches" if d.kind == "normal" and not (finite(d.low) and finite(d.high))
-                else "draws reach")
+        what = (
+            "normal(mean, std) reaches"
+            if d.kind == "normal" and not (finite(d.low) and finite(d.high))
+            else "draws reach"
+        )
         fix = "; truncate it with low/high" if d.kind == "normal" else ""
         raise err(f"{what} [{lo:.6g}, {hi:.6g}], outside the declared range [{blo:g}, {bhi:g}] {unit}{fix}")
     return d

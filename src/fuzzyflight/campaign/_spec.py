@@ -30,8 +30,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .. import _toml
-from ..errors import ConfigError
+from ..core import tomlio as _toml
+from ..core.errors import ConfigError
 from ..scenarios._schema import format_validation_error
 
 __all__ = ["CampaignSpec", "ParamSpec", "ReportSpec", "load_spec", "spec_from_dict"]
@@ -83,8 +83,12 @@ class CampaignSpec(_Model):
     runs: int = Field(description="Monte Carlo replicates per scenario × controller × grid point")
     seed: int = Field(default=0, ge=0)
     sampler: Literal["random", "lhs"] = "random"
-    chunk_size: int | None = Field(default=None, ge=1, description="runs simulated together in one vmapped batch "
-                                   "(default: 256 per host device, fewer where their logs would exceed 1 GiB)")
+    chunk_size: int | None = Field(
+        default=None,
+        ge=1,
+        description="runs simulated together in one vmapped batch "
+        "(default: 256 per host device, fewer where their logs would exceed 1 GiB)",
+    )
     params: dict[str, ParamSpec] = Field(default_factory=dict)
     report: ReportSpec = Field(default_factory=ReportSpec)
 
@@ -106,8 +110,7 @@ def spec_from_dict(data: dict[str, Any], *, source: str = "<dict>", base: Path |
         key, msg = format_validation_error(e)
         raise ConfigError(msg, source=source, key=key) from None
     if spec.runs < 1:
-        raise ConfigError(f"runs must be >= 1 (a campaign of {spec.runs} runs does nothing)", source=source,
-                          key="runs")
+        raise ConfigError(f"runs must be >= 1 (a campaign of {spec.runs} runs does nothing)", source=source, key="runs")
     if base is not None:
         scen = [str(base / s) if s.endswith(".toml") and not Path(s).is_absolute() else s for s in spec.scenarios]
         spec = spec.model_copy(update={"scenarios": scen})
@@ -129,8 +132,9 @@ def split_element(name: str, *, source: str | None, key: str) -> tuple[str, tupl
     """``"K[0,1]"`` -> ``("K", (0, 1))``; ``"m"`` -> ``("m", None)``."""
     m = _ELEMENT.match(name)
     if m is None:
-        raise ConfigError(f"bad parameter name {name!r} (expected name or name[i] or name[i,j])",
-                          source=source, key=key)
+        raise ConfigError(
+            f"bad parameter name {name!r} (expected name or name[i] or name[i,j])", source=source, key=key
+        )
     idx = None if m.group(2) is None else tuple(int(i) for i in m.group(2).split(","))
     return m.group(1), idx
 
@@ -139,9 +143,13 @@ def unknown_path(path: str, known: list[str], *, source: str | None) -> ConfigEr
     """An error for an unknown dotted path, with the closest known paths."""
     close = difflib.get_close_matches(path, known, n=3, cutoff=0.6)
     hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-    return ConfigError(f"unknown parameter path {path!r}{hint} (paths are plant.<param>, "
-                       f"controller.<name>.<gain>, scenario.noise.<output>, scenario.initial_state.<state>, "
-                       f"scenario.events.<i>.value)", source=source, key=f"params.{path}")
+    return ConfigError(
+        f"unknown parameter path {path!r}{hint} (paths are plant.<param>, "
+        f"controller.<name>.<gain>, scenario.noise.<output>, scenario.initial_state.<state>, "
+        f"scenario.events.<i>.value)",
+        source=source,
+        key=f"params.{path}",
+    )
 
 
 def finite(v: float | None) -> bool:

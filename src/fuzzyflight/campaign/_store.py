@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 
 __all__ = ["Store", "load_results", "STATUS_ERROR"]
 
@@ -65,38 +65,57 @@ class Store:
         if store.root.exists() and not store.root.is_dir():
             raise ConfigError("exists and is not a folder; give a folder for the campaign results", source=str(root))
         if store.root.is_dir() and not store.meta_file.is_file() and store._foreign():
-            raise ConfigError("is a non-empty folder that is not a campaign results folder (no campaign.json); "
-                              "refusing to write into it, give an empty or new folder as --out", source=str(root))
+            raise ConfigError(
+                "is a non-empty folder that is not a campaign results folder (no campaign.json); "
+                "refusing to write into it, give an empty or new folder as --out",
+                source=str(root),
+            )
         try:
             store.runs_dir.mkdir(parents=True, exist_ok=True)
         except OSError as e:
-            raise ConfigError(f"cannot create the campaign results folder: {e.strerror or e}", source=str(root)) from None
+            raise ConfigError(
+                f"cannot create the campaign results folder: {e.strerror or e}", source=str(root)
+            ) from None
         for f in store.runs_dir.glob(_TMP + "*"):  # leftovers of an interrupted write
             f.unlink()
         digest = campaign.digest()
         if store.meta_file.is_file():
             old = store.meta()
             if old.get("digest") != digest:
-                raise ConfigError(f"this folder holds another campaign ({old.get('name')!r}, digest "
-                                  f"{str(old.get('digest'))[:12]}, not {digest[:12]}); use another --out",
-                                  source=str(store.root))
+                raise ConfigError(
+                    f"this folder holds another campaign ({old.get('name')!r}, digest "
+                    f"{str(old.get('digest'))[:12]}, not {digest[:12]}); use another --out",
+                    source=str(store.root),
+                )
             return store
-        from .._provenance import git_state, versions
+        from ..core.provenance import git_state, versions
 
-        meta = dict(name=campaign.spec.name, n_runs=campaign.n_runs, per_case=campaign.per_case,
-                    cases=[dict(case=c.index, scenario=campaign.scenarios[c.scenario].name, controller=c.controller)
-                           for c in campaign.cases],
-                    params=campaign.paths, grid=[d.path for d in campaign.designs[0].grid],
-                    created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                    versions=versions(), git=git_state(), **campaign.payload())
+        meta = dict(
+            name=campaign.spec.name,
+            n_runs=campaign.n_runs,
+            per_case=campaign.per_case,
+            cases=[
+                dict(case=c.index, scenario=campaign.scenarios[c.scenario].name, controller=c.controller)
+                for c in campaign.cases
+            ],
+            params=campaign.paths,
+            grid=[d.path for d in campaign.designs[0].grid],
+            created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            versions=versions(),
+            git=git_state(),
+            **campaign.payload(),
+        )
         _atomic_text(store.meta_file, json.dumps(meta, indent=1, default=float))
         return store
 
     def _foreign(self) -> list[Path]:
         """What the folder holds besides what an interrupted first start of a campaign leaves
         (an empty ``runs/``, a temporary file)."""
-        return [p for p in self.root.iterdir() if not p.name.startswith(_TMP)
-                and not (p == self.runs_dir and p.is_dir() and not any(p.iterdir()))]
+        return [
+            p
+            for p in self.root.iterdir()
+            if not p.name.startswith(_TMP) and not (p == self.runs_dir and p.is_dir() and not any(p.iterdir()))
+        ]
 
     # -- parts -----------------------------------------------------------------------------
     def parts(self) -> list[Path]:

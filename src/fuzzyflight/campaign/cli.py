@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from fuzzyflight.errors import FuzzyflightError
+from fuzzyflight.core.errors import FuzzyflightError
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,9 +40,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         backend = LocalBackend()
     stored = _stored(Store(out), camp.digest())
-    con.print(f"campaign {camp.spec.name}: {camp.n_runs} runs = {len(camp.cases)} scenario × controller "
-              f"pairs × {camp.designs[0].n_grid} grid points × {camp.spec.runs} replicates; backend {backend.name}; "
-              f"{camp.n_runs - stored} to simulate" + (f" ({stored} already stored)" if stored else ""))
+    con.print(
+        f"campaign {camp.spec.name}: {camp.n_runs} runs = {len(camp.cases)} scenario × controller "
+        f"pairs × {camp.designs[0].n_grid} grid points × {camp.spec.runs} replicates; backend {backend.name}; "
+        f"{camp.n_runs - stored} to simulate" + (f" ({stored} already stored)" if stored else "")
+    )
     left = [camp.n_runs - stored]
     t0 = time.perf_counter()
 
@@ -51,13 +53,23 @@ def run(args: argparse.Namespace) -> int:
         left[0] -= len(rows)
         if first and left[0] > 0 and not args.quiet:
             dt = time.perf_counter() - t0
-            con.print(f"first chunk: {len(rows)} runs in {dt:.1f} s, compiling included; the {left[0]} runs left "
-                      f"should take at most about {dt / len(rows) * left[0]:.0f} s")
+            con.print(
+                f"first chunk: {len(rows)} runs in {dt:.1f} s, compiling included; the {left[0]} runs left "
+                f"should take at most about {dt / len(rows) * left[0]:.0f} s"
+            )
 
-    res = run_campaign(camp, out, backend=backend, chunk_size=args.chunk_size,
-                       progress=sys.stderr.isatty() and not args.quiet, on_chunk=eta)
-    con.print(f"{res.simulated} runs simulated in {res.wall_s:.1f} s ({res.skipped} already stored), "
-              f"{res.failed} failed; results in {out}/runs/ (report: fuzzyflight campaign report {out})")
+    res = run_campaign(
+        camp,
+        out,
+        backend=backend,
+        chunk_size=args.chunk_size,
+        progress=sys.stderr.isatty() and not args.quiet,
+        on_chunk=eta,
+    )
+    con.print(
+        f"{res.simulated} runs simulated in {res.wall_s:.1f} s ({res.skipped} already stored), "
+        f"{res.failed} failed; results in {out}/runs/ (report: fuzzyflight campaign report {out})"
+    )
     return 0
 
 
@@ -81,4 +93,3 @@ def report(args: argparse.Namespace) -> int:
     page = write_report(args.dir)
     Console(highlight=False).print(f"report written to {page} (summary.csv, statuses.csv, figures/)")
     return 0
-

@@ -33,8 +33,8 @@ from collections.abc import Callable
 import jax
 import jax.numpy as jnp
 
-from fuzzyflight._pytree import pytree_dataclass, replace, static
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, replace, static
 from fuzzyflight.estimation._linalg import eig_clamp, symmetrise
 from fuzzyflight.estimation._ukf import SigmaPoints, UKFState, ukf_predict, ukf_update
 
@@ -65,8 +65,15 @@ class AdaptiveNoise:
     floor_abs: float = static(1e-12)
 
 
-def adaptive_noise(method: str = "sage_husa", *, estimate: str = "R", b: float = 0.97, window: int = 20,
-                   floor_rel: float = 1e-9, floor_abs: float = 1e-12) -> AdaptiveNoise:
+def adaptive_noise(
+    method: str = "sage_husa",
+    *,
+    estimate: str = "R",
+    b: float = 0.97,
+    window: int = 20,
+    floor_rel: float = 1e-9,
+    floor_abs: float = 1e-12,
+) -> AdaptiveNoise:
     """Validated :class:`AdaptiveNoise`."""
     if method not in ("sage_husa", "covariance_matching"):
         raise ConfigError(f"method must be 'sage_husa' or 'covariance_matching', got {method!r}")
@@ -113,8 +120,14 @@ def aukf_init(ukf: UKFState, R0, Q0, cfg: AdaptiveNoise) -> AUKFState:
     m, n = ukf.y.shape[0], ukf.x.shape[0]
     if R0.shape != (m, m) or Q0.shape != (n, n):
         raise ConfigError(f"R0 must be ({m}, {m}) and Q0 ({n}, {n}); got {R0.shape} and {Q0.shape}")
-    return AUKFState(ukf=ukf, R=R0, Q=Q0, k=jnp.zeros((), jnp.int32), innovations=jnp.zeros((cfg.window, m)),
-                     clamped=jnp.zeros((), jnp.int32))
+    return AUKFState(
+        ukf=ukf,
+        R=R0,
+        Q=Q0,
+        k=jnp.zeros((), jnp.int32),
+        innovations=jnp.zeros((cfg.window, m)),
+        clamped=jnp.zeros((), jnp.int32),
+    )
 
 
 def _guard(M, fallback, cfg):
@@ -128,8 +141,9 @@ def _guard(M, fallback, cfg):
     return eig_clamp(M, cfg.floor_rel, cfg.floor_abs), bad
 
 
-def aukf_step(state: AUKFState, z, fx: Callable, hx: Callable, pts: SigmaPoints, cfg: AdaptiveNoise,
-              fx_args=(), hx_args=()) -> AUKFState:
+def aukf_step(
+    state: AUKFState, z, fx: Callable, hx: Callable, pts: SigmaPoints, cfg: AdaptiveNoise, fx_args=(), hx_args=()
+) -> AUKFState:
     """Predict with Q̂, update with R̂, then adapt R̂ (and Q̂). Jittable and vmappable."""
     st = ukf_predict(state.ukf, fx, state.Q, pts, *fx_args)
     Sigma_f = st.Pxx_f

@@ -35,12 +35,22 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, static
 
-__all__ = ["FTDifferentiator", "ft_differentiator", "homogeneous_exponents", "routh_hurwitz_stable",
-           "ft_diff_init", "ft_diff_step", "LevantDifferentiator", "levant_differentiator",
-           "levant_init", "levant_step", "LEVANT_LAMBDAS"]
+__all__ = [
+    "FTDifferentiator",
+    "ft_differentiator",
+    "homogeneous_exponents",
+    "routh_hurwitz_stable",
+    "ft_diff_init",
+    "ft_diff_step",
+    "LevantDifferentiator",
+    "levant_differentiator",
+    "levant_init",
+    "levant_step",
+    "LEVANT_LAMBDAS",
+]
 
 LEVANT_LAMBDAS = (1.1, 1.5, 2.0, 3.0, 5.0, 8.0)
 
@@ -114,8 +124,9 @@ class FTDifferentiator:
     substeps: int = static(1)
 
 
-def ft_differentiator(a, *, eps: float, alpha: float = 0.9, alphas=None, b=None, check_gains: bool = True,
-                      substeps: int = 1) -> FTDifferentiator:
+def ft_differentiator(
+    a, *, eps: float, alpha: float = 0.9, alphas=None, b=None, check_gains: bool = True, substeps: int = 1
+) -> FTDifferentiator:
     """Build a validated :class:`FTDifferentiator`.
 
     Parameters
@@ -140,8 +151,10 @@ def ft_differentiator(a, *, eps: float, alpha: float = 0.9, alphas=None, b=None,
     if not eps > 0:
         raise ConfigError(f"eps must be > 0, got {eps}")
     if check_gains and not routh_hurwitz_stable(np.concatenate([[1.0], a[::-1]])):
-        raise ConfigError(f"gains a={a.tolist()} fail Routh-Hurwitz: s^{n} + a_n s^{n-1} + ... + a_1 must be Hurwitz "
-                          f"(e.g. binomial coefficients of (s+1)^{n})")
+        raise ConfigError(
+            f"gains a={a.tolist()} fail Routh-Hurwitz: s^{n} + a_n s^{n - 1} + ... + a_1 must be Hurwitz "
+            f"(e.g. binomial coefficients of (s+1)^{n})"
+        )
     al = np.asarray(homogeneous_exponents(n, alpha) if alphas is None else alphas, dtype=np.float64)
     if al.shape != (n,) or np.any(al <= 0) or np.any(al > 1):
         raise ConfigError(f"alphas must be {n} values in (0, 1], got {al}")

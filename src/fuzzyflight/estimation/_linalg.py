@@ -122,8 +122,9 @@ def _cholesky(P: jax.Array, factor: str) -> tuple[jax.Array, jax.Array]:
     return L, d * d
 
 
-def guarded_cholesky(P: jax.Array, rel_floor: float, abs_floor: float,
-                     factor: str = "unrolled") -> tuple[jax.Array, jax.Array, jax.Array]:
+def guarded_cholesky(
+    P: jax.Array, rel_floor: float, abs_floor: float, factor: str = "unrolled"
+) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Lower Cholesky factor of ``P`` (..., n, n) with a jitter fallback.
 
     Returns ``(P_used, L, fired)``. If the plain factorisation fails (a pivot not above

@@ -31,12 +31,22 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, static
 
-__all__ = ["DiscreteDO", "DiscreteDOState", "discrete_do", "discrete_do_from_model", "discrete_do_init",
-           "discrete_do_step", "NonlinearDO", "nonlinear_do", "nonlinear_do_init", "nonlinear_do_estimate",
-           "nonlinear_do_step"]
+__all__ = [
+    "DiscreteDO",
+    "DiscreteDOState",
+    "discrete_do",
+    "discrete_do_from_model",
+    "discrete_do_init",
+    "discrete_do_step",
+    "NonlinearDO",
+    "nonlinear_do",
+    "nonlinear_do_init",
+    "nonlinear_do_estimate",
+    "nonlinear_do_step",
+]
 
 
 @pytree_dataclass
@@ -65,13 +75,17 @@ def discrete_do(F, A_z, B_z, R_z, K_z, *, check: bool = True) -> DiscreteDO:
     R_z = np.asarray(R_z, dtype=np.float64).reshape(-1)
     q, n = F.shape
     if A_z.shape != (n, n) or B_z.shape[0] != n or R_z.shape != (n,) or K_z.shape != (n, q):
-        raise ConfigError(f"shapes must be F ({q}, {n}), A_z ({n}, {n}), B_z ({n}, m), R_z ({n},), K_z ({n}, {q}); "
-                          f"got {F.shape}, {A_z.shape}, {B_z.shape}, {R_z.shape}, {K_z.shape}")
+        raise ConfigError(
+            f"shapes must be F ({q}, {n}), A_z ({n}, {n}), B_z ({n}, m), R_z ({n},), K_z ({n}, {q}); "
+            f"got {F.shape}, {A_z.shape}, {B_z.shape}, {R_z.shape}, {K_z.shape}"
+        )
     if check:
         rho = np.max(np.abs(np.linalg.eigvals(np.eye(q) - F @ K_z)))
         if not rho < 1.0:
-            raise ConfigError(f"observer error dynamics I - F K_z have spectral radius {rho:.3g} >= 1: "
-                              "choose F with F K_z having eigenvalues in (0, 2), e.g. F K_z = l I with 0 < l <= 1")
+            raise ConfigError(
+                f"observer error dynamics I - F K_z have spectral radius {rho:.3g} >= 1: "
+                "choose F with F K_z having eigenvalues in (0, 2), e.g. F K_z = l I with 0 < l <= 1"
+            )
     return DiscreteDO(*(jnp.asarray(a) for a in (F, A_z, B_z, R_z, K_z)))
 
 
@@ -136,7 +150,9 @@ def nonlinear_do(L, f: Callable, g1: Callable, g2: Callable, *, x_check=None, me
     if x_check is not None:
         g2v = np.asarray(g2(jnp.asarray(x_check, dtype=jnp.float64)))
         if g2v.ndim != 2 or g2v.shape != (L.shape[1], L.shape[0]):
-            raise ConfigError(f"g2(x) must have shape ({L.shape[1]}, {L.shape[0]}) to match L {L.shape}, got {g2v.shape}")
+            raise ConfigError(
+                f"g2(x) must have shape ({L.shape[1]}, {L.shape[0]}) to match L {L.shape}, got {g2v.shape}"
+            )
         ev = np.linalg.eigvals(-L @ g2v)
         if not np.all(ev.real < 0):
             raise ConfigError(f"-L g2(x) must be Hurwitz, eigenvalues {ev}: choose L with L g2 = l I, l > 0")

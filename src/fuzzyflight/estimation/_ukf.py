@@ -27,14 +27,24 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, replace, static
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, replace, static
 from fuzzyflight.estimation._linalg import FACTORS, chol_solve, forward_subst, guarded_cholesky, mm, mmt, mv, symmetrise
 
 __all__ = [
-    "SigmaPoints", "UKFState", "merwe_scaled_sigma_points", "julier_sigma_points",
-    "sigma_points", "unscented_transform", "ukf_init", "ukf_predict", "ukf_update",
-    "FLAG_PRIOR_FACTOR", "FLAG_INNOVATION_FACTOR", "FLAG_POSTERIOR_FACTOR", "FLAG_NONFINITE",
+    "SigmaPoints",
+    "UKFState",
+    "merwe_scaled_sigma_points",
+    "julier_sigma_points",
+    "sigma_points",
+    "unscented_transform",
+    "ukf_init",
+    "ukf_predict",
+    "ukf_update",
+    "FLAG_PRIOR_FACTOR",
+    "FLAG_INNOVATION_FACTOR",
+    "FLAG_POSTERIOR_FACTOR",
+    "FLAG_NONFINITE",
 ]
 
 #: bit set when P⁻ (redraw after predict) needed the jitter fallback
@@ -98,9 +108,16 @@ def _check_factor(factor) -> str:
     return factor
 
 
-def merwe_scaled_sigma_points(n: int, alpha: float, beta: float = 2.0, kappa: float = 0.0, *,
-                              rel_floor: float = 1e-12, abs_floor: float = 1e-300,
-                              factor: str = "unrolled") -> SigmaPoints:
+def merwe_scaled_sigma_points(
+    n: int,
+    alpha: float,
+    beta: float = 2.0,
+    kappa: float = 0.0,
+    *,
+    rel_floor: float = 1e-12,
+    abs_floor: float = 1e-300,
+    factor: str = "unrolled",
+) -> SigmaPoints:
     """Van der Merwe scaled sigma points (FilterPy ``MerweScaledSigmaPoints``).
 
     Parameters
@@ -132,20 +149,43 @@ def merwe_scaled_sigma_points(n: int, alpha: float, beta: float = 2.0, kappa: fl
     Wc = Wm.copy()
     Wm[0] = lam / (n + lam)
     Wc[0] = lam / (n + lam) + (1.0 - alpha**2 + beta)
-    return SigmaPoints(jnp.asarray(Wm), jnp.asarray(Wc), jnp.asarray(np.sqrt(n + lam)), n, "merwe",
-                       float(alpha), float(beta), float(kappa), rel_floor, abs_floor, _check_factor(factor))
+    return SigmaPoints(
+        jnp.asarray(Wm),
+        jnp.asarray(Wc),
+        jnp.asarray(np.sqrt(n + lam)),
+        n,
+        "merwe",
+        float(alpha),
+        float(beta),
+        float(kappa),
+        rel_floor,
+        abs_floor,
+        _check_factor(factor),
+    )
 
 
-def julier_sigma_points(n: int, kappa: float = 0.0, *, rel_floor: float = 1e-12,
-                        abs_floor: float = 1e-300, factor: str = "unrolled") -> SigmaPoints:
+def julier_sigma_points(
+    n: int, kappa: float = 0.0, *, rel_floor: float = 1e-12, abs_floor: float = 1e-300, factor: str = "unrolled"
+) -> SigmaPoints:
     """Julier–Uhlmann sigma points (FilterPy ``JulierSigmaPoints``); requires n + κ > 0."""
     n = _check_n(n)
     if not n + kappa > 0:
         raise ConfigError(f"n + kappa must be > 0; got n={n}, kappa={kappa}")
     W = np.full(2 * n + 1, 0.5 / (n + kappa))
     W[0] = kappa / (n + kappa)
-    return SigmaPoints(jnp.asarray(W), jnp.asarray(W.copy()), jnp.asarray(np.sqrt(n + kappa)), n, "julier",
-                       1.0, 0.0, float(kappa), rel_floor, abs_floor, _check_factor(factor))
+    return SigmaPoints(
+        jnp.asarray(W),
+        jnp.asarray(W.copy()),
+        jnp.asarray(np.sqrt(n + kappa)),
+        n,
+        "julier",
+        1.0,
+        0.0,
+        float(kappa),
+        rel_floor,
+        abs_floor,
+        _check_factor(factor),
+    )
 
 
 def sigma_points(x: jax.Array, L: jax.Array, pts: SigmaPoints) -> jax.Array:
@@ -254,9 +294,19 @@ def ukf_init(x0, P0, pts: SigmaPoints, dim_z: int) -> UKFState:
         raise ConfigError("P0 must be symmetric positive definite")
     m = int(dim_z)
     return UKFState(
-        x=x0, P=symmetrise(P0), L=L, sigmas_f=sigma_points(x0, L, pts), fx_mean=x0, Pxx_f=jnp.zeros((n, n)),
-        y=jnp.zeros(m), S=jnp.eye(m), Pzz=jnp.zeros((m, m)), K=jnp.zeros((n, m)),
-        log_likelihood=jnp.zeros(()), flags=jnp.zeros((), jnp.int32), n_guard=jnp.zeros((), jnp.int32),
+        x=x0,
+        P=symmetrise(P0),
+        L=L,
+        sigmas_f=sigma_points(x0, L, pts),
+        fx_mean=x0,
+        Pxx_f=jnp.zeros((n, n)),
+        y=jnp.zeros(m),
+        S=jnp.eye(m),
+        Pzz=jnp.zeros((m, m)),
+        K=jnp.zeros((n, m)),
+        log_likelihood=jnp.zeros(()),
+        flags=jnp.zeros((), jnp.int32),
+        n_guard=jnp.zeros((), jnp.int32),
     )
 
 
@@ -283,8 +333,15 @@ def ukf_predict(state: UKFState, fx: Callable, Q: jax.Array, pts: SigmaPoints, *
     x_prior, Pxx = unscented_transform(chi_f, pts)
     P_prior, L, fired = guarded_cholesky(Pxx + Q, pts.rel_floor, pts.abs_floor, pts.factor)
     flags = jnp.where(fired, FLAG_PRIOR_FACTOR, 0).astype(jnp.int32)
-    new = replace(state, x=x_prior, P=P_prior, L=L, sigmas_f=sigma_points(x_prior, L, pts), fx_mean=chi_f[0],
-                  Pxx_f=symmetrise(Pxx))
+    new = replace(
+        state,
+        x=x_prior,
+        P=P_prior,
+        L=L,
+        sigmas_f=sigma_points(x_prior, L, pts),
+        fx_mean=chi_f[0],
+        Pxx_f=symmetrise(Pxx),
+    )
     return _finish(state, new, flags)
 
 
@@ -311,11 +368,12 @@ def ukf_update(state: UKFState, z: jax.Array, hx: Callable, R: jax.Array, pts: S
     K = chol_solve(LS, Pxz.T).T
     y = jnp.asarray(z, dtype=jnp.float64) - z_hat
     x = state.x + mv(K, y)
-    P_post, L, fired_p = guarded_cholesky(state.P - mmt(mm(K, S), K), pts.rel_floor, pts.abs_floor,
-                                           pts.factor)
+    P_post, L, fired_p = guarded_cholesky(state.P - mmt(mm(K, S), K), pts.rel_floor, pts.abs_floor, pts.factor)
     m = y.shape[0]
     w = forward_subst(LS, y)
     ll = -0.5 * jnp.sum(w * w) - jnp.sum(jnp.log(jnp.diagonal(LS))) - 0.5 * m * jnp.log(2 * jnp.pi)
-    flags = (jnp.where(fired_s, FLAG_INNOVATION_FACTOR, 0) | jnp.where(fired_p, FLAG_POSTERIOR_FACTOR, 0)).astype(jnp.int32)
+    flags = (jnp.where(fired_s, FLAG_INNOVATION_FACTOR, 0) | jnp.where(fired_p, FLAG_POSTERIOR_FACTOR, 0)).astype(
+        jnp.int32
+    )
     new = replace(state, x=x, P=P_post, L=L, y=y, S=symmetrise(S_raw), Pzz=symmetrise(Pzz), K=K, log_likelihood=ll)
     return _finish(state, new, flags)

@@ -3,7 +3,7 @@
 A plugin registers an experiment with ``reg.experiment(name, "module:function", description)``.
 The function takes keyword-only options (their defaults are the experiment's defaults; ``seeds``,
 when it has one, is what ``--seeds N`` sets) and returns an :class:`ExperimentReport`; it checks its
-options and raises :class:`~fuzzyflight.errors.ConfigError` before simulating anything. The
+options and raises :class:`~fuzzyflight.core.errors.ConfigError` before simulating anything. The
 results folder holds:
 
 - ``report.html``: self-contained (description, options, tables, embedded figures);
@@ -30,7 +30,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from ._run import _unknown
 
 __all__ = ["ExperimentReport", "experiment_options", "parse_options", "run_experiment"]
@@ -51,11 +51,12 @@ class ExperimentReport:
 
 def experiment_options(name: str) -> dict[str, Any]:
     """The options of a registered experiment and their defaults (keyword-only parameters)."""
-    from .. import registry
+    from ..core import registry
 
     fn = registry.experiment_hook(name)
-    return {p.name: p.default for p in inspect.signature(fn).parameters.values()
-            if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    return {
+        p.name: p.default for p in inspect.signature(fn).parameters.values() if p.kind is inspect.Parameter.KEYWORD_ONLY
+    }
 
 
 def _value(text: str) -> Any:
@@ -85,11 +86,12 @@ def parse_options(name: str, seeds: int | None = None, sets: list[str] | tuple[s
     return options
 
 
-def run_experiment(name: str, out: str | Path, options: dict[str, Any] | None = None, *,
-                   argv: list[str] | None = None, dpi: int = 150) -> tuple[Path, ExperimentReport]:
+def run_experiment(
+    name: str, out: str | Path, options: dict[str, Any] | None = None, *, argv: list[str] | None = None, dpi: int = 150
+) -> tuple[Path, ExperimentReport]:
     """Run a registered experiment and write its results folder (replacing the files of a previous one)."""
-    from .. import registry
-    from .._provenance import git_state, versions
+    from ..core import registry
+    from ..core.provenance import git_state, versions
     from ._run import check_output_folder, previous_results
 
     options = dict(options or {})
@@ -109,8 +111,9 @@ def run_experiment(name: str, out: str | Path, options: dict[str, Any] | None = 
     return out, rep
 
 
-def _write(rep: ExperimentReport, out: Path, name: str, options: dict, argv, wall: float, dpi: int,
-           versions: dict, git) -> None:
+def _write(
+    rep: ExperimentReport, out: Path, name: str, options: dict, argv, wall: float, dpi: int, versions: dict, git
+) -> None:
     import datetime as _dt
     import html
 
@@ -130,17 +133,30 @@ def _write(rep: ExperimentReport, out: Path, name: str, options: dict, argv, wal
     for dname, df in rep.data.items():
         df.to_csv(out / f"{dname}.csv", index=False)
     opts = ", ".join(f"<code>{html.escape(k)} = {html.escape(repr(v))}</code>" for k, v in options.items())
-    intro = [f"<p>{html.escape(rep.description)}</p>",
-             f"<p>experiment <code>{html.escape(name)}</code> · fuzzyflight <code>{versions['fuzzyflight']}</code>"
-             f" · {wall:.1f} s</p>", f"<p>options: {opts or '(none)'}</p>"]
+    intro = [
+        f"<p>{html.escape(rep.description)}</p>",
+        f"<p>experiment <code>{html.escape(name)}</code> · fuzzyflight <code>{versions['fuzzyflight']}</code>"
+        f" · {wall:.1f} s</p>",
+        f"<p>options: {opts or '(none)'}</p>",
+    ]
     (out / "report.html").write_text(html_page(rep.title, intro, rep.tables, figs), encoding="utf-8")
-    (out / "manifest.json").write_text(json.dumps({
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "experiment": name, "options": options, "command": argv if argv is not None else sys.argv,
-        "versions": versions, "git": git, "wall_s": round(wall, 3),
-        "figures": {n: c for n, (_, c) in figs.items()},
-        "files": sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()) + ["manifest.json"],
-    }, indent=1, default=str))
+    (out / "manifest.json").write_text(
+        json.dumps(
+            {
+                "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+                "experiment": name,
+                "options": options,
+                "command": argv if argv is not None else sys.argv,
+                "versions": versions,
+                "git": git,
+                "wall_s": round(wall, 3),
+                "figures": {n: c for n, (_, c) in figs.items()},
+                "files": sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()) + ["manifest.json"],
+            },
+            indent=1,
+            default=str,
+        )
+    )
 
 
 # -- command-line handlers (fuzzyflight.cli names them as strings) ---------------------------
@@ -148,7 +164,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from .. import registry
+    from ..core import registry
 
     t = Table(title="experiments")
     for c in ("name", "options (defaults)", "description"):
@@ -160,7 +176,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .. import registry
+    from ..core import registry
 
     registry.experiment_hook(args.name)  # an unknown name fails first
     options = parse_options(args.name, args.seeds, args.set or [])
@@ -173,6 +189,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     for title, df in rep.tables.items():
         print_table(con, df, title, keys=1)
-    con.print(f"results written to {path}/ (report.html, tables as CSV/Markdown/LaTeX, figures/)",
-              markup=False, highlight=False)
+    con.print(
+        f"results written to {path}/ (report.html, tables as CSV/Markdown/LaTeX, figures/)",
+        markup=False,
+        highlight=False,
+    )
     return 0

@@ -26,24 +26,28 @@ import platform
 import sys
 import tempfile
 import time
+from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Iterable, Iterator
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 
-from .. import __version__, metrics as _metrics, registry as _registry, sim as _sim
-from .._devices import gc_paused
-from .._devices import jit as _jit
-from .._executables import Program
-from .._provenance import git_state, versions
-from ..controller import Controller
-from ..errors import ConfigError
+from .. import __version__
+from ..core import metrics as _metrics
+from ..core import registry as _registry
+from ..core.controller import Controller
+from ..core.errors import ConfigError
+from ..core.provenance import git_state, versions
+from ..core.run_setup import RunStatus, log_columns, signal_table
+from ..core.trajectory import Trajectory, TrajectoryBatch, save_parquet
+from ..runtime import fast_loop as _fast
+from ..runtime.devices import gc_paused
+from ..runtime.devices import jit as _jit
+from ..runtime.executables import Program
 from ..scenarios import Scenario, load
-from ..setup import RunStatus, log_columns, signal_table
-from ..trajectory import Trajectory, TrajectoryBatch, save_parquet
+
 
 @dataclasses.dataclass
 class RunResult:
@@ -150,8 +154,9 @@ class RunResult:
                 v = np.asarray(getattr(c, k))
                 default = np.asarray(info.default, dtype=float)
                 changed = v.shape != default.shape or not np.allclose(v, default, rtol=1e-12, atol=0.0)
-                rows.append(dict(controller=n, gain=k, value=_short_value(v), unit=info.unit,
-                                 changed="yes" if changed else ""))
+                rows.append(
+                    dict(controller=n, gain=k, value=_short_value(v), unit=info.unit, changed="yes" if changed else "")
+                )
         return pd.DataFrame(rows, columns=["controller", "gain", "value", "unit", "changed"])
 
     def value(self, controller: str, metric: str) -> float:
@@ -214,7 +219,7 @@ def run_scenario(
     seeds = [seed] + ([seed + 1 + i for i in range(noise_seeds)] if setup.has_noise else [])
     # validate every configuration, then trace every closed loop, before the first (slow) compilation
     built = {n: _build(sc, n, gains.get(n, {}), gains_source) for n in names}
-    from ..progress import phase
+    from ..core.progress import phase
 
     t0 = time.perf_counter()
     with phase(f"preparing {len(built)} closed loop(s)", enabled=progress), gc_paused():  # traced if not stored
@@ -222,20 +227,32 @@ def run_scenario(
         plans = {}
         for n, ctrl in built.items():
             table = signal_table(plant, ctrl, setup)
-            plans[n] = (table, _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table},
-                                                   source=sc.source))
+            plans[n] = (
+                table,
+                _metrics.MetricPlan(sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in table}, source=sc.source),
+            )
         setup.timing.check_size(sum(len(t) for t, _ in plans.values()), len(seeds), source=sc.source)
-        programs = {group: _program(sc, plant, {n: built[n] for n in group}, setup, seeds, devices[i],
-                                    {n: gains_source for n in group if n in gains})
-                    for i, group in enumerate(_groups(list(built), len(devices)))}
+        programs = {
+            group: _program(
+                sc,
+                plant,
+                {n: built[n] for n in group},
+                setup,
+                seeds,
+                devices[i],
+                {n: gains_source for n in group if n in gains},
+            )
+            for i, group in enumerate(_groups(list(built), len(devices)))
+        }
     t1 = time.perf_counter()
     outs, values_of = {}, {}
     with gc_paused():
-        for group, group_outs in _compile_and_run(programs, progress=progress,
-                                                  title=f"compiling and simulating {sc.name}"):
+        for group, group_outs in _compile_and_run(
+            programs, progress=progress, title=f"compiling and simulating {sc.name}"
+        ):
             for n, out in zip(group, group_outs):  # the metrics of each group while the others simulate
                 table, plan = plans[n]
-                out = outs[n] = dict(out, logs=_sim.log_layout(plant, built[n], setup).unpack(out["logs"]))
+                out = outs[n] = dict(out, logs=_fast.log_layout(plant, built[n], setup).unpack(out["logs"]))
                 values_of[n] = plan.batch(out["logs"]["t"][0], log_columns(out["logs"], table, only=plan.needed))
     t2 = time.perf_counter()
     trajs: dict[str, Trajectory] = {}
@@ -252,15 +269,27 @@ def run_scenario(
             for j, m in enumerate(plan.names):
                 v = float(values[i, j]) if ok else math.nan  # a failed run's metrics describe no closed loop
                 if i == 0:
-                    rows.append(dict(scenario=sc.name, controller=n, metric=m, value=v, unit=plan.units[m],
-                                     status=st, t_fail=tf))
-                seed_rows.append(dict(controller=n, seed=s_i, metric=m, value=v, unit=plan.units[m], status=st,
-                                      t_fail=tf))
+                    rows.append(
+                        dict(
+                            scenario=sc.name, controller=n, metric=m, value=v, unit=plan.units[m], status=st, t_fail=tf
+                        )
+                    )
+                seed_rows.append(
+                    dict(controller=n, seed=s_i, metric=m, value=v, unit=plan.units[m], status=st, t_fail=tf)
+                )
     df = pd.DataFrame(rows, columns=["scenario", "controller", "metric", "value", "unit", "status", "t_fail"])
-    result = RunResult(scenario=sc, seed=seed, trajectories=trajs, metrics=df, controllers=built, seeds=seeds,
-                       seed_metrics=pd.DataFrame(seed_rows, columns=["controller", "seed", "metric", "value", "unit",
-                                                                     "status", "t_fail"]),
-                       gains_source=gains_source)
+    result = RunResult(
+        scenario=sc,
+        seed=seed,
+        trajectories=trajs,
+        metrics=df,
+        controllers=built,
+        seeds=seeds,
+        seed_metrics=pd.DataFrame(
+            seed_rows, columns=["controller", "seed", "metric", "value", "unit", "status", "t_fail"]
+        ),
+        gains_source=gains_source,
+    )
     for hook in _registry.table_hook(sc.spec.plant.name):
         result.tables.update({title: result.mark_failures(t) for title, t in hook(result).items()})
     result.timings.update(trace=t1 - t0, compile_and_simulate=t2 - t1, metrics_and_tables=time.perf_counter() - t2)
@@ -269,10 +298,10 @@ def run_scenario(
 
 def _closed_loop_batch(plant, controllers, setup, keys):
     """The closed loops of a group of controllers over a batch of noise keys: one program
-    (:func:`fuzzyflight.sim._closed_loop`), ``B`` runs of each controller, logs packed (unpacked
-    on the host: :func:`fuzzyflight.sim.log_layout`); a name of its own, so that JAX's cache
+    (:func:`fuzzyflight.runtime.fast_loop.grouped_closed_loop`), ``B`` runs of each controller, logs packed (unpacked
+    on the host: :func:`fuzzyflight.runtime.fast_loop.log_layout`); a name of its own, so that JAX's cache
     holds no copy of what the executable store holds."""
-    loop = functools.partial(_sim._closed_loop, packed_logs=True)
+    loop = functools.partial(_fast.grouped_closed_loop, packed_logs=True)
     return jax.vmap(loop, in_axes=(None, None, None, 0))(plant, controllers, setup, keys)
 
 
@@ -299,10 +328,17 @@ def _groups(names: list[str], n_devices: int) -> list[tuple[str, ...]]:
     return out
 
 
-def _program(sc: Scenario, plant, controllers: dict[str, Controller], setup, seeds: list[int], device,
-             gains_sources: dict[str, str]):
+def _program(
+    sc: Scenario,
+    plant,
+    controllers: dict[str, Controller],
+    setup,
+    seeds: list[int],
+    device,
+    gains_sources: dict[str, str],
+):
     """The closed loops of ``controllers`` over ``seeds`` on ``device``, ready to run: from the
-    executable store (:mod:`fuzzyflight._executables`) when it holds the program, otherwise traced now.
+    executable store (:mod:`fuzzyflight.runtime.executables`) when it holds the program, otherwise traced now.
 
     Tracing evaluates each controller's ``init``/``step`` on abstract values, so a controller that
     cannot run this scenario (a reference signal it reads is missing, a gain of the wrong shape)
@@ -315,8 +351,9 @@ def _program(sc: Scenario, plant, controllers: dict[str, Controller], setup, see
 
     def error(name: str, e: Exception) -> ConfigError:
         given = f" with the gains of {gains_sources[name]}" if name in gains_sources else ""
-        return ConfigError(f"controller {name!r}{given} cannot run this scenario: {type(e).__name__}: {e}",
-                           source=sc.source)
+        return ConfigError(
+            f"controller {name!r}{given} cannot run this scenario: {type(e).__name__}: {e}", source=sc.source
+        )
 
     def trace():
         try:
@@ -329,8 +366,10 @@ def _program(sc: Scenario, plant, controllers: dict[str, Controller], setup, see
                     _loop.trace(args[0], (ctrl,), *args[2:])
                 except _TRACE_ERRORS as e1:
                     raise error(name, e1) from None
-            raise ConfigError(f"controllers {', '.join(controllers)} cannot run this scenario together: "
-                              f"{type(e).__name__}: {e}", source=sc.source) from None
+            raise ConfigError(
+                f"controllers {', '.join(controllers)} cannot run this scenario together: {type(e).__name__}: {e}",
+                source=sc.source,
+            ) from None
 
     return Program(f"{__name__}._closed_loop_batch", _loop, args, device, trace)
 
@@ -341,7 +380,7 @@ def _compile_and_run(programs: dict, *, progress: bool, title: str) -> Iterator[
     each controller)`` in the order of ``programs``, each as soon as it is there."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from ..progress import progress_bar
+    from ..core.progress import progress_bar
 
     def one(item):
         group, program = item
@@ -380,14 +419,15 @@ def load_gains(path: str | Path) -> dict[str, dict]:
     Every error names the gains file: unknown controllers, unknown gains, values of the wrong
     type, shape or range.
     """
-    from .. import _toml
+    from ..core import tomlio as _toml
 
     src = str(path)
     data = _toml.read(path, "gains file")
     extra = sorted(set(data) - {"controller", "meta"})
     if extra:
-        raise ConfigError("unknown key (expected [controller.NAME] tables and an optional [meta])",
-                          source=src, key=extra[0])
+        raise ConfigError(
+            "unknown key (expected [controller.NAME] tables and an optional [meta])", source=src, key=extra[0]
+        )
     ctrl = data.get("controller", {})
     if not isinstance(ctrl, dict) or not all(isinstance(v, dict) for v in ctrl.values()):
         raise ConfigError("expected [controller.NAME] tables of gains", source=src, key="controller")
@@ -397,8 +437,11 @@ def load_gains(path: str | Path) -> dict[str, dict]:
         info = _registry.controller(name, source=src, key=f"controller.{name}").parameters()
         for k, v in values.items():
             if k not in info:
-                raise ConfigError(_unknown(k, list(info), "gain", f" for controller {name!r}"), source=src,
-                                  key=f"controller.{name}.{k}")
+                raise ConfigError(
+                    _unknown(k, list(info), "gain", f" for controller {name!r}"),
+                    source=src,
+                    key=f"controller.{name}.{k}",
+                )
             info[k].check(v, source=src, key=f"controller.{name}.{k}")
     return ctrl
 
@@ -453,9 +496,12 @@ def check_output_folder(out: str | Path, *, results: bool = True) -> Path:
     if out.exists() and not out.is_dir():
         raise ConfigError("exists and is not a folder; give a folder for the results", source=str(out))
     if results and out.is_dir() and _entries(out) and previous_results(out) is None:
-        raise ConfigError("is a non-empty folder that holds no fuzzyflight results (no manifest.json listing its "
-                          "files); refusing to write into it (nothing is deleted), give an empty or new folder "
-                          "as --out", source=str(out))
+        raise ConfigError(
+            "is a non-empty folder that holds no fuzzyflight results (no manifest.json listing its "
+            "files); refusing to write into it (nothing is deleted), give an empty or new folder "
+            "as --out",
+            source=str(out),
+        )
     anc = out
     while not anc.exists() and anc != anc.parent:
         anc = anc.parent
@@ -507,8 +553,11 @@ def _put_in_place(tmp: Path, out: Path) -> None:
     old = previous_results(out) or []
     clash = [p for p in new if (out / p).exists() and p not in old]
     if clash:
-        raise ConfigError(f"{clash[0]} is not a file of the previous results (their manifest.json does not list it); "
-                          f"refusing to replace it, move it or give another --out", source=str(out))
+        raise ConfigError(
+            f"{clash[0]} is not a file of the previous results (their manifest.json does not list it); "
+            f"refusing to replace it, move it or give another --out",
+            source=str(out),
+        )
     with _interrupts_held():
         for p in old[:-1]:
             if (out / p).is_file() or (out / p).is_symlink():
@@ -528,7 +577,7 @@ def manifest(result: RunResult, argv: list[str] | None = None) -> dict:
     """Provenance of a run: versions, git commit, platform, seeds, resolved scenario and hash,
     the gains every controller ran with, statuses."""
     return {
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "fuzzyflight": __version__,
         "git": git_state(),
         "versions": versions(),
@@ -541,8 +590,10 @@ def manifest(result: RunResult, argv: list[str] | None = None) -> dict:
         "scenario": result.scenario.resolved(),
         "gains_file": result.gains_source,
         "gains": result.gains(),
-        "controllers": {n: {"status": tr.status.name, "t_fail": None if tr.completed else tr.t_fail}
-                        for n, tr in result.trajectories.items()},
+        "controllers": {
+            n: {"status": tr.status.name, "t_fail": None if tr.completed else tr.t_fail}
+            for n, tr in result.trajectories.items()
+        },
     }
 
 
@@ -567,9 +618,16 @@ def check_formats(formats: str | Iterable[str], dpi: int) -> tuple[str, ...]:
     return tuple(dict.fromkeys(items))
 
 
-def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None = None,
-                  figures: bool = True, formats: str | Iterable[str] = ("png",), dpi: int = 200,
-                  progress: bool = False) -> Path:
+def write_results(
+    result: RunResult,
+    out: str | Path,
+    *,
+    argv: list[str] | None = None,
+    figures: bool = True,
+    formats: str | Iterable[str] = ("png",),
+    dpi: int = 200,
+    progress: bool = False,
+) -> Path:
     """Write the results folder (see the module docstring for its contract). Returns its path.
 
     Everything is written under a temporary name first (in ``out`` if it exists, else next to
@@ -581,7 +639,7 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
     """
     import shutil
 
-    from ..progress import progress_bar
+    from ..core.progress import progress_bar
     from ..report.tables import write_table
 
     fmts = check_formats(formats, dpi)
@@ -595,8 +653,10 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
         t_files = time.perf_counter()
         with progress_bar(2 + len(result.tables), "writing results", enabled=progress) as bar:
             result.metrics.to_csv(tmp / "metrics.csv", index=False)
-            records = [{**r, "value": _json_value(r["value"]), "t_fail": None if math.isnan(r["t_fail"]) else r["t_fail"]}
-                       for r in result.metrics.to_dict(orient="records")]
+            records = [
+                {**r, "value": _json_value(r["value"]), "t_fail": None if math.isnan(r["t_fail"]) else r["t_fail"]}
+                for r in result.metrics.to_dict(orient="records")
+            ]
             (tmp / "metrics.json").write_text(json.dumps(records, indent=1))
             write_table(result.metrics_table(), f"Metrics, {result.scenario.name}", tmp, "metrics_table")
             write_table(result.gains_table(), "Gains", tmp, "gains")
@@ -620,11 +680,18 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
         result.timings["write_files"] = t_saving - t_files + time.perf_counter() - t_report
         if saving is not None:
             result.timings["save_figures"] = t_report - t_saving
-        (tmp / _MANIFEST).write_text(json.dumps(
-            {**manifest(result, argv), "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
-             "figures": {n: c for n, (_, c) in figs.items()},
-             "files": sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())},
-            indent=1, default=str))
+        (tmp / _MANIFEST).write_text(
+            json.dumps(
+                {
+                    **manifest(result, argv),
+                    "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
+                    "figures": {n: c for n, (_, c) in figs.items()},
+                    "files": sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file()),
+                },
+                indent=1,
+                default=str,
+            )
+        )
         _put_in_place(tmp, out)
     except BaseException:
         if saving is not None:
@@ -638,11 +705,12 @@ def write_results(result: RunResult, out: str | Path, *, argv: list[str] | None 
     return out
 
 
-def _draw_figures(result: RunResult, folder: Path, formats: tuple[str, ...], dpi: int,
-                  progress: bool) -> "_FigureSaving":
+def _draw_figures(
+    result: RunResult, folder: Path, formats: tuple[str, ...], dpi: int, progress: bool
+) -> "_FigureSaving":
     """Start drawing and saving every figure that applies, in ``formats`` (see :class:`_FigureSaving`);
     the plant figures its hook draws at once are drawn here."""
-    from ..progress import phase
+    from ..core.progress import phase
     from ..report.figures import figure_drawers
 
     t0 = time.perf_counter()
@@ -734,7 +802,7 @@ class _FigureSaving:
 
     def finish(self) -> dict[str, tuple[dict[str, Path], str]]:
         """Save the figures left, wait for the child; ``{name: ({fmt: path}, caption)}``."""
-        from ..progress import progress_bar
+        from ..core.progress import progress_bar
 
         with progress_bar(len(self.names), "saving figures", enabled=self.progress) as bar:
             saved: set[int] = set()
@@ -749,7 +817,7 @@ class _FigureSaving:
                     theirs += chunk
                 os.close(self._done)
                 for j in range(0, len(theirs) - 1, 2):
-                    i = int.from_bytes(theirs[j:j + 2], "little")
+                    i = int.from_bytes(theirs[j : j + 2], "little")
                     saved.add(i)
                     bar.advance(self.names[i])
             for i, name in enumerate(self.names):  # all of them without a child; what a failed child left

@@ -24,8 +24,7 @@ import jax.numpy as jnp
 
 from ._defuzz import empty_value
 from ._mamdani import MamdaniSystem
-from ._system import evaluate
-from ._system import s_norm, t_norm
+from ._system import evaluate, s_norm, t_norm
 
 Array = jax.Array
 

@@ -20,13 +20,21 @@ import math
 
 import numpy as np
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 
 __all__ = ["mackey_glass", "mackey_glass_dataset"]
 
 
-def mackey_glass(t_end: float = 1200.0, *, tau: float = 17.0, h: float = 0.1, x0: float = 1.2, beta: float = 0.2,
-                 gamma: float = 0.1, n: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+def mackey_glass(
+    t_end: float = 1200.0,
+    *,
+    tau: float = 17.0,
+    h: float = 0.1,
+    x0: float = 1.2,
+    beta: float = 0.2,
+    gamma: float = 0.1,
+    n: float = 10.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """The Mackey–Glass series on ``t = 0, h, …, t_end``.
 
     Returns
@@ -67,8 +75,15 @@ def mackey_glass(t_end: float = 1200.0, *, tau: float = 17.0, h: float = 0.1, x0
     return np.arange(K + 1) * h, x
 
 
-def mackey_glass_dataset(*, t0: float = 118.0, n: int = 1000, lags: tuple[float, ...] = (18.0, 12.0, 6.0, 0.0),
-                         horizon: float = 6.0, h: float = 0.1, tau: float = 17.0) -> tuple[np.ndarray, np.ndarray]:
+def mackey_glass_dataset(
+    *,
+    t0: float = 118.0,
+    n: int = 1000,
+    lags: tuple[float, ...] = (18.0, 12.0, 6.0, 0.0),
+    horizon: float = 6.0,
+    h: float = 0.1,
+    tau: float = 17.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Jang's (1993) prediction pairs: inputs ``[x(t−18), x(t−12), x(t−6), x(t)]``, target ``x(t+6)``
     for ``t = t0, t0 + 1, …, t0 + n − 1`` (Jang: t0 = 118, n = 1000; the first 500 train, the rest check).
 

@@ -42,7 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 
 from ._membership import _ORDERED, membership
 from ._sugeno import SugenoSystem, sugeno
@@ -61,8 +61,17 @@ def ndei(y, y_hat) -> float:
     return float(np.sqrt(np.mean((y - y_hat) ** 2)) / np.std(y))
 
 
-def grid_sugeno(X, y, n_mfs: int | tuple[int, ...] = 2, *, kind: str = "gbellmf", output: str = "linear",
-                input_names: tuple[str, ...] | None = None, output_name: str = "y", name: str = "anfis") -> SugenoSystem:
+def grid_sugeno(
+    X,
+    y,
+    n_mfs: int | tuple[int, ...] = 2,
+    *,
+    kind: str = "gbellmf",
+    output: str = "linear",
+    input_names: tuple[str, ...] | None = None,
+    output_name: str = "y",
+    name: str = "anfis",
+) -> SugenoSystem:
     """A first-guess Sugeno system on a grid partition of the data (MATLAB ``genfis1`` layout).
 
     Each input j gets ``n_mfs[j]`` sets of ``kind`` evenly spread over the data range
@@ -121,8 +130,10 @@ def _params(s: FuzzySystem) -> tuple[tuple[jax.Array, ...], tuple[jax.Array, ...
 
 def _with_terms(variables: tuple[Variable, ...], flat) -> tuple[Variable, ...]:
     it = iter(flat)
-    return tuple(dataclasses.replace(v, terms=tuple(dataclasses.replace(mf, params=next(it)) for mf in v.terms))
-                 for v in variables)
+    return tuple(
+        dataclasses.replace(v, terms=tuple(dataclasses.replace(mf, params=next(it)) for mf in v.terms))
+        for v in variables
+    )
 
 
 def _rebuild(s: FuzzySystem, prem, cons) -> FuzzySystem:
@@ -215,8 +226,19 @@ def _as_data(X, y, fis, what):
     return jnp.asarray(X), jnp.asarray(y)
 
 
-def fit(fis: FuzzySystem, X, y, *, X_check=None, y_check=None, method: str = "hybrid", epochs: int = 100,
-        learning_rate: float = 0.01, patience: int | None = None, optimizer: Any = None) -> FitResult:
+def fit(
+    fis: FuzzySystem,
+    X,
+    y,
+    *,
+    X_check=None,
+    y_check=None,
+    method: str = "hybrid",
+    epochs: int = 100,
+    learning_rate: float = 0.01,
+    patience: int | None = None,
+    optimizer: Any = None,
+) -> FitResult:
     """Fit a Mamdani or Sugeno system to data.
 
     Parameters
@@ -248,8 +270,10 @@ def fit(fis: FuzzySystem, X, y, *, X_check=None, y_check=None, method: str = "hy
     if method not in FIT_METHODS:
         raise ConfigError(f"unknown fit method {method!r}; known: {', '.join(FIT_METHODS)}")
     if method == "hybrid" and not all(mf.kind in _CONSEQUENTS for v in fis.outputs for mf in v.terms):
-        raise ConfigError("method 'hybrid' (ANFIS) needs Sugeno consequents (constant or linear output terms), "
-                          "in which the output is linear; use method 'adam' for a Mamdani system")
+        raise ConfigError(
+            "method 'hybrid' (ANFIS) needs Sugeno consequents (constant or linear output terms), "
+            "in which the output is linear; use method 'adam' for a Mamdani system"
+        )
     if int(epochs) != epochs or epochs < 1:
         raise ConfigError(f"epochs must be an integer >= 1, got {epochs!r}")
     if not (math.isfinite(learning_rate) and learning_rate > 0):
@@ -322,15 +346,21 @@ def fit(fis: FuzzySystem, X, y, *, X_check=None, y_check=None, method: str = "hy
             (prem, cons), opt_state, _ = step((prem, cons), None, opt_state)
             record(epoch, prem, cons)
         if not all(np.all(np.isfinite(np.asarray(p))) for p in (*prem, *cons)):
-            raise ConfigError(f"fit diverged at epoch {epoch} (non-finite parameters); "
-                              f"lower the learning rate (now {learning_rate})")
+            raise ConfigError(
+                f"fit diverged at epoch {epoch} (non-finite parameters); lower the learning rate (now {learning_rate})"
+            )
         if patience is not None and epoch - best[1] >= patience:
             break
     _, best_epoch, bp, bc = best
     fitted = _rebuild(fis, bp, bc)
     _checked(fitted)
-    return FitResult(fis=fitted, history=pd.DataFrame(rows), best_epoch=int(best_epoch), method=method,
-                     wall_time=time.perf_counter() - t0)
+    return FitResult(
+        fis=fitted,
+        history=pd.DataFrame(rows),
+        best_epoch=int(best_epoch),
+        method=method,
+        wall_time=time.perf_counter() - t0,
+    )
 
 
 def _checked(s: FuzzySystem) -> None:

@@ -19,15 +19,19 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from fuzzyflight.errors import ConfigError, UnknownNameError
+from fuzzyflight.core.errors import ConfigError, UnknownNameError
 
 from ._mamdani import MamdaniSystem, mamdani
 from ._sugeno import SugenoSystem, sugeno
 from ._system import Rule, Variable, variable
 
 _MAMDANI_DEFAULTS = dict(convention="discrete", n_points=101, empty="midpoint", clip_inputs=True)
-_EXTRA_KEYS = {"FuzzyflightConvention": "convention", "FuzzyflightNumPoints": "n_points",
-               "FuzzyflightEmpty": "empty", "FuzzyflightClipInputs": "clip_inputs"}
+_EXTRA_KEYS = {
+    "FuzzyflightConvention": "convention",
+    "FuzzyflightNumPoints": "n_points",
+    "FuzzyflightEmpty": "empty",
+    "FuzzyflightClipInputs": "clip_inputs",
+}
 
 
 def _num(v: float) -> str:
@@ -38,10 +42,16 @@ def _num(v: float) -> str:
 def format_rule(rule: Rule, inputs, outputs, weight: float | None = None) -> str:
     """Human-readable rule string accepted by :func:`~fuzzyflight.fuzzy.parse_rule`."""
     conn = f" {rule.connective} "
-    ante = conn.join(f"{v.name} is {'not ' if a < 0 else ''}{v.term_names[abs(a) - 1]}"
-                     for v, a in zip(inputs, rule.antecedent) if a != 0)
-    cons = ", ".join(f"{v.name} is {'not ' if c < 0 else ''}{v.term_names[abs(c) - 1]}"
-                     for v, c in zip(outputs, rule.consequent) if c != 0)
+    ante = conn.join(
+        f"{v.name} is {'not ' if a < 0 else ''}{v.term_names[abs(a) - 1]}"
+        for v, a in zip(inputs, rule.antecedent)
+        if a != 0
+    )
+    cons = ", ".join(
+        f"{v.name} is {'not ' if c < 0 else ''}{v.term_names[abs(c) - 1]}"
+        for v, c in zip(outputs, rule.consequent)
+        if c != 0
+    )
     w = rule.weight if weight is None else weight
     return f"if {ante} then {cons} ({_num(w)})"
 
@@ -54,19 +64,35 @@ def to_dict(s) -> dict:
     kind = "sugeno" if isinstance(s, SugenoSystem) else "mamdani"
     system = {"name": s.name, "type": kind, "and_method": s.and_method, "or_method": s.or_method}
     if kind == "mamdani":
-        system.update(imp_method=s.imp_method, agg_method=s.agg_method, defuzz_method=s.defuzz_method,
-                      convention=s.convention, n_points=s.n_points, empty=s.empty, clip_inputs=s.clip_inputs)
+        system.update(
+            imp_method=s.imp_method,
+            agg_method=s.agg_method,
+            defuzz_method=s.defuzz_method,
+            convention=s.convention,
+            n_points=s.n_points,
+            empty=s.empty,
+            clip_inputs=s.clip_inputs,
+        )
     else:
         system.update(defuzz_method=s.defuzz_method, empty=s.empty, clip_inputs=s.clip_inputs)
 
     def var(v: Variable):
-        return {"name": v.name, "range": [float(r) for r in np.asarray(v.range)],
-                "terms": {t: {"type": mf.kind, "params": [float(p) for p in np.asarray(mf.params)]}
-                          for t, mf in zip(v.term_names, v.terms)}}
+        return {
+            "name": v.name,
+            "range": [float(r) for r in np.asarray(v.range)],
+            "terms": {
+                t: {"type": mf.kind, "params": [float(p) for p in np.asarray(mf.params)]}
+                for t, mf in zip(v.term_names, v.terms)
+            },
+        }
 
     w = np.asarray(s.weights)
-    return {"system": system, "inputs": [var(v) for v in s.inputs], "outputs": [var(v) for v in s.outputs],
-            "rules": [format_rule(r, s.inputs, s.outputs, float(wi)) for r, wi in zip(s.rules, w)]}
+    return {
+        "system": system,
+        "inputs": [var(v) for v in s.inputs],
+        "outputs": [var(v) for v in s.outputs],
+        "rules": [format_rule(r, s.inputs, s.outputs, float(wi)) for r, wi in zip(s.rules, w)],
+    }
 
 
 def from_dict(d: dict, source: str | None = None):
@@ -78,9 +104,21 @@ def from_dict(d: dict, source: str | None = None):
     if kind not in ("mamdani", "sugeno"):
         raise UnknownNameError("system type", str(kind), ["mamdani", "sugeno"], source=source, key="system.type")
     name = sysd.pop("name", Path(source).stem if source else "fis")
-    allowed = ({"and_method", "or_method", "imp_method", "agg_method", "defuzz_method", "convention",
-                "n_points", "empty", "clip_inputs"} if kind == "mamdani"
-               else {"and_method", "or_method", "defuzz_method", "empty", "clip_inputs"})
+    allowed = (
+        {
+            "and_method",
+            "or_method",
+            "imp_method",
+            "agg_method",
+            "defuzz_method",
+            "convention",
+            "n_points",
+            "empty",
+            "clip_inputs",
+        }
+        if kind == "mamdani"
+        else {"and_method", "or_method", "defuzz_method", "empty", "clip_inputs"}
+    )
     for k in sysd:
         if k not in allowed:
             raise UnknownNameError("system setting", k, sorted(allowed), source=source, key=f"system.{k}")
@@ -102,8 +140,17 @@ def from_dict(d: dict, source: str | None = None):
                 if not isinstance(spec, dict) or "type" not in spec or "params" not in spec:
                     raise ConfigError("term must be {type = ..., params = [...]}", source=source, key=f"{k}.terms.{t}")
                 terms.append((t, spec["type"], spec["params"]))
-            out.append(variable(v["name"], v["range"], terms, source=source, key=f"{k} ({v['name']})",
-                                sugeno_output=sugeno_output, n_inputs=n_in))
+            out.append(
+                variable(
+                    v["name"],
+                    v["range"],
+                    terms,
+                    source=source,
+                    key=f"{k} ({v['name']})",
+                    sugeno_output=sugeno_output,
+                    n_inputs=n_in,
+                )
+            )
         return out
 
     ins = vars_("inputs")
@@ -134,11 +181,20 @@ def from_toml(text: str, source: str | None = None):
 def to_fis(s) -> str:
     """MATLAB ``.fis`` text of a type-1 Mamdani or Sugeno system."""
     sug = isinstance(s, SugenoSystem)
-    L = ["[System]", f"Name='{s.name}'", f"Type='{'sugeno' if sug else 'mamdani'}'", "Version=2.0",
-         f"NumInputs={len(s.inputs)}", f"NumOutputs={len(s.outputs)}", f"NumRules={len(s.rules)}",
-         f"AndMethod='{s.and_method}'", f"OrMethod='{s.or_method}'",
-         f"ImpMethod='{'prod' if sug else s.imp_method}'", f"AggMethod='{'sum' if sug else s.agg_method}'",
-         f"DefuzzMethod='{s.defuzz_method}'"]
+    L = [
+        "[System]",
+        f"Name='{s.name}'",
+        f"Type='{'sugeno' if sug else 'mamdani'}'",
+        "Version=2.0",
+        f"NumInputs={len(s.inputs)}",
+        f"NumOutputs={len(s.outputs)}",
+        f"NumRules={len(s.rules)}",
+        f"AndMethod='{s.and_method}'",
+        f"OrMethod='{s.or_method}'",
+        f"ImpMethod='{'prod' if sug else s.imp_method}'",
+        f"AggMethod='{'sum' if sug else s.agg_method}'",
+        f"DefuzzMethod='{s.defuzz_method}'",
+    ]
     extras = dict(empty=s.empty, clip_inputs=s.clip_inputs)
     if not sug:
         extras.update(convention=s.convention, n_points=s.n_points)
@@ -154,8 +210,10 @@ def to_fis(s) -> str:
                 L.append(f"MF{k}='{t}':'{mf.kind}',[{' '.join(_num(p) for p in np.asarray(mf.params))}]")
     L += ["", "[Rules]"]
     for r, w in zip(s.rules, np.asarray(s.weights)):
-        L.append(f"{' '.join(str(a) for a in r.antecedent)}, {' '.join(str(c) for c in r.consequent)} "
-                 f"({_num(w)}) : {1 if r.connective == 'and' else 2}")
+        L.append(
+            f"{' '.join(str(a) for a in r.antecedent)}, {' '.join(str(c) for c in r.consequent)} "
+            f"({_num(w)}) : {1 if r.connective == 'and' else 2}"
+        )
     return "\n".join(L) + "\n"
 
 
@@ -241,8 +299,17 @@ def from_fis(text: str, source: str | None = None):
             nmf = whole(d, "NumMFs", sec, str(len(terms)))
             if nmf != len(terms):
                 raise ConfigError(f"NumMFs={nmf} but {len(terms)} MF lines", source=source, key=f"{sec}.NumMFs")
-            out.append(variable(sval(d, "Name", sec), rng, terms, source=source, key=f"{sec} ({sval(d, 'Name', sec)})",
-                                sugeno_output=sugeno_output, n_inputs=n_in))
+            out.append(
+                variable(
+                    sval(d, "Name", sec),
+                    rng,
+                    terms,
+                    source=source,
+                    key=f"{sec} ({sval(d, 'Name', sec)})",
+                    sugeno_output=sugeno_output,
+                    n_inputs=n_in,
+                )
+            )
         return out
 
     n_in = whole(sysd, "NumInputs", "System")
@@ -253,8 +320,9 @@ def from_fis(text: str, source: str | None = None):
     for n, line in dict(sections)["Rules"]:
         m = _RULE.match(line)
         if not m:
-            raise ConfigError(f"line {n}: rule must read 'a1 .. an, c1 .. cm (w) : 1|2', got {line!r}", source=source,
-                              key="Rules")
+            raise ConfigError(
+                f"line {n}: rule must read 'a1 .. an, c1 .. cm (w) : 1|2', got {line!r}", source=source, key="Rules"
+            )
         ante = [int(float(t)) for t in m.group(1).split()]
         cons = [int(float(t)) for t in m.group(2).split()]
         conn = {"1": "and", "2": "or"}.get(m.group(4))
@@ -262,13 +330,21 @@ def from_fis(text: str, source: str | None = None):
             raise ConfigError(f"line {n}: rule connective must be 1 (AND) or 2 (OR), got {m.group(4)}", source=source)
         rules.append((ante, cons, float(m.group(3)), conn))
     if "NumRules" in sysd and whole(sysd, "NumRules", "System") != len(rules):
-        raise ConfigError(f"NumRules={whole(sysd, 'NumRules', 'System')} but [Rules] holds {len(rules)} rule(s)",
-                          source=source, key="System.NumRules")
-    kw = dict(name=sval(sysd, "Name", "System", "fis"), and_method=sval(sysd, "AndMethod", "System", "prod" if sug else "min"),
-              or_method=sval(sysd, "OrMethod", "System", "probor" if sug else "max"),
-              defuzz_method=sval(sysd, "DefuzzMethod", "System", "wtaver" if sug else "centroid"))
+        raise ConfigError(
+            f"NumRules={whole(sysd, 'NumRules', 'System')} but [Rules] holds {len(rules)} rule(s)",
+            source=source,
+            key="System.NumRules",
+        )
+    kw = dict(
+        name=sval(sysd, "Name", "System", "fis"),
+        and_method=sval(sysd, "AndMethod", "System", "prod" if sug else "min"),
+        or_method=sval(sysd, "OrMethod", "System", "probor" if sug else "max"),
+        defuzz_method=sval(sysd, "DefuzzMethod", "System", "wtaver" if sug else "centroid"),
+    )
     if not sug:
-        kw.update(imp_method=sval(sysd, "ImpMethod", "System", "min"), agg_method=sval(sysd, "AggMethod", "System", "max"))
+        kw.update(
+            imp_method=sval(sysd, "ImpMethod", "System", "min"), agg_method=sval(sysd, "AggMethod", "System", "max")
+        )
     for k, attr in _EXTRA_KEYS.items():
         if k in sysd:
             v = sval(sysd, k, "System")
@@ -284,7 +360,7 @@ def from_fis(text: str, source: str | None = None):
 
 def load(path) -> MamdaniSystem | SugenoSystem:
     """Load a ``.fis`` or ``.toml`` file (by extension)."""
-    from .._toml import read_text
+    from ..core.tomlio import read_text
 
     p = Path(path)
     if p.suffix.lower() not in (".fis", ".toml"):

@@ -9,18 +9,34 @@ som, lom) under one of the integration conventions of :mod:`._defuzz`.
 
 from __future__ import annotations
 
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, static
 
-from ._defuzz import (CONVENTIONS, DEFUZZ_METHODS, EMPTY_POLICIES, defuzz_discrete, defuzz_piecewise,
-                      empty_value, piecewise_points)
-from ._system import (S_NORMS, T_NORMS, FuzzySystem, Rule, Variable, as_rule, as_variable, check_choice,
-                      rule_firing, unique_names)
+from ._defuzz import (
+    CONVENTIONS,
+    DEFUZZ_METHODS,
+    EMPTY_POLICIES,
+    defuzz_discrete,
+    defuzz_piecewise,
+    empty_value,
+    piecewise_points,
+)
+from ._system import (
+    S_NORMS,
+    T_NORMS,
+    FuzzySystem,
+    Rule,
+    Variable,
+    as_rule,
+    as_variable,
+    check_choice,
+    rule_firing,
+    unique_names,
+)
 
 Array = jax.Array
 
@@ -89,8 +105,11 @@ def _validate_methods(s, source=None) -> None:
     if not isinstance(s.n_points, (int, np.integer)) or s.n_points < 2:
         raise ConfigError(f"n_points must be an integer >= 2 (output universe size), got {s.n_points!r}", source=source)
     if s.convention == "skfuzzy" and (s.imp_method, s.agg_method) != ("min", "max"):
-        raise ConfigError("the skfuzzy convention reproduces scikit-fuzzy, which only has min implication and max "
-                          f"aggregation; got imp={s.imp_method}, agg={s.agg_method}", source=source)
+        raise ConfigError(
+            "the skfuzzy convention reproduces scikit-fuzzy, which only has min implication and max "
+            f"aggregation; got imp={s.imp_method}, agg={s.agg_method}",
+            source=source,
+        )
     if s.convention in ("skfuzzy", "exact") and s.agg_method == "probor":
         raise ConfigError("probor aggregation is not piecewise linear; use convention='discrete'", source=source)
     for r in s.rules:
@@ -98,10 +117,23 @@ def _validate_methods(s, source=None) -> None:
             raise ConfigError("negated consequents (NOT in THEN) need convention='discrete'", source=source)
 
 
-def mamdani(inputs, outputs, rules, *, name: str = "fis", and_method: str = "min", or_method: str = "max",
-            imp_method: str = "min", agg_method: str = "max", defuzz_method: str = "centroid",
-            convention: str = "discrete", n_points: int = 101, empty: str = "midpoint",
-            clip_inputs: bool = True, source: str | None = None) -> MamdaniSystem:
+def mamdani(
+    inputs,
+    outputs,
+    rules,
+    *,
+    name: str = "fis",
+    and_method: str = "min",
+    or_method: str = "max",
+    imp_method: str = "min",
+    agg_method: str = "max",
+    defuzz_method: str = "centroid",
+    convention: str = "discrete",
+    n_points: int = 101,
+    empty: str = "midpoint",
+    clip_inputs: bool = True,
+    source: str | None = None,
+) -> MamdaniSystem:
     """Build and validate a :class:`MamdaniSystem`.
 
     Parameters
@@ -130,11 +162,22 @@ def mamdani(inputs, outputs, rules, *, name: str = "fis", and_method: str = "min
     rs = tuple(as_rule(r, ins, outs, source=source, key=f"rules[{i}]") for i, r in enumerate(rules))
     if not rs:
         raise ConfigError("a fuzzy system needs at least one rule", source=source, key="rules")
-    s = MamdaniSystem(name=name, inputs=ins, outputs=outs, rules=rs,
-                      weights=jnp.asarray([r.weight for r in rs], dtype=float), and_method=and_method,
-                      or_method=or_method, imp_method=imp_method, agg_method=agg_method,
-                      defuzz_method=defuzz_method, convention=convention, n_points=int(n_points),
-                      empty=empty, clip_inputs=bool(clip_inputs))
+    s = MamdaniSystem(
+        name=name,
+        inputs=ins,
+        outputs=outs,
+        rules=rs,
+        weights=jnp.asarray([r.weight for r in rs], dtype=float),
+        and_method=and_method,
+        or_method=or_method,
+        imp_method=imp_method,
+        agg_method=agg_method,
+        defuzz_method=defuzz_method,
+        convention=convention,
+        n_points=int(n_points),
+        empty=empty,
+        clip_inputs=bool(clip_inputs),
+    )
     _validate_methods(s, source)
     return s
 
@@ -152,14 +195,16 @@ def _pieces(s: MamdaniSystem, o: int, w: Array, samples: Array):
             groups.setdefault(c, []).append(r)
     if s.agg_method == "max":
         keys = sorted(groups)
-        levels = jnp.stack([jnp.max(w[jnp.asarray(groups[k])]) if len(groups[k]) > 1 else w[groups[k][0]]
-                            for k in keys])
+        levels = jnp.stack(
+            [jnp.max(w[jnp.asarray(groups[k])]) if len(groups[k]) > 1 else w[groups[k][0]] for k in keys]
+        )
         rows = [samples[abs(k) - 1] if k > 0 else 1.0 - samples[abs(k) - 1] for k in keys]
     else:
         idx = [r for r, rule in enumerate(s.rules) if rule.consequent[o] != 0]
         levels = w[jnp.asarray(idx)]
-        rows = [samples[abs(c) - 1] if c > 0 else 1.0 - samples[abs(c) - 1]
-                for c in (s.rules[r].consequent[o] for r in idx)]
+        rows = [
+            samples[abs(c) - 1] if c > 0 else 1.0 - samples[abs(c) - 1] for c in (s.rules[r].consequent[o] for r in idx)
+        ]
     return levels, jnp.stack(rows)
 
 

@@ -12,14 +12,14 @@ where it returns a one-sided derivative.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.errors import ConfigError, UnknownNameError
+from fuzzyflight.core.errors import ConfigError, UnknownNameError
+from fuzzyflight.core.pytree import pytree_dataclass, static
 
 Array = jax.Array
 
@@ -159,9 +159,17 @@ MF_KINDS: dict[str, tuple[Callable[..., Array], tuple[str, ...]]] = {
 #: For each kind, the permutation ``p`` such that skfuzzy's positional arguments are
 #: ``params[p]`` (scikit-fuzzy 0.5.0, ``skfuzzy/membership/generatemf.py``).
 SKFUZZY_ORDER: dict[str, tuple[int, ...]] = {
-    "trimf": (0, 1, 2), "trapmf": (0, 1, 2, 3), "gaussmf": (1, 0), "gauss2mf": (1, 0, 3, 2),
-    "gbellmf": (0, 1, 2), "sigmf": (1, 0), "dsigmf": (1, 0, 3, 2), "psigmf": (1, 0, 3, 2),
-    "smf": (0, 1), "zmf": (0, 1), "pimf": (0, 1, 2, 3),
+    "trimf": (0, 1, 2),
+    "trapmf": (0, 1, 2, 3),
+    "gaussmf": (1, 0),
+    "gauss2mf": (1, 0, 3, 2),
+    "gbellmf": (0, 1, 2),
+    "sigmf": (1, 0),
+    "dsigmf": (1, 0, 3, 2),
+    "psigmf": (1, 0, 3, 2),
+    "smf": (0, 1),
+    "zmf": (0, 1),
+    "pimf": (0, 1, 2, 3),
 }
 
 _ORDERED = {"trimf", "trapmf", "smf", "zmf", "pimf"}
@@ -195,12 +203,15 @@ def check_params(kind: str, params, *, source: str | None = None, key: str | Non
     if p.shape[0] != len(names):
         raise ConfigError(
             f"{kind} takes {len(names)} parameters [{' '.join(names)}] (MATLAB order), got {p.shape[0]}: {p.tolist()}",
-            source=source, key=key)
+            source=source,
+            key=key,
+        )
     if not np.all(np.isfinite(p)):
         raise ConfigError(f"{kind} parameters must be finite, got {p.tolist()}", source=source, key=key)
     if kind in _ORDERED and np.any(np.diff(p) < 0):
-        raise ConfigError(f"{kind} parameters must be non-decreasing ({' <= '.join(names)}), got {p.tolist()}",
-                          source=source, key=key)
+        raise ConfigError(
+            f"{kind} parameters must be non-decreasing ({' <= '.join(names)}), got {p.tolist()}", source=source, key=key
+        )
     if kind in ("gaussmf",) and p[0] == 0 or kind == "gauss2mf" and (p[0] == 0 or p[2] == 0):
         raise ConfigError(f"{kind} sigma must be non-zero, got {p.tolist()}", source=source, key=key)
     if kind == "gbellmf" and p[0] == 0:

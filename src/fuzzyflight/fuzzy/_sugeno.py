@@ -14,12 +14,23 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, static
 
 from ._defuzz import EMPTY_POLICIES, empty_value
-from ._system import (S_NORMS, T_NORMS, FuzzySystem, Rule, Variable, as_rule, as_variable, check_choice,
-                      rule_firing, unique_names, variable)
+from ._system import (
+    S_NORMS,
+    T_NORMS,
+    FuzzySystem,
+    Rule,
+    Variable,
+    as_rule,
+    as_variable,
+    check_choice,
+    rule_firing,
+    unique_names,
+    variable,
+)
 
 Array = jax.Array
 
@@ -65,9 +76,19 @@ def _validate(s, source=None):
             raise ConfigError("Sugeno rules cannot negate a consequent", source=source)
 
 
-def sugeno(inputs, outputs, rules, *, name: str = "fis", and_method: str = "prod", or_method: str = "probor",
-           defuzz_method: str = "wtaver", empty: str = "midpoint", clip_inputs: bool = True,
-           source: str | None = None) -> SugenoSystem:
+def sugeno(
+    inputs,
+    outputs,
+    rules,
+    *,
+    name: str = "fis",
+    and_method: str = "prod",
+    or_method: str = "probor",
+    defuzz_method: str = "wtaver",
+    empty: str = "midpoint",
+    clip_inputs: bool = True,
+    source: str | None = None,
+) -> SugenoSystem:
     """Build and validate a :class:`SugenoSystem`.
 
     ``outputs`` are :class:`Variable` objects or ``(name, (lo, hi), terms)`` with terms
@@ -84,14 +105,17 @@ def sugeno(inputs, outputs, rules, *, name: str = "fis", and_method: str = "prod
             try:
                 n, rng, terms = v
             except (TypeError, ValueError) as exc:
-                raise ConfigError(f"output must be a Variable or (name, (lo, hi), terms), got {v!r}", source=source) from exc
+                raise ConfigError(
+                    f"output must be a Variable or (name, (lo, hi), terms), got {v!r}", source=source
+                ) from exc
             outs.append(variable(n, rng, terms, source=source, sugeno_output=True, n_inputs=len(ins)))
     outs = tuple(outs)
     for v in outs:
         for t, mf in zip(v.term_names, v.terms):
             if mf.kind not in ("constant", "linear"):
-                raise ConfigError(f"Sugeno output term must be constant or linear, got {mf.kind}", source=source,
-                                  key=f"{v.name}.{t}")
+                raise ConfigError(
+                    f"Sugeno output term must be constant or linear, got {mf.kind}", source=source, key=f"{v.name}.{t}"
+                )
             if mf.kind == "linear" and mf.params.shape[0] != len(ins) + 1:
                 raise ConfigError(f"linear output needs {len(ins) + 1} parameters", source=source, key=f"{v.name}.{t}")
     if not ins or not outs:
@@ -100,9 +124,18 @@ def sugeno(inputs, outputs, rules, *, name: str = "fis", and_method: str = "prod
     rs = tuple(as_rule(r, ins, outs, source=source, key=f"rules[{i}]") for i, r in enumerate(rules))
     if not rs:
         raise ConfigError("a fuzzy system needs at least one rule", source=source, key="rules")
-    s = SugenoSystem(name=name, inputs=ins, outputs=outs, rules=rs,
-                     weights=jnp.asarray([r.weight for r in rs], dtype=float), and_method=and_method,
-                     or_method=or_method, defuzz_method=defuzz_method, empty=empty, clip_inputs=bool(clip_inputs))
+    s = SugenoSystem(
+        name=name,
+        inputs=ins,
+        outputs=outs,
+        rules=rs,
+        weights=jnp.asarray([r.weight for r in rs], dtype=float),
+        and_method=and_method,
+        or_method=or_method,
+        defuzz_method=defuzz_method,
+        empty=empty,
+        clip_inputs=bool(clip_inputs),
+    )
     _validate(s, source)
     return s
 
@@ -115,8 +148,7 @@ def _term_value(mf, x):
 def _evaluate_one_sugeno(s: SugenoSystem, x: Array) -> Array:
     x = jnp.atleast_1d(jnp.asarray(x, dtype=float))
     w = rule_firing(s, x)
-    xc = jnp.stack([jnp.clip(x[j], v.range[0], v.range[1]) if s.clip_inputs else x[j]
-                    for j, v in enumerate(s.inputs)])
+    xc = jnp.stack([jnp.clip(x[j], v.range[0], v.range[1]) if s.clip_inputs else x[j] for j, v in enumerate(s.inputs)])
     outs = []
     for o, var in enumerate(s.outputs):
         zs = [_term_value(var.terms[r.consequent[o] - 1], xc) for r in s.rules if r.consequent[o] != 0]

@@ -17,8 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.errors import ConfigError, UnknownNameError
+from fuzzyflight.core.errors import ConfigError, UnknownNameError
+from fuzzyflight.core.pytree import pytree_dataclass, static
 
 from ._membership import MembershipFunction, membership
 
@@ -81,8 +81,7 @@ class Variable:
     def term_index(self, term: str, *, source: str | None = None, key: str | None = None) -> int:
         """Index of ``term``; raises :class:`UnknownNameError` naming the known terms."""
         if term not in self.term_names:
-            raise UnknownNameError(f"term of variable {self.name!r}", term, self.term_names,
-                                   source=source, key=key)
+            raise UnknownNameError(f"term of variable {self.name!r}", term, self.term_names, source=source, key=key)
         return self.term_names.index(term)
 
     def memberships(self, x) -> Array:
@@ -94,8 +93,16 @@ class Variable:
         return jnp.linspace(self.range[0], self.range[1], n_points)
 
 
-def variable(name: str, range: Sequence[float], terms, *, source: str | None = None,
-             key: str | None = None, sugeno_output: bool = False, n_inputs: int = 0) -> Variable:
+def variable(
+    name: str,
+    range: Sequence[float],
+    terms,
+    *,
+    source: str | None = None,
+    key: str | None = None,
+    sugeno_output: bool = False,
+    n_inputs: int = 0,
+) -> Variable:
     """Build a validated :class:`Variable`.
 
     Parameters
@@ -114,8 +121,11 @@ def variable(name: str, range: Sequence[float], terms, *, source: str | None = N
         raise ConfigError(f"variable name must be an identifier, got {name!r}", source=source, key=key)
     r = np.asarray(range, dtype=float).reshape(-1)
     if r.shape[0] != 2 or not np.all(np.isfinite(r)) or not r[0] < r[1]:
-        raise ConfigError(f"range must be [lo, hi] with lo < hi (a non-empty universe), got {list(r)}",
-                          source=source, key=f"{key}.range")
+        raise ConfigError(
+            f"range must be [lo, hi] with lo < hi (a non-empty universe), got {list(r)}",
+            source=source,
+            key=f"{key}.range",
+        )
     items = list(terms.items()) if isinstance(terms, dict) else list(terms)
     names, mfs = [], []
     for i, item in enumerate(items):
@@ -124,8 +134,9 @@ def variable(name: str, range: Sequence[float], terms, *, source: str | None = N
             kind, params = spec
         else:
             if len(item) != 3:
-                raise ConfigError(f"term #{i + 1} must be (name, kind, params), got {item!r}",
-                                  source=source, key=f"{key}.terms")
+                raise ConfigError(
+                    f"term #{i + 1} must be (name, kind, params), got {item!r}", source=source, key=f"{key}.terms"
+                )
             tname, kind, params = item
         tkey = f"{key}.{tname}"
         if tname in names:
@@ -148,8 +159,9 @@ def sugeno_term(kind: str, params, n_inputs: int, *, source=None, key=None) -> M
     want = 1 if kind == "constant" else n_inputs + 1
     if p.shape[0] != want:
         what = "[c]" if kind == "constant" else f"[a_1 .. a_{n_inputs} c]"
-        raise ConfigError(f"{kind} output takes {want} parameters {what}, got {p.shape[0]}: {list(p)}",
-                          source=source, key=key)
+        raise ConfigError(
+            f"{kind} output takes {want} parameters {what}, got {p.shape[0]}: {list(p)}", source=source, key=key
+        )
     if not np.all(np.isfinite(p)):
         raise ConfigError(f"output parameters must be finite, got {list(p)}", source=source, key=key)
     return MembershipFunction(kind=kind, params=jnp.asarray(p))
@@ -180,8 +192,14 @@ class Rule:
 _CLAUSE = re.compile(r"^\s*([A-Za-z_][\w.\-]*)\s+is\s+(not\s+)?([A-Za-z_][\w.\-]*)\s*$", re.I)
 
 
-def parse_rule(text: str, inputs: Sequence[Variable], outputs: Sequence[Variable], *,
-               source: str | None = None, key: str | None = None) -> Rule:
+def parse_rule(
+    text: str,
+    inputs: Sequence[Variable],
+    outputs: Sequence[Variable],
+    *,
+    source: str | None = None,
+    key: str | None = None,
+) -> Rule:
     """Parse ``"if x is A and y is not B then z is C (0.5)"`` into a :class:`Rule`.
 
     One connective per rule (``and`` or ``or``), as in MATLAB; ``(w)`` at the end is the weight.
@@ -189,14 +207,18 @@ def parse_rule(text: str, inputs: Sequence[Variable], outputs: Sequence[Variable
     s = text.strip()
     m = re.fullmatch(r"(?is)\s*if\s+(.+?)\s+then\s+(.+?)\s*(?:\(\s*([0-9.eE+\-]+)\s*\))?\s*", s)
     if not m:
-        raise ConfigError(f"rule must read 'if <x> is <A> [and|or ...] then <z> is <C> [(weight)]', got {text!r}",
-                          source=source, key=key)
+        raise ConfigError(
+            f"rule must read 'if <x> is <A> [and|or ...] then <z> is <C> [(weight)]', got {text!r}",
+            source=source,
+            key=key,
+        )
     ante_s, cons_s, w_s = m.groups()
     has_and = re.search(r"(?i)\band\b", ante_s) is not None
     has_or = re.search(r"(?i)\bor\b", ante_s) is not None
     if has_and and has_or:
-        raise ConfigError(f"a rule joins its clauses with one connective (and | or), got {text!r}",
-                          source=source, key=key)
+        raise ConfigError(
+            f"a rule joins its clauses with one connective (and | or), got {text!r}", source=source, key=key
+        )
     conn = "or" if has_or else "and"
     ante = [0] * len(inputs)
     for clause in re.split(r"(?i)\s+(?:and|or)\s+", ante_s):
@@ -205,15 +227,19 @@ def parse_rule(text: str, inputs: Sequence[Variable], outputs: Sequence[Variable
     for clause in re.split(r"(?i)\s*,\s*|\s+and\s+", cons_s):
         _fill(clause, outputs, cons, text, source, key)
     weight = float(w_s) if w_s is not None else 1.0
-    return make_rule(ante, cons, weight, conn, len(inputs), len(outputs), source=source, key=key,
-                     inputs=inputs, outputs=outputs)
+    return make_rule(
+        ante, cons, weight, conn, len(inputs), len(outputs), source=source, key=key, inputs=inputs, outputs=outputs
+    )
 
 
 def _fill(clause, variables, slots, text, source, key):
     cm = _CLAUSE.match(clause)
     if not cm:
-        raise ConfigError(f"cannot read clause {clause.strip()!r} in rule {text!r} (expected '<var> is [not] <term>')",
-                          source=source, key=key)
+        raise ConfigError(
+            f"cannot read clause {clause.strip()!r} in rule {text!r} (expected '<var> is [not] <term>')",
+            source=source,
+            key=key,
+        )
     vname, neg, tname = cm.groups()
     names = [v.name for v in variables]
     if vname not in names:
@@ -225,15 +251,20 @@ def _fill(clause, variables, slots, text, source, key):
     slots[j] = -idx if neg else idx
 
 
-def make_rule(antecedent, consequent, weight, connective, n_in, n_out, *, source=None, key=None,
-              inputs=None, outputs=None) -> Rule:
+def make_rule(
+    antecedent, consequent, weight, connective, n_in, n_out, *, source=None, key=None, inputs=None, outputs=None
+) -> Rule:
     """Validate a rule given as MATLAB index lists (see :class:`Rule`)."""
     ante = [int(a) for a in antecedent]
     cons = [int(c) for c in consequent]
     if len(ante) != n_in:
-        raise ConfigError(f"rule antecedent needs {n_in} entries (one per input), got {len(ante)}", source=source, key=key)
+        raise ConfigError(
+            f"rule antecedent needs {n_in} entries (one per input), got {len(ante)}", source=source, key=key
+        )
     if len(cons) != n_out:
-        raise ConfigError(f"rule consequent needs {n_out} entries (one per output), got {len(cons)}", source=source, key=key)
+        raise ConfigError(
+            f"rule consequent needs {n_out} entries (one per output), got {len(cons)}", source=source, key=key
+        )
     if connective not in ("and", "or"):
         raise UnknownNameError("rule connective", str(connective), ["and", "or"], source=source, key=key)
     if not (0.0 <= float(weight) <= 1.0):
@@ -248,8 +279,11 @@ def make_rule(antecedent, consequent, weight, connective, n_in, n_out, *, source
         idxs = ante if group == "input" else cons
         for v, i in zip(vals, idxs):
             if abs(i) > len(v.terms):
-                raise ConfigError(f"rule refers to term {abs(i)} of {group} {v.name!r}, which has {len(v.terms)} terms",
-                                  source=source, key=key)
+                raise ConfigError(
+                    f"rule refers to term {abs(i)} of {group} {v.name!r}, which has {len(v.terms)} terms",
+                    source=source,
+                    key=key,
+                )
     return Rule(antecedent=tuple(ante), consequent=tuple(cons), weight=float(weight), connective=connective)
 
 
@@ -288,8 +322,15 @@ def clause_matrices(rules: Sequence[Rule], inputs: Sequence[Variable]):
     return sel, off, sgn
 
 
-def firing_strengths(inputs: Sequence[Variable], rules: Sequence[Rule], weights: Array, x: Array,
-                     and_method: str, or_method: str, clip: bool = True) -> Array:
+def firing_strengths(
+    inputs: Sequence[Variable],
+    rules: Sequence[Rule],
+    weights: Array,
+    x: Array,
+    and_method: str,
+    or_method: str,
+    clip: bool = True,
+) -> Array:
     """Weighted rule firing strengths w_r for one input vector ``x`` (shape (n_in,)) -> (R,)."""
     x = jnp.asarray(x, dtype=float)
     vals = []
@@ -352,8 +393,18 @@ def as_rule(r, ins, outs, *, source=None, key=None) -> Rule:
     if isinstance(r, str):
         return parse_rule(r, ins, outs, source=source, key=key)
     if isinstance(r, Rule):
-        return make_rule(r.antecedent, r.consequent, r.weight, r.connective, len(ins), len(outs),
-                         source=source, key=key, inputs=ins, outputs=outs)
+        return make_rule(
+            r.antecedent,
+            r.consequent,
+            r.weight,
+            r.connective,
+            len(ins),
+            len(outs),
+            source=source,
+            key=key,
+            inputs=ins,
+            outputs=outs,
+        )
     try:
         ante, cons, *rest = r
     except (TypeError, ValueError) as exc:
@@ -402,6 +453,8 @@ def evaluate(s: FuzzySystem, x) -> Array:
     x = jnp.asarray(x, dtype=float)
     n_in = len(s.inputs)
     if not (x.shape[-1:] == (n_in,) or (n_in == 1 and (x.ndim == 0 or x.shape[-1] != 1))):
-        raise ConfigError(f"{s.name}: expected inputs with last dimension {n_in} "
-                          f"({', '.join(v.name for v in s.inputs)}), got shape {tuple(x.shape)}")
+        raise ConfigError(
+            f"{s.name}: expected inputs with last dimension {n_in} "
+            f"({', '.join(v.name for v in s.inputs)}), got shape {tuple(x.shape)}"
+        )
     return _evaluate_jit(s, x)

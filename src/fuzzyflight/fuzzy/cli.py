@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 
 
 def _load(spec: str):
@@ -23,7 +23,7 @@ def _load(spec: str):
         return load(spec)
     if spec in builtin_names():
         return load_builtin(spec)
-    from fuzzyflight import registry
+    from fuzzyflight.core import registry
 
     if spec in registry.fuzzy_system_names():
         return load(Path(str(registry.fuzzy_system_file(spec))))
@@ -35,17 +35,23 @@ def _summary(fis) -> str:
     from ._sugeno import SugenoSystem
 
     sug = isinstance(fis, SugenoSystem)
-    lines = [f"{fis.name}: {'Sugeno' if sug else 'Mamdani'} system, {len(fis.inputs)} input(s), "
-             f"{len(fis.outputs)} output(s), {len(fis.rules)} rule(s)"]
+    lines = [
+        f"{fis.name}: {'Sugeno' if sug else 'Mamdani'} system, {len(fis.inputs)} input(s), "
+        f"{len(fis.outputs)} output(s), {len(fis.rules)} rule(s)"
+    ]
     if sug:
         lines.append(f"  and={fis.and_method} or={fis.or_method} defuzz={fis.defuzz_method} empty={fis.empty}")
     else:
-        lines.append(f"  and={fis.and_method} or={fis.or_method} imp={fis.imp_method} agg={fis.agg_method} "
-                     f"defuzz={fis.defuzz_method} convention={fis.convention} n_points={fis.n_points} empty={fis.empty}")
+        lines.append(
+            f"  and={fis.and_method} or={fis.or_method} imp={fis.imp_method} agg={fis.agg_method} "
+            f"defuzz={fis.defuzz_method} convention={fis.convention} n_points={fis.n_points} empty={fis.empty}"
+        )
     for role, vs in (("input", fis.inputs), ("output", fis.outputs)):
         for v in vs:
             lo, hi = (float(r) for r in np.asarray(v.range))
-            terms = ", ".join(f"{t}={m.kind}{[float(p) for p in np.asarray(m.params)]}" for t, m in zip(v.term_names, v.terms))
+            terms = ", ".join(
+                f"{t}={m.kind}{[float(p) for p in np.asarray(m.params)]}" for t, m in zip(v.term_names, v.terms)
+            )
             lines.append(f"  {role} {v.name} [{lo:g}, {hi:g}]: {terms}")
     for r, w in zip(fis.rules, np.asarray(fis.weights)):
         lines.append(f"  {format_rule(r, fis.inputs, fis.outputs, float(w))}")
@@ -86,7 +92,7 @@ def _read_columns(path: str, names: list[str], what: str):
     p = Path(path)
     if not p.is_file():
         raise ConfigError("no such file", source=str(p))
-    from .._toml import read_text
+    from ..core.tomlio import read_text
 
     text = read_text(p, "CSV file")
     rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
@@ -132,18 +138,28 @@ def fit(args) -> int:
     n_check = int(round(args.check_fraction * data.shape[0]))
     if n_check and data.shape[0] - n_check < 1:
         raise ConfigError(f"--check-fraction {args.check_fraction} leaves no training rows", source=args.data)
-    train, check = data[: data.shape[0] - n_check], data[data.shape[0] - n_check:]
+    train, check = data[: data.shape[0] - n_check], data[data.shape[0] - n_check :]
     kw = dict(X_check=check[:, :n_in], y_check=check[:, n_in:]) if n_check else {}
-    res = fit_system(start, train[:, :n_in], train[:, n_in:], method=args.method, epochs=args.epochs,
-                     learning_rate=args.learning_rate, patience=args.patience, **kw)
+    res = fit_system(
+        start,
+        train[:, :n_in],
+        train[:, n_in:],
+        method=args.method,
+        epochs=args.epochs,
+        learning_rate=args.learning_rate,
+        patience=args.patience,
+        **kw,
+    )
     from ._io import save
 
     save(res.fis, out)
     h = res.history
     b = h.iloc[res.best_epoch]
-    line = (f"{res.method}: {len(train)} training rows, {n_check} checking rows, {len(h) - 1} epochs "
-            f"({res.wall_time:.1f} s); kept epoch {res.best_epoch}: training RMSE "
-            f"{h['train_rmse'].iloc[0]:.6g} -> {b['train_rmse']:.6g}")
+    line = (
+        f"{res.method}: {len(train)} training rows, {n_check} checking rows, {len(h) - 1} epochs "
+        f"({res.wall_time:.1f} s); kept epoch {res.best_epoch}: training RMSE "
+        f"{h['train_rmse'].iloc[0]:.6g} -> {b['train_rmse']:.6g}"
+    )
     if n_check:
         line += f", checking RMSE {h['check_rmse'].iloc[0]:.6g} -> {b['check_rmse']:.6g}"
     print(line)
@@ -155,8 +171,8 @@ def fit(args) -> int:
 
 def evaluate(args) -> int:
     """``fis eval``: evaluate on CSV inputs or a grid, write CSV."""
-    from ._system import evaluate
     from ._plot import grid_inputs, plot_control
+    from ._system import evaluate
 
     if args.n < 2:
         raise ConfigError(f"--n must be >= 2 grid points, got {args.n}")
@@ -188,4 +204,3 @@ def evaluate(args) -> int:
         plot_control(fis, p, args.n)
         print(f"control {'curve' if len(fis.inputs) == 1 else 'surface'}: {p}", file=sys.stderr)
     return 0
-

@@ -11,13 +11,22 @@ from __future__ import annotations
 
 from importlib import resources as _resources
 
-from fuzzyflight._lazy import lazy_namespace as _lazy_namespace
+from fuzzyflight.core.lazy import lazy_namespace as _lazy_namespace
 
 #: Public name → the private module that defines it (imported on first access, PEP 562: the
 #: registry names this vehicle's plant and controllers without importing them).
-_EXPORTS = {"FahvAFC": "_controllers", "FahvAFCAux": "_controllers", "FahvAFCNoAux": "_controllers",
-            "AuxiliarySystems": "_controllers", "NoCompensation": "_controllers", "FAHV": "_model",
-            "Trim": "_trim", "trim": "_trim", "solve_trim": "_trim", "linearize": "_trim"}
+_EXPORTS = {
+    "FahvAFC": "_controllers",
+    "FahvAFCAux": "_controllers",
+    "FahvAFCNoAux": "_controllers",
+    "AuxiliarySystems": "_controllers",
+    "NoCompensation": "_controllers",
+    "FAHV": "_model",
+    "Trim": "_trim",
+    "trim": "_trim",
+    "solve_trim": "_trim",
+    "linearize": "_trim",
+}
 
 
 __getattr__, __dir__ = _lazy_namespace(__name__, {n: (f".{m}", n) for n, m in _EXPORTS.items()}, globals())
@@ -34,5 +43,16 @@ def register(reg) -> None:
     reg.tables("fahv", "fuzzyflight.hypersonic._metrics:tables")
 
 
-__all__ = ["register", "FAHV", "FahvAFC", "FahvAFCAux", "FahvAFCNoAux", "AuxiliarySystems", "NoCompensation",
-           "Trim", "trim", "solve_trim", "linearize"]
+__all__ = [
+    "register",
+    "FAHV",
+    "FahvAFC",
+    "FahvAFCAux",
+    "FahvAFCNoAux",
+    "AuxiliarySystems",
+    "NoCompensation",
+    "Trim",
+    "trim",
+    "solve_trim",
+    "linearize",
+]

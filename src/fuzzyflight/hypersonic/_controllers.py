@@ -47,32 +47,41 @@ import jax.numpy as jnp
 from jax.experimental.jet import jet
 
 from .. import fuzzy
-from .._pytree import pytree_dataclass, static
-from ..controller import Controller
-from ..errors import ConfigError
+from ..core.controller import Controller
+from ..core.errors import ConfigError
+from ..core.params import param
+from ..core.pytree import pytree_dataclass, static
+from ..core.signals import Signal
 from ..estimation import ft_diff_init, ft_diff_step, ft_differentiator
-from ..params import param
-from ..signals import Signal
 from ._model import FAHV
 from ._trim import solve_trim
 
-TELEMETRY = tuple(sorted((
-    Signal("V_d", "ft/s", "pre-filtered velocity command"), Signal("dV_d", "ft/s^2", "its derivative"),
-    Signal("h_d", "ft", "pre-filtered altitude command"), Signal("dh_d", "ft/s", "its derivative"),
-    Signal("gamma_d", "rad", "flight-path-angle command, eq. (30)"),
-    Signal("e_V", "ft/s", "velocity error V − V_d"), Signal("e_h", "ft", "altitude error h − h_d"),
-    Signal("Z_V", "ft/s", "compensated velocity error, eq. (13)"),
-    Signal("Z_h", "rad/s^2", "compensated altitude-subsystem error, eq. (42)"),
-    Signal("chi_V", "ft/s", "velocity auxiliary state, eq. (12)"),
-    Signal("chi_1", "rad", "altitude auxiliary state 1, eq. (41)"),
-    Signal("chi_2", "rad/s", "altitude auxiliary state 2"), Signal("chi_3", "rad/s^2", "altitude auxiliary state 3"),
-    Signal("vartheta_V", "-", "adapted MLP parameter, velocity, eq. (20)"),
-    Signal("vartheta_h", "-", "adapted MLP parameter, altitude, eq. (52)"),
-    Signal("Phi_c", "-", "desired fuel equivalence ratio, eq. (19)"),
-    Signal("delta_e_c", "rad", "desired elevator deflection, eq. (51)"),
-    Signal("dgamma_hat", "rad/s", "differentiator estimate of γ̇"),
-    Signal("d2gamma_hat", "rad/s^2", "differentiator estimate of γ̈"),
-), key=lambda s: s.name))
+TELEMETRY = tuple(
+    sorted(
+        (
+            Signal("V_d", "ft/s", "pre-filtered velocity command"),
+            Signal("dV_d", "ft/s^2", "its derivative"),
+            Signal("h_d", "ft", "pre-filtered altitude command"),
+            Signal("dh_d", "ft/s", "its derivative"),
+            Signal("gamma_d", "rad", "flight-path-angle command, eq. (30)"),
+            Signal("e_V", "ft/s", "velocity error V − V_d"),
+            Signal("e_h", "ft", "altitude error h − h_d"),
+            Signal("Z_V", "ft/s", "compensated velocity error, eq. (13)"),
+            Signal("Z_h", "rad/s^2", "compensated altitude-subsystem error, eq. (42)"),
+            Signal("chi_V", "ft/s", "velocity auxiliary state, eq. (12)"),
+            Signal("chi_1", "rad", "altitude auxiliary state 1, eq. (41)"),
+            Signal("chi_2", "rad/s", "altitude auxiliary state 2"),
+            Signal("chi_3", "rad/s^2", "altitude auxiliary state 3"),
+            Signal("vartheta_V", "-", "adapted MLP parameter, velocity, eq. (20)"),
+            Signal("vartheta_h", "-", "adapted MLP parameter, altitude, eq. (52)"),
+            Signal("Phi_c", "-", "desired fuel equivalence ratio, eq. (19)"),
+            Signal("delta_e_c", "rad", "desired elevator deflection, eq. (51)"),
+            Signal("dgamma_hat", "rad/s", "differentiator estimate of γ̇"),
+            Signal("d2gamma_hat", "rad/s^2", "differentiator estimate of γ̈"),
+        ),
+        key=lambda s: s.name,
+    )
+)
 
 
 # -- typed controller state ------------------------------------------------------------------------
@@ -184,17 +193,26 @@ class _AFCBase:
     diff: Any = None
     dt: float = static(0.01)
     # pre-filters
-    wn_V: jax.Array = _g(0.1, "rad/s", "velocity pre-filter natural frequency", tunable=True, scale="log",
-                         tune_bounds=(0.02, 1.0))
+    wn_V: jax.Array = _g(
+        0.1, "rad/s", "velocity pre-filter natural frequency", tunable=True, scale="log", tune_bounds=(0.02, 1.0)
+    )
     zeta_V: jax.Array = _g(1.0, "-", "velocity pre-filter damping")
-    wn_h: jax.Array = _g(0.2, "rad/s", "altitude pre-filter natural frequency", tunable=True, scale="log",
-                         tune_bounds=(0.05, 1.0))
+    wn_h: jax.Array = _g(
+        0.2, "rad/s", "altitude pre-filter natural frequency", tunable=True, scale="log", tune_bounds=(0.05, 1.0)
+    )
     zeta_h: jax.Array = _g(1.0, "-", "altitude pre-filter damping")
     # velocity subsystem
     c_V: jax.Array = _g(0.5, "1/s", "c_V, eq. (19)", tunable=True, scale="log", tune_bounds=(0.05, 5.0))
     a_V: jax.Array = _g(0.5, "-", "a_V, MLP design constant, eq. (19)-(20)")
-    r_V: jax.Array = _g(1.0, "1/s", "r_V, adaptation gain, eq. (20) (0: MLP term off)", bounds=(0.0, 1e6),
-                      tunable=True, scale="log", tune_bounds=(0.01, 100.0))
+    r_V: jax.Array = _g(
+        1.0,
+        "1/s",
+        "r_V, adaptation gain, eq. (20) (0: MLP term off)",
+        bounds=(0.0, 1e6),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.01, 100.0),
+    )
     sigma_V: jax.Array = _g(0.01, "1/s", "σ_V, leakage, eq. (20)", bounds=(0.0, 1e6))
     vartheta_V0: jax.Array = _g(0.0, "-", "initial ϑ̂_V", bounds=(0.0, 1e6))
     V_centers: tuple = param((7400.0, 7900.0, 8400.0), unit="ft/s", doc="fuzzy centres on V (velocity FLS)")
@@ -202,16 +220,25 @@ class _AFCBase:
     alphaV_centers: tuple = param((-0.02, 0.02, 0.06), unit="rad", doc="fuzzy centres on α (velocity FLS)")
     alpha_sigma: jax.Array = _g(0.04, "rad", "fuzzy width on α (both FLSs)")
     # altitude subsystem
-    k_h: jax.Array = _g(0.2, "1/s", "k_h, altitude-error gain of the γ command, eq. (30)", tunable=True,
-                      tune_bounds=(0.05, 1.0))
-    k_Ih: jax.Array = _g(0.004, "1/s^2", "integral gain on the altitude error in the γ command, eq. (30')",
-                       bounds=(0.0, 1e3))
+    k_h: jax.Array = _g(
+        0.2, "1/s", "k_h, altitude-error gain of the γ command, eq. (30)", tunable=True, tune_bounds=(0.05, 1.0)
+    )
+    k_Ih: jax.Array = _g(
+        0.004, "1/s^2", "integral gain on the altitude error in the γ command, eq. (30')", bounds=(0.0, 1e3)
+    )
     gamma_max: jax.Array = _g(0.1, "rad", "limit on |γ_d|")
     mu: jax.Array = _g(0.7, "1/s", "μ, filtered-error constant, eq. (36)", tunable=True, tune_bounds=(0.2, 3.0))
     c_h: jax.Array = _g(1.5, "1/s", "c_h, eq. (51)", tunable=True, scale="log", tune_bounds=(0.2, 5.0))
     a_h: jax.Array = _g(0.5, "-", "a_h, MLP design constant, eq. (51)-(52)")
-    r_h: jax.Array = _g(2000.0, "1/s", "r_h, adaptation gain, eq. (52) (0: MLP term off)", bounds=(0.0, 1e6),
-                      tunable=True, scale="log", tune_bounds=(10.0, 1e5))
+    r_h: jax.Array = _g(
+        2000.0,
+        "1/s",
+        "r_h, adaptation gain, eq. (52) (0: MLP term off)",
+        bounds=(0.0, 1e6),
+        tunable=True,
+        scale="log",
+        tune_bounds=(10.0, 1e5),
+    )
     sigma_h: jax.Array = _g(0.01, "1/s", "σ_h, leakage, eq. (52)", bounds=(0.0, 1e6))
     vartheta_h0: jax.Array = _g(0.0, "-", "initial ϑ̂_h", bounds=(0.0, 1e6))
     alphah_centers: tuple = param((-0.02, 0.02, 0.06), unit="rad", doc="fuzzy centres on α (altitude FLS)")
@@ -219,8 +246,9 @@ class _AFCBase:
     Q_sigma: jax.Array = _g(0.05, "rad/s", "fuzzy width on Q")
     # known part of the lumped functions and the differentiator
     lead_Q: jax.Array = _g(1.0, "-", "weight of the pitch-rate lead in z1 = γ − r Q (0: z1 = γ)", bounds=(0.0, 2.0))
-    nominal_fraction: jax.Array = _g(1.0, "-", "fraction of the nominal model used as known part of F_V, F_h",
-                                     bounds=(0.0, 1.0))
+    nominal_fraction: jax.Array = _g(
+        1.0, "-", "fraction of the nominal model used as known part of F_V, F_h", bounds=(0.0, 1.0)
+    )
     diff_eps: float = static(0.04)
     diff_alpha: float = static(1.0)
     diff_substeps: int = static(2)
@@ -239,14 +267,25 @@ def _rigid_rates(p, x, Phi, delta_e):
     V, h, gam, Q = x[0], x[1], x[2], x[4]
     a = x[3] - gam
     qS = p.qbar(V, h) * p.S
-    T = ((p.beta1 * Phi + p.beta2) * a + p.beta3 * Phi + p.beta4) * a * a + (p.beta5 * Phi + p.beta6) * a \
-        + p.beta7 * Phi + p.beta8
+    T = (
+        ((p.beta1 * Phi + p.beta2) * a + p.beta3 * Phi + p.beta4) * a * a
+        + (p.beta5 * Phi + p.beta6) * a
+        + p.beta7 * Phi
+        + p.beta8
+    )
     L = qS * (p.C_L_a * a + p.C_L_de * delta_e + p.C_L_0)
     D = qS * ((p.C_D_a2 * a + p.C_D_a) * a + (p.C_D_de2 * delta_e + p.C_D_de) * delta_e + p.C_D_0)
     M = p.z_T * T + qS * p.cbar * ((p.C_M_a2 * a + p.C_M_a) * a + p.C_M_0 + p.c_e * delta_e)
     ca, sa = jnp.cos(a), jnp.sin(a)
-    return jnp.stack([(T * ca - D) / p.m - p.g * jnp.sin(gam), V * jnp.sin(gam),
-                      (L + T * sa) / (p.m * V) - p.g * jnp.cos(gam) / V, Q, M / p.Iyy])
+    return jnp.stack(
+        [
+            (T * ca - D) / p.m - p.g * jnp.sin(gam),
+            V * jnp.sin(gam),
+            (L + T * sa) / (p.m * V) - p.g * jnp.cos(gam) / V,
+            Q,
+            M / p.Iyy,
+        ]
+    )
 
 
 def _rk4(f, x, dt):
@@ -261,9 +300,12 @@ def _prefilter(x, r, wn, zeta, dt):
     """One RK4 step over ``dt`` (``r`` held, ω dt ≪ 1) of the 4th-order pre-filter
     (ω²/(s² + 2ζωs + ω²))²: ẍ_1 = ω²(r − x_1) − 2ζω ẋ_1, ẍ_d = ω²(x_1 − x_d) − 2ζω ẋ_d. The
     command x_d is smooth to its 3rd derivative, as the relative-degree-3 altitude loop needs."""
+
     def f(z):
-        return jnp.stack([z[1], wn**2 * (r - z[0]) - 2.0 * zeta * wn * z[1],
-                          z[3], wn**2 * (z[0] - z[2]) - 2.0 * zeta * wn * z[3]])
+        return jnp.stack(
+            [z[1], wn**2 * (r - z[0]) - 2.0 * zeta * wn * z[1], z[3], wn**2 * (z[0] - z[2]) - 2.0 * zeta * wn * z[3]]
+        )
+
     return _rk4(f, x, dt)
 
 
@@ -283,12 +325,15 @@ class FahvAFC(Controller):
     def create(cls, plant, control_period, **gains):
         if not isinstance(plant, FAHV):
             raise ConfigError(f"controller {cls.name!r} needs the fahv plant, got {type(plant).__name__}")
-        fb_V = fuzzy.fuzzy_basis_grid([gains["V_centers"], gains["alphaV_centers"]],
-                                      sigmas=[float(gains["V_sigma"]), float(gains["alpha_sigma"])])
-        fb_h = fuzzy.fuzzy_basis_grid([gains["alphah_centers"], gains["Q_centers"]],
-                                      sigmas=[float(gains["alpha_sigma"]), float(gains["Q_sigma"])])
-        diff = ft_differentiator((1.0, 4.0, 6.0, 4.0), eps=cls.diff_eps, alpha=cls.diff_alpha,
-                                 substeps=cls.diff_substeps)
+        fb_V = fuzzy.fuzzy_basis_grid(
+            [gains["V_centers"], gains["alphaV_centers"]], sigmas=[float(gains["V_sigma"]), float(gains["alpha_sigma"])]
+        )
+        fb_h = fuzzy.fuzzy_basis_grid(
+            [gains["alphah_centers"], gains["Q_centers"]], sigmas=[float(gains["alpha_sigma"]), float(gains["Q_sigma"])]
+        )
+        diff = ft_differentiator(
+            (1.0, 4.0, 6.0, 4.0), eps=cls.diff_eps, alpha=cls.diff_alpha, substeps=cls.diff_substeps
+        )
         return cls(nominal=plant, fb_V=fb_V, fb_h=fb_h, diff=diff, dt=float(control_period), **gains)
 
     # -- nominal model terms ---------------------------------------------------------------------
@@ -320,11 +365,14 @@ class FahvAFC(Controller):
         return AFCState(
             ref=PrefilterState(h=jnp.stack([y0[1], 0.0, y0[1], 0.0]), V=jnp.stack([y0[0], 0.0, y0[0], 0.0])),
             aux=AuxState(chi_V=jnp.asarray(0.0), chi=jnp.zeros(3)),
-            vartheta_V=jnp.asarray(self.vartheta_V0, dtype=float), vartheta_h=jnp.asarray(self.vartheta_h0, dtype=float),
+            vartheta_V=jnp.asarray(self.vartheta_V0, dtype=float),
+            vartheta_h=jnp.asarray(self.vartheta_h0, dtype=float),
             int_e_h=jnp.asarray(0.0),
-            diff_gamma=ft_diff_init(self.diff, y0[2]), diff_gamma_d=ft_diff_init(self.diff, 0.0 * y0[2]),
+            diff_gamma=ft_diff_init(self.diff, y0[2]),
+            diff_gamma_d=ft_diff_init(self.diff, 0.0 * y0[2]),
             diff_in=jnp.stack([y0[2] - self._lead(y0) * y0[4], 0.0 * y0[2]]),
-            u_prev=jnp.stack([z[1], z[2]]))
+            u_prev=jnp.stack([z[1], z[2]]),
+        )
 
     def step(self, state: AFCState, t, y, r, key):
         p, dt, comp = self.nominal, self.dt, self.compensation()
@@ -366,13 +414,42 @@ class FahvAFC(Controller):
         aux = comp.step(state.aux, u_s[0] - Phi_c, g_V, u_s[1] - de_c, G_h, dt)
         vV = state.vartheta_V + dt * (self.r_V * Z_V**2 * k_V - self.sigma_V * state.vartheta_V)
         vh = state.vartheta_h + dt * (self.r_h * Z_h**2 * k_h - self.sigma_h * state.vartheta_h)
-        ref = PrefilterState(h=_prefilter(state.ref.h, r["h"], self.wn_h, self.zeta_h, dt),
-                             V=_prefilter(state.ref.V, r["V"], self.wn_V, self.zeta_V, dt))
-        new = AFCState(ref=ref, aux=aux, vartheta_V=vV, vartheta_h=vh, int_e_h=state.int_e_h + dt * e_h,
-                       diff_gamma=xg, diff_gamma_d=xd, diff_in=jnp.stack([z1, gamma_d]), u_prev=u_s)
-        tel = dict(V_d=V_d, dV_d=dV_d, h_d=h_d, dh_d=dh_d, gamma_d=gamma_d, e_V=e_V, e_h=e_h, Z_V=Z_V, Z_h=Z_h,
-                   chi_V=chi_V, chi_1=chi[0], chi_2=chi[1], chi_3=chi[2], vartheta_V=state.vartheta_V,
-                   vartheta_h=state.vartheta_h, Phi_c=Phi_c, delta_e_c=de_c, dgamma_hat=xg[1], d2gamma_hat=xg[2])
+        ref = PrefilterState(
+            h=_prefilter(state.ref.h, r["h"], self.wn_h, self.zeta_h, dt),
+            V=_prefilter(state.ref.V, r["V"], self.wn_V, self.zeta_V, dt),
+        )
+        new = AFCState(
+            ref=ref,
+            aux=aux,
+            vartheta_V=vV,
+            vartheta_h=vh,
+            int_e_h=state.int_e_h + dt * e_h,
+            diff_gamma=xg,
+            diff_gamma_d=xd,
+            diff_in=jnp.stack([z1, gamma_d]),
+            u_prev=u_s,
+        )
+        tel = dict(
+            V_d=V_d,
+            dV_d=dV_d,
+            h_d=h_d,
+            dh_d=dh_d,
+            gamma_d=gamma_d,
+            e_V=e_V,
+            e_h=e_h,
+            Z_V=Z_V,
+            Z_h=Z_h,
+            chi_V=chi_V,
+            chi_1=chi[0],
+            chi_2=chi[1],
+            chi_3=chi[2],
+            vartheta_V=state.vartheta_V,
+            vartheta_h=state.vartheta_h,
+            Phi_c=Phi_c,
+            delta_e_c=de_c,
+            dgamma_hat=xg[1],
+            d2gamma_hat=xg[2],
+        )
         return new, u_c, {k: tel[k] for k in sorted(tel)}
 
 
@@ -381,8 +458,10 @@ class FahvAFCAux(FahvAFC, _AFCBase, _AuxGains):
     """The seed's controller: both auxiliary systems on."""
 
     name: ClassVar = "fahv-afc"
-    description: ClassVar = ("adaptive fuzzy MLP control of the FAHV, γ-command output-feedback altitude loop, "
-                             "Φ and δe auxiliary systems (seed 002)")
+    description: ClassVar = (
+        "adaptive fuzzy MLP control of the FAHV, γ-command output-feedback altitude loop, "
+        "Φ and δe auxiliary systems (seed 002)"
+    )
 
     def compensation(self):
         return AuxiliarySystems(self.k0, self.k1, self.k2, self.k3)

@@ -68,13 +68,25 @@ def figures(result) -> dict:
         "inputs": fig_inputs(trajs, plant),
         "velocity": fig_tracking(trajs, "V", "ft/s"),
         "altitude": fig_tracking(trajs, "h", "ft"),
-        "angles": _stack(trajs, [("state.gamma", "γ [deg]", R2D), ("state.theta", "θ [deg]", R2D),
-                                 ("state.Q", "Q [deg/s]", R2D)], "flight-path angle, pitch angle, pitch rate"),
-        "flexible": _stack(trajs, [(f"state.eta{i}", f"η{i} [ft·slug^0.5]", 1.0) for i in (1, 2, 3)],
-                           "flexible states"),
-        "auxiliary": _stack(trajs, [("tel.chi_V", "χ_V [ft/s]", 1.0), ("tel.chi_1", "χ1 [rad]", 1.0),
-                                    ("tel.chi_2", "χ2 [rad/s]", 1.0), ("tel.chi_3", "χ3 [rad/s²]", 1.0)],
-                            "auxiliary states"),
-        "adaptive": _stack(trajs, [("tel.vartheta_V", "ϑ̂_V", 1.0), ("tel.vartheta_h", "ϑ̂_h", 1.0)],
-                           "adapted MLP parameters"),
+        "angles": _stack(
+            trajs,
+            [("state.gamma", "γ [deg]", R2D), ("state.theta", "θ [deg]", R2D), ("state.Q", "Q [deg/s]", R2D)],
+            "flight-path angle, pitch angle, pitch rate",
+        ),
+        "flexible": _stack(
+            trajs, [(f"state.eta{i}", f"η{i} [ft·slug^0.5]", 1.0) for i in (1, 2, 3)], "flexible states"
+        ),
+        "auxiliary": _stack(
+            trajs,
+            [
+                ("tel.chi_V", "χ_V [ft/s]", 1.0),
+                ("tel.chi_1", "χ1 [rad]", 1.0),
+                ("tel.chi_2", "χ2 [rad/s]", 1.0),
+                ("tel.chi_3", "χ3 [rad/s²]", 1.0),
+            ],
+            "auxiliary states",
+        ),
+        "adaptive": _stack(
+            trajs, [("tel.vartheta_V", "ϑ̂_V", 1.0), ("tel.vartheta_h", "ϑ̂_h", 1.0)], "adapted MLP parameters"
+        ),
     }

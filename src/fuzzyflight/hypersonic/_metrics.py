@@ -36,8 +36,10 @@ def command_errors(traj, *, final_window: float = 20.0) -> dict[str, float]:
     """Final |y − y_ref| against the raw (unfiltered) commands ``ref.V`` and ``ref.h``."""
     t = np.asarray(traj.t)
     fin = t >= t[-1] - final_window + 1e-12
-    return {f"final_ref_e_{s}": float(np.mean(np.abs(np.asarray(traj[f"state.{s}"]) - np.asarray(traj[f"ref.{s}"]))[fin]))
-            for s in ("V", "h")}
+    return {
+        f"final_ref_e_{s}": float(np.mean(np.abs(np.asarray(traj[f"state.{s}"]) - np.asarray(traj[f"ref.{s}"]))[fin]))
+        for s in ("V", "h")
+    }
 
 
 def saturation_times(traj, plant) -> dict[str, float]:
@@ -64,8 +66,12 @@ def command_excess(traj, plant) -> dict[str, float]:
 
 def summary(traj, plant, **kw) -> dict[str, float]:
     """Everything above in one dictionary."""
-    return {**tracking_errors(traj, **kw), **command_errors(traj), **saturation_times(traj, plant),
-            **command_excess(traj, plant)}
+    return {
+        **tracking_errors(traj, **kw),
+        **command_errors(traj),
+        **saturation_times(traj, plant),
+        **command_excess(traj, plant),
+    }
 
 
 def tables(result) -> dict:

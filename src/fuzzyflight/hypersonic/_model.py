@@ -40,23 +40,37 @@ from typing import ClassVar
 import jax.numpy as jnp
 import numpy as np
 
-from .._pytree import pytree_dataclass
-from ..params import param
-from ..plant import Plant
-from ..signals import Signal
+from ..core.params import param
+from ..core.plant import Plant
+from ..core.pytree import pytree_dataclass
+from ..core.signals import Signal
 
 DEG = np.pi / 180.0
 INF = float("inf")
 
-_STATES = (("V", "ft/s", "airspeed"), ("h", "ft", "altitude"), ("gamma", "rad", "flight-path angle"),
-           ("theta", "rad", "pitch angle"), ("Q", "rad/s", "pitch rate"),
-           ("eta1", "ft·slug^0.5", "1st bending mode"), ("deta1", "ft·slug^0.5/s", "1st mode rate"),
-           ("eta2", "ft·slug^0.5", "2nd bending mode"), ("deta2", "ft·slug^0.5/s", "2nd mode rate"),
-           ("eta3", "ft·slug^0.5", "3rd bending mode"), ("deta3", "ft·slug^0.5/s", "3rd mode rate"),
-           ("Phi_a", "-", "fuel equivalence ratio delivered by the engine (actuator state)"),
-           ("delta_e_a", "rad", "elevator deflection (actuator state)"))
-_OUTPUTS = (("V", "ft/s", "airspeed"), ("h", "ft", "altitude"), ("gamma", "rad", "flight-path angle"),
-            ("theta", "rad", "pitch angle"), ("Q", "rad/s", "pitch rate"), ("alpha", "rad", "angle of attack θ − γ"))
+_STATES = (
+    ("V", "ft/s", "airspeed"),
+    ("h", "ft", "altitude"),
+    ("gamma", "rad", "flight-path angle"),
+    ("theta", "rad", "pitch angle"),
+    ("Q", "rad/s", "pitch rate"),
+    ("eta1", "ft·slug^0.5", "1st bending mode"),
+    ("deta1", "ft·slug^0.5/s", "1st mode rate"),
+    ("eta2", "ft·slug^0.5", "2nd bending mode"),
+    ("deta2", "ft·slug^0.5/s", "2nd mode rate"),
+    ("eta3", "ft·slug^0.5", "3rd bending mode"),
+    ("deta3", "ft·slug^0.5/s", "3rd mode rate"),
+    ("Phi_a", "-", "fuel equivalence ratio delivered by the engine (actuator state)"),
+    ("delta_e_a", "rad", "elevator deflection (actuator state)"),
+)
+_OUTPUTS = (
+    ("V", "ft/s", "airspeed"),
+    ("h", "ft", "altitude"),
+    ("gamma", "rad", "flight-path angle"),
+    ("theta", "rad", "pitch angle"),
+    ("Q", "rad/s", "pitch rate"),
+    ("alpha", "rad", "angle of attack θ − γ"),
+)
 
 #: Index of each state.
 IX = {n: i for i, (n, _, _) in enumerate(_STATES)}
@@ -73,11 +87,15 @@ class FAHV(Plant):
     """Flexible air-breathing hypersonic vehicle, longitudinal (see the module docstring)."""
 
     name: ClassVar[str] = "fahv"
-    description: ClassVar[str] = ("flexible air-breathing hypersonic vehicle, Parker 2007 curve fits + 3 bending "
-                                  "modes, inputs Φ and δe with limits/lag (seed 002); units ft, slug, lbf, rad")
+    description: ClassVar[str] = (
+        "flexible air-breathing hypersonic vehicle, Parker 2007 curve fits + 3 bending "
+        "modes, inputs Φ and δe with limits/lag (seed 002); units ft, slug, lbf, rad"
+    )
     state_signals: ClassVar = tuple(Signal(n, u, d) for n, u, d in _STATES)
-    input_signals: ClassVar = (Signal("Phi", "-", "fuel equivalence ratio command"),
-                               Signal("delta_e", "rad", "elevator deflection command"))
+    input_signals: ClassVar = (
+        Signal("Phi", "-", "fuel equivalence ratio command"),
+        Signal("delta_e", "rad", "elevator deflection command"),
+    )
     output_signals: ClassVar = tuple(Signal(n, u, d) for n, u, d in _OUTPUTS)
     presets: ClassVar = {"flexible": {"flex_coupling": 1.0}, "rigid": {"flex_coupling": 0.0}}
     default_preset: ClassVar = "flexible"
@@ -170,9 +188,13 @@ class FAHV(Plant):
     def modal_forces(self, alpha, delta_e):
         """Generalized forces N_1..N_3, eq. (3e)."""
         a2 = alpha * alpha
-        return jnp.stack([self.N1_a2 * a2 + self.N1_a * alpha + self.N1_de * delta_e + self.N1_0,
-                          self.N2_a2 * a2 + self.N2_a * alpha + self.N2_de * delta_e + self.N2_0,
-                          self.N3_a2 * a2 + self.N3_a * alpha + self.N3_de * delta_e + self.N3_0])
+        return jnp.stack(
+            [
+                self.N1_a2 * a2 + self.N1_a * alpha + self.N1_de * delta_e + self.N1_0,
+                self.N2_a2 * a2 + self.N2_a * alpha + self.N2_de * delta_e + self.N2_0,
+                self.N3_a2 * a2 + self.N3_a * alpha + self.N3_de * delta_e + self.N3_0,
+            ]
+        )
 
     def omegas(self):
         return jnp.stack([self.omega1, self.omega2, self.omega3])
@@ -186,15 +208,35 @@ class FAHV(Plant):
         k = self.flex_coupling
         qS = self.qbar(V, h) * self.S
         a2 = alpha * alpha
-        CL = self.C_L_a * alpha + self.C_L_de * delta_e + self.C_L_0 + k * (
-            self.C_L_eta1 * eta[0] + self.C_L_eta2 * eta[1] + self.C_L_eta3 * eta[2])
-        CD = (self.C_D_a2 * a2 + self.C_D_a * alpha + self.C_D_de2 * delta_e * delta_e + self.C_D_de * delta_e
-              + self.C_D_0 + k * (self.C_D_eta1 * eta[0] + self.C_D_eta2 * eta[1] + self.C_D_eta3 * eta[2]))
-        CM = self.C_M_a2 * a2 + self.C_M_a * alpha + self.C_M_0 + self.c_e * delta_e + k * (
-            self.C_M_eta1 * eta[0] + self.C_M_eta2 * eta[1] + self.C_M_eta3 * eta[2])
-        T = ((self.beta1 * Phi + self.beta2) * a2 * alpha + (self.beta3 * Phi + self.beta4) * a2
-             + (self.beta5 * Phi + self.beta6) * alpha + self.beta7 * Phi + self.beta8
-             + k * (self.C_T_eta1 * eta[0] + self.C_T_eta2 * eta[1] + self.C_T_eta3 * eta[2]))
+        CL = (
+            self.C_L_a * alpha
+            + self.C_L_de * delta_e
+            + self.C_L_0
+            + k * (self.C_L_eta1 * eta[0] + self.C_L_eta2 * eta[1] + self.C_L_eta3 * eta[2])
+        )
+        CD = (
+            self.C_D_a2 * a2
+            + self.C_D_a * alpha
+            + self.C_D_de2 * delta_e * delta_e
+            + self.C_D_de * delta_e
+            + self.C_D_0
+            + k * (self.C_D_eta1 * eta[0] + self.C_D_eta2 * eta[1] + self.C_D_eta3 * eta[2])
+        )
+        CM = (
+            self.C_M_a2 * a2
+            + self.C_M_a * alpha
+            + self.C_M_0
+            + self.c_e * delta_e
+            + k * (self.C_M_eta1 * eta[0] + self.C_M_eta2 * eta[1] + self.C_M_eta3 * eta[2])
+        )
+        T = (
+            (self.beta1 * Phi + self.beta2) * a2 * alpha
+            + (self.beta3 * Phi + self.beta4) * a2
+            + (self.beta5 * Phi + self.beta6) * alpha
+            + self.beta7 * Phi
+            + self.beta8
+            + k * (self.C_T_eta1 * eta[0] + self.C_T_eta2 * eta[1] + self.C_T_eta3 * eta[2])
+        )
         return qS * CL, qS * CD, self.z_T * T + qS * self.cbar * CM, T
 
     def thrust_gain(self, alpha):
@@ -231,7 +273,7 @@ class FAHV(Plant):
 
     def dynamics(self, t, x, u, d):
         Phi, de = self.effective_inputs(x, u)
-        a = x[IX["Phi_a"]:]
+        a = x[IX["Phi_a"] :]
         tau = jnp.stack([self.tau_Phi, self.tau_de])
         rate = jnp.stack([self.rate_Phi, self.rate_de])
         da = jnp.where(tau > 0, jnp.clip((u - a) / jnp.maximum(tau, 1e-9), -rate, rate), 0.0)

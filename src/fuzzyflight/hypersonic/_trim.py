@@ -102,8 +102,17 @@ def trim(p: FAHV, V=None, h=None) -> Trim:
     x = np.asarray(_trim_state_jit(p, V, h))
     Phi, de = x[IX["Phi_a"]], x[IX["delta_e_a"]]
     res = np.asarray(p.rigid_flex_rates(jnp.asarray(x), Phi, de))
-    return Trim(V=V, h=h, alpha=float(x[3] - x[2]), Phi=float(Phi), delta_e=float(de), eta=x[5:11:2].copy(),
-                qbar=float(p.qbar(V, h)), residuals=res, state=x)
+    return Trim(
+        V=V,
+        h=h,
+        alpha=float(x[3] - x[2]),
+        Phi=float(Phi),
+        delta_e=float(de),
+        eta=x[5:11:2].copy(),
+        qbar=float(p.qbar(V, h)),
+        residuals=res,
+        state=x,
+    )
 
 
 def linearize(p: FAHV, tr: Trim):

@@ -2,6 +2,14 @@
 Q-learning, Late Acceptance Hill Climbing. Vehicle-free, pure JAX functions of
 explicit state (jittable, vmappable). See ``docs/optim.md``."""
 
+from fuzzyflight.optim._lahc import (
+    LAHCResult,
+    LAHCState,
+    lahc_accept,
+    lahc_init,
+    lahc_minimize,
+    lahc_propose,
+)
 from fuzzyflight.optim._mpc import (
     CondensedMPC,
     MPCSolution,
@@ -31,14 +39,6 @@ from fuzzyflight.optim._qp import (
     QPStructure,
     qp_prepare,
     qp_solve,
-)
-from fuzzyflight.optim._lahc import (
-    LAHCResult,
-    LAHCState,
-    lahc_accept,
-    lahc_init,
-    lahc_minimize,
-    lahc_propose,
 )
 
 __all__ = [

@@ -22,12 +22,13 @@ axis ``K`` so that one batched evaluation of the ``K`` candidates serves all.
 from __future__ import annotations
 
 from collections.abc import Callable
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, replace, static
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, replace, static
 
 __all__ = ["LAHCState", "LAHCResult", "lahc_init", "lahc_propose", "lahc_accept", "lahc_minimize"]
 
@@ -336,8 +337,15 @@ def lahc_minimize(
         return c
 
     c0 = evaluate(jnp.asarray(x_init))
-    state = lahc_init(x_init, c0, (lower, upper), history_length=history_length,
-                      step_fraction=step_fraction, variant=variant, neighbour=neighbour)
+    state = lahc_init(
+        x_init,
+        c0,
+        (lower, upper),
+        history_length=history_length,
+        step_fraction=step_fraction,
+        variant=variant,
+        neighbour=neighbour,
+    )
     trace = []
     n_eval = x_init.shape[0]
     for _ in range(n_iter):
@@ -351,5 +359,6 @@ def lahc_minimize(
                 break
     i = int(jnp.argmin(state.best_cost))
     best_trace = jnp.stack(trace) if trace else jnp.zeros((0, state.n_chains))
-    return LAHCResult(x=state.best_x[i], cost=state.best_cost[i], state=state,
-                      best_trace=best_trace, n_evaluations=n_eval)
+    return LAHCResult(
+        x=state.best_x[i], cost=state.best_cost[i], state=state, best_trace=best_trace, n_evaluations=n_eval
+    )

@@ -27,12 +27,21 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, replace, static
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, replace, static
 from fuzzyflight.optim._qp import QP_INFEASIBLE, QPStructure, qp_prepare, qp_solve, qp_solve_free
 
-__all__ = ["CondensedMPC", "MPCSolution", "mpc_build", "mpc_prediction_matrices", "mpc_qp", "mpc_solve",
-           "mpc_solve_tv", "mpc_unconstrained", "mpc_set_weights"]
+__all__ = [
+    "CondensedMPC",
+    "MPCSolution",
+    "mpc_build",
+    "mpc_prediction_matrices",
+    "mpc_qp",
+    "mpc_solve",
+    "mpc_solve_tv",
+    "mpc_unconstrained",
+    "mpc_set_weights",
+]
 
 
 def mpc_prediction_matrices(A, B, Cy, Np: int, Nc: int):
@@ -62,10 +71,10 @@ def mpc_prediction_matrices(A, B, Cy, Np: int, Nc: int):
         CP = xp.concatenate([CP, xp.einsum("kij,jl->kil", CP, Ak)], axis=0)
         if CP.shape[0] < Np + 1:
             Ak = Ak @ Ak
-    CP = CP[: Np + 1]                                           # C_y A^k, k = 0..Np
+    CP = CP[: Np + 1]  # C_y A^k, k = 0..Np
     Phi = CP[1:].reshape(Np * ny, nx)
-    Gamma_c = xp.cumsum(CP[:-1], axis=0).reshape(Np * ny, nx)   # C_y Σ_{i<k} A^i
-    CAB = xp.einsum("kil,lj->kij", CP[:-1], B)                  # C_y A^m B, m = 0..Np−1
+    Gamma_c = xp.cumsum(CP[:-1], axis=0).reshape(Np * ny, nx)  # C_y Σ_{i<k} A^i
+    CAB = xp.einsum("kil,lj->kij", CP[:-1], B)  # C_y A^m B, m = 0..Np−1
     # u_i acts on y_k (k = 1..Np) through C_y A^{k−1−i} B and is the block min(i, Nc−1) of U
     T = np.zeros((Np, Nc, Np))
     for k in range(1, Np + 1):
@@ -163,14 +172,16 @@ def _weights_stack(Phi, Gamma_c, G, D, E, Q, W, S, Np_max, Nc, ny, nu):
             st = qp_prepare(H, Cc)
             solve = lambda Bm, st=st: -jax.scipy.linalg.cho_solve((st.LH, True), Bm)  # noqa: E731
         # q = 2 GᵀQ̄ Φ x₀ + 2 GᵀQ̄ Γ_c c − 2 GᵀQ̄ R − 2 DᵀS̄E u₋₁, and U_f = −H⁻¹ q
-        out.append((solve(2.0 * GtQ @ Phi), solve(2.0 * GtQ @ Gamma_c), solve(-2.0 * GtQ),
-                    solve(-2.0 * D.T @ Sbar @ E), H, st))
+        out.append(
+            (solve(2.0 * GtQ @ Phi), solve(2.0 * GtQ @ Gamma_c), solve(-2.0 * GtQ), solve(-2.0 * D.T @ Sbar @ E), H, st)
+        )
     stack = lambda i: jax.tree_util.tree_map(lambda *a: jnp.asarray(xp.stack(a)), *[o[i] for o in out])  # noqa: E731
     return stack(0), stack(1), stack(2), stack(3), stack(4), stack(5)
 
 
-def mpc_build(A, B, *, Np: int, Nc: int, Q, W, S=None, Cy=None, u_min=None, u_max=None,
-              du_min=None, du_max=None) -> CondensedMPC:
+def mpc_build(
+    A, B, *, Np: int, Nc: int, Q, W, S=None, Cy=None, u_min=None, u_max=None, du_min=None, du_max=None
+) -> CondensedMPC:
     """Build a :class:`CondensedMPC` (validation in Python, matrices in float64).
 
     Parameters
@@ -238,18 +249,43 @@ def mpc_build(A, B, *, Np: int, Nc: int, Q, W, S=None, Cy=None, u_min=None, u_ma
     # PD check for the shortest horizon (weights only grow with Np)
     Qb = np.kron(np.eye(int(Np)), Q)
     mask = np.repeat((np.arange(int(Np)) < Nc).astype(float), ny)
-    Hs = 2.0 * (np.asarray(G).T @ (Qb * mask[:, None] * mask[None, :]) @ np.asarray(G)
-                + np.kron(np.eye(Nc), W) + np.asarray(D).T @ np.kron(np.eye(Nc), S) @ np.asarray(D))
+    Hs = 2.0 * (
+        np.asarray(G).T @ (Qb * mask[:, None] * mask[None, :]) @ np.asarray(G)
+        + np.kron(np.eye(Nc), W)
+        + np.asarray(D).T @ np.kron(np.eye(Nc), S) @ np.asarray(D)
+    )
     if np.min(np.linalg.eigvalsh(0.5 * (Hs + Hs.T))) <= 1e-12 * max(1.0, np.max(np.abs(Hs))):
         raise ConfigError("the QP Hessian is singular for Np = Nc: make W or S positive definite")
     stacks = _weights_stack(Phi, Gamma_c, G, D, E, Q, W, S, int(Np), int(Nc), ny, nu)
     Kx, Kc, Kr, Ku, H, st = stacks
-    return CondensedMPC(A=jnp.asarray(A), B=jnp.asarray(B), Cy=jnp.asarray(Cy), Q=jnp.asarray(Q), W=jnp.asarray(W),
-                        S=jnp.asarray(S), Phi=jnp.asarray(Phi), Gamma_c=jnp.asarray(Gamma_c), G=jnp.asarray(G),
-                        D=jnp.asarray(D), E=jnp.asarray(E), Kx=Kx, Kc=Kc, Kr=Kr, Ku=Ku,
-                        H=H, qp=st, u_min=jnp.asarray(u_min), u_max=jnp.asarray(u_max),
-                        du_min=jnp.asarray(du_min), du_max=jnp.asarray(du_max),
-                        nx=nx, nu=nu, ny=ny, Np_max=int(Np), Nc=int(Nc))
+    return CondensedMPC(
+        A=jnp.asarray(A),
+        B=jnp.asarray(B),
+        Cy=jnp.asarray(Cy),
+        Q=jnp.asarray(Q),
+        W=jnp.asarray(W),
+        S=jnp.asarray(S),
+        Phi=jnp.asarray(Phi),
+        Gamma_c=jnp.asarray(Gamma_c),
+        G=jnp.asarray(G),
+        D=jnp.asarray(D),
+        E=jnp.asarray(E),
+        Kx=Kx,
+        Kc=Kc,
+        Kr=Kr,
+        Ku=Ku,
+        H=H,
+        qp=st,
+        u_min=jnp.asarray(u_min),
+        u_max=jnp.asarray(u_max),
+        du_min=jnp.asarray(du_min),
+        du_max=jnp.asarray(du_max),
+        nx=nx,
+        nu=nu,
+        ny=ny,
+        Np_max=int(Np),
+        Nc=int(Nc),
+    )
 
 
 def mpc_set_weights(mpc: CondensedMPC, Q=None, W=None, S=None) -> CondensedMPC:
@@ -258,8 +294,9 @@ def mpc_set_weights(mpc: CondensedMPC, Q=None, W=None, S=None) -> CondensedMPC:
     Q = mpc.Q if Q is None else jnp.asarray(Q)
     W = mpc.W if W is None else jnp.asarray(W)
     S = mpc.S if S is None else jnp.asarray(S)
-    Kx, Kc, Kr, Ku, H, st = _weights_stack(mpc.Phi, mpc.Gamma_c, mpc.G, mpc.D, mpc.E, Q, W, S,
-                                           mpc.Np_max, mpc.Nc, mpc.ny, mpc.nu)
+    Kx, Kc, Kr, Ku, H, st = _weights_stack(
+        mpc.Phi, mpc.Gamma_c, mpc.G, mpc.D, mpc.E, Q, W, S, mpc.Np_max, mpc.Nc, mpc.ny, mpc.nu
+    )
     return replace(mpc, Q=Q, W=W, S=S, Kx=Kx, Kc=Kc, Kr=Kr, Ku=Ku, H=H, qp=st)
 
 
@@ -362,8 +399,17 @@ def mpc_unconstrained(mpc: CondensedMPC, x0, u_prev, ref, c=None, Np=None) -> ja
     return _u_free(mpc, _horizon_index(mpc, Np), x0, u_prev, ref, c).reshape(mpc.Nc, mpc.nu)
 
 
-def mpc_solve(mpc: CondensedMPC, x0, u_prev, ref, c=None, Np=None, warm: MPCSolution | None = None,
-              max_iter: int = 10, max_iter_dual: int | None = None) -> MPCSolution:
+def mpc_solve(
+    mpc: CondensedMPC,
+    x0,
+    u_prev,
+    ref,
+    c=None,
+    Np=None,
+    warm: MPCSolution | None = None,
+    max_iter: int = 10,
+    max_iter_dual: int | None = None,
+) -> MPCSolution:
     """Solve one MPC step (jittable, vmappable).
 
     Parameters
@@ -395,14 +441,40 @@ def mpc_solve(mpc: CondensedMPC, x0, u_prev, ref, c=None, Np=None, warm: MPCSolu
     U = jnp.where(feasible, sol.x, U_feas)
     H = mpc.H[h]
     cost = 0.5 * U @ H @ U - (H @ Uf) @ U
-    return MPCSolution(u=U[: mpc.nu], U=U.reshape(mpc.Nc, mpc.nu), status=status,
-                       active_upper=sol.active_upper, active_lower=sol.active_lower,
-                       iterations=sol.iterations, max_violation=sol.max_violation, cost=cost)
+    return MPCSolution(
+        u=U[: mpc.nu],
+        U=U.reshape(mpc.Nc, mpc.nu),
+        status=status,
+        active_upper=sol.active_upper,
+        active_lower=sol.active_lower,
+        iterations=sol.iterations,
+        max_violation=sol.max_violation,
+        cost=cost,
+    )
 
 
-
-def mpc_solve_tv(A, B, c, x0, u_prev, ref, *, Q, W, S, Nc: int, Np_max: int, Np, u_min, u_max, du_min, du_max,
-                 Cy=None, warm: MPCSolution | None = None, max_iter: int = 10) -> tuple[MPCSolution, tuple]:
+def mpc_solve_tv(
+    A,
+    B,
+    c,
+    x0,
+    u_prev,
+    ref,
+    *,
+    Q,
+    W,
+    S,
+    Nc: int,
+    Np_max: int,
+    Np,
+    u_min,
+    u_max,
+    du_min,
+    du_max,
+    Cy=None,
+    warm: MPCSolution | None = None,
+    max_iter: int = 10,
+) -> tuple[MPCSolution, tuple]:
     """One step of a time-varying MPC: condense the model of *this* step and solve (jittable).
 
     For models that change every step (a T-S blend A(k), B(k), c(k), frozen over the
@@ -447,7 +519,14 @@ def mpc_solve_tv(A, B, c, x0, u_prev, ref, *, Q, W, S, Nc: int, Np_max: int, Np,
     sol = qp_solve(st, q, l, u, wu, wl, max_iter=max_iter)
     U = sol.x
     cost = 0.5 * U @ H @ U + q @ U
-    out = MPCSolution(u=U[:nu], U=U.reshape(Nc, nu), status=sol.status, active_upper=sol.active_upper,
-                      active_lower=sol.active_lower, iterations=sol.iterations, max_violation=sol.max_violation,
-                      cost=cost)
+    out = MPCSolution(
+        u=U[:nu],
+        U=U.reshape(Nc, nu),
+        status=sol.status,
+        active_upper=sol.active_upper,
+        active_lower=sol.active_lower,
+        iterations=sol.iterations,
+        max_violation=sol.max_violation,
+        cost=cost,
+    )
     return out, (H, q, Cc, l, u)

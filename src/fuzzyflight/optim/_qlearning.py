@@ -16,9 +16,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight import _threefry
-from fuzzyflight._pytree import pytree_dataclass, replace, static
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, replace, static
+from fuzzyflight.runtime import threefry as _threefry
 
 __all__ = ["Discretiser", "discretiser", "discretise", "QTable", "q_init", "q_select", "q_update", "q_decay"]
 
@@ -90,20 +90,39 @@ class QTable:
     eps_min: jax.Array
 
 
-def q_init(n_states: int, n_actions: int, *, alpha: float = 0.1, gamma: float = 0.9, epsilon: float = 0.1,
-           eps_decay: float = 1.0, eps_min: float = 0.0, q0: float = 0.0) -> QTable:
+def q_init(
+    n_states: int,
+    n_actions: int,
+    *,
+    alpha: float = 0.1,
+    gamma: float = 0.9,
+    epsilon: float = 0.1,
+    eps_decay: float = 1.0,
+    eps_min: float = 0.0,
+    q0: float = 0.0,
+) -> QTable:
     """New table filled with ``q0``; validates 0 < α ≤ 1, 0 ≤ γ ≤ 1, 0 ≤ ε_min ≤ ε ≤ 1, 0 < decay ≤ 1."""
-    for name, v, ok in (("n_states", n_states, int(n_states) == n_states and n_states >= 1),
-                        ("n_actions", n_actions, int(n_actions) == n_actions and n_actions >= 1),
-                        ("alpha", alpha, 0 < alpha <= 1), ("gamma", gamma, 0 <= gamma <= 1),
-                        ("epsilon", epsilon, 0 <= epsilon <= 1), ("eps_min", eps_min, 0 <= eps_min <= 1),
-                        ("eps_decay", eps_decay, 0 < eps_decay <= 1)):
+    for name, v, ok in (
+        ("n_states", n_states, int(n_states) == n_states and n_states >= 1),
+        ("n_actions", n_actions, int(n_actions) == n_actions and n_actions >= 1),
+        ("alpha", alpha, 0 < alpha <= 1),
+        ("gamma", gamma, 0 <= gamma <= 1),
+        ("epsilon", epsilon, 0 <= epsilon <= 1),
+        ("eps_min", eps_min, 0 <= eps_min <= 1),
+        ("eps_decay", eps_decay, 0 < eps_decay <= 1),
+    ):
         if not ok:
             raise ConfigError(f"invalid Q-learning parameter {name}={v!r}")
     f = lambda v: jnp.asarray(float(v))  # noqa: E731
-    return QTable(Q=jnp.full((int(n_states), int(n_actions)), float(q0)), epsilon=f(epsilon),
-                  visits=jnp.zeros((int(n_states), int(n_actions)), jnp.int32), alpha=f(alpha), gamma=f(gamma),
-                  eps_decay=f(eps_decay), eps_min=f(eps_min))
+    return QTable(
+        Q=jnp.full((int(n_states), int(n_actions)), float(q0)),
+        epsilon=f(epsilon),
+        visits=jnp.zeros((int(n_states), int(n_actions)), jnp.int32),
+        alpha=f(alpha),
+        gamma=f(gamma),
+        eps_decay=f(eps_decay),
+        eps_min=f(eps_min),
+    )
 
 
 def q_select(table: QTable, state, key: jax.Array) -> jax.Array:
@@ -111,7 +130,7 @@ def q_select(table: QTable, state, key: jax.Array) -> jax.Array:
 
     The draws are ``uniform(k1) < ε``, ``choice(k2, n, p=argmax mask)`` and
     ``randint(k3, (), 0, n)`` with ``(k1, k2, k3) = split(key, 3)``, bit for bit (tested against
-    ``jax.random``), by :mod:`fuzzyflight._threefry`: ``jax.random`` runs each of its four
+    ``jax.random``), by :mod:`fuzzyflight.runtime.threefry`: ``jax.random`` runs each of its four
     calls as a small rolled loop on CPU, 1.5–2 µs of every do-afsmpc control step."""
     keys = _threefry.split(key, 3)
     u = _threefry.uniform(keys[:2])
@@ -124,7 +143,7 @@ def q_select(table: QTable, state, key: jax.Array) -> jax.Array:
     hi, lo = _threefry.bits64(_threefry.split(keys[2]))
     span = jnp.uint64(n)
     mult = (jnp.uint64(2**32) % span) * (jnp.uint64(2**32) % span) % span
-    rand = ((hi % span) * mult + lo % span) % span                        # jax.random.randint(0, n)
+    rand = ((hi % span) * mult + lo % span) % span  # jax.random.randint(0, n)
     return jnp.where(u[0] < table.epsilon, rand.astype(jnp.int32), greedy.astype(jnp.int32)).astype(jnp.int32)
 
 
@@ -146,8 +165,11 @@ def q_update(table: QTable, s, a, r, s_next, terminated=False) -> QTable:
     # selects, not .at[s, a]: under vmap a per-run index makes a scatter, which XLA:CPU expands
     # into a while loop over the batch
     cell = (jnp.arange(table.Q.shape[0])[:, None] == s) & (jnp.arange(table.Q.shape[1])[None, :] == a)
-    return replace(table, Q=jnp.where(cell, q + table.alpha * (target - q), table.Q),
-                   visits=table.visits + cell.astype(table.visits.dtype))
+    return replace(
+        table,
+        Q=jnp.where(cell, q + table.alpha * (target - q), table.Q),
+        visits=table.visits + cell.astype(table.visits.dtype),
+    )
 
 
 def q_decay(table: QTable) -> QTable:

@@ -40,7 +40,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from fuzzyflight._pytree import pytree_dataclass
+from fuzzyflight.core.pytree import pytree_dataclass
 
 __all__ = ["QPStructure", "QPSolution", "qp_prepare", "qp_solve", "QP_OPTIMAL", "QP_MAX_ITER", "QP_INFEASIBLE"]
 
@@ -259,16 +259,31 @@ def _goldfarb_idnani(struct, s_f, l, u, max_iter, feas_tol, reg, skip):
         status = jnp.where(done, QP_OPTIMAL, jnp.where(infeasible, QP_INFEASIBLE, -1)).astype(jnp.int32)
         return k + 1, act, lam, s, p, sp, status
 
-    init = (jnp.zeros((), jnp.int32), jnp.zeros(m, jnp.int8), jnp.zeros(m), s_f, jnp.asarray(-1),
-            jnp.asarray(1.0), jnp.where(skip, QP_OPTIMAL, -1).astype(jnp.int32))
+    init = (
+        jnp.zeros((), jnp.int32),
+        jnp.zeros(m, jnp.int8),
+        jnp.zeros(m),
+        s_f,
+        jnp.asarray(-1),
+        jnp.asarray(1.0),
+        jnp.where(skip, QP_OPTIMAL, -1).astype(jnp.int32),
+    )
     k, act, lam, s, p, sp, status = jax.lax.while_loop(cond, body, init)
     status = jnp.where(status < 0, QP_MAX_ITER, status).astype(jnp.int32)
     return lam, act > 0, act < 0, k, status
 
 
-def qp_solve_free(struct: QPStructure, x_free: jax.Array, l: jax.Array, u: jax.Array,
-                  warm_upper: jax.Array | None = None, warm_lower: jax.Array | None = None,
-                  max_iter: int = 10, tol: float = 1e-9, max_iter_dual: int | None = None) -> QPSolution:
+def qp_solve_free(
+    struct: QPStructure,
+    x_free: jax.Array,
+    l: jax.Array,
+    u: jax.Array,
+    warm_upper: jax.Array | None = None,
+    warm_lower: jax.Array | None = None,
+    max_iter: int = 10,
+    tol: float = 1e-9,
+    max_iter_dual: int | None = None,
+) -> QPSolution:
     """Solve from the unconstrained minimiser ``x_free = −H⁻¹q`` (see the module docstring):
     PDAS from the warm active set, verified; Goldfarb–Idnani when not verified."""
     m, n = struct.C.shape
@@ -296,13 +311,22 @@ def qp_solve_free(struct: QPStructure, x_free: jax.Array, l: jax.Array, u: jax.A
     # final guard: never "optimal" with a violated constraint (round-off in the last step)
     status = jnp.where((status == QP_OPTIMAL) & ~(viol <= 10.0 * feas_tol), QP_MAX_ITER, status)
     status = jnp.where(jnp.any(l > u), QP_INFEASIBLE, status).astype(jnp.int32)
-    return QPSolution(x=x, lam=lam, status=status, active_upper=au, active_lower=al, iterations=k_p + k_d,
-                      max_violation=viol)
+    return QPSolution(
+        x=x, lam=lam, status=status, active_upper=au, active_lower=al, iterations=k_p + k_d, max_violation=viol
+    )
 
 
-def qp_solve(struct: QPStructure, q: jax.Array, l: jax.Array, u: jax.Array,
-             warm_upper: jax.Array | None = None, warm_lower: jax.Array | None = None,
-             max_iter: int = 10, tol: float = 1e-9, max_iter_dual: int | None = None) -> QPSolution:
+def qp_solve(
+    struct: QPStructure,
+    q: jax.Array,
+    l: jax.Array,
+    u: jax.Array,
+    warm_upper: jax.Array | None = None,
+    warm_lower: jax.Array | None = None,
+    max_iter: int = 10,
+    tol: float = 1e-9,
+    max_iter_dual: int | None = None,
+) -> QPSolution:
     """Solve ``min ½xᵀHx + qᵀx s.t. l ≤ Cx ≤ u`` with the structure from :func:`qp_prepare`.
 
     Parameters

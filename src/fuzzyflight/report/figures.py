@@ -95,7 +95,11 @@ def _spread_metrics(result) -> tuple[str, str] | None:
         return None
     acc = eff = None
     for spec in result.scenario.spec.metrics:
-        name = spec.aggregate_name if spec.aggregate is not None else f"{spec.name or spec.kind}_{spec.signals[0].split('.', 1)[-1]}"
+        name = (
+            spec.aggregate_name
+            if spec.aggregate is not None
+            else f"{spec.name or spec.kind}_{spec.signals[0].split('.', 1)[-1]}"
+        )
         if spec.kind == "rmse" and acc is None:
             acc = name
         if spec.kind == "control_energy" and eff is None:
@@ -126,7 +130,7 @@ def figure_drawers(result) -> dict:
     """:func:`default_figures` not drawn yet: ``{name: (draw, caption)}``, ``draw()`` → Figure
     (call it in :func:`~.style.figure_style`). Plant figures their hook returned drawn are
     drawn already."""
-    from .. import registry
+    from ..core import registry
 
     colours = colours_of(result)
     trajs = list(result.trajectories.values())
@@ -156,25 +160,42 @@ def figure_drawers(result) -> dict:
                 key = first.resolve(s)
                 if key.startswith(("state.", "meas.")) and key not in tracked:
                     tracked.append(key)
-    put("tracking", tracked, lambda: (
-        lambda: plot_signals(trajs, tracked[:6], colours=colours),
-        f"Tracked signals of every controller against the reference (dashed), {sc.name}, seed {result.seed}."))
+    put(
+        "tracking",
+        tracked,
+        lambda: (
+            lambda: plot_signals(trajs, tracked[:6], colours=colours),
+            f"Tracked signals of every controller against the reference (dashed), {sc.name}, seed {result.seed}.",
+        ),
+    )
     cmds = [k for k in first.signals if k.startswith("input.")]
-    put("inputs", cmds, lambda: (lambda: plot_signals(trajs, cmds[:8], reference=False, colours=colours),
-                                 "Inputs applied to the plant (after saturation and input disturbances)."))
+    put(
+        "inputs",
+        cmds,
+        lambda: (
+            lambda: plot_signals(trajs, cmds[:8], reference=False, colours=colours),
+            "Inputs applied to the plant (after saturation and input disturbances).",
+        ),
+    )
     tel = [k for k in first.signals if k.startswith("tel.") and any(k in tr.signals and _varies(tr, k) for tr in trajs)]
     for i in range(0, len(tel), 6):  # six signals per figure
-        part = tel[i:i + 6]
+        part = tel[i : i + 6]
         runs = [tr for tr in trajs if all(k in tr.signals for k in part)]
         figs[f"telemetry_{i // 6 + 1}"] = (
             lambda runs=runs, part=part: plot_signals(runs, part, reference=False, colours=colours),
             "Controller telemetry: " + ", ".join(k.split(".", 1)[1] for k in part) + " (signals that never "
-            "change are left out).")
+            "change are left out).",
+        )
     spread = _spread_metrics(result)
-    put("effort_accuracy", spread is not None, lambda: (
-        lambda: effort_accuracy(result, colours, *spread),
-        f"{spread[0]} against {spread[1]}: one point per sensor-noise seed ({len(result.seeds)} seeds: "
-        f"{', '.join(map(str, result.seeds))}), least-squares line per controller."))
+    put(
+        "effort_accuracy",
+        spread is not None,
+        lambda: (
+            lambda: effort_accuracy(result, colours, *spread),
+            f"{spread[0]} against {spread[1]}: one point per sensor-noise seed ({len(result.seeds)} seeds: "
+            f"{', '.join(map(str, result.seeds))}), least-squares line per controller.",
+        ),
+    )
     figs.update(own)
     return figs
 

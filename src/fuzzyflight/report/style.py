@@ -9,15 +9,21 @@ controller. Legends go outside the axes (above them), so they never cover data.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Iterator
 
 #: Okabe–Ito colours (M. Okabe and K. Ito, "Color Universal Design", 2008), black and grey left out.
 PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#882255")
 
 #: Fixed colours of the controllers that ship with fuzzyflight (stable across reports).
-KNOWN = {"afflc": "#0072B2", "smc": "#D55E00", "flc": "#009E73", "aflc": "#CC79A7", "state-feedback": "#0072B2",
-         "pd": "#D55E00"}
+KNOWN = {
+    "afflc": "#0072B2",
+    "smc": "#D55E00",
+    "flc": "#009E73",
+    "aflc": "#CC79A7",
+    "state-feedback": "#0072B2",
+    "pd": "#D55E00",
+}
 
 #: The reference (desired) signal: black, dashed, drawn over the controllers.
 REFERENCE = {"color": "black", "ls": (0, (5, 3)), "lw": 1.1, "zorder": 5}
@@ -100,13 +106,20 @@ def new_figure(**kwargs):
 MARGINS = {"left": 0.8, "right": 0.2, "bottom": 0.55, "top": 0.2, "top_legend": 0.5}
 
 
-def fixed_layout(fig, *, legend: bool = False, top: float | None = None, wspace: float = 0.3,
-                 hspace: float = 0.25) -> None:
+def fixed_layout(
+    fig, *, legend: bool = False, top: float | None = None, wspace: float = 0.3, hspace: float = 0.25
+) -> None:
     """Place the axes of ``fig`` with the fixed :data:`MARGINS` (room for a legend row on top)."""
     w, h = fig.get_size_inches()
     t = top if top is not None else MARGINS["top_legend" if legend else "top"]
-    fig.subplots_adjust(left=MARGINS["left"] / w, right=1 - MARGINS["right"] / w, bottom=MARGINS["bottom"] / h,
-                        top=1 - t / h, wspace=wspace, hspace=hspace)
+    fig.subplots_adjust(
+        left=MARGINS["left"] / w,
+        right=1 - MARGINS["right"] / w,
+        bottom=MARGINS["bottom"] / h,
+        top=1 - t / h,
+        wspace=wspace,
+        hspace=hspace,
+    )
 
 
 def legend_above(fig, axes, ncol: int | None = None) -> None:

@@ -73,10 +73,30 @@ def _numeric(text: str) -> bool:
     return bool(re.fullmatch(r"[−+-]?(\d[\d.]*(e[+-]?\d+)?|∞)( \([a-z]\))?", text))
 
 
-_TEX = {"&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
-        "^": r"\textasciicircum{}", "\\": r"\textbackslash{}", "∞": r"$\infty$", "−": "$-$", "γ": r"$\gamma$",
-        "Ω": r"$\Omega$", "·": r"$\cdot$", "²": r"$^2$", "m̂": r"$\hat m$", "φ": r"$\phi$", "θ": r"$\theta$",
-        "ψ": r"$\psi$", "≤": r"$\le$", "≥": r"$\ge$"}
+_TEX = {
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+    "\\": r"\textbackslash{}",
+    "∞": r"$\infty$",
+    "−": "$-$",
+    "γ": r"$\gamma$",
+    "Ω": r"$\Omega$",
+    "·": r"$\cdot$",
+    "²": r"$^2$",
+    "m̂": r"$\hat m$",
+    "φ": r"$\phi$",
+    "θ": r"$\theta$",
+    "ψ": r"$\psi$",
+    "≤": r"$\le$",
+    "≥": r"$\ge$",
+}
 
 
 def tex_escape(text: str) -> str:
@@ -95,8 +115,12 @@ def to_latex(df: pd.DataFrame, caption: str | None = None, label: str | None = N
         lines.append(rf"\caption{{{tex_escape(caption)}}}")
     if label:
         lines.append(rf"\label{{{label}}}")
-    lines += [rf"\begin{{tabular}}{{{spec}}}", r"\toprule", " & ".join(tex_escape(h) for h in head) + r" \\",
-              r"\midrule"]
+    lines += [
+        rf"\begin{{tabular}}{{{spec}}}",
+        r"\toprule",
+        " & ".join(tex_escape(h) for h in head) + r" \\",
+        r"\midrule",
+    ]
     lines += [" & ".join(tex_escape(c) for c in r) + r" \\" for r in body]
     lines += [r"\bottomrule", r"\end{tabular}"]
     if foot:

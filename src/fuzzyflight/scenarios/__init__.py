@@ -1,5 +1,5 @@
 """Declarative scenarios: load a TOML file (or a built-in by name), validate it, and build
-the plant, the controllers and the run-time :class:`~fuzzyflight.setup.Setup`.
+the plant, the controllers and the run-time :class:`~fuzzyflight.core.run_setup.Setup`.
 
 >>> from fuzzyflight.scenarios import load
 >>> sc = load("oscillator-regulation")
@@ -19,14 +19,16 @@ import jax.numpy as jnp
 import numpy as np
 from pydantic import ValidationError
 
-from .. import _toml, registry
-from .._devices import jit, to_device as _device
-from ..controller import Controller
-from ..errors import ConfigError, UnknownNameError
-from ..plant import Plant
-from ..reference import Reference, Setpoint, WaveformReference
-from ..signals import names, waveform
-from ..setup import Channels, Events, Setup, Timing
+from ..core import registry
+from ..core import tomlio as _toml
+from ..core.controller import Controller
+from ..core.errors import ConfigError, UnknownNameError
+from ..core.plant import Plant
+from ..core.reference import Reference, Setpoint, WaveformReference
+from ..core.run_setup import Channels, Events, Setup, Timing
+from ..core.signals import names, waveform
+from ..runtime.devices import jit
+from ..runtime.devices import to_device as _device
 from ._schema import MetricSpec, ScenarioSpec, format_validation_error
 
 __all__ = ["Scenario", "load", "builtin_names", "from_dict", "disturbance_channels", "MetricSpec", "ScenarioSpec"]
@@ -126,7 +128,9 @@ class Scenario:
         Tl = ts.log_period or Tc
         n_sub = _multiple(Tc, ts.dt)
         if n_sub is None:
-            raise self._err(f"control period {Tc} s is not a multiple of the step dt = {ts.dt} s", "time.control_period")
+            raise self._err(
+                f"control period {Tc} s is not a multiple of the step dt = {ts.dt} s", "time.control_period"
+            )
         if _multiple(Tl, ts.dt) is None:
             raise self._err(f"log period {Tl} s is not a multiple of the step dt = {ts.dt} s", "time.log_period")
         n_cpl = _multiple(Tl, Tc)
@@ -139,8 +143,11 @@ class Scenario:
         n_log = _multiple(ts.duration, Tl)
         if n_log is None:
             lo = math.floor(ts.duration / Tl) * Tl
-            raise self._err(f"duration {ts.duration} s is not a multiple of the log period {Tl} s (the run would "
-                            f"simulate {lo:.12g} s); use {lo:.12g} or {lo + Tl:.12g}", "time.duration")
+            raise self._err(
+                f"duration {ts.duration} s is not a multiple of the log period {Tl} s (the run would "
+                f"simulate {lo:.12g} s); use {lo:.12g} or {lo + Tl:.12g}",
+                "time.duration",
+            )
         return Timing(dt=ts.dt, n_sub=n_sub, n_cpl=n_cpl, n_log=n_log, integrator=ts.integrator, unroll=ts.unroll)
 
     def plant_class(self) -> type:
@@ -155,7 +162,9 @@ class Scenario:
         states, outputs = names(cls.state_signals), names(cls.output_signals)
         for k in self.spec.initial_state:
             if k not in states:
-                raise self._err(f"unknown state {k!r}; states of {cls.name!r}: {', '.join(states)}", f"initial_state.{k}")
+                raise self._err(
+                    f"unknown state {k!r}; states of {cls.name!r}: {', '.join(states)}", f"initial_state.{k}"
+                )
         for k in self.spec.bounds:
             if k not in states:
                 raise self._err(f"unknown state {k!r}; states of {cls.name!r}: {', '.join(states)}", f"bounds.{k}")
@@ -165,16 +174,21 @@ class Scenario:
         params = cls.parameters()
         for i, ev in enumerate(self.spec.events):
             if ev.param not in params:
-                raise self._err(f"unknown plant parameter {ev.param!r}; known: {', '.join(params)}", f"events.{i}.param")
+                raise self._err(
+                    f"unknown plant parameter {ev.param!r}; known: {', '.join(params)}", f"events.{i}.param"
+                )
         known = {g: names(v) for g, v in disturbance_channels(cls).items()}
         for i, d in enumerate(self.spec.disturbances):
             group, _, sig = d.channel.partition(".")
             if group not in known:
-                raise self._err("channel must be 'dynamics.<name>', 'input.<name>' or 'output.<name>'",
-                                f"disturbances.{i}.channel")
+                raise self._err(
+                    "channel must be 'dynamics.<name>', 'input.<name>' or 'output.<name>'", f"disturbances.{i}.channel"
+                )
             if sig not in known[group]:
-                raise self._err(f"unknown {group} channel {sig!r}; known: {', '.join(known[group]) or '(none)'}",
-                                f"disturbances.{i}.channel")
+                raise self._err(
+                    f"unknown {group} channel {sig!r}; known: {', '.join(known[group]) or '(none)'}",
+                    f"disturbances.{i}.channel",
+                )
         for name in self.spec.controllers:
             registry.controller(name, source=self.source, key="controllers")
         for name in self.spec.controller:
@@ -202,11 +216,16 @@ class Scenario:
         for i in order:
             ev = self.spec.events[i]
             if ev.t >= duration:
-                raise self._err(f"event at t = {ev.t:g} s is at or after the end of the run ({duration:g} s): it "
-                                f"would never act", f"events.{i}.t")
+                raise self._err(
+                    f"event at t = {ev.t:g} s is at or after the end of the run ({duration:g} s): it would never act",
+                    f"events.{i}.t",
+                )
             if (ev.param, ev.t) in seen:
-                raise self._err(f"two events change {ev.param!r} at t = {ev.t:g} s (events {seen[ev.param, ev.t]} "
-                                f"and {i}); give one", f"events.{i}")
+                raise self._err(
+                    f"two events change {ev.param!r} at t = {ev.t:g} s (events {seen[ev.param, ev.t]} "
+                    f"and {i}); give one",
+                    f"events.{i}",
+                )
             seen[ev.param, ev.t] = i
             old = values[ev.param]
             new = {"set": np.full_like(old, ev.value), "add": old + ev.value, "scale": old * ev.value}[ev.op]
@@ -214,10 +233,11 @@ class Scenario:
             try:
                 p.check(new)
             except ConfigError as e:
-                raise self._err(f"the event at t = {ev.t:g} s ({ev.op} {ev.value:g}) makes {e.detail}",
-                                f"events.{i}") from None
+                raise self._err(
+                    f"the event at t = {ev.t:g} s ({ev.op} {ev.value:g}) makes {e.detail}", f"events.{i}"
+                ) from None
             values[ev.param] = new
-            from ..params import check_order
+            from ..core.params import check_order
 
             try:
                 check_order(info, values, when=f" after the event at t = {ev.t:g} s")
@@ -232,8 +252,11 @@ class Scenario:
                 if not (k.startswith("t_") and isinstance(v, (int, float)) and not isinstance(v, bool)):
                     continue
                 if not 0 <= v <= duration or (k == "t_start" and v >= duration):
-                    raise self._err(f"{k} = {v:g} s is outside the run (0 to {duration:g} s); the metric's "
-                                    f"window must lie inside it", f"metrics.{i}.{k}")
+                    raise self._err(
+                        f"{k} = {v:g} s is outside the run (0 to {duration:g} s); the metric's "
+                        f"window must lie inside it",
+                        f"metrics.{i}.{k}",
+                    )
 
     # -- builders ---------------------------------------------------------------------
     def nominal_plant(self) -> Plant:
@@ -249,8 +272,12 @@ class Scenario:
         for k, s in ps.true_scale.items():
             if k not in params:
                 raise self._err(f"unknown plant parameter {k!r}; known: {', '.join(params)}", f"plant.true_scale.{k}")
-            base = values.get(k, self.plant_class().presets.get(ps.preset or self.plant_class().default_preset or "", {})
-                              .get(k, params[k].default))
+            base = values.get(
+                k,
+                self.plant_class()
+                .presets.get(ps.preset or self.plant_class().default_preset or "", {})
+                .get(k, params[k].default),
+            )
             values[k] = (np.asarray(base, dtype=float) * s).tolist()
         return self.plant_class().from_config(ps.preset, source=self.source, key_prefix="plant.true_params.", **values)
 
@@ -260,9 +287,12 @@ class Scenario:
         plant_name = self.spec.plant.name
         if cls.plants and plant_name not in cls.plants:  # before its reference signals: the plant is the mistake
             fits = sorted(n for n, c in registry.controllers().items() if not c.plants or plant_name in c.plants)
-            raise ConfigError(f"controller {name!r} belongs to plant {' or '.join(cls.plants)}; this scenario simulates "
-                              f"{plant_name!r} (its controllers: {', '.join(fits) or 'none'})",
-                              source=self.source, key="controllers")
+            raise ConfigError(
+                f"controller {name!r} belongs to plant {' or '.join(cls.plants)}; this scenario simulates "
+                f"{plant_name!r} (its controllers: {', '.join(fits) or 'none'})",
+                source=self.source,
+                key="controllers",
+            )
         self.check_reference_for(cls)
         config = {**self.spec.controller.get(name, {}), **overrides}
         return cls.build(
@@ -278,10 +308,12 @@ class Scenario:
         have = {s.name for s in self.reference().signals()}
         missing = [n for n in cls.reference_signals if n not in have]
         if missing:
-            raise self._err(f"controller {cls.name!r} reads reference signal(s) {', '.join(missing)}, which this "
-                            f"reference does not provide (it gives: {', '.join(sorted(have)) or 'none'}); add them "
-                            f"to [reference] (derivatives 'dz', 'd2z' come from the reference's 'order')",
-                            "reference")
+            raise self._err(
+                f"controller {cls.name!r} reads reference signal(s) {', '.join(missing)}, which this "
+                f"reference does not provide (it gives: {', '.join(sorted(have)) or 'none'}); add them "
+                f"to [reference] (derivatives 'dz', 'd2z' come from the reference's 'order')",
+                "reference",
+            )
 
     def reference(self) -> Reference:
         """The reference generator of ``[reference]``."""
@@ -294,8 +326,11 @@ class Scenario:
             units = spec.pop("units", {})
             self._no_extra(spec, "reference")
             self._table_of(values, "reference.values", number=True)
-            kw = dict(names=tuple(values), units=tuple(units.get(k, "-") for k in values),
-                      values=jnp.asarray([float(v) for v in values.values()]))
+            kw = dict(
+                names=tuple(values),
+                units=tuple(units.get(k, "-") for k in values),
+                values=jnp.asarray([float(v) for v in values.values()]),
+            )
         elif cls is WaveformReference:
             sigs = spec.pop("signals", {})
             units = spec.pop("units", {})
@@ -303,8 +338,9 @@ class Scenario:
             self._table_of(sigs, "reference.signals", number=False)
             for n, terms in sigs.items():
                 if not (isinstance(terms, list) and all(isinstance(t, dict) for t in terms)):
-                    raise self._err("expected a list of waveform terms ({kind = ..., ...} tables)",
-                                    f"reference.signals.{n}")
+                    raise self._err(
+                        "expected a list of waveform terms ({kind = ..., ...} tables)", f"reference.signals.{n}"
+                    )
             from ._schema import TermSpec
 
             waves = []
@@ -316,7 +352,7 @@ class Scenario:
                     raise self._err(msg, f"reference.signals.{n}" + (f".{key}" if key else "")) from None
             kw = dict(names=tuple(sigs), units=tuple(units.get(k, "-") for k in sigs), waves=tuple(waves))
         else:
-            from ..params import resolve
+            from ..core.params import resolve
 
             kw = resolve(cls, spec, what=f"reference {kind!r}", source=self.source, key_prefix="reference.")
         if order is not None:
@@ -352,7 +388,7 @@ class Scenario:
         return f"d_{group}", wave, acc[disturbed[wave]].index(i)
 
     def setup(self, plant: Plant | None = None) -> Setup:
-        """The run-time :class:`~fuzzyflight.setup.Setup` for ``plant`` (default: the true plant)."""
+        """The run-time :class:`~fuzzyflight.core.run_setup.Setup` for ``plant`` (default: the true plant)."""
         plant = plant if plant is not None else self.true_plant()
         cls = type(plant)
         states, outputs = names(cls.state_signals), names(cls.output_signals)
@@ -366,9 +402,11 @@ class Scenario:
         for j in np.flatnonzero(~((lower <= x0) & (x0 <= upper))):
             k = states[j]
             given = k in self.spec.initial_state
-            raise self._err(f"the initial {k} = {x0[j]:g}{' (the plant default)' if not given else ''} is outside "
-                            f"the scenario's bounds [{lower[j]:g}, {upper[j]:g}]: the run would fail at t = 0",
-                            f"initial_state.{k}" if given else f"bounds.{k}")
+            raise self._err(
+                f"the initial {k} = {x0[j]:g}{' (the plant default)' if not given else ''} is outside "
+                f"the scenario's bounds [{lower[j]:g}, {upper[j]:g}]: the run would fail at t = 0",
+                f"initial_state.{k}" if given else f"bounds.{k}",
+            )
         noise = np.zeros(len(outputs))
         for k, s in self.spec.noise.items():
             noise[outputs.index(k)] = s
@@ -378,12 +416,19 @@ class Scenario:
         def channels(group: str) -> Channels:
             acc = groups[group]
             idx = tuple(sorted(acc))
-            return Channels(size=sizes[group], index=idx, waves=tuple(
-                waveform([self.spec.disturbances[j].as_dict() for j in acc[i]]) for i in idx))
+            return Channels(
+                size=sizes[group],
+                index=idx,
+                waves=tuple(waveform([self.spec.disturbances[j].as_dict() for j in acc[i]]) for i in idx),
+            )
 
         evs = sorted(self.spec.events, key=lambda e: e.t)
-        events = Events(params=tuple(e.param for e in evs), ops=tuple(e.op for e in evs),
-                        t=_device([e.t for e in evs]), value=_device([e.value for e in evs]))
+        events = Events(
+            params=tuple(e.param for e in evs),
+            ops=tuple(e.op for e in evs),
+            t=_device([e.t for e in evs]),
+            value=_device([e.value for e in evs]),
+        )
         return Setup(
             timing=self.timing(),
             reference=self.reference(),

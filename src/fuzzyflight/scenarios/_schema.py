@@ -9,11 +9,19 @@ import difflib
 import math
 from typing import Annotated, Any, Literal, get_args, get_origin
 
-from pydantic import (BaseModel, ConfigDict, Field, SerializeAsAny, ValidationError, WrapValidator, field_validator,
-                      model_validator)
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    ValidationError,
+    WrapValidator,
+    field_validator,
+    model_validator,
+)
 
-from ..metrics import MetricOptions
-from ..signals import WAVEFORM_KINDS
+from ..core.metrics import MetricOptions
+from ..core.signals import WAVEFORM_KINDS
 
 
 class _Model(BaseModel):
@@ -31,8 +39,13 @@ class TimeSpec(_Model):
     control_period: float | None = Field(default=None, gt=0, description="controller period [s] (default dt)")
     log_period: float | None = Field(default=None, gt=0, description="logging period [s] (default control period)")
     integrator: Literal["rk4", "euler"] = "rk4"
-    unroll: int = Field(default=1, ge=1, le=64, description="unroll factor of the control-period loop (speed "
-                        "knob: 1 compiles fastest and was fastest on CPU in benchmarks/sim_core.py)")
+    unroll: int = Field(
+        default=1,
+        ge=1,
+        le=64,
+        description="unroll factor of the control-period loop (speed "
+        "knob: 1 compiles fastest and was fastest on CPU in benchmarks/sim_core.py)",
+    )
 
 
 class PlantSpec(_Model):
@@ -51,7 +64,7 @@ class PlantSpec(_Model):
 
 
 class TermSpec(_Model):
-    """One waveform term (see :class:`fuzzyflight.signals.Waveform`); every number finite."""
+    """One waveform term (see :class:`fuzzyflight.core.signals.Waveform`); every number finite."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -109,13 +122,13 @@ class EventSpec(_Model):
 
 
 def _metric_entry(value: Any, handler: Any) -> Any:
-    from ..metrics import validate_entry
+    from ..core.metrics import validate_entry
 
     return validate_entry(value)
 
 
 #: One ``[[metrics]]`` entry: a discriminated union on ``kind`` over the options models of the
-#: metric kinds registered when the file is read (core and plugins), see :mod:`fuzzyflight.metrics`.
+#: metric kinds registered when the file is read (core and plugins), see :mod:`fuzzyflight.core.metrics`.
 MetricSpec = Annotated[SerializeAsAny[MetricOptions], WrapValidator(_metric_entry)]
 
 
@@ -230,7 +243,7 @@ def problems(err: ValidationError, model: type[BaseModel] | None = None) -> list
 
 
 def format_validation_error(err: ValidationError, model: type[BaseModel] | None = None) -> tuple[str | None, str]:
-    """A pydantic error as ``(key, message)`` for :class:`~fuzzyflight.errors.ConfigError`.
+    """A pydantic error as ``(key, message)`` for :class:`~fuzzyflight.core.errors.ConfigError`.
 
     One problem: its dotted key and message. Several: no single key, and a message listing
     every problem on its own line (unknown keys first, see :func:`problems`).

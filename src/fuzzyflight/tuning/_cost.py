@@ -1,5 +1,5 @@
 """Tuning costs as configuration: a weighted sum of metric kinds, computed by the one metric
-layer (:mod:`fuzzyflight.metrics`), inside the jitted batched simulation.
+layer (:mod:`fuzzyflight.core.metrics`), inside the jitted batched simulation.
 
 A cost term is a metric entry with a ``weight``: any registered metric kind (the core's
 ``ise``, ``iae``, ``itae``, ``rmse``, ``overshoot``, ``ripple``, ``saturation_time``,
@@ -9,7 +9,7 @@ value is the metric combined over the term's signals: summed, except ``rmse`` an
 ``estimation_error``, which combine as the norm √Σv² (the combined RMSE √(mean Σ_j e_j²)).
 
 ``references`` default to ``ref.<name>`` for each signal ``group.<name>`` of a tracking kind.
-Signal names follow the one rule of :func:`fuzzyflight.setup.resolve_signal` (``q`` is
+Signal names follow the one rule of :func:`fuzzyflight.core.run_setup.resolve_signal` (``q`` is
 ``state.q``).
 
 Divergence: a run whose status is not ``completed`` (non-finite or out of bounds) costs
@@ -41,18 +41,29 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
-from .. import _toml, registry
-from ..errors import ConfigError
-from ..metrics import MetricOptions, MetricPlan, parse_metric
-from ..setup import resolve_signal
+from ..core import registry
+from ..core import tomlio as _toml
+from ..core.errors import ConfigError
+from ..core.metrics import MetricOptions, MetricPlan, parse_metric
+from ..core.run_setup import resolve_signal
 
-__all__ = ["CostTerm", "CostSpec", "cost_from_dict", "load_cost", "default_cost", "evaluate_cost", "cost_plan",
-           "penalised", "DEFAULT_PENALTY"]
+__all__ = [
+    "CostTerm",
+    "CostSpec",
+    "cost_from_dict",
+    "load_cost",
+    "default_cost",
+    "evaluate_cost",
+    "cost_plan",
+    "penalised",
+    "DEFAULT_PENALTY",
+]
 
 DEFAULT_PENALTY = 1.0e6
 _COMMON = ("kind", "signals", "references", "weight")
@@ -70,12 +81,19 @@ class CostTerm:
     weight: float
     options: tuple[tuple[str, Any], ...]
 
-    def __init__(self, kind: str, signals: tuple[str, ...] | list[str], references: tuple[str, ...] | list[str] = (),
-                 weight: float = 1.0, **options: Any):
+    def __init__(
+        self,
+        kind: str,
+        signals: tuple[str, ...] | list[str],
+        references: tuple[str, ...] | list[str] = (),
+        weight: float = 1.0,
+        **options: Any,
+    ):
         reserved = sorted(set(options) & set(_RESERVED))
         if reserved:
-            raise ConfigError("unknown key (a cost term is one value: its signals are combined)",
-                              key=f"cost.terms.{reserved[0]}")
+            raise ConfigError(
+                "unknown key (a cost term is one value: its signals are combined)", key=f"cost.terms.{reserved[0]}"
+            )
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "signals", tuple(signals))
         object.__setattr__(self, "references", tuple(references))
@@ -89,8 +107,14 @@ class CostTerm:
     def metric(self, name: str | None = None, *, key: str = "cost.terms.0") -> MetricOptions:
         """The term as a metric entry: one row (``name``, default the label) combining the signals."""
         combine = "norm" if self.kind in ("rmse", "estimation_error") else "sum"
-        entry = dict(kind=self.kind, signals=list(self.signals), per_signal=False, aggregate=combine,
-                     aggregate_name=name or self.label, **dict(self.options))
+        entry = dict(
+            kind=self.kind,
+            signals=list(self.signals),
+            per_signal=False,
+            aggregate=combine,
+            aggregate_name=name or self.label,
+            **dict(self.options),
+        )
         if self.references:
             entry["references"] = list(self.references)
         return parse_metric(entry, key=key)
@@ -124,8 +148,10 @@ class CostSpec:
         if not self.terms:
             raise ConfigError("a cost needs at least one term", key="cost.terms")
         if not (math.isfinite(self.divergence_penalty) and self.divergence_penalty > 0):
-            raise ConfigError(f"divergence_penalty must be a finite number > 0, got {self.divergence_penalty}",
-                              key="cost.divergence_penalty")
+            raise ConfigError(
+                f"divergence_penalty must be a finite number > 0, got {self.divergence_penalty}",
+                key="cost.divergence_penalty",
+            )
         if self.aggregate not in ("mean", "max"):
             raise ConfigError(f"aggregate must be 'mean' or 'max', got {self.aggregate!r}", key="cost.aggregate")
         for s in self.seeds:
@@ -135,8 +161,10 @@ class CostSpec:
             if not (math.isfinite(t.weight) and t.weight >= 0):
                 raise ConfigError(f"weight must be a finite number >= 0, got {t.weight}", key=f"cost.terms.{i}.weight")
             if t.kind not in registry.metric_kinds():
-                raise ConfigError(f"unknown cost term kind {t.kind!r}; known (metric kinds): "
-                                  f"{', '.join(registry.metric_kinds())}", key=f"cost.terms.{i}.kind")
+                raise ConfigError(
+                    f"unknown cost term kind {t.kind!r}; known (metric kinds): {', '.join(registry.metric_kinds())}",
+                    key=f"cost.terms.{i}.kind",
+                )
 
     @property
     def labels(self) -> list[str]:
@@ -233,11 +261,13 @@ def cost_from_dict(data: Mapping[str, Any], *, source: str | None = None) -> Cos
                 raise e.located(source) from None
         terms.append(term)
     try:
-        return CostSpec(terms=tuple(terms),
-                        divergence_penalty=float(data.get("divergence_penalty", DEFAULT_PENALTY)),
-                        seeds=tuple(int(s) for s in data.get("seeds", [])),
-                        scenarios=tuple(str(s) for s in data.get("scenarios", [])),
-                        aggregate=str(data.get("aggregate", "mean")))
+        return CostSpec(
+            terms=tuple(terms),
+            divergence_penalty=float(data.get("divergence_penalty", DEFAULT_PENALTY)),
+            seeds=tuple(int(s) for s in data.get("seeds", [])),
+            scenarios=tuple(str(s) for s in data.get("scenarios", [])),
+            aggregate=str(data.get("aggregate", "mean")),
+        )
     except ConfigError as e:
         raise e.located(source) from None
     except (TypeError, ValueError) as e:
@@ -279,8 +309,9 @@ def default_cost(scenario) -> CostSpec:
 # -- evaluation: the metric layer, then the divergence penalty ------------------------------------
 def cost_plan(spec: CostSpec, units: Mapping[str, str]) -> MetricPlan:
     """The metric plan of a resolved cost: row ``term<i>`` is the value of term ``i``."""
-    return MetricPlan([t.metric(f"term{i}", key=f"cost.terms.{i}") for i, t in enumerate(spec.terms)], units,
-                      key="cost.terms")
+    return MetricPlan(
+        [t.metric(f"term{i}", key=f"cost.terms.{i}") for i, t in enumerate(spec.terms)], units, key="cost.terms"
+    )
 
 
 def penalised(spec: CostSpec, values, status, t_fail, duration: float) -> tuple[np.ndarray, np.ndarray]:

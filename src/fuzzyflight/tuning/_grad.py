@@ -4,7 +4,7 @@ seeds, several seeds per step), and optax's Adam and L-BFGS following it.
 
 The cost is the one of :mod:`._cost` (the same metric plan, the same divergence penalty, the same
 mean or max over scenarios × seeds), written as one JAX function of the gains: the closed loop of
-:func:`fuzzyflight.sim._closed_loop` with ``checkpoint=True`` (each log sample's block of control
+:func:`fuzzyflight.runtime.fast_loop.grouped_closed_loop` with ``checkpoint=True`` (each log sample's block of control
 periods is recomputed in the backward pass, so a 60-s run at 1 kHz keeps 6000 carries instead of
 60 000 steps of residuals), ``vmap``-ed over the noise seeds, reduced by the metric plan. Where the
 backward pass cannot be traced (a controller whose step runs a ``while_loop`` of data-dependent
@@ -35,15 +35,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import ConfigError
-from ..setup import log_columns, signal_table
-from ..sim import _closed_loop, _keys
+from ..core.errors import ConfigError
+from ..core.run_setup import log_columns, signal_table
+from ..core.sim import _keys
+from ..runtime.fast_loop import grouped_closed_loop
 from ._cost import CostSpec, cost_plan
 from ._space import SearchSpace
 
@@ -88,8 +90,9 @@ def _rebuilt(space: SearchSpace, base) -> list[str]:
         replaced = dataclasses.replace(base, **{gain: jnp.asarray(g, dtype=float)})
         built = base.with_gains(**{gain: g})
         a, b = jax.tree.leaves(replaced), jax.tree.leaves(built)
-        if len(a) != len(b) or any(np.shape(p) != np.shape(q) or not np.array_equal(np.asarray(p), np.asarray(q))
-                                   for p, q in zip(a, b)):
+        if len(a) != len(b) or any(
+            np.shape(p) != np.shape(q) or not np.array_equal(np.asarray(p), np.asarray(q)) for p, q in zip(a, b)
+        ):
             out.append(gain)
     return out
 
@@ -116,15 +119,25 @@ class ClosedLoopCost:
         unless its backward pass cannot be traced).
     """
 
-    def __init__(self, space: SearchSpace, runs: list[tuple], cost: CostSpec, seeds: tuple[int, ...], *,
-                 checkpoint: bool = True, mode: str = "auto"):
+    def __init__(
+        self,
+        space: SearchSpace,
+        runs: list[tuple],
+        cost: CostSpec,
+        seeds: tuple[int, ...],
+        *,
+        checkpoint: bool = True,
+        mode: str = "auto",
+    ):
         self.space, self.cost, self.seeds = space, cost, tuple(int(s) for s in seeds)
         rebuilt = _rebuilt(space, space.controller)
         if rebuilt:
-            raise ConfigError(f"controller {space.controller.name!r} rebuilds derived fields from "
-                              f"{', '.join(rebuilt)} outside JAX when its gains change: the gradient cannot "
-                              f"follow them; exclude them (a bounds file with exclude = [...]) or use a "
-                              f"derivative-free method (lahc, cma, ...)")
+            raise ConfigError(
+                f"controller {space.controller.name!r} rebuilds derived fields from "
+                f"{', '.join(rebuilt)} outside JAX when its gains change: the gradient cannot "
+                f"follow them; exclude them (a bounds file with exclude = [...]) or use a "
+                f"derivative-free method (lahc, cma, ...)"
+            )
         self.labels = cost.labels
         keys = _keys(np.asarray(self.seeds, dtype=np.int64))
         parts = []
@@ -137,7 +150,7 @@ class ClosedLoopCost:
 
         def run_terms(x, plant, setup, base, plan, table, key):
             ctrl = _with_gains(space, base, x)
-            out = _closed_loop(plant, (ctrl,), setup, key, checkpoint=checkpoint)[0]
+            out = grouped_closed_loop(plant, (ctrl,), setup, key, checkpoint=checkpoint)[0]
             cols = log_columns(out["logs"], table, only=plan.needed, xp=jnp)
             return plan(out["logs"]["t"], cols), out["status"], out["t_fail"]
 
@@ -232,8 +245,10 @@ def finite_difference_check(cost: ClosedLoopCost, z, *, step: float = 1e-4):
     z = jnp.asarray(z, dtype=float)
     v, g, _, bad, nonfinite = cost.value_and_grad(z)
     if bool(nonfinite):
-        raise ConfigError("the gradient of this cost is not finite at the start point (reverse mode met 0·∞, "
-                          "e.g. the square root of a quantity clipped to 0)")
+        raise ConfigError(
+            "the gradient of this cost is not finite at the start point (reverse mode met 0·∞, "
+            "e.g. the square root of a quantity clipped to 0)"
+        )
     n = z.shape[0]
     E = jnp.eye(n) * step
     forward = jax.jit(jax.vmap(lambda q: cost.objective(q)))
@@ -245,8 +260,15 @@ def finite_difference_check(cost: ClosedLoopCost, z, *, step: float = 1e-4):
     return pd.DataFrame(dict(gain=cost.space.names, grad=g, fd=fd, rel_error=rel)), float(v), bool(bad)
 
 
-def gradient_search(cost: ClosedLoopCost, u0, *, method: str = "adam", steps: int = 50, learning_rate: float = 0.05,
-                    record: Callable[..., None]) -> dict[str, Any]:
+def gradient_search(
+    cost: ClosedLoopCost,
+    u0,
+    *,
+    method: str = "adam",
+    steps: int = 50,
+    learning_rate: float = 0.05,
+    record: Callable[..., None],
+) -> dict[str, Any]:
     """Follow the gradient of ``cost`` from the unit-box point ``u0``.
 
     ``adam``: ``optax.adam(learning_rate)`` steps in ``z``; a step to a diverged candidate is

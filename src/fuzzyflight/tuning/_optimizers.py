@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 
 
 class Optimizer(abc.ABC):
@@ -65,8 +65,17 @@ class LAHC(Optimizer):
 
     name = "lahc"
 
-    def __init__(self, n, *, batch=1, seed=0, history_length: int = 20, step_fraction: float = 0.1,
-                 variant: str = "2017", neighbour: str = "one"):
+    def __init__(
+        self,
+        n,
+        *,
+        batch=1,
+        seed=0,
+        history_length: int = 20,
+        step_fraction: float = 0.1,
+        variant: str = "2017",
+        neighbour: str = "one",
+    ):
         super().__init__(n, batch=batch, seed=seed)
         import jax
 
@@ -80,9 +89,15 @@ class LAHC(Optimizer):
         from ..optim import lahc_init
 
         X = np.broadcast_to(np.asarray(x0, dtype=float), (self.batch, self.n))
-        self.state = lahc_init(X, np.full(self.batch, c0), (np.zeros(self.n), np.ones(self.n)),
-                               history_length=self.L, step_fraction=self.step_fraction, variant=self.variant,
-                               neighbour=self.neighbour)
+        self.state = lahc_init(
+            X,
+            np.full(self.batch, c0),
+            (np.zeros(self.n), np.ones(self.n)),
+            history_length=self.L,
+            step_fraction=self.step_fraction,
+            variant=self.variant,
+            neighbour=self.neighbour,
+        )
 
     def ask(self):
         import jax
@@ -144,9 +159,19 @@ class CMAES(Optimizer):
     def start(self, x0, c0):
         import cma
 
-        opts = {"bounds": [0.0, 1.0], "seed": self.seed + 1, "popsize": self.popsize, "verbose": -9,
-                "verb_log": 0, "verb_disp": 0, "tolx": 1e-12, "tolfun": 0.0, "tolfunhist": 0.0,
-                "tolstagnation": 10**9, "maxiter": 10**9}
+        opts = {
+            "bounds": [0.0, 1.0],
+            "seed": self.seed + 1,
+            "popsize": self.popsize,
+            "verbose": -9,
+            "verb_log": 0,
+            "verb_disp": 0,
+            "tolx": 1e-12,
+            "tolfun": 0.0,
+            "tolfunhist": 0.0,
+            "tolstagnation": 10**9,
+            "maxiter": 10**9,
+        }
         x0 = np.asarray(x0, dtype=float)
         if self.n == 1:  # cma needs n >= 2; search a dummy second coordinate
             x0 = np.append(x0, 0.5)
@@ -179,15 +204,17 @@ class TPE(Optimizer):
 
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         self._optuna = optuna
-        sampler = optuna.samplers.TPESampler(seed=self.seed, n_startup_trials=n_startup_trials, multivariate=True,
-                                             constant_liar=self.batch > 1)
+        sampler = optuna.samplers.TPESampler(
+            seed=self.seed, n_startup_trials=n_startup_trials, multivariate=True, constant_liar=self.batch > 1
+        )
         self.study = optuna.create_study(direction="minimize", sampler=sampler)
         self.dist = {f"x{i}": optuna.distributions.FloatDistribution(0.0, 1.0) for i in range(self.n)}
         self._trials: list = []
 
     def start(self, x0, c0):
-        t = self._optuna.trial.create_trial(params={f"x{i}": float(v) for i, v in enumerate(x0)},
-                                            distributions=self.dist, value=float(c0))
+        t = self._optuna.trial.create_trial(
+            params={f"x{i}": float(v) for i, v in enumerate(x0)}, distributions=self.dist, value=float(c0)
+        )
         self.study.add_trial(t)
 
     def ask(self):

@@ -1,6 +1,6 @@
 """The search space of a controller: its tunable gains flattened to a vector, scaled to a unit box.
 
-Every declared gain with ``tunable=True`` (see :func:`fuzzyflight.params.param`) is searched
+Every declared gain with ``tunable=True`` (see :func:`fuzzyflight.core.params.param`) is searched
 inside its ``tune_bounds`` (or its finite admissible ``bounds``) on its declared scale. Array
 gains contribute one coordinate per element, named ``K[0,1]`` (row-major). Optimisers see the
 unit box ``[0, 1]^n``; :meth:`SearchSpace.decode` maps back and clips, so a decoded gain is
@@ -22,14 +22,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
-from ..controller import Controller
-from .. import _toml
-from ..errors import ConfigError
+from ..core import tomlio as _toml
+from ..core.controller import Controller
+from ..core.errors import ConfigError
 
 _SCALES = ("linear", "log")
 
@@ -80,8 +81,13 @@ class SearchSpace:
 
     # -- construction -------------------------------------------------------------------
     @classmethod
-    def from_controller(cls, controller: Controller, overrides: Mapping[str, Any] | str | Path | None = None,
-                        *, source: str | None = None) -> "SearchSpace":
+    def from_controller(
+        cls,
+        controller: Controller,
+        overrides: Mapping[str, Any] | str | Path | None = None,
+        *,
+        source: str | None = None,
+    ) -> "SearchSpace":
         """The space of ``controller``'s tunable gains, with optional overrides.
 
         Parameters
@@ -129,8 +135,9 @@ class SearchSpace:
         for key, val in bounds.items():
             gain, idx = _parse_name(key)
             if gain not in info:
-                raise err(f"unknown parameter {gain!r} for controller {cname!r}; known: {', '.join(info)}",
-                          f"bounds.{key}")
+                raise err(
+                    f"unknown parameter {gain!r} for controller {cname!r}; known: {', '.join(info)}", f"bounds.{key}"
+                )
             scale = None
             if isinstance(val, dict):
                 bad = set(val) - {"lo", "hi", "scale"}
@@ -170,7 +177,7 @@ class SearchSpace:
                 continue
             value = np.asarray(getattr(controller, gain), dtype=float)
             whole = parsed.get(gain)
-            for idx in (np.ndindex(value.shape) if value.ndim else [()]):
+            for idx in np.ndindex(value.shape) if value.ndim else [()]:
                 ename = _element_name(gain, idx)
                 ov = parsed.get(ename) if idx else None
                 ov = ov or whole
@@ -180,8 +187,10 @@ class SearchSpace:
                     lo, hi = p.tune_bounds if p.tune_bounds is not None else p.bounds
                     scale = p.scale
                     if not (math.isfinite(lo) and math.isfinite(hi)):
-                        raise err(f"tunable gain {gain!r} of {cname!r} has no finite tune_bounds; "
-                                  f"give them under [bounds]", f"bounds.{gain}")
+                        raise err(
+                            f"tunable gain {gain!r} of {cname!r} has no finite tune_bounds; give them under [bounds]",
+                            f"bounds.{gain}",
+                        )
                 if scale == "log" and lo <= 0:
                     raise err(f"log scale needs lo > 0, got lo = {lo} for {ename}", f"bounds.{ename}")
                 dims.append(Dim(ename, gain, tuple(int(i) for i in idx), float(lo), float(hi), scale))

@@ -2,7 +2,7 @@
 
 One round = one :meth:`Optimizer.ask`: its candidates (e.g. one per LAHC chain) are split into
 blocks of ``batch`` controllers and each block is simulated in **one** batched simulation
-(:func:`fuzzyflight.sim.simulate_batch` with ``batched_controller=True``, × the cost's noise
+(:func:`fuzzyflight.core.sim.simulate_batch` with ``batched_controller=True``, × the cost's noise
 seeds) in metrics-only mode: the cost terms are metric kinds computed inside the jitted simulation
 (no log reaches the host), then weighted and penalised by :mod:`._cost`. Every block has the same size (the
 last one is padded with copies), so the simulation is compiled once.
@@ -18,16 +18,17 @@ import datetime as _dt
 import json
 import math
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
+from ..core.run_setup import signal_table
+from ..core.sim import simulate_batch, stack
 from ..scenarios import Scenario, load
-from ..sim import simulate_batch, stack
-from ..setup import signal_table
 from ._cost import CostSpec, cost_from_dict, cost_plan, default_cost, load_cost, penalised
 from ._grad import GRADIENT_METHODS, ClosedLoopCost, gradient_search
 from ._optimizers import METHODS, Optimizer, make_optimizer
@@ -70,8 +71,9 @@ class Evaluator:
         Controllers per batched simulation.
     """
 
-    def __init__(self, space: SearchSpace, scenarios: list[Scenario], cost: CostSpec, seeds: tuple[int, ...],
-                 batch: int):
+    def __init__(
+        self, space: SearchSpace, scenarios: list[Scenario], cost: CostSpec, seeds: tuple[int, ...], batch: int
+    ):
         self.space, self.batch, self.seeds = space, int(batch), tuple(int(s) for s in seeds)
         self.runs = []
         name = space.controller.name
@@ -95,7 +97,7 @@ class Evaluator:
         costs, terms, bad = [], [], []
         S = len(self.seeds)
         for i in range(0, m, self.batch):
-            rows = U[i: i + self.batch]
+            rows = U[i : i + self.batch]
             k = rows.shape[0]
             padded = np.concatenate([rows, np.repeat(rows[-1:], self.batch - k, axis=0)]) if k < self.batch else rows
             per_c, per_t, per_b = [], [], []
@@ -170,10 +172,17 @@ class TuneResult:
 
     def gains_toml(self) -> str:
         """The best gains as a gains file (``fuzzyflight run --gains``)."""
-        meta = dict(controller=self.controller, scenario=self.scenario, method=self.method,
-                    best_cost=self.best_cost, initial_cost=self.initial_cost, evaluations=self.n_evaluations,
-                    interrupted=self.interrupted, seed=int(self.settings.get("seed", 0)),
-                    created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+        meta = dict(
+            controller=self.controller,
+            scenario=self.scenario,
+            method=self.method,
+            best_cost=self.best_cost,
+            initial_cost=self.initial_cost,
+            evaluations=self.n_evaluations,
+            interrupted=self.interrupted,
+            seed=int(self.settings.get("seed", 0)),
+            created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        )
         lines = ["# written by fuzzyflight tune; use with: fuzzyflight run SCENARIO --gains THIS_FILE", "[meta]"]
         lines += [f"{k} = {_toml_value(v)}" for k, v in meta.items()]
         lines += ["", f"[controller.{_toml_key(self.controller)}]"]
@@ -182,19 +191,29 @@ class TuneResult:
 
     def summary(self) -> dict[str, Any]:
         """JSON-compatible summary (settings, space, cost, result)."""
-        return dict(controller=self.controller, scenario=self.scenario, method=self.method,
-                    settings=self.settings, space=self.space.describe(), cost=self.cost.to_dict(),
-                    initial_cost=self.initial_cost, best_cost=self.best_cost, best_gains=self.best_gains,
-                    evaluations=self.n_evaluations, rounds=self.n_rounds, wall_time_s=self.wall_time,
-                    interrupted=self.interrupted, evaluations_to_95=self.evaluations_to(0.95),
-                    rounds_to_95=self.rounds_to(0.95))
+        return dict(
+            controller=self.controller,
+            scenario=self.scenario,
+            method=self.method,
+            settings=self.settings,
+            space=self.space.describe(),
+            cost=self.cost.to_dict(),
+            initial_cost=self.initial_cost,
+            best_cost=self.best_cost,
+            best_gains=self.best_gains,
+            evaluations=self.n_evaluations,
+            rounds=self.n_rounds,
+            wall_time_s=self.wall_time,
+            interrupted=self.interrupted,
+            evaluations_to_95=self.evaluations_to(0.95),
+            rounds_to_95=self.rounds_to(0.95),
+        )
 
     def write(self, out: str | Path, *, plot: bool = True) -> dict[str, Path]:
         """Write ``best_gains.toml``, ``history.parquet``, ``summary.json`` and ``convergence.png``."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        files = {"gains": out / "best_gains.toml", "history": out / "history.parquet",
-                 "summary": out / "summary.json"}
+        files = {"gains": out / "best_gains.toml", "history": out / "history.parquet", "summary": out / "summary.json"}
         files["gains"].write_text(self.gains_toml())
         self.history.to_parquet(files["history"], index=False)
         files["summary"].write_text(json.dumps(self.summary(), indent=1, default=float))
@@ -232,8 +251,9 @@ def plot_convergence(history: pd.DataFrame, path: str | Path, *, title: str = ""
     ok = ~history["diverged"].to_numpy(bool)
     ax.scatter(history["eval"][ok], history["cost"][ok], s=6, alpha=0.35, label="candidate")
     if (~ok).any():
-        ax.scatter(history["eval"][~ok], history["cost"][~ok], s=10, marker="x", color="red",
-                   label="diverged (penalised)")
+        ax.scatter(
+            history["eval"][~ok], history["cost"][~ok], s=10, marker="x", color="red", label="diverged (penalised)"
+        )
     ax.step(history["eval"], history["best"], where="post", color="k", lw=1.5, label="best so far")
     if (history["cost"] > 0).all():
         ax.set_yscale("log")
@@ -326,10 +346,17 @@ def tune(
         opt: Optimizer = make_optimizer(method, space.n, batch=chains, seed=seed, **opts)
     evaluator = Evaluator(space, [sc, *extra], spec, seeds, batch=chains)
     labels = evaluator.cost.labels
-    settings = dict(method=method, budget=int(budget), chains=int(chains), seed=int(seed), seeds=list(seeds),
-                    history_length=int(history_length) if method == "lahc" else None,
-                    step_fraction=float(step_fraction) if method == "lahc" else None, options=opts,
-                    scenarios=[sc.name, *[s.name for s in extra]])
+    settings = dict(
+        method=method,
+        budget=int(budget),
+        chains=int(chains),
+        seed=int(seed),
+        seeds=list(seeds),
+        history_length=int(history_length) if method == "lahc" else None,
+        step_fraction=float(step_fraction) if method == "lahc" else None,
+        options=opts,
+        scenarios=[sc.name, *[s.name for s in extra]],
+    )
 
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
@@ -341,23 +368,32 @@ def tune(
         for j in range(len(C)):
             if C[j] < best["cost"]:
                 best["cost"], best["u"] = float(C[j]), np.array(U[j])
-            row = {"eval": len(rows), "round": rnd, "slot": j, "cost": float(C[j]), "best": best["cost"],
-                   "diverged": bool(D[j]), "accepted": (bool(acc[j]) if acc is not None else None),
-                   "wall_s": time.perf_counter() - t0}
+            row = {
+                "eval": len(rows),
+                "round": rnd,
+                "slot": j,
+                "cost": float(C[j]),
+                "best": best["cost"],
+                "diverged": bool(D[j]),
+                "accepted": (bool(acc[j]) if acc is not None else None),
+                "wall_s": time.perf_counter() - t0,
+            }
             row.update({f"term.{lab}": float(T[j, i]) for i, lab in enumerate(labels)})
             row.update({f"gain.{name}": float(X[j, i]) for i, name in enumerate(space.names)})
             rows.append(row)
 
-    from ..progress import progress_bar
+    from ..core.progress import progress_bar
 
     interrupted = False
     n_rounds = 0
     u0 = space.initial()
     if gradient:
-        return _gradient_tune(controller, sc, method, space, evaluator, seeds, int(budget), opts, settings, progress,
-                              out, callback)
-    with progress_bar(int(budget), f"tune {controller} ({method}, {chains} chain{'s' if chains > 1 else ''})",
-                      enabled=progress) as bar:
+        return _gradient_tune(
+            controller, sc, method, space, evaluator, seeds, int(budget), opts, settings, progress, out, callback
+        )
+    with progress_bar(
+        int(budget), f"tune {controller} ({method}, {chains} chain{'s' if chains > 1 else ''})", enabled=progress
+    ) as bar:
         try:
             C0, T0, D0 = evaluator(u0[None, :])
             record(0, u0[None, :], C0, T0, D0, {})
@@ -387,10 +423,22 @@ def tune(
     if best["u"] is None:  # interrupted before the start point was evaluated
         raise KeyboardInterrupt
     hist = pd.DataFrame(rows)
-    result = TuneResult(controller=controller, scenario=sc.name, method=method, space=space, cost=evaluator.cost,
-                        best_unit=best["u"], best_cost=best["cost"], initial_cost=float(rows[0]["cost"]),
-                        history=hist, n_evaluations=len(rows) - 1, n_rounds=n_rounds,
-                        wall_time=time.perf_counter() - t0, interrupted=interrupted, settings=settings)
+    result = TuneResult(
+        controller=controller,
+        scenario=sc.name,
+        method=method,
+        space=space,
+        cost=evaluator.cost,
+        best_unit=best["u"],
+        best_cost=best["cost"],
+        initial_cost=float(rows[0]["cost"]),
+        history=hist,
+        n_evaluations=len(rows) - 1,
+        n_rounds=n_rounds,
+        wall_time=time.perf_counter() - t0,
+        interrupted=interrupted,
+        settings=settings,
+    )
     if out is not None:
         result.write(out)
     return result
@@ -399,10 +447,11 @@ def tune(
 def _gradient_tune(controller, sc, method, space, evaluator, seeds, budget, opts, settings, progress, out, callback):
     """:func:`tune` with ``adam`` or ``lbfgs``: ``budget`` gradient steps (each one forward and
     backward closed loop per seed and scenario) through :mod:`._grad`."""
-    from ..progress import progress_bar
+    from ..core.progress import progress_bar
 
-    cost = ClosedLoopCost(space, [r[:5] for r in evaluator.runs], evaluator.cost, seeds,
-                          checkpoint=bool(opts.get("checkpoint", True)))
+    cost = ClosedLoopCost(
+        space, [r[:5] for r in evaluator.runs], evaluator.cost, seeds, checkpoint=bool(opts.get("checkpoint", True))
+    )
     labels = evaluator.cost.labels
     rows: list[dict[str, Any]] = []
     best = {"cost": math.inf, "u": None}
@@ -410,15 +459,24 @@ def _gradient_tune(controller, sc, method, space, evaluator, seeds, budget, opts
     interrupted = False
 
     with progress_bar(budget, f"tune {controller} ({method})", enabled=progress) as bar:
+
         def record(k, u, c, terms, diverged):
             if c < best["cost"] and not diverged:
                 best["cost"], best["u"] = float(c), np.array(u)
             x = space.to_physical(u)
-            row = {"eval": len(rows), "round": k, "slot": 0, "cost": float(c),
-                   "best": best["cost"] if best["u"] is not None else float(c), "diverged": bool(diverged),
-                   "accepted": None, "wall_s": time.perf_counter() - t0}
-            row.update({f"term.{lab}": (float(terms[i]) if terms is not None else math.nan)
-                        for i, lab in enumerate(labels)})
+            row = {
+                "eval": len(rows),
+                "round": k,
+                "slot": 0,
+                "cost": float(c),
+                "best": best["cost"] if best["u"] is not None else float(c),
+                "diverged": bool(diverged),
+                "accepted": None,
+                "wall_s": time.perf_counter() - t0,
+            }
+            row.update(
+                {f"term.{lab}": (float(terms[i]) if terms is not None else math.nan) for i, lab in enumerate(labels)}
+            )
             row.update({f"gain.{name}": float(x[i]) for i, name in enumerate(space.names)})
             rows.append(row)
             if k > 0:
@@ -427,8 +485,14 @@ def _gradient_tune(controller, sc, method, space, evaluator, seeds, budget, opts
                     callback(dict(round=k, evaluations=k, best_cost=best["cost"], stats={}))
 
         try:
-            info = gradient_search(cost, space.initial(), method=method, steps=budget,
-                                   learning_rate=float(opts.get("learning_rate", 0.05)), record=record)
+            info = gradient_search(
+                cost,
+                space.initial(),
+                method=method,
+                steps=budget,
+                learning_rate=float(opts.get("learning_rate", 0.05)),
+                record=record,
+            )
         except KeyboardInterrupt:
             interrupted = True
             info = {"status": "interrupted", "steps": len(rows) - 1, "halvings": None}
@@ -436,12 +500,25 @@ def _gradient_tune(controller, sc, method, space, evaluator, seeds, budget, opts
         raise KeyboardInterrupt
     if best["u"] is None:  # the start itself diverged
         best["u"], best["cost"] = np.array(space.initial()), float(rows[0]["cost"])
-    settings = dict(settings, status=info["status"], halvings=info["halvings"],
-                    learning_rate=float(opts.get("learning_rate", 0.05)))
-    result = TuneResult(controller=controller, scenario=sc.name, method=method, space=space, cost=evaluator.cost,
-                        best_unit=best["u"], best_cost=best["cost"], initial_cost=float(rows[0]["cost"]),
-                        history=pd.DataFrame(rows), n_evaluations=len(rows) - 1, n_rounds=int(info["steps"]),
-                        wall_time=time.perf_counter() - t0, interrupted=interrupted, settings=settings)
+    settings = dict(
+        settings, status=info["status"], halvings=info["halvings"], learning_rate=float(opts.get("learning_rate", 0.05))
+    )
+    result = TuneResult(
+        controller=controller,
+        scenario=sc.name,
+        method=method,
+        space=space,
+        cost=evaluator.cost,
+        best_unit=best["u"],
+        best_cost=best["cost"],
+        initial_cost=float(rows[0]["cost"]),
+        history=pd.DataFrame(rows),
+        n_evaluations=len(rows) - 1,
+        n_rounds=int(info["steps"]),
+        wall_time=time.perf_counter() - t0,
+        interrupted=interrupted,
+        settings=settings,
+    )
     if out is not None:
         result.write(out)
     return result
@@ -467,8 +544,16 @@ def compare_methods(
     for m in methods:
         r = tune(controller, scenario, method=m, budget=budget, chains=chains, seed=seed, progress=progress, **kw)
         results[m] = r
-        rows.append(dict(method=m, initial_cost=r.initial_cost, best_cost=r.best_cost,
-                         improvement=1.0 - r.best_cost / r.initial_cost if r.initial_cost else float("nan"),
-                         evaluations=r.n_evaluations, evals_to_95=r.evaluations_to(0.95),
-                         wall_time_s=r.wall_time, diverged=int(r.history["diverged"].sum())))
+        rows.append(
+            dict(
+                method=m,
+                initial_cost=r.initial_cost,
+                best_cost=r.best_cost,
+                improvement=1.0 - r.best_cost / r.initial_cost if r.initial_cost else float("nan"),
+                evaluations=r.n_evaluations,
+                evals_to_95=r.evaluations_to(0.95),
+                wall_time_s=r.wall_time,
+                diverged=int(r.history["diverged"].sum()),
+            )
+        )
     return pd.DataFrame(rows), results

@@ -8,7 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from fuzzyflight.errors import FuzzyflightError
+from fuzzyflight.core.errors import FuzzyflightError
 
 
 def _console():
@@ -37,8 +37,10 @@ def handler(args: argparse.Namespace) -> int:
         if v is not None and v < least:
             raise FuzzyflightError(f"--{flag} must be >= {least}, got {v}")
     if args.budget < args.chains:
-        raise FuzzyflightError(f"--budget ({args.budget}) must be at least --chains ({args.chains}): each round "
-                               f"evaluates one candidate per chain")
+        raise FuzzyflightError(
+            f"--budget ({args.budget}) must be at least --chains ({args.chains}): each round "
+            f"evaluates one candidate per chain"
+        )
     if args.compare is not None and not any(m.strip() for m in args.compare.split(",")):
         raise FuzzyflightError("--compare is empty; give comma-separated methods")
     if args.controller is not None and not all(c.strip() for c in args.controller.split(",")):
@@ -53,15 +55,26 @@ def handler(args: argparse.Namespace) -> int:
         from ..experiments import check_output_folder
 
         check_output_folder(args.out, results=False)
-    common = dict(budget=args.budget, chains=args.chains, history_length=args.history, seed=args.seed,
-                  cost=args.cost, bounds=args.bounds)
+    common = dict(
+        budget=args.budget,
+        chains=args.chains,
+        history_length=args.history,
+        seed=args.seed,
+        cost=args.cost,
+        bounds=args.bounds,
+    )
     if args.table3:
         from fuzzyflight.quadrotor.position.table3 import table3
 
         ctrls = tuple(args.controller.split(",")) if args.controller else ("smc", "flc", "aflc", "afflc")
         out = Path(args.out) if args.out else Path("results") / "table3"
-        table, _ = table3(args.scenario or "quadrotor-payload-onpath", ctrls, progress=_progress() and not args.quiet,
-                          out=out, **{k: v for k, v in common.items() if k != "bounds"})
+        table, _ = table3(
+            args.scenario or "quadrotor-payload-onpath",
+            ctrls,
+            progress=_progress() and not args.quiet,
+            out=out,
+            **{k: v for k, v in common.items() if k != "bounds"},
+        )
         _print_df(con, table, "Table 3: LAHC tuning, ours vs the seed paper")
         con.print(f"written to {out}/ (table3.csv, table3.md, tuned_gains.toml, one folder per controller)")
         return 0
@@ -75,9 +88,14 @@ def handler(args: argparse.Namespace) -> int:
     sc = load(args.scenario)
     if args.compare:
         methods = tuple(m.strip() for m in args.compare.split(",") if m.strip())
-        table, results = compare_methods(args.controller, sc, methods, progress=_progress() and not args.quiet,
-                                         **{k: v for k, v in common.items() if k != "history_length"},
-                                         history_length=args.history)
+        table, results = compare_methods(
+            args.controller,
+            sc,
+            methods,
+            progress=_progress() and not args.quiet,
+            **{k: v for k, v in common.items() if k != "history_length"},
+            history_length=args.history,
+        )
         _print_df(con, table, f"{args.controller} on {sc.name}: {args.budget} evaluations per method")
         out = Path(args.out) if args.out else Path("results") / f"tune-{args.controller}-{sc.name}"
         for m, r in results.items():
@@ -87,23 +105,45 @@ def handler(args: argparse.Namespace) -> int:
         con.print(f"written to {out}/ (comparison.csv, one folder per method)")
         return 0
     out = Path(args.out) if args.out else Path("results") / f"tune-{args.controller}-{sc.name}"
-    res = tune(args.controller, sc, method=args.method, progress=_progress() and not args.quiet, out=out,
-               options=options, **common)
+    res = tune(
+        args.controller,
+        sc,
+        method=args.method,
+        progress=_progress() and not args.quiet,
+        out=out,
+        options=options,
+        **common,
+    )
     x0 = res.space.to_physical(res.space.initial())
     xb = res.space.to_physical(res.best_unit)
-    gains = pd.DataFrame([dict(gain=d.name, lo=d.lo, hi=d.hi, scale=d.scale, initial=float(a), best=float(b))
-                          for d, a, b in zip(res.space.dims, x0, xb)])
+    gains = pd.DataFrame(
+        [
+            dict(gain=d.name, lo=d.lo, hi=d.hi, scale=d.scale, initial=float(a), best=float(b))
+            for d, a, b in zip(res.space.dims, x0, xb)
+        ]
+    )
     _print_df(con, gains, f"{args.controller} on {sc.name} ({args.method})")
-    con.print(f"cost {res.initial_cost:.6g} -> {res.best_cost:.6g} in {res.n_evaluations} evaluations "
-              f"({res.n_rounds} rounds, {res.wall_time:.1f} s); 95 % of the improvement after "
-              f"{res.evaluations_to(0.95)} evaluations")
+    con.print(
+        f"cost {res.initial_cost:.6g} -> {res.best_cost:.6g} in {res.n_evaluations} evaluations "
+        f"({res.n_rounds} rounds, {res.wall_time:.1f} s); 95 % of the improvement after "
+        f"{res.evaluations_to(0.95)} evaluations"
+    )
     status = res.settings.get("status")
     if status not in (None, "completed"):
-        con.print(f"[yellow]{args.method} ended {status}[/yellow]: "
-                  + ("a step to a diverged candidate could not be undone by shorter steps" if status == "diverged"
-                     else "the line search found no decrease" if status == "stalled" else "see summary.json"))
+        con.print(
+            f"[yellow]{args.method} ended {status}[/yellow]: "
+            + (
+                "a step to a diverged candidate could not be undone by shorter steps"
+                if status == "diverged"
+                else "the line search found no decrease"
+                if status == "stalled"
+                else "see summary.json"
+            )
+        )
     if res.interrupted:
         con.print("[yellow]interrupted[/yellow]: the best gains so far were kept")
-    con.print(f"written to {out}/ (best_gains.toml, history.parquet, convergence.png, summary.json); "
-              f"use: fuzzyflight run {args.scenario} --gains {out / 'best_gains.toml'}")
+    con.print(
+        f"written to {out}/ (best_gains.toml, history.parquet, convergence.png, summary.json); "
+        f"use: fuzzyflight run {args.scenario} --gains {out / 'best_gains.toml'}"
+    )
     return 130 if res.interrupted else 0

@@ -12,10 +12,10 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from .._pytree import pytree_dataclass, static
-from ..controller import Controller
-from ..errors import ConfigError
-from ..params import param
+from ..core.controller import Controller
+from ..core.errors import ConfigError
+from ..core.params import param
+from ..core.pytree import pytree_dataclass, static
 
 
 @pytree_dataclass
@@ -25,12 +25,33 @@ class PD(Controller):
     name: ClassVar[str] = "pd"
     description: ClassVar[str] = "u = u0 + kp (q_ref - q) + kd (v_ref - v), 2-state validation plants"
     plants: ClassVar[tuple[str, ...]] = ("damped-oscillator", "double-integrator")
-    kp: jnp.ndarray = param(1.0, unit="N/m", doc="proportional gain", bounds=(0.0, 1e6), tunable=True,
-                            scale="log", tune_bounds=(0.1, 1000.0))
-    kd: jnp.ndarray = param(1.0, unit="N·s/m", doc="derivative gain", bounds=(0.0, 1e6), tunable=True,
-                            scale="log", tune_bounds=(0.01, 100.0))
-    u0: jnp.ndarray = param(0.0, unit="N", doc="feed-forward force", bounds=(-1e6, 1e6), tunable=True,
-                            scale="linear", tune_bounds=(-5.0, 5.0))
+    kp: jnp.ndarray = param(
+        1.0,
+        unit="N/m",
+        doc="proportional gain",
+        bounds=(0.0, 1e6),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.1, 1000.0),
+    )
+    kd: jnp.ndarray = param(
+        1.0,
+        unit="N·s/m",
+        doc="derivative gain",
+        bounds=(0.0, 1e6),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.01, 100.0),
+    )
+    u0: jnp.ndarray = param(
+        0.0,
+        unit="N",
+        doc="feed-forward force",
+        bounds=(-1e6, 1e6),
+        tunable=True,
+        scale="linear",
+        tune_bounds=(-5.0, 5.0),
+    )
     ref_names: tuple[str, ...] = static(())
 
     @classmethod

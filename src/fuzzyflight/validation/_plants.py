@@ -6,10 +6,10 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from .._pytree import pytree_dataclass
-from ..params import param
-from ..plant import Plant
-from ..signals import Signal
+from ..core.params import param
+from ..core.plant import Plant
+from ..core.pytree import pytree_dataclass
+from ..core.signals import Signal
 
 
 @pytree_dataclass
@@ -97,12 +97,27 @@ class RigidBody12(Plant):
     description: ClassVar[str] = "12-state rigid body, thrust + torques (benchmark plant)"
     state_signals: ClassVar = tuple(
         Signal(n, u)
-        for n, u in [("x", "m"), ("y", "m"), ("z", "m"), ("phi", "rad"), ("theta", "rad"), ("psi", "rad"),
-                     ("dx", "m/s"), ("dy", "m/s"), ("dz", "m/s"), ("dphi", "rad/s"), ("dtheta", "rad/s"),
-                     ("dpsi", "rad/s")]
+        for n, u in [
+            ("x", "m"),
+            ("y", "m"),
+            ("z", "m"),
+            ("phi", "rad"),
+            ("theta", "rad"),
+            ("psi", "rad"),
+            ("dx", "m/s"),
+            ("dy", "m/s"),
+            ("dz", "m/s"),
+            ("dphi", "rad/s"),
+            ("dtheta", "rad/s"),
+            ("dpsi", "rad/s"),
+        ]
     )
-    input_signals: ClassVar = (Signal("U1", "N"), Signal("tau_phi", "N·m"), Signal("tau_theta", "N·m"),
-                               Signal("tau_psi", "N·m"))
+    input_signals: ClassVar = (
+        Signal("U1", "N"),
+        Signal("tau_phi", "N·m"),
+        Signal("tau_theta", "N·m"),
+        Signal("tau_psi", "N·m"),
+    )
     output_signals: ClassVar = state_signals
     m: jnp.ndarray = param(2.0, unit="kg", doc="mass", bounds=(1e-6, 1e6))
     g: jnp.ndarray = param(9.81, unit="m/s^2", doc="gravity", bounds=(0.0, 100.0))
@@ -114,8 +129,14 @@ class RigidBody12(Plant):
         phi, theta, psi = x[3], x[4], x[5]
         dphi, dtheta, dpsi = x[9], x[10], x[11]
         U1, tp, tt, ts = u[0], u[1], u[2], u[3]
-        cphi, sphi, cth, sth, cps, sps = (jnp.cos(phi), jnp.sin(phi), jnp.cos(theta), jnp.sin(theta),
-                                          jnp.cos(psi), jnp.sin(psi))
+        cphi, sphi, cth, sth, cps, sps = (
+            jnp.cos(phi),
+            jnp.sin(phi),
+            jnp.cos(theta),
+            jnp.sin(theta),
+            jnp.cos(psi),
+            jnp.sin(psi),
+        )
         ax = (cphi * sth * cps + sphi * sps) * U1 / self.m
         ay = (cphi * sth * sps - sphi * cps) * U1 / self.m
         az = cphi * cth * U1 / self.m - self.g

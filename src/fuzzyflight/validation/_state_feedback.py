@@ -6,10 +6,10 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from .._pytree import pytree_dataclass, static
-from ..controller import Controller
-from ..errors import ConfigError
-from ..params import param
+from ..core.controller import Controller
+from ..core.errors import ConfigError
+from ..core.params import param
+from ..core.pytree import pytree_dataclass, static
 
 
 @pytree_dataclass
@@ -23,10 +23,8 @@ class StateFeedback(Controller):
 
     name: ClassVar[str] = "state-feedback"
     description: ClassVar[str] = "u = u0 - K (y - y_ref), any plant"
-    K: jnp.ndarray = param(0.0, unit="mixed", doc="feedback gain matrix (n_u × n_y), scalar broadcast",
-                           any_shape=True)
-    u0: jnp.ndarray = param(0.0, unit="mixed", doc="feed-forward input (n_u,), scalar broadcast",
-                            any_shape=True)
+    K: jnp.ndarray = param(0.0, unit="mixed", doc="feedback gain matrix (n_u × n_y), scalar broadcast", any_shape=True)
+    u0: jnp.ndarray = param(0.0, unit="mixed", doc="feed-forward input (n_u,), scalar broadcast", any_shape=True)
     ref_names: tuple[str | None, ...] = static(())
 
     @classmethod

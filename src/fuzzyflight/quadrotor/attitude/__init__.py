@@ -11,15 +11,30 @@ from __future__ import annotations
 
 from importlib import resources as _resources
 
-from fuzzyflight._lazy import lazy_namespace as _lazy_namespace
+from fuzzyflight.core.lazy import lazy_namespace as _lazy_namespace
 
 #: Public name → the private module that defines it (imported on first access, PEP 562: the
 #: registry names this vehicle's plant and controllers without importing them).
 _EXPORTS = {
     **dict.fromkeys(("AFSMPC", "DOAFSMPC", "SMPC", "AttitudeMPC"), "_controllers"),
-    **dict.fromkeys(("ABLATIONS", "PAPER_TABLE4", "READINGS", "ablations", "adaptation", "horizon_comparison",
-                     "mismatch_plants", "mismatch_summary", "readings", "rmse_axes", "run_batch", "sensitivity",
-                     "table4"), "_experiments"),
+    **dict.fromkeys(
+        (
+            "ABLATIONS",
+            "PAPER_TABLE4",
+            "READINGS",
+            "ablations",
+            "adaptation",
+            "horizon_comparison",
+            "mismatch_plants",
+            "mismatch_summary",
+            "readings",
+            "rmse_axes",
+            "run_batch",
+            "sensitivity",
+            "table4",
+        ),
+        "_experiments",
+    ),
     **dict.fromkeys(("QuadrotorAttitude", "attitude_rhs", "euler_rate_matrix", "rk4_flow"), "_model"),
     **dict.fromkeys(("TSModel", "local_model", "ts_model"), "_ts"),
 }
@@ -39,6 +54,30 @@ def register(reg) -> None:
     reg.tables("quadrotor-attitude", "fuzzyflight.quadrotor.attitude._experiments:tables")
 
 
-__all__ = ["register", "ABLATIONS", "PAPER_TABLE4", "READINGS", "ablations", "adaptation", "horizon_comparison",
-           "mismatch_plants", "mismatch_summary", "readings", "rmse_axes", "run_batch", "sensitivity", "table4", "AFSMPC", "DOAFSMPC", "SMPC", "AttitudeMPC", "QuadrotorAttitude", "TSModel", "attitude_rhs",
-           "euler_rate_matrix", "local_model", "rk4_flow", "ts_model"]
+__all__ = [
+    "register",
+    "ABLATIONS",
+    "PAPER_TABLE4",
+    "READINGS",
+    "ablations",
+    "adaptation",
+    "horizon_comparison",
+    "mismatch_plants",
+    "mismatch_summary",
+    "readings",
+    "rmse_axes",
+    "run_batch",
+    "sensitivity",
+    "table4",
+    "AFSMPC",
+    "DOAFSMPC",
+    "SMPC",
+    "AttitudeMPC",
+    "QuadrotorAttitude",
+    "TSModel",
+    "attitude_rhs",
+    "euler_rate_matrix",
+    "local_model",
+    "rk4_flow",
+    "ts_model",
+]

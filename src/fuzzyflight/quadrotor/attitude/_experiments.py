@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from ... import scenarios
-from ...sim import simulate_batch, stack
+from ...core.sim import simulate_batch, stack
 
 AXES = ("phi", "theta", "psi")
 CONTROLLERS = ("smpc", "afsmpc", "do-afsmpc")
@@ -20,13 +20,21 @@ CONTROLLERS = ("smpc", "afsmpc", "do-afsmpc")
 #: (torque, rate components ``accel`` or angle components of ẋ) × time base of k in the references
 #: × start (at rest, or ``-onref``). The chosen default, torque in samples from rest, is
 #: ``attitude-disturbance`` itself.
-READINGS = tuple("attitude-disturbance" if (inj, tb, start) == ("torque", "samples", "")
-                 else f"attitude-disturbance-{inj}-{tb}{start}" for inj in ("torque", "accel", "angle")
-                 for tb in ("samples", "seconds") for start in ("", "-onref"))
+READINGS = tuple(
+    "attitude-disturbance"
+    if (inj, tb, start) == ("torque", "samples", "")
+    else f"attitude-disturbance-{inj}-{tb}{start}"
+    for inj in ("torque", "accel", "angle")
+    for tb in ("samples", "seconds")
+    for start in ("", "-onref")
+)
 
 #: Seed 001, Table 4: RMSE [rad] per axis, as printed.
-PAPER_TABLE4 = {"smpc": (0.0412, 0.0518, 0.0453), "afsmpc": (0.0307, 0.0377, 0.0326),
-                "do-afsmpc": (0.0269, 0.0291, 0.0301)}
+PAPER_TABLE4 = {
+    "smpc": (0.0412, 0.0518, 0.0453),
+    "afsmpc": (0.0307, 0.0377, 0.0326),
+    "do-afsmpc": (0.0269, 0.0291, 0.0301),
+}
 
 
 def _scenario(name, duration):
@@ -39,7 +47,7 @@ def _scenario(name, duration):
 
 
 def rmse_axes(batch) -> np.ndarray:
-    """Per-run, per-axis RMSE [rad] of a :class:`~fuzzyflight.trajectory.TrajectoryBatch`, (B, 3)."""
+    """Per-run, per-axis RMSE [rad] of a :class:`~fuzzyflight.core.trajectory.TrajectoryBatch`, (B, 3)."""
     return np.stack([np.sqrt(np.mean((batch[f"state.{a}"] - batch[f"ref.{a}"]) ** 2, axis=1)) for a in AXES], axis=1)
 
 
@@ -60,9 +68,12 @@ def adaptation(batch) -> dict:
     """How often the adaptive parts act in a batch: the fractions of control steps at which
     N_p and W change, and at which they sit on a bound of their range (over all runs)."""
     Np, W = np.asarray(batch["tel.Np"]), np.asarray(batch["tel.W"])
-    return dict(Np_moves=float(np.mean(np.diff(Np, axis=1) != 0)), W_moves=float(np.mean(np.diff(W, axis=1) != 0)),
-                Np_at_bound=float(np.mean((Np <= Np.min()) | (Np >= Np.max()))) if np.ptp(Np) else 1.0,
-                W_at_bound=float(np.mean((W <= W.min()) | (W >= W.max()))) if np.ptp(W) else 1.0)
+    return dict(
+        Np_moves=float(np.mean(np.diff(Np, axis=1) != 0)),
+        W_moves=float(np.mean(np.diff(W, axis=1) != 0)),
+        Np_at_bound=float(np.mean((Np <= Np.min()) | (Np >= Np.max()))) if np.ptp(Np) else 1.0,
+        W_at_bound=float(np.mean((W <= W.min()) | (W >= W.max()))) if np.ptp(W) else 1.0,
+    )
 
 
 def table4(scenario: str = "attitude-disturbance", seeds: int = 10, duration=None) -> pd.DataFrame:
@@ -74,9 +85,19 @@ def table4(scenario: str = "attitude-disturbance", seeds: int = 10, duration=Non
         r = rmse_axes(b)
         moves = adaptation(b) if c != "smpc" else dict.fromkeys(("Np_moves", "W_moves"), np.nan)
         for i, a in enumerate(AXES):
-            rows.append(dict(scenario=scenario, controller=c, axis=a, median=np.median(r[:, i]), min=r[:, i].min(),
-                             max=r[:, i].max(), paper=PAPER_TABLE4[c][i], Np_moves=moves["Np_moves"],
-                             W_moves=moves["W_moves"]))
+            rows.append(
+                dict(
+                    scenario=scenario,
+                    controller=c,
+                    axis=a,
+                    median=np.median(r[:, i]),
+                    min=r[:, i].min(),
+                    max=r[:, i].max(),
+                    paper=PAPER_TABLE4[c][i],
+                    Np_moves=moves["Np_moves"],
+                    W_moves=moves["W_moves"],
+                )
+            )
     return pd.DataFrame(rows)
 
 
@@ -85,19 +106,27 @@ def readings(seeds: int = 5, duration=None, names=READINGS) -> pd.DataFrame:
     return pd.concat([table4(n, seeds, duration) for n in names], ignore_index=True)
 
 
-def horizon_comparison(seeds: int = 5, duration=None, horizons=(1, 3, 6, 10, 15),
-                       scenario: str = "attitude-tracking") -> pd.DataFrame:
+def horizon_comparison(
+    seeds: int = 5, duration=None, horizons=(1, 3, 6, 10, 15), scenario: str = "attitude-tracking"
+) -> pd.DataFrame:
     """``smpc`` with fixed N_p against the adaptive horizon: ``afsmpc`` with W fixed (the
     horizon rule alone on top of the AUKF) and the full ``afsmpc``. Median RMSE per axis and
     the median of ‖(roll, pitch, yaw)‖ ("total")."""
     runs = [(f"fixed {Np}", "smpc", dict(Np=float(Np))) for Np in horizons]
-    runs += [("adaptive, W fixed (afsmpc)", "afsmpc", ABLATIONS["no Q-learning (W fixed)"]),
-             ("adaptive (afsmpc)", "afsmpc", {})]
+    runs += [
+        ("adaptive, W fixed (afsmpc)", "afsmpc", ABLATIONS["no Q-learning (W fixed)"]),
+        ("adaptive (afsmpc)", "afsmpc", {}),
+    ]
     rows = []
     for label, c, gains in runs:
         r = rmse_axes(run_batch(scenario, c, seeds, duration=duration, **gains))
-        rows.append(dict(horizon=label, **{a: np.median(r[:, i]) for i, a in enumerate(AXES)},
-                         total=np.median(np.linalg.norm(r, axis=1))))
+        rows.append(
+            dict(
+                horizon=label,
+                **{a: np.median(r[:, i]) for i, a in enumerate(AXES)},
+                total=np.median(np.linalg.norm(r, axis=1)),
+            )
+        )
     return pd.DataFrame(rows)
 
 
@@ -117,8 +146,16 @@ def mismatch_summary(n: int = 50, seed: int = 0, duration=None) -> pd.DataFrame:
     for c in CONTROLLERS:
         r = rmse_axes(run_batch("attitude-mismatch", c, np.arange(n), duration=duration, plants=plants))
         for i, a in enumerate(AXES):
-            rows.append(dict(controller=c, axis=a, median=np.median(r[:, i]), q25=np.quantile(r[:, i], 0.25),
-                             q75=np.quantile(r[:, i], 0.75), n=n))
+            rows.append(
+                dict(
+                    controller=c,
+                    axis=a,
+                    median=np.median(r[:, i]),
+                    q25=np.quantile(r[:, i], 0.25),
+                    q75=np.quantile(r[:, i], 0.75),
+                    n=n,
+                )
+            )
     return pd.DataFrame(rows)
 
 
@@ -140,13 +177,23 @@ def ablations(seeds: int = 5, duration=None, scenario: str = "attitude-disturban
     rows = []
     for label, gains in ABLATIONS.items():
         r = rmse_axes(run_batch(scenario, "do-afsmpc", seeds, duration=duration, **gains))
-        rows.append(dict(variant=label, **{a: np.median(r[:, i]) for i, a in enumerate(AXES)},
-                         total=np.median(np.linalg.norm(r, axis=1))))
+        rows.append(
+            dict(
+                variant=label,
+                **{a: np.median(r[:, i]) for i, a in enumerate(AXES)},
+                total=np.median(np.linalg.norm(r, axis=1)),
+            )
+        )
     return pd.DataFrame(rows)
 
 
-def sensitivity(alphas=(0.1, 0.3, 0.5, 0.7, 0.9), gammas=(0.3, 0.45, 0.6, 0.75, 0.9), seeds: int = 3,
-                duration=None, scenario: str = "attitude-disturbance") -> pd.DataFrame:
+def sensitivity(
+    alphas=(0.1, 0.3, 0.5, 0.7, 0.9),
+    gammas=(0.3, 0.45, 0.6, 0.75, 0.9),
+    seeds: int = 3,
+    duration=None,
+    scenario: str = "attitude-disturbance",
+) -> pd.DataFrame:
     """Median total RMSE (‖per-axis RMSE‖) of do-afsmpc over an α × γ grid, one batched run
     (controllers with different gains vmapped together). Rows α, columns γ."""
     sc = _scenario(scenario, duration)
@@ -172,5 +219,19 @@ def tables(result) -> dict:
     return {"Table 4: RMSE [rad], ours vs paper": pd.DataFrame(rows)} if rows else {}
 
 
-__all__ = ["ABLATIONS", "PAPER_TABLE4", "READINGS", "ablations", "adaptation", "horizon_comparison", "readings", "mismatch_plants", "mismatch_summary",
-           "rmse_axes", "run_batch", "sensitivity", "table4", "tables"]
+__all__ = [
+    "ABLATIONS",
+    "PAPER_TABLE4",
+    "READINGS",
+    "ablations",
+    "adaptation",
+    "horizon_comparison",
+    "readings",
+    "mismatch_plants",
+    "mismatch_summary",
+    "rmse_axes",
+    "run_batch",
+    "sensitivity",
+    "table4",
+    "tables",
+]

@@ -36,16 +36,19 @@ def figures(result) -> dict:
             ax.plot(tr.t, tr[sig], label=tr.name)
             if ref is not None and tr is trajs[0]:
                 ax.plot(tr.t, tr[ref], "k--", lw=0.8, label="reference")
+
         return draw
 
     out = {
         "angles": _grid(trajs, [(f"{a} [rad]", line(f"state.{a}", f"ref.{a}")) for a in AXES], "angle tracking"),
         "torques": _grid(trajs, [(f"{u} [N·m]", line(f"input.{u}")) for u in INPUTS], "torques (limits dashed)"),
         "horizon_weight": _grid(trajs, [("N_p", line("tel.Np")), ("W", line("tel.W"))], "horizon and weight"),
-        "disturbance": _grid(trajs, [(f"d̂ {a} [N·m]", line(f"tel.d_hat_{a}")) for a in AXES],
-                             "disturbance estimates"),
-        "ukf": _grid(trajs, [(f"{s}", line(f"tel.x_hat_{s}", f"state.{s}")) for s in ("phi", "p", "q", "r")],
-                     "UKF estimates (dashed: truth of the first run)"),
+        "disturbance": _grid(trajs, [(f"d̂ {a} [N·m]", line(f"tel.d_hat_{a}")) for a in AXES], "disturbance estimates"),
+        "ukf": _grid(
+            trajs,
+            [(f"{s}", line(f"tel.x_hat_{s}", f"state.{s}")) for s in ("phi", "p", "q", "r")],
+            "UKF estimates (dashed: truth of the first run)",
+        ),
     }
     for ax, lim in zip(out["torques"].axes, lims):
         ax.axhline(lim, color="k", ls="--", lw=0.8)

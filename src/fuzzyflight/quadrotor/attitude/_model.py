@@ -25,14 +25,19 @@ from typing import ClassVar
 import jax
 import jax.numpy as jnp
 
-from ..._pytree import pytree_dataclass
-from ...params import param
-from ...plant import Plant
-from ...signals import Signal
+from ...core.params import param
+from ...core.plant import Plant
+from ...core.pytree import pytree_dataclass
+from ...core.signals import Signal
 
-_STATES = (Signal("phi", "rad", "roll"), Signal("theta", "rad", "pitch"), Signal("psi", "rad", "yaw"),
-           Signal("p", "rad/s", "body roll rate"), Signal("q", "rad/s", "body pitch rate"),
-           Signal("r", "rad/s", "body yaw rate"))
+_STATES = (
+    Signal("phi", "rad", "roll"),
+    Signal("theta", "rad", "pitch"),
+    Signal("psi", "rad", "yaw"),
+    Signal("p", "rad/s", "body roll rate"),
+    Signal("q", "rad/s", "body pitch rate"),
+    Signal("r", "rad/s", "body yaw rate"),
+)
 
 
 def euler_rate_matrix(phi, theta):
@@ -53,12 +58,17 @@ def attitude_rhs(x, tau, J):
     p, q, r = x[..., 3], x[..., 4], x[..., 5]
     s, c, t, ct = jnp.sin(phi), jnp.cos(phi), jnp.tan(theta), jnp.cos(theta)
     Jx, Jy, Jz = J[0], J[1], J[2]
-    return jnp.stack([p + s * t * q + c * t * r,
-                      c * q - s * r,
-                      s / ct * q + c / ct * r,
-                      (tau[..., 0] - (q * (Jz * r) - r * (Jy * q))) / Jx,
-                      (tau[..., 1] - (r * (Jx * p) - p * (Jz * r))) / Jy,
-                      (tau[..., 2] - (p * (Jy * q) - q * (Jx * p))) / Jz], axis=-1)
+    return jnp.stack(
+        [
+            p + s * t * q + c * t * r,
+            c * q - s * r,
+            s / ct * q + c / ct * r,
+            (tau[..., 0] - (q * (Jz * r) - r * (Jy * q))) / Jx,
+            (tau[..., 1] - (r * (Jx * p) - p * (Jz * r))) / Jy,
+            (tau[..., 2] - (p * (Jy * q) - q * (Jx * p))) / Jz,
+        ],
+        axis=-1,
+    )
 
 
 def rk4_flow(x, tau, J, ts, n_sub: int = 4):
@@ -83,18 +93,23 @@ class QuadrotorAttitude(Plant):
     name: ClassVar[str] = "quadrotor-attitude"
     description: ClassVar[str] = "quadrotor attitude (Euler kinematics + rigid-body rates), torques in N·m (seed 001)"
     state_signals: ClassVar = _STATES
-    input_signals: ClassVar = (Signal("tau_phi", "N·m", "roll torque"), Signal("tau_theta", "N·m", "pitch torque"),
-                               Signal("tau_psi", "N·m", "yaw torque"))
+    input_signals: ClassVar = (
+        Signal("tau_phi", "N·m", "roll torque"),
+        Signal("tau_theta", "N·m", "pitch torque"),
+        Signal("tau_psi", "N·m", "yaw torque"),
+    )
     output_signals: ClassVar = _STATES[:3]
-    disturbance_signals: ClassVar = (Signal("d_phi", "N·m", "roll disturbance torque"),
-                                     Signal("d_theta", "N·m", "pitch disturbance torque"),
-                                     Signal("d_psi", "N·m", "yaw disturbance torque"),
-                                     Signal("d_phi_dot", "rad/s", "additive term on φ̇ (angle component of ẋ)"),
-                                     Signal("d_theta_dot", "rad/s", "additive term on θ̇ (angle component of ẋ)"),
-                                     Signal("d_psi_dot", "rad/s", "additive term on ψ̇ (angle component of ẋ)"),
-                                     Signal("d_p", "rad/s^2", "additive term on ṗ (rate component of ẋ)"),
-                                     Signal("d_q", "rad/s^2", "additive term on q̇ (rate component of ẋ)"),
-                                     Signal("d_r", "rad/s^2", "additive term on ṙ (rate component of ẋ)"))
+    disturbance_signals: ClassVar = (
+        Signal("d_phi", "N·m", "roll disturbance torque"),
+        Signal("d_theta", "N·m", "pitch disturbance torque"),
+        Signal("d_psi", "N·m", "yaw disturbance torque"),
+        Signal("d_phi_dot", "rad/s", "additive term on φ̇ (angle component of ẋ)"),
+        Signal("d_theta_dot", "rad/s", "additive term on θ̇ (angle component of ẋ)"),
+        Signal("d_psi_dot", "rad/s", "additive term on ψ̇ (angle component of ẋ)"),
+        Signal("d_p", "rad/s^2", "additive term on ṗ (rate component of ẋ)"),
+        Signal("d_q", "rad/s^2", "additive term on q̇ (rate component of ẋ)"),
+        Signal("d_r", "rad/s^2", "additive term on ṙ (rate component of ẋ)"),
+    )
     presets: ClassVar = {"iris": {}}
     default_preset: ClassVar = "iris"
 
@@ -105,10 +120,16 @@ class QuadrotorAttitude(Plant):
     l: jnp.ndarray = param(0.255, unit="m", doc="arm length, centre to rotor (Table 2)", bounds=(1e-3, 10.0))
     kT: jnp.ndarray = param(5.84e-6, unit="N·s^2", doc="thrust coefficient (Table 2)", bounds=(1e-12, 1.0))
     kD: jnp.ndarray = param(1.168e-7, unit="N·m·s^2", doc="drag-torque coefficient (Table 2)", bounds=(1e-14, 1.0))
-    omega_min: jnp.ndarray = param(805.0, unit="rad/s", doc="lowest rotor speed (Table 2, read as [805, 1100])",
-                                   bounds=(0.0, 1e5), at_most="omega_max")
-    omega_max: jnp.ndarray = param(1100.0, unit="rad/s", doc="highest rotor speed (Table 2; Iris maxRotVelocity)",
-                                   bounds=(1.0, 1e5))
+    omega_min: jnp.ndarray = param(
+        805.0,
+        unit="rad/s",
+        doc="lowest rotor speed (Table 2, read as [805, 1100])",
+        bounds=(0.0, 1e5),
+        at_most="omega_max",
+    )
+    omega_max: jnp.ndarray = param(
+        1100.0, unit="rad/s", doc="highest rotor speed (Table 2; Iris maxRotVelocity)", bounds=(1.0, 1e5)
+    )
 
     @property
     def J(self) -> jnp.ndarray:

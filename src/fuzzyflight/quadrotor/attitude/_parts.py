@@ -16,10 +16,10 @@ from __future__ import annotations
 import abc
 
 import jax
-import jax.scipy.linalg
 import jax.numpy as jnp
+import jax.scipy.linalg
 
-from ..._pytree import pytree_dataclass, replace
+from ...core.pytree import pytree_dataclass, replace
 from ...estimation import AdaptiveNoise, SigmaPoints, aukf_init, aukf_step, ukf_init, ukf_predict, ukf_update
 from ...optim import Discretiser, QTable, discretise, q_decay, q_select, q_update
 
@@ -261,7 +261,7 @@ class RewardWeights:
     du_n: jax.Array
 
     def reward(self, e_norm, e_prev, du, du_prev):
-        r_t = -(e_norm / self.e_n) ** 2
+        r_t = -((e_norm / self.e_n) ** 2)
         r_s = -jnp.sum((du / self.du_n) ** 2)
         r_i = (e_prev - e_norm) / self.e_n
         r_v = -self.c_v * jnp.sum(((du - du_prev) / self.du_n) ** 2)
@@ -285,8 +285,15 @@ class QLearnedWeight(Weight):
 
     def init(self):
         z = jnp.zeros((), jnp.int32)
-        return QState(table=self.table0, W=jnp.asarray(self.W0, jnp.float64), s_prev=z, a_prev=z + 1,
-                      e_prev=jnp.zeros(()), du_prev=jnp.zeros(3), started=jnp.asarray(False))
+        return QState(
+            table=self.table0,
+            W=jnp.asarray(self.W0, jnp.float64),
+            s_prev=z,
+            a_prev=z + 1,
+            e_prev=jnp.zeros(()),
+            du_prev=jnp.zeros(3),
+            started=jnp.asarray(False),
+        )
 
     def learn(self, state, e_norm, du):
         """Update Q(s_{k−1}, a_{k−1}) with the reward of the transition to s_k; returns (table, s_k, r)."""

@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..._pytree import pytree_dataclass
+from ...core.pytree import pytree_dataclass
 from ...fuzzy import OperatingPointGrid, blend, normalized_firing, operating_point_grid
 from ._model import euler_rate_matrix
 

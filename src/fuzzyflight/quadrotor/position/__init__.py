@@ -13,17 +13,48 @@ from __future__ import annotations
 
 from importlib import resources as _resources
 
-from ._controllers import (AFFLC, AFLC, CONTROLLERS, FLC, SMC, FLNominal, SMCSign, SlidingMode, AdaptiveFL, LyapunovFL, QuadBase, QuadController,
-                           QuadState, build_gamma_fis)
+from ._controllers import (
+    AFFLC,
+    AFLC,
+    CONTROLLERS,
+    FLC,
+    SMC,
+    AdaptiveFL,
+    FLNominal,
+    LyapunovFL,
+    QuadBase,
+    QuadController,
+    QuadState,
+    SlidingMode,
+    SMCSign,
+    build_gamma_fis,
+)
 from ._gamma import afflc_gamma
-from ._inner import AdaptGains, FLGains, FuzzyPIGains, SMCGains, fl_altitude, fl_attitude_accel, kyp_certificate, thrust_tilt
+from ._inner import (
+    AdaptGains,
+    FLGains,
+    FuzzyPIGains,
+    SMCGains,
+    fl_altitude,
+    fl_attitude_accel,
+    kyp_certificate,
+    thrust_tilt,
+)
 from ._model import Quadrotor6DOF, allocation, inverse_allocation, residual_speed, rotor_speeds
 from ._outer import OuterGains
 from ._reference import Helix
 
 #: The benchmark baselines (``_baselines.py``, ``docs/benchmark.md``): registry name -> class.
-BASELINES = {"pid": "PID", "lqr": "LQR", "lqt": "LQT", "geometric": "Geometric", "mrac": "MRAC",
-             "backstepping": "Backstepping", "adrc": "ADRC", "fuzzy-pd": "FuzzyPD"}
+BASELINES = {
+    "pid": "PID",
+    "lqr": "LQR",
+    "lqt": "LQT",
+    "geometric": "Geometric",
+    "mrac": "MRAC",
+    "backstepping": "Backstepping",
+    "adrc": "ADRC",
+    "fuzzy-pd": "FuzzyPD",
+}
 
 
 def register(reg) -> None:
@@ -42,16 +73,50 @@ def register(reg) -> None:
     reg.figures(Quadrotor6DOF.name, f"{__name__}._figures:quadrotor_figures")
     reg.tables(Quadrotor6DOF.name, f"{__name__}._tables:tables")
     reg.tuned_gains(Quadrotor6DOF.name, f"{__name__}:tuned_gains.toml")
-    reg.experiment("gamma-tradeoff", f"{__name__}.tradeoff:experiment",
-                   "seed 000: AFLC's constant γ swept against AFFLC's fuzzy γ(Z): payload-window RMS vs the "
-                   "std of m̂, medians and ranges over noise seeds (shortened on-path payload scenario)")
-    reg.experiment("benchmark-quadrotor", f"{__name__}.benchmark:experiment",
-                   "every position controller × every robustness scenario (wind, gusts, Dryden turbulence, "
-                   "noise, input delay, mismatch, rotor limit, payload): the leaderboard (fuzzyflight benchmark "
-                   "quadrotor)")
+    reg.experiment(
+        "gamma-tradeoff",
+        f"{__name__}.tradeoff:experiment",
+        "seed 000: AFLC's constant γ swept against AFFLC's fuzzy γ(Z): payload-window RMS vs the "
+        "std of m̂, medians and ranges over noise seeds (shortened on-path payload scenario)",
+    )
+    reg.experiment(
+        "benchmark-quadrotor",
+        f"{__name__}.benchmark:experiment",
+        "every position controller × every robustness scenario (wind, gusts, Dryden turbulence, "
+        "noise, input delay, mismatch, rotor limit, payload): the leaderboard (fuzzyflight benchmark "
+        "quadrotor)",
+    )
 
 
-__all__ = ["register", "AFFLC", "AFLC", "FLC", "FLNominal", "SMC", "SMCSign", "SlidingMode", "AdaptGains", "AdaptiveFL", "FLGains", "FuzzyPIGains", "Helix", "LyapunovFL",
-           "OuterGains", "QuadBase", "QuadController", "QuadState", "Quadrotor6DOF", "SMCGains", "afflc_gamma",
-           "allocation", "build_gamma_fis", "fl_altitude", "fl_attitude_accel", "inverse_allocation", "kyp_certificate",
-           "residual_speed", "rotor_speeds", "thrust_tilt"]
+__all__ = [
+    "register",
+    "AFFLC",
+    "AFLC",
+    "FLC",
+    "FLNominal",
+    "SMC",
+    "SMCSign",
+    "SlidingMode",
+    "AdaptGains",
+    "AdaptiveFL",
+    "FLGains",
+    "FuzzyPIGains",
+    "Helix",
+    "LyapunovFL",
+    "OuterGains",
+    "QuadBase",
+    "QuadController",
+    "QuadState",
+    "Quadrotor6DOF",
+    "SMCGains",
+    "afflc_gamma",
+    "allocation",
+    "build_gamma_fis",
+    "fl_altitude",
+    "fl_attitude_accel",
+    "inverse_allocation",
+    "kyp_certificate",
+    "residual_speed",
+    "rotor_speeds",
+    "thrust_tilt",
+]

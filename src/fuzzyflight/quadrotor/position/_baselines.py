@@ -29,22 +29,28 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.linalg
 
-from fuzzyflight._pytree import pytree_dataclass
-from fuzzyflight.params import param
-from fuzzyflight.signals import Signal
+from fuzzyflight.core.params import param
+from fuzzyflight.core.pytree import pytree_dataclass
+from fuzzyflight.core.signals import Signal
+
 from . import _inner as inner
 from ._controllers import REFERENCES, QuadBase, QuadrotorController
 from ._model import inverse_allocation, residual_speed, rotor_speeds
 from ._outer import attitude_references
 
-TELEMETRY = tuple(sorted((
-    Signal("U1", "N", "commanded total thrust"),
-    Signal("U2", "N", "commanded roll input (torque / l)"),
-    Signal("U3", "N", "commanded pitch input (torque / l)"),
-    Signal("U4", "N·m", "commanded yaw torque"),
-    Signal("e_z", "m", "altitude error z_d − z"),
-    Signal("m_hat", "kg", "mass the controller assumes (estimate, or nominal)"),
-), key=lambda s: s.name))
+TELEMETRY = tuple(
+    sorted(
+        (
+            Signal("U1", "N", "commanded total thrust"),
+            Signal("U2", "N", "commanded roll input (torque / l)"),
+            Signal("U3", "N", "commanded pitch input (torque / l)"),
+            Signal("U4", "N·m", "commanded yaw torque"),
+            Signal("e_z", "m", "altitude error z_d − z"),
+            Signal("m_hat", "kg", "mass the controller assumes (estimate, or nominal)"),
+        ),
+        key=lambda s: s.name,
+    )
+)
 
 _POS = dict(bounds=(1e-3, 1e3), tunable=True, scale="log")
 
@@ -54,10 +60,12 @@ class Bandwidths:
     """The design rule shared by the pole-placement baselines: position loops at ``w_pos``,
     attitude loops at ``w_att`` (a 5:1 time-scale separation of the cascade)."""
 
-    w_pos: jnp.ndarray = param(3.0, unit="rad/s", doc="position-loop bandwidth (closed-loop pole magnitude)",
-                               tune_bounds=(0.3, 10.0), **_POS)
-    w_att: jnp.ndarray = param(15.0, unit="rad/s", doc="attitude-loop bandwidth (5 × w_pos)",
-                               tune_bounds=(2.0, 60.0), **_POS)
+    w_pos: jnp.ndarray = param(
+        3.0, unit="rad/s", doc="position-loop bandwidth (closed-loop pole magnitude)", tune_bounds=(0.3, 10.0), **_POS
+    )
+    w_att: jnp.ndarray = param(
+        15.0, unit="rad/s", doc="attitude-loop bandwidth (5 × w_pos)", tune_bounds=(2.0, 60.0), **_POS
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -176,7 +184,7 @@ class PIDLimits:
 def pid_triple_pole(w, e, de, ie, acc_ref):
     """PID with reference feedforward placing the three poles of a double integrator at −w:
     ``a = r̈ + 3w ė + 3w² e + w³ ∫e`` (characteristic polynomial (s + w)³)."""
-    return acc_ref + 3.0 * w * de + 3.0 * w * w * e + w ** 3 * ie
+    return acc_ref + 3.0 * w * de + 3.0 * w * w * e + w**3 * ie
 
 
 @pytree_dataclass
@@ -264,8 +272,11 @@ class HoverLQ(Baseline):
         um = [g["u_thrust"], g["u_tilt"], g["u_tilt"], g["u_yaw"]]
         Q = np.diag(1.0 / np.asarray([float(v) for v in xm]) ** 2)
         R = np.diag(1.0 / np.asarray([float(v) for v in um]) ** 2)
-        return dict(K=jnp.asarray(lqr_gain(A, B, Q, R)), U_h=jnp.asarray(Uh),
-                    lin=jnp.asarray([A[6, 4], A[7, 3], B[8, 0], B[9, 1], B[10, 2], B[11, 3]]))
+        return dict(
+            K=jnp.asarray(lqr_gain(A, B, Q, R)),
+            U_h=jnp.asarray(Uh),
+            lin=jnp.asarray([A[6, 4], A[7, 3], B[8, 0], B[9, 1], B[10, 2], B[11, 3]]),
+        )
 
     def with_gains(self, **gains):
         new = super().with_gains(**gains)
@@ -316,8 +327,22 @@ class LQT(HoverLQ, QuadBase, BrysonWeights, HoverDesign):
     def reference_state(self, r):
         gx, gy, bz, bphi, btheta, bpsi = (self.lin[i] for i in range(6))
         th, ph = r["d2x"] / gx, r["d2y"] / gy
-        x_r = jnp.stack([r["x"], r["y"], r["z"], ph, th, r["psi"], r["dx"], r["dy"], r["dz"],
-                         r["d3y"] / gy, r["d3x"] / gx, r["dpsi"]])
+        x_r = jnp.stack(
+            [
+                r["x"],
+                r["y"],
+                r["z"],
+                ph,
+                th,
+                r["psi"],
+                r["dx"],
+                r["dy"],
+                r["dz"],
+                r["d3y"] / gy,
+                r["d3x"] / gx,
+                r["dpsi"],
+            ]
+        )
         u_r = jnp.stack([r["d2z"] / bz, r["d4y"] / gy / bphi, r["d4x"] / gx / btheta, r["d2psi"] / bpsi])
         return x_r, u_r
 
@@ -326,9 +351,13 @@ class LQT(HoverLQ, QuadBase, BrysonWeights, HoverDesign):
 def rotation_zyx(ang):
     """``R = R_z(ψ) R_y(θ) R_x(φ)``: body to inertial (the plant's thrust direction is ``R e3``)."""
     (sp, st, ss), (cp, ct, cs) = jnp.sin(ang), jnp.cos(ang)
-    return jnp.array([[ct * cs, sp * st * cs - cp * ss, cp * st * cs + sp * ss],
-                      [ct * ss, sp * st * ss + cp * cs, cp * st * ss - sp * cs],
-                      [-st, sp * ct, cp * ct]])
+    return jnp.array(
+        [
+            [ct * cs, sp * st * cs - cp * ss, cp * st * cs + sp * ss],
+            [ct * ss, sp * st * ss + cp * cs, cp * st * ss - sp * cs],
+            [-st, sp * ct, cp * ct],
+        ]
+    )
 
 
 def _unit(v):
@@ -362,8 +391,11 @@ class Geometric(Baseline, QuadBase, Bandwidths):
         pos, ang, vel, rates = _split(y)
         m = p.m
         e3 = jnp.array([0.0, 0.0, 1.0])
-        f_vec = (m * (_stack3(r, "d2{}") + p.g * e3) + m * self.w_pos ** 2 * (_stack3(r, "{}") - pos)
-                 + 2.0 * m * self.w_pos * (_stack3(r, "d{}") - vel))
+        f_vec = (
+            m * (_stack3(r, "d2{}") + p.g * e3)
+            + m * self.w_pos**2 * (_stack3(r, "{}") - pos)
+            + 2.0 * m * self.w_pos * (_stack3(r, "d{}") - vel)
+        )
         R = rotation_zyx(ang)
         f = jnp.maximum(f_vec @ R[:, 2], 0.0)
         b3 = _unit(f_vec)
@@ -372,7 +404,7 @@ class Geometric(Baseline, QuadBase, Bandwidths):
         Rd = jnp.stack([jnp.cross(b2, b3), b2, b3], axis=1)
         e_R = 0.5 * _vee(Rd.T @ R - R.T @ Rd)
         J = jnp.stack([p.Ixx, p.Iyy, p.Izz])
-        M = -J * self.w_att ** 2 * e_R - 2.0 * J * self.w_att * rates + jnp.cross(rates, J * rates)
+        M = -J * self.w_att**2 * e_R - 2.0 * J * self.w_att * rates + jnp.cross(rates, J * rates)
         return state, jnp.stack([f, M[0] / p.l, M[1] / p.l, M[2]]), m
 
 
@@ -422,7 +454,7 @@ class MRAC(Cascaded, QuadBase, Bandwidths, TiltLimit, MRACGains):
         return MRACState(k=jnp.ones(3) + z, th=jnp.zeros(3) + z)
 
     def position_law(self, s, e, de, acc, pos, vel, tilt):
-        kp, kd = self.w_pos ** 2, 2.0 * self.w_pos
+        kp, kd = self.w_pos**2, 2.0 * self.w_pos
         v = acc + kd * de + kp * e
         u = s.k * v + s.th
         p12, p22 = lyapunov_pd_row(kp, kd)
@@ -435,7 +467,7 @@ class MRAC(Cascaded, QuadBase, Bandwidths, TiltLimit, MRACGains):
         return ()
 
     def attitude_law(self, state, e, de, acc, ang, rates):
-        return state, acc + 2.0 * self.w_att * de + self.w_att ** 2 * e
+        return state, acc + 2.0 * self.w_att * de + self.w_att**2 * e
 
 
 # -- adaptive backstepping -------------------------------------------------------------------------
@@ -495,8 +527,15 @@ class ADRCGains:
     """Observer-to-controller bandwidth ratio of :class:`ADRC` (Gao 2003: 3 to 5); the state of each
     law is its ESO estimate (3 channels, 3)."""
 
-    obs_ratio: jnp.ndarray = param(4.0, unit="-", doc="ESO bandwidth / controller bandwidth", bounds=(1.0, 100.0),
-                                   tunable=True, scale="log", tune_bounds=(2.0, 10.0))
+    obs_ratio: jnp.ndarray = param(
+        4.0,
+        unit="-",
+        doc="ESO bandwidth / controller bandwidth",
+        bounds=(1.0, 100.0),
+        tunable=True,
+        scale="log",
+        tune_bounds=(2.0, 10.0),
+    )
 
 
 def eso_matrices(w_o, dt):
@@ -509,8 +548,8 @@ def eso_matrices(w_o, dt):
     from the matrix exponential of the augmented system (traceable: ``w_o`` may be a tracer)."""
     w_o = jnp.asarray(w_o, dtype=float)
     z = 0.0 * w_o
-    F = jnp.array([[-3.0 * w_o, 1.0 + z, z], [-3.0 * w_o ** 2, z, 1.0 + z], [-w_o ** 3, z, z]])
-    G = jnp.array([[z, 3.0 * w_o], [1.0 + z, 3.0 * w_o ** 2], [z, w_o ** 3]])
+    F = jnp.array([[-3.0 * w_o, 1.0 + z, z], [-3.0 * w_o**2, z, 1.0 + z], [-(w_o**3), z, z]])
+    G = jnp.array([[z, 3.0 * w_o], [1.0 + z, 3.0 * w_o**2], [z, w_o**3]])
     M = jnp.zeros((5, 5)).at[:3, :3].set(F).at[:3, 3:].set(G)
     E = jax.scipy.linalg.expm(M * dt)
     return E[:3, :3], E[:3, 3], E[:3, 4]
@@ -524,7 +563,7 @@ def adrc_channel(w_c, z, obs, y, ref, dref, acc_ref):
 
     Returns ``(z⁺, u)``."""
     Phi, Gu, Gy = obs
-    u = acc_ref + w_c ** 2 * (ref - z[:, 0]) + 2.0 * w_c * (dref - z[:, 1]) - z[:, 2]
+    u = acc_ref + w_c**2 * (ref - z[:, 0]) + 2.0 * w_c * (dref - z[:, 1]) - z[:, 2]
     return z @ Phi.T + u[:, None] * Gu + y[:, None] * Gy, u
 
 
@@ -544,16 +583,18 @@ class ADRC(Cascaded, QuadBase, Bandwidths, TiltLimit, ADRCGains):
         return self._init(y0[0:3])
 
     def position_law(self, s, e, de, acc, pos, vel, tilt):
-        s, u = adrc_channel(self.w_pos, s, eso_matrices(self.obs_ratio * self.w_pos, self.dt), pos, e + pos,
-                            de + vel, acc)
+        s, u = adrc_channel(
+            self.w_pos, s, eso_matrices(self.obs_ratio * self.w_pos, self.dt), pos, e + pos, de + vel, acc
+        )
         return s, u, self.nominal.m
 
     def attitude_init(self, y0):
         return self._init(y0[3:6])
 
     def attitude_law(self, s, e, de, acc, ang, rates):
-        return adrc_channel(self.w_att, s, eso_matrices(self.obs_ratio * self.w_att, self.dt), ang, e + ang,
-                            de + rates, acc)
+        return adrc_channel(
+            self.w_att, s, eso_matrices(self.obs_ratio * self.w_att, self.dt), ang, e + ang, de + rates, acc
+        )
 
 
 # -- classical Mamdani fuzzy PD --------------------------------------------------------------------
@@ -578,10 +619,18 @@ def fuzzy_pd_fis():
     from fuzzyflight.fuzzy import mamdani
 
     sets = {n: ("trimf", [c - 0.5, c, c + 0.5]) for n, c in zip(_LEVELS, (-1.0, -0.5, 0.0, 0.5, 1.0))}
-    rules = [f"if e is {a} and de is {b} then u is {_LEVELS[min(max(i + j - 2, 0), 4)]}"
-             for i, a in enumerate(_LEVELS) for j, b in enumerate(_LEVELS)]
-    return mamdani([("e", (-1.0, 1.0), sets), ("de", (-1.0, 1.0), sets)], [("u", (-1.0, 1.0), sets)], rules,
-                   name="fuzzy_pd", n_points=201)
+    rules = [
+        f"if e is {a} and de is {b} then u is {_LEVELS[min(max(i + j - 2, 0), 4)]}"
+        for i, a in enumerate(_LEVELS)
+        for j, b in enumerate(_LEVELS)
+    ]
+    return mamdani(
+        [("e", (-1.0, 1.0), sets), ("de", (-1.0, 1.0), sets)],
+        [("u", (-1.0, 1.0), sets)],
+        rules,
+        name="fuzzy_pd",
+        n_points=201,
+    )
 
 
 @functools.lru_cache(maxsize=1)
@@ -603,8 +652,9 @@ def bilinear(table, a, b):
     i = jnp.clip(jnp.floor(u), 0, n - 2).astype(jnp.int32)
     j = jnp.clip(jnp.floor(v), 0, n - 2).astype(jnp.int32)
     fu, fv = u - i, v - j
-    return ((table[i, j] * (1 - fv) + table[i, j + 1] * fv) * (1 - fu)
-            + (table[i + 1, j] * (1 - fv) + table[i + 1, j + 1] * fv) * fu)
+    return (table[i, j] * (1 - fv) + table[i, j + 1] * fv) * (1 - fu) + (
+        table[i + 1, j] * (1 - fv) + table[i + 1, j + 1] * fv
+    ) * fu
 
 
 def fuzzy_pd(table, w, E, e, de, acc_ref):
@@ -643,6 +693,22 @@ class FuzzyPD(Cascaded, QuadBase, Bandwidths, TiltLimit, FuzzyPDGains):
 
 
 BASELINES = (PID, LQR, LQT, Geometric, MRAC, Backstepping, ADRC, FuzzyPD)
-__all__ = ["ADRC", "BASELINES", "Backstepping", "Baseline", "Cascaded", "FuzzyPD", "Geometric", "LQR", "LQT",
-           "MRAC", "PID", "eso_matrices", "fuzzy_pd_fis", "hover_linearisation", "lqr_gain", "lyapunov_pd_row",
-           "rotation_zyx"]
+__all__ = [
+    "ADRC",
+    "BASELINES",
+    "Backstepping",
+    "Baseline",
+    "Cascaded",
+    "FuzzyPD",
+    "Geometric",
+    "LQR",
+    "LQT",
+    "MRAC",
+    "PID",
+    "eso_matrices",
+    "fuzzy_pd_fis",
+    "hover_linearisation",
+    "lqr_gain",
+    "lyapunov_pd_row",
+    "rotation_zyx",
+]

@@ -21,31 +21,37 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.controller import Controller
-from fuzzyflight.errors import ConfigError
-from fuzzyflight.params import param
-from fuzzyflight.signals import Signal
+from fuzzyflight.core.controller import Controller
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.params import param
+from fuzzyflight.core.pytree import pytree_dataclass, static
+from fuzzyflight.core.signals import Signal
+
 from . import _inner as inner
 from ._gamma import afflc_gamma
 from ._model import Quadrotor6DOF, residual_speed, rotor_speeds
 from ._outer import OuterGains, attitude_references, outer_smc
 
 # Sorted by name: jit returns dicts with sorted keys, and the contract compares the order.
-TELEMETRY = tuple(sorted((
-    Signal("m_hat", "kg", "mass used by the controller (estimate, or nominal)"),
-    Signal("gamma", "-", "adaptation gain γ (0 for smc, fl-nominal and flc)"),
-    Signal("Z", "m/s", "output error Z = c1 e_z + c2 ė_z (0 for smc, fl-nominal and flc)"),
-    Signal("e_z", "m", "altitude error z_d − z"),
-    Signal("phi_d", "rad", "roll reference (outer loop)"),
-    Signal("theta_d", "rad", "pitch reference (outer loop)"),
-    Signal("U1", "N", "commanded total thrust"),
-    Signal("U2", "N", "commanded roll input (torque / l)"),
-    Signal("U3", "N", "commanded pitch input (torque / l)"),
-    Signal("U4", "N·m", "commanded yaw torque"),
-    Signal("s_x", "m/s", "outer sliding variable x"),
-    Signal("s_y", "m/s", "outer sliding variable y"),
-), key=lambda s: s.name))
+TELEMETRY = tuple(
+    sorted(
+        (
+            Signal("m_hat", "kg", "mass used by the controller (estimate, or nominal)"),
+            Signal("gamma", "-", "adaptation gain γ (0 for smc, fl-nominal and flc)"),
+            Signal("Z", "m/s", "output error Z = c1 e_z + c2 ė_z (0 for smc, fl-nominal and flc)"),
+            Signal("e_z", "m", "altitude error z_d − z"),
+            Signal("phi_d", "rad", "roll reference (outer loop)"),
+            Signal("theta_d", "rad", "pitch reference (outer loop)"),
+            Signal("U1", "N", "commanded total thrust"),
+            Signal("U2", "N", "commanded roll input (torque / l)"),
+            Signal("U3", "N", "commanded pitch input (torque / l)"),
+            Signal("U4", "N·m", "commanded yaw torque"),
+            Signal("s_x", "m/s", "outer sliding variable x"),
+            Signal("s_y", "m/s", "outer sliding variable y"),
+        ),
+        key=lambda s: s.name,
+    )
+)
 REFERENCES = ("x", "dx", "d2x", "y", "dy", "d2y", "z", "dz", "d2z", "psi", "dpsi", "d2psi")
 
 
@@ -55,8 +61,15 @@ class QuadBase:
 
     nominal: Any = None
     dt: float = static(0.001)
-    wn_ref: jnp.ndarray = param(40.0, unit="rad/s", doc="bandwidth of the roll/pitch command filter",
-                                bounds=(1e-3, 1e4), tunable=True, scale="log", tune_bounds=(5.0, 200.0))
+    wn_ref: jnp.ndarray = param(
+        40.0,
+        unit="rad/s",
+        doc="bandwidth of the roll/pitch command filter",
+        bounds=(1e-3, 1e4),
+        tunable=True,
+        scale="log",
+        tune_bounds=(5.0, 200.0),
+    )
 
 
 def _check_nominal(cls, plant) -> None:
@@ -139,8 +152,20 @@ class QuadController(QuadrotorController):
         U2, U3, U4 = inner.attitude_torques(v, rates, residual_speed(state.omega), p.coefficients())
         U = jnp.stack([U1, U2, U3, U4])
         omega = rotor_speeds(U, p.b, p.d, p.omega_min, p.omega_max)
-        tel = dict(m_hat=m_used, gamma=gamma, Z=Z, e_z=e_z, phi_d=phi_d, theta_d=theta_d, U1=U1, U2=U2,
-                   U3=U3, U4=U4, s_x=sx, s_y=sy)
+        tel = dict(
+            m_hat=m_used,
+            gamma=gamma,
+            Z=Z,
+            e_z=e_z,
+            phi_d=phi_d,
+            theta_d=theta_d,
+            U1=U1,
+            U2=U2,
+            U3=U3,
+            U4=U4,
+            s_x=sx,
+            s_y=sy,
+        )
         return QuadState(altitude=alt, omega=omega, filt=filt), omega, tel
 
 
@@ -157,8 +182,9 @@ class SlidingMode(QuadController):
 
     def altitude_law(self, state, e, de, acc_ref, phi, theta):
         p = self.nominal
-        U1, _ = inner.smc_altitude(self.lam_z, self.k_z, self.eta_in, self.phi_z, e, de, acc_ref, phi, theta,
-                                   p.m, p.g, switch=self.switch)
+        U1, _ = inner.smc_altitude(
+            self.lam_z, self.k_z, self.eta_in, self.phi_z, e, de, acc_ref, phi, theta, p.m, p.g, switch=self.switch
+        )
         zero = 0.0 * U1
         return U1, p.m + zero, state, zero, zero
 
@@ -190,8 +216,15 @@ class SMCSign(SlidingMode, QuadBase, OuterGains, inner.SMCGains):
     # (Ω² ≥ 0) lose all attitude authority; so k_z = 5 m/s² with the proportional reaching term
     # η s (constant-plus-proportional reaching law, Gao & Hung 1993) carrying the payload.
     k_z: jnp.ndarray = inner.gain(5.0, "m/s^2", "altitude switching gain k_z (sign law: < g)")
-    eta_in: jnp.ndarray = param(20.0, unit="1/s", doc="inner linear reaching gain η", bounds=(0.0, 1e4),
-                                tunable=True, scale="linear", tune_bounds=(0.0, 50.0))
+    eta_in: jnp.ndarray = param(
+        20.0,
+        unit="1/s",
+        doc="inner linear reaching gain η",
+        bounds=(0.0, 1e4),
+        tunable=True,
+        scale="linear",
+        tune_bounds=(0.0, 50.0),
+    )
 
     def switch(self, x):
         return inner.sign(x)
@@ -288,8 +321,15 @@ class AFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
 
     name: ClassVar = "aflc"
     description: ClassVar = "adaptive feedback linearization, KYP/Lyapunov mass estimate, constant γ"
-    gamma: jnp.ndarray = param(1.0, unit="-", doc="constant adaptation gain γ (seed: unity)", bounds=(0.0, 1e4),
-                               tunable=True, scale="log", tune_bounds=(0.01, 50.0))
+    gamma: jnp.ndarray = param(
+        1.0,
+        unit="-",
+        doc="constant adaptation gain γ (seed: unity)",
+        bounds=(0.0, 1e4),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.01, 50.0),
+    )
 
     def gamma_policy(self):
         return inner.ConstantGamma(self.gamma)
@@ -301,9 +341,16 @@ _MF_KEYS = ("mf_centers", "mf_sigma", "out_S", "out_M", "out_B", "rule_table", "
 def build_gamma_fis(mf_centers, mf_sigma, out_S, out_M, out_B, rule_table, out_gauss, gaussian_out=1):
     """The normalised γ(Z) system of the controller's membership gains (input Z_n ∈ [−1, 1], output
     γ_n ∈ [0, 1]; see :func:`._gamma.afflc_gamma`)."""
-    return afflc_gamma(centers=mf_centers, sigma=mf_sigma, small=out_S, medium=out_M, big=out_B,
-                       rule_table=rule_table, gauss=out_gauss,
-                       output_sets="gaussian" if int(np.asarray(gaussian_out)) == 1 else "piecewise")
+    return afflc_gamma(
+        centers=mf_centers,
+        sigma=mf_sigma,
+        small=out_S,
+        medium=out_M,
+        big=out_B,
+        rule_table=rule_table,
+        gauss=out_gauss,
+        output_sets="gaussian" if int(np.asarray(gaussian_out)) == 1 else "piecewise",
+    )
 
 
 @pytree_dataclass
@@ -311,27 +358,53 @@ class AFFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
     """Adaptive FL with the adaptation gain scheduled by the seed's Mamdani system γ(Z)."""
 
     name: ClassVar = "afflc"
-    description: ClassVar = ("adaptive fuzzy FL: KYP/Lyapunov mass estimate, γ(Z) from a one-input Mamdani FIS "
-                             "(5 sets on Z, 3 on γ)")
-    z_max: jnp.ndarray = param(0.5, unit="m/s", doc="normalisation of Z (Z_n = clip(Z/Z_max, ±1))",
-                               bounds=(1e-9, 1e4), tunable=True, scale="log", tune_bounds=(0.01, 10.0))
-    gamma_min: jnp.ndarray = param(0.0, unit="-", doc="lower end of the γ universe", bounds=(0.0, 1e4),
-                                    at_most="gamma_max")
-    gamma_max: jnp.ndarray = param(2.0, unit="-", doc="upper end of the γ universe (2 × the AFLC γ)",
-                                   bounds=(1e-9, 1e4), tunable=True, scale="log", tune_bounds=(0.02, 100.0))
-    mf_centers: jnp.ndarray = param((-1.0, -0.5, 0.0, 0.5, 1.0), doc="centres of NB NS Z PS PB (normalised Z)",
-                                    bounds=(-10.0, 10.0))
+    description: ClassVar = (
+        "adaptive fuzzy FL: KYP/Lyapunov mass estimate, γ(Z) from a one-input Mamdani FIS (5 sets on Z, 3 on γ)"
+    )
+    z_max: jnp.ndarray = param(
+        0.5,
+        unit="m/s",
+        doc="normalisation of Z (Z_n = clip(Z/Z_max, ±1))",
+        bounds=(1e-9, 1e4),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.01, 10.0),
+    )
+    gamma_min: jnp.ndarray = param(
+        0.0, unit="-", doc="lower end of the γ universe", bounds=(0.0, 1e4), at_most="gamma_max"
+    )
+    gamma_max: jnp.ndarray = param(
+        2.0,
+        unit="-",
+        doc="upper end of the γ universe (2 × the AFLC γ)",
+        bounds=(1e-9, 1e4),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.02, 100.0),
+    )
+    mf_centers: jnp.ndarray = param(
+        (-1.0, -0.5, 0.0, 0.5, 1.0), doc="centres of NB NS Z PS PB (normalised Z)", bounds=(-10.0, 10.0)
+    )
     mf_sigma: jnp.ndarray = param(0.2, doc="width of the Gaussian input sets (normalised Z)", bounds=(1e-3, 10.0))
-    out_S: jnp.ndarray = param((0.0, 0.0, 0.1, 0.35), doc="S trapezoid (fraction of the γ range; "
-                               "output_sets = 'piecewise')", bounds=(0.0, 1.0))
+    out_S: jnp.ndarray = param(
+        (0.0, 0.0, 0.1, 0.35), doc="S trapezoid (fraction of the γ range; output_sets = 'piecewise')", bounds=(0.0, 1.0)
+    )
     out_M: jnp.ndarray = param((0.2, 0.45, 0.75), doc="M triangle (fraction of the γ range)", bounds=(0.0, 1.0))
     out_B: jnp.ndarray = param((0.55, 0.85, 1.0, 1.0), doc="B trapezoid (fraction of the γ range)", bounds=(0.0, 1.0))
-    rule_table: jnp.ndarray = param((2, 1, 0, 1, 2), doc="consequent of NB NS Z PS PB (0=S, 1=M, 2=B)",
-                                    bounds=(0, 2), kind="integer")
-    out_gauss: jnp.ndarray = param(((0.12, 0.0), (0.15, 0.4), (0.25, 1.0)),
-                                   doc="Gaussian S, M, B: rows (σ, centre), fractions of the γ range", bounds=(0.0, 10.0))
-    gaussian_out: jnp.ndarray = param(1, doc="output sets: 1 = Gaussian S, M, B (out_gauss, the paper's text); "
-                                      "0 = the piecewise sets out_S, out_M, out_B", kind="flag")
+    rule_table: jnp.ndarray = param(
+        (2, 1, 0, 1, 2), doc="consequent of NB NS Z PS PB (0=S, 1=M, 2=B)", bounds=(0, 2), kind="integer"
+    )
+    out_gauss: jnp.ndarray = param(
+        ((0.12, 0.0), (0.15, 0.4), (0.25, 1.0)),
+        doc="Gaussian S, M, B: rows (σ, centre), fractions of the γ range",
+        bounds=(0.0, 10.0),
+    )
+    gaussian_out: jnp.ndarray = param(
+        1,
+        doc="output sets: 1 = Gaussian S, M, B (out_gauss, the paper's text); "
+        "0 = the piecewise sets out_S, out_M, out_B",
+        kind="flag",
+    )
     fis: Any = None
     table: jnp.ndarray = None
     online_fis: bool = static(False)
@@ -340,8 +413,10 @@ class AFFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
     def create(cls, plant, control_period, **gains):
         _check_nominal(cls, plant)
         if not float(gains["gamma_max"]) > float(gains["gamma_min"]):
-            raise ConfigError(f"gamma_max must exceed gamma_min, got [{float(gains['gamma_min'])}, "
-                              f"{float(gains['gamma_max'])}]", key="controller.afflc.gamma_max")
+            raise ConfigError(
+                f"gamma_max must exceed gamma_min, got [{float(gains['gamma_min'])}, {float(gains['gamma_max'])}]",
+                key="controller.afflc.gamma_max",
+            )
         fis = build_gamma_fis(*(gains[k] for k in _MF_KEYS))
         return cls(nominal=plant, dt=float(control_period), fis=fis, table=inner.gamma_table(fis), **gains)
 
@@ -361,5 +436,22 @@ class AFFLC(LyapunovFL, QuadBase, OuterGains, inner.FLGains, inner.AdaptGains):
 
 
 CONTROLLERS = (SMC, SMCSign, FLNominal, FLC, AFLC, AFFLC)
-__all__ = ["SMC", "SMCSign", "SlidingMode", "FLNominal", "FLC", "FuzzyPIState", "AFLC", "AFFLC", "AdaptiveFL", "LyapunovFL", "QuadBase", "QuadController", "QuadState",
-           "CONTROLLERS", "REFERENCES", "TELEMETRY", "build_gamma_fis"]
+__all__ = [
+    "SMC",
+    "SMCSign",
+    "SlidingMode",
+    "FLNominal",
+    "FLC",
+    "FuzzyPIState",
+    "AFLC",
+    "AFFLC",
+    "AdaptiveFL",
+    "LyapunovFL",
+    "QuadBase",
+    "QuadController",
+    "QuadState",
+    "CONTROLLERS",
+    "REFERENCES",
+    "TELEMETRY",
+    "build_gamma_fis",
+]

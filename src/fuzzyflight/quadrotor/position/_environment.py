@@ -30,9 +30,10 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.linalg
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.controller import Controller
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.controller import Controller
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.pytree import pytree_dataclass, static
+
 from ._model import Quadrotor6DOF
 
 FT = 0.3048  # m per ft
@@ -51,9 +52,9 @@ def mil8785c_low_altitude(h: float, w20: float) -> dict[str, np.ndarray]:
         raise ConfigError(f"the wind speed at 20 ft must be >= 0, got {w20:g} m/s")
     hf = h / FT
     base = 0.177 + 0.000823 * hf
-    L_uv = hf / base ** 1.2 * FT
+    L_uv = hf / base**1.2 * FT
     s_w = 0.1 * w20
-    s_uv = s_w / base ** 0.4
+    s_uv = s_w / base**0.4
     return {"sigma": np.array([s_uv, s_uv, s_w]), "L": np.array([L_uv, L_uv, h])}
 
 
@@ -179,16 +180,18 @@ class Delayed(Controller):
         raise ConfigError("Delayed wraps a built controller: use Delayed.around(controller, delay, ...)")
 
     @classmethod
-    def around(cls, inner: Controller, delay: float, control_period: float, u0, *,
-               capacity: int = 64) -> "Delayed":
+    def around(cls, inner: Controller, delay: float, control_period: float, u0, *, capacity: int = 64) -> "Delayed":
         """Wrap ``inner`` with an input delay of ``delay`` [s], a whole number (below ``capacity``) of
         the control period [s]; ``u0`` (n_u,) is the input held until the first command arrives."""
         n = delay / control_period
         if not (delay >= 0 and abs(n - round(n)) < 1e-9 and round(n) < capacity):
-            raise ConfigError(f"input delay {delay:g} s must be a whole number (< {capacity}) of control periods "
-                              f"of {control_period:g} s")
-        return cls(inner=inner, delay_steps=jnp.asarray(float(round(n))), u0=jnp.asarray(u0, dtype=float),
-                   capacity=capacity)
+            raise ConfigError(
+                f"input delay {delay:g} s must be a whole number (< {capacity}) of control periods "
+                f"of {control_period:g} s"
+            )
+        return cls(
+            inner=inner, delay_steps=jnp.asarray(float(round(n))), u0=jnp.asarray(u0, dtype=float), capacity=capacity
+        )
 
     @property
     def name(self) -> str:  # type: ignore[override]
@@ -214,5 +217,13 @@ class Delayed(Controller):
         return DelayState(inner=inner, buf=buf, k=state.k + 1), out, tel
 
 
-__all__ = ["Delayed", "DelayState", "Wind", "WindQuadrotor", "discretise_noise", "dryden_filter", "dryden_samples",
-           "mil8785c_low_altitude"]
+__all__ = [
+    "Delayed",
+    "DelayState",
+    "Wind",
+    "WindQuadrotor",
+    "discretise_noise",
+    "dryden_filter",
+    "dryden_samples",
+    "mil8785c_low_altitude",
+]

@@ -107,10 +107,14 @@ def _gamma_data(ctrl):
     e = jnp.linspace(-1.0, 1.0, _NS) * zm / ctrl.c1
     de = jnp.linspace(-1.0, 1.0, _NS) * zm / ctrl.c2
     E, D = jnp.meshgrid(e, de)
-    return dict(mf_in=jnp.stack([mf(jnp.asarray(_ZN)) for mf in fis.inputs[0].terms]),
-                mf_out=jnp.stack([mf(jnp.asarray(_YN)) for mf in fis.outputs[0].terms]),
-                curve=ctrl.gamma_of(jnp.asarray(_ZC) * zm),
-                E=E, D=D, G=ctrl.gamma_of((ctrl.c1 * E + ctrl.c2 * D).ravel()).reshape(E.shape))
+    return dict(
+        mf_in=jnp.stack([mf(jnp.asarray(_ZN)) for mf in fis.inputs[0].terms]),
+        mf_out=jnp.stack([mf(jnp.asarray(_YN)) for mf in fis.outputs[0].terms]),
+        curve=ctrl.gamma_of(jnp.asarray(_ZC) * zm),
+        E=E,
+        D=D,
+        G=ctrl.gamma_of((ctrl.c1 * E + ctrl.c2 * D).ravel()).reshape(E.shape),
+    )
 
 
 def fig_membership(data):
@@ -150,13 +154,18 @@ def fig_gamma_surface(data):
 def _gamma_figure_data(ctrl) -> dict:
     """NumPy and Python values of everything the γ figures of one AFFLC draw (the drawing may run
     in a forked process, which must not call JAX)."""
-    from fuzzyflight import _executables
+    from fuzzyflight.runtime import executables as _executables
 
     data = jax.device_get(_executables.call(f"{__name__}._gamma_data", _gamma_data, ctrl))  # stored: not traced
     fis = ctrl.fis
-    return {**data, "z_max": float(ctrl.z_max), "gamma_min": float(ctrl.gamma_min),
-            "gamma_max": float(ctrl.gamma_max), "terms_in": tuple(fis.inputs[0].term_names),
-            "terms_out": tuple(fis.outputs[0].term_names)}
+    return {
+        **data,
+        "z_max": float(ctrl.z_max),
+        "gamma_min": float(ctrl.gamma_min),
+        "gamma_max": float(ctrl.gamma_max),
+        "terms_in": tuple(fis.inputs[0].term_names),
+        "terms_out": tuple(fis.outputs[0].term_names),
+    }
 
 
 def quadrotor_figures(result) -> dict:
@@ -167,31 +176,50 @@ def quadrotor_figures(result) -> dict:
     sc = result.scenario.name
     figs = {
         "path_3d": (lambda: fig_path_3d(trajs, col), f"3-D path of every controller and the reference (dashed), {sc}."),
-        "tracking": (lambda: fig_tracking(trajs, col),
-                     "x, y, z against the reference (dashed)" + (
-                         "; right: zoom on the parameter events (dotted lines)." if _events(trajs) else ".")),
-        "inputs": (lambda: _stack_plot(trajs, [f"input.Omega{i}" for i in range(1, 5)],
-                                       [f"Ω{i} [rad/s]" for i in range(1, 5)], col), "Applied rotor speeds Ω1–Ω4."),
-        "attitude": (lambda: _stack_plot(trajs, ["state.phi", "state.theta", "state.psi"],
-                                         ["φ [rad]", "θ [rad]", "ψ [rad]"], col), "Roll, pitch and yaw angles."),
+        "tracking": (
+            lambda: fig_tracking(trajs, col),
+            "x, y, z against the reference (dashed)"
+            + ("; right: zoom on the parameter events (dotted lines)." if _events(trajs) else "."),
+        ),
+        "inputs": (
+            lambda: _stack_plot(
+                trajs, [f"input.Omega{i}" for i in range(1, 5)], [f"Ω{i} [rad/s]" for i in range(1, 5)], col
+            ),
+            "Applied rotor speeds Ω1–Ω4.",
+        ),
+        "attitude": (
+            lambda: _stack_plot(
+                trajs, ["state.phi", "state.theta", "state.psi"], ["φ [rad]", "θ [rad]", "ψ [rad]"], col
+            ),
+            "Roll, pitch and yaw angles.",
+        ),
     }
     adaptive = [t for t in trajs if "tel.gamma" in t.signals and np.ptp(t["tel.gamma"]) > 0]
     if adaptive:
-        figs["gamma"] = (lambda: _stack_plot(adaptive, ["tel.gamma"], ["γ"], col),
-                         "Adaptation gain γ(t) of the controllers whose γ changes: "
-                         + ", ".join(t.name for t in adaptive) + ".")
+        figs["gamma"] = (
+            lambda: _stack_plot(adaptive, ["tel.gamma"], ["γ"], col),
+            "Adaptation gain γ(t) of the controllers whose γ changes: " + ", ".join(t.name for t in adaptive) + ".",
+        )
     estimating = [t for t in trajs if "tel.m_hat" in t.signals and np.ptp(t["tel.m_hat"]) > 0]
     if estimating:
-        figs["mass_estimate"] = (lambda: fig_mass(estimating, col), "Mass estimate m̂ of "
-                                 + ", ".join(t.name for t in estimating) + " against the true mass (dash-dotted).")
+        figs["mass_estimate"] = (
+            lambda: fig_mass(estimating, col),
+            "Mass estimate m̂ of " + ", ".join(t.name for t in estimating) + " against the true mass (dash-dotted).",
+        )
     for name, ctrl in result.controllers.items():
         if isinstance(ctrl, AFFLC):  # the figures of a fuzzy γ system, with the gains it ran with
             sfx = "" if name == "afflc" else f"_{name}"
             data, colour = _gamma_figure_data(ctrl), col(name)
-            figs[f"membership{sfx}"] = (lambda data=data: fig_membership(data),
-                                        f"{name}: membership functions of the γ system (input Z, output γ).")
-            figs[f"gamma_curve{sfx}"] = (lambda data=data, colour=colour: fig_gamma_curve(data, colour),
-                                         f"{name}: γ(Z), centroid defuzzification.")
-            figs[f"gamma_surface{sfx}"] = (lambda data=data: fig_gamma_surface(data),
-                                           f"{name}: γ(e_z, ė_z) with Z = c1 e + c2 ė.")
+            figs[f"membership{sfx}"] = (
+                lambda data=data: fig_membership(data),
+                f"{name}: membership functions of the γ system (input Z, output γ).",
+            )
+            figs[f"gamma_curve{sfx}"] = (
+                lambda data=data, colour=colour: fig_gamma_curve(data, colour),
+                f"{name}: γ(Z), centroid defuzzification.",
+            )
+            figs[f"gamma_surface{sfx}"] = (
+                lambda data=data: fig_gamma_surface(data),
+                f"{name}: γ(e_z, ė_z) with Z = c1 e + c2 ė.",
+            )
     return figs

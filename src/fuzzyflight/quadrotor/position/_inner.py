@@ -26,9 +26,10 @@ import dataclasses
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.errors import ConfigError
-from fuzzyflight.params import param
+from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.params import param
+from fuzzyflight.core.pytree import pytree_dataclass, static
+
 from ._outer import sat
 
 _G = dict(bounds=(0.0, 1e5), tunable=True, scale="log")
@@ -60,27 +61,62 @@ class SMCGains:
     k_att: jnp.ndarray = gain(10.0, "rad/s^2", "roll/pitch switching gain k_φ = k_θ")
     lam_psi: jnp.ndarray = gain(10.0, "1/s", "yaw surface slope λ_ψ")
     k_psi: jnp.ndarray = gain(10.0, "rad/s^2", "yaw switching gain k_ψ")
-    eta_in: jnp.ndarray = param(0.0, unit="1/s", doc="inner linear reaching gain η", bounds=(0.0, 1e4),
-                                tunable=True, scale="linear", tune_bounds=(0.0, 20.0))
-    phi_z: jnp.ndarray = param(0.05, unit="m/s", doc="altitude boundary layer Φ_z", bounds=(1e-6, 1e3),
-                               tunable=True, scale="log", tune_bounds=(0.005, 5.0))
-    phi_att: jnp.ndarray = param(0.05, unit="rad/s", doc="attitude boundary layer Φ_att", bounds=(1e-6, 1e3),
-                                 tunable=True, scale="log", tune_bounds=(0.005, 5.0))
+    eta_in: jnp.ndarray = param(
+        0.0,
+        unit="1/s",
+        doc="inner linear reaching gain η",
+        bounds=(0.0, 1e4),
+        tunable=True,
+        scale="linear",
+        tune_bounds=(0.0, 20.0),
+    )
+    phi_z: jnp.ndarray = param(
+        0.05,
+        unit="m/s",
+        doc="altitude boundary layer Φ_z",
+        bounds=(1e-6, 1e3),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.005, 5.0),
+    )
+    phi_att: jnp.ndarray = param(
+        0.05,
+        unit="rad/s",
+        doc="attitude boundary layer Φ_att",
+        bounds=(1e-6, 1e3),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.005, 5.0),
+    )
 
 
 @dataclasses.dataclass(frozen=True)
 class AdaptGains:
     """Adaptive-law parameters shared by AFLC and AFFLC."""
 
-    c1: jnp.ndarray = param(1.0, unit="1/s", doc="output-error weight on e_z (SPR: 0 < c1 < k_dz c2)",
-                            bounds=(1e-9, 1e4), tunable=True, scale="log", tune_bounds=(0.05, 20.0))
-    c2: jnp.ndarray = param(1.0, unit="-", doc="output-error weight on ė_z", bounds=(1e-9, 1e4), tunable=True,
-                            scale="log", tune_bounds=(0.05, 20.0))
-    m_min: jnp.ndarray = param(0.5, unit="kg", doc="projection lower bound of m̂", bounds=(1e-3, 1e3),
-                                at_most="m_max")
+    c1: jnp.ndarray = param(
+        1.0,
+        unit="1/s",
+        doc="output-error weight on e_z (SPR: 0 < c1 < k_dz c2)",
+        bounds=(1e-9, 1e4),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.05, 20.0),
+    )
+    c2: jnp.ndarray = param(
+        1.0,
+        unit="-",
+        doc="output-error weight on ė_z",
+        bounds=(1e-9, 1e4),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.05, 20.0),
+    )
+    m_min: jnp.ndarray = param(0.5, unit="kg", doc="projection lower bound of m̂", bounds=(1e-3, 1e3), at_most="m_max")
     m_max: jnp.ndarray = param(8.0, unit="kg", doc="projection upper bound of m̂", bounds=(1e-3, 1e3))
-    sigma_mod: jnp.ndarray = param(0.0, unit="1/s·1/γ", doc="σ-modification towards the nominal mass",
-                                   bounds=(0.0, 1e3))
+    sigma_mod: jnp.ndarray = param(
+        0.0, unit="1/s·1/γ", doc="σ-modification towards the nominal mass", bounds=(0.0, 1e3)
+    )
 
 
 # -- channel laws ---------------------------------------------------------------------------
@@ -184,8 +220,10 @@ def kyp_certificate(kp, kd, c1, c2):
     """
     kp, kd, c1, c2 = (float(np.asarray(v)) for v in (kp, kd, c1, c2))
     if not (kp > 0 and kd > 0 and c1 > 0 and c2 > 0 and c1 < kd * c2):
-        raise ConfigError(f"G(s) = (c2 s + c1)/(s² + k_d s + k_p) is not SPR: needs k_p, k_d, c1, c2 > 0 and "
-                          f"c1 < k_d c2, got k_p={kp:g}, k_d={kd:g}, c1={c1:g}, c2={c2:g}")
+        raise ConfigError(
+            f"G(s) = (c2 s + c1)/(s² + k_d s + k_p) is not SPR: needs k_p, k_d, c1, c2 > 0 and "
+            f"c1 < k_d c2, got k_p={kp:g}, k_d={kd:g}, c1={c1:g}, c2={c2:g}"
+        )
     A = np.array([[0.0, 1.0], [-kp, -kd]])
     B = np.array([[0.0], [1.0]])
     C = np.array([[c1, c2]])
@@ -264,12 +302,33 @@ def gamma_table(fis, n: int = TABLE_NODES) -> jnp.ndarray:
 class FuzzyPIGains:
     """Scalings of the incremental fuzzy PI term of ``flc`` (the paper gives none; docs/assumptions.md)."""
 
-    k_fi: jnp.ndarray = param(10.0, unit="m/s^3", doc="fuzzy PI output scaling K_u (dξ/dt = K_u F(e_n, ė_n))",
-                              bounds=(0.0, 1e4), tunable=True, scale="log", tune_bounds=(0.1, 100.0))
-    e_n: jnp.ndarray = param(0.5, unit="m", doc="fuzzy PI error normalisation E (e_n = clip(e_z/E, ±1))",
-                             bounds=(1e-6, 1e3), tunable=True, scale="log", tune_bounds=(0.01, 5.0))
-    de_n: jnp.ndarray = param(0.5, unit="m/s", doc="fuzzy PI error-rate normalisation DE (ė_n = clip(ė_z/DE, ±1))",
-                              bounds=(1e-6, 1e3), tunable=True, scale="log", tune_bounds=(0.01, 5.0))
+    k_fi: jnp.ndarray = param(
+        10.0,
+        unit="m/s^3",
+        doc="fuzzy PI output scaling K_u (dξ/dt = K_u F(e_n, ė_n))",
+        bounds=(0.0, 1e4),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.1, 100.0),
+    )
+    e_n: jnp.ndarray = param(
+        0.5,
+        unit="m",
+        doc="fuzzy PI error normalisation E (e_n = clip(e_z/E, ±1))",
+        bounds=(1e-6, 1e3),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.01, 5.0),
+    )
+    de_n: jnp.ndarray = param(
+        0.5,
+        unit="m/s",
+        doc="fuzzy PI error-rate normalisation DE (ė_n = clip(ė_z/DE, ±1))",
+        bounds=(1e-6, 1e3),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.01, 5.0),
+    )
 
 
 _PI_LEVELS = {-1.0: "NB", -0.5: "NS", 0.0: "ZE", 0.5: "PS", 1.0: "PB"}

@@ -1,10 +1,10 @@
-"""Metric kinds of the quadrotor scenarios, pure JAX like the core's (:mod:`fuzzyflight.metrics`);
+"""Metric kinds of the quadrotor scenarios, pure JAX like the core's (:mod:`fuzzyflight.core.metrics`);
 registered by the quadrotor plugin.
 
 ``rotor_ripple``
     The ripple of a signal (a rotor speed Ω_i): the RMS of its high-passed part
     ``u_hp = u − MA_T(u)``, ``MA_T`` the centred moving average over ``cutoff_window`` = T seconds
-    of the log grid (:func:`fuzzyflight.metrics.moving_average`; its −3 dB cut-off is
+    of the log grid (:func:`fuzzyflight.core.metrics.moving_average`; its −3 dB cut-off is
     f_c ≈ 0.443/T, 0.89 Hz for the default T = 0.5 s; the sample rate is the log rate, 100 Hz in the
     seed-000 scenarios), over ``[t_start, t_end]`` without the samples from T/2 before each parameter
     event (a change of any logged ``param.*`` signal, e.g. the payload) to ``window`` seconds after
@@ -32,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 from pydantic import Field
 
-from fuzzyflight.metrics import MetricOptions, _mask, count, cumulative, metric_kind, moving_average
+from fuzzyflight.core.metrics import MetricOptions, _mask, count, cumulative, metric_kind, moving_average
 
 _KINDS: dict = {}
 

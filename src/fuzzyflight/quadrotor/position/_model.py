@@ -33,10 +33,10 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from fuzzyflight._pytree import pytree_dataclass
-from fuzzyflight.params import param
-from fuzzyflight.plant import Plant, computed_once, sincos
-from fuzzyflight.signals import Signal
+from fuzzyflight.core.params import param
+from fuzzyflight.core.plant import Plant, computed_once, sincos
+from fuzzyflight.core.pytree import pytree_dataclass
+from fuzzyflight.core.signals import Signal
 
 #: Allocation pattern: U = M(b, d) · Ω², rows U1..U4, columns rotors 1..4.
 _SIGN_B = ((1.0, 1.0, 1.0, 1.0), (0.0, -1.0, 0.0, 1.0), (-1.0, 0.0, 1.0, 0.0))
@@ -71,10 +71,20 @@ def residual_speed(omega: jnp.ndarray) -> jnp.ndarray:
     return omega[..., 1] + omega[..., 3] - omega[..., 0] - omega[..., 2]
 
 
-_STATES = [("x", "m", "position east"), ("y", "m", "position north"), ("z", "m", "altitude (up)"),
-           ("phi", "rad", "roll"), ("theta", "rad", "pitch"), ("psi", "rad", "yaw"),
-           ("dx", "m/s", ""), ("dy", "m/s", ""), ("dz", "m/s", ""),
-           ("dphi", "rad/s", "roll rate"), ("dtheta", "rad/s", "pitch rate"), ("dpsi", "rad/s", "yaw rate")]
+_STATES = [
+    ("x", "m", "position east"),
+    ("y", "m", "position north"),
+    ("z", "m", "altitude (up)"),
+    ("phi", "rad", "roll"),
+    ("theta", "rad", "pitch"),
+    ("psi", "rad", "yaw"),
+    ("dx", "m/s", ""),
+    ("dy", "m/s", ""),
+    ("dz", "m/s", ""),
+    ("dphi", "rad/s", "roll rate"),
+    ("dtheta", "rad/s", "pitch rate"),
+    ("dpsi", "rad/s", "yaw rate"),
+]
 
 
 @pytree_dataclass
@@ -84,13 +94,18 @@ class Quadrotor6DOF(Plant):
     name: ClassVar[str] = "quadrotor-6dof"
     description: ClassVar[str] = "Bouabdallah 6-DOF quadrotor, inputs = rotor speeds Ω1..Ω4 (seed 000)"
     state_signals: ClassVar = tuple(Signal(n, u, d) for n, u, d in _STATES) + tuple(
-        Signal(f"Omega{i}", "rad/s", f"rotor {i} speed state (used when tau_m > 0)") for i in range(1, 5))
+        Signal(f"Omega{i}", "rad/s", f"rotor {i} speed state (used when tau_m > 0)") for i in range(1, 5)
+    )
     input_signals: ClassVar = tuple(Signal(f"Omega{i}", "rad/s", f"rotor {i} speed") for i in range(1, 5))
     output_signals: ClassVar = tuple(Signal(n, u, d) for n, u, d in _STATES)
     disturbance_signals: ClassVar = (
-        Signal("F_x", "N", "external force x"), Signal("F_y", "N", "external force y"),
-        Signal("F_z", "N", "external force z"), Signal("tau_phi", "N·m", "external roll torque"),
-        Signal("tau_theta", "N·m", "external pitch torque"), Signal("tau_psi", "N·m", "external yaw torque"))
+        Signal("F_x", "N", "external force x"),
+        Signal("F_y", "N", "external force y"),
+        Signal("F_z", "N", "external force z"),
+        Signal("tau_phi", "N·m", "external roll torque"),
+        Signal("tau_theta", "N·m", "external pitch torque"),
+        Signal("tau_psi", "N·m", "external yaw torque"),
+    )
     presets: ClassVar = {
         # Seed table read literally: b = 3.13e-4 (thrust), d = 7.5e-6 (drag); hover 125 rad/s at 2 kg.
         "literal": {"b": 3.13e-4, "d": 7.5e-6, "omega_max": 250.0},
@@ -109,8 +124,7 @@ class Quadrotor6DOF(Plant):
     d: jnp.ndarray = param(7.5e-7, unit="N·m·s^2", doc="drag factor (Q_i = d Ω_i²)", bounds=(1e-14, 1.0))
     Jr: jnp.ndarray = param(6e-5, unit="kg·m^2", doc="rotor inertia (gyroscopic term)", bounds=(0.0, 1.0))
     tau_m: jnp.ndarray = param(0.0, unit="s", doc="motor time constant (0: no lag)", bounds=(0.0, 10.0))
-    omega_min: jnp.ndarray = param(0.0, unit="rad/s", doc="lowest rotor speed", bounds=(0.0, 1e5),
-                                   at_most="omega_max")
+    omega_min: jnp.ndarray = param(0.0, unit="rad/s", doc="lowest rotor speed", bounds=(0.0, 1e5), at_most="omega_max")
     omega_max: jnp.ndarray = param(800.0, unit="rad/s", doc="highest rotor speed", bounds=(1e-3, 1e5))
 
     # -- derived quantities --------------------------------------------------------------
@@ -121,9 +135,16 @@ class Quadrotor6DOF(Plant):
 
     def coefficients(self) -> dict[str, jnp.ndarray]:
         """a1..a5, b1..b3 of the Bouabdallah model."""
-        return dict(a1=(self.Iyy - self.Izz) / self.Ixx, a2=self.Jr / self.Ixx, a3=(self.Izz - self.Ixx) / self.Iyy,
-                    a4=self.Jr / self.Iyy, a5=(self.Ixx - self.Iyy) / self.Izz,
-                    b1=self.l / self.Ixx, b2=self.l / self.Iyy, b3=1.0 / self.Izz)
+        return dict(
+            a1=(self.Iyy - self.Izz) / self.Ixx,
+            a2=self.Jr / self.Ixx,
+            a3=(self.Izz - self.Ixx) / self.Iyy,
+            a4=self.Jr / self.Iyy,
+            a5=(self.Ixx - self.Iyy) / self.Izz,
+            b1=self.l / self.Ixx,
+            b2=self.l / self.Iyy,
+            b3=1.0 / self.Izz,
+        )
 
     def rotor_speeds(self, U) -> jnp.ndarray:
         """Saturated rotor speed commands producing ``U`` (when inside the limits)."""

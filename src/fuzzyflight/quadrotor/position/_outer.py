@@ -17,7 +17,7 @@ import dataclasses
 
 import jax.numpy as jnp
 
-from fuzzyflight.params import param
+from fuzzyflight.core.params import param
 
 _POS = dict(bounds=(0.0, 1e4), tunable=True, scale="log")
 
@@ -30,10 +30,24 @@ class OuterGains:
     lam_y: jnp.ndarray = param(10.0, unit="1/s", doc="outer SMC surface slope λ_y", tune_bounds=(0.1, 50.0), **_POS)
     k_x: jnp.ndarray = param(10.0, unit="m/s^2", doc="outer SMC switching gain k_x", tune_bounds=(0.1, 50.0), **_POS)
     k_y: jnp.ndarray = param(10.0, unit="m/s^2", doc="outer SMC switching gain k_y", tune_bounds=(0.1, 50.0), **_POS)
-    eta_xy: jnp.ndarray = param(0.0, unit="1/s", doc="outer SMC linear reaching gain η", bounds=(0.0, 1e4),
-                                tunable=True, scale="linear", tune_bounds=(0.0, 20.0))
-    phi_xy: jnp.ndarray = param(1.0, unit="m/s", doc="outer SMC boundary layer Φ", bounds=(1e-6, 1e3),
-                                tunable=True, scale="log", tune_bounds=(0.01, 10.0))
+    eta_xy: jnp.ndarray = param(
+        0.0,
+        unit="1/s",
+        doc="outer SMC linear reaching gain η",
+        bounds=(0.0, 1e4),
+        tunable=True,
+        scale="linear",
+        tune_bounds=(0.0, 20.0),
+    )
+    phi_xy: jnp.ndarray = param(
+        1.0,
+        unit="m/s",
+        doc="outer SMC boundary layer Φ",
+        bounds=(1e-6, 1e3),
+        tunable=True,
+        scale="log",
+        tune_bounds=(0.01, 10.0),
+    )
     phi_max: jnp.ndarray = param(0.5236, unit="rad", doc="roll/pitch reference limit (30°)", bounds=(0.01, 1.5))
 
 

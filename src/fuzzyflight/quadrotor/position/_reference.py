@@ -1,4 +1,4 @@
-"""The seed-000 reference path (a helix), with exact derivatives from :class:`~fuzzyflight.reference.Reference`."""
+"""The seed-000 reference path (a helix), with exact derivatives from :class:`~fuzzyflight.core.reference.Reference`."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from fuzzyflight._pytree import pytree_dataclass, static
-from fuzzyflight.params import param
-from fuzzyflight.reference import Reference
-from fuzzyflight.signals import Signal
+from fuzzyflight.core.params import param
+from fuzzyflight.core.pytree import pytree_dataclass, static
+from fuzzyflight.core.reference import Reference
+from fuzzyflight.core.signals import Signal
 
 
 @pytree_dataclass

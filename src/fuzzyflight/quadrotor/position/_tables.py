@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-
 #: Seed 000, Table 2 ("Quantitative comparison of disturbance-rejection performance under payload
 #: variation", 2 kg applied at 30 s, removed at 40 s), as printed. The paper's FLC is its
 #: "classical fuzzy linearization control" (our ``flc``); its SMC is a generic sliding mode.

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fuzzyflight.errors import ConfigError
+from fuzzyflight.core.errors import ConfigError
 
 BASE = "quadrotor-benchmark"
 #: metric that ranks the cells (median over completed runs) and its unit
@@ -60,12 +60,20 @@ CASES = (
     Case("nominal", "the base case: helix, nominal plant, sensor noise"),
     Case("wind-constant", "a constant horizontal wind of 2-4 m/s (random direction)", wind_mean=(2.0, 4.0)),
     Case("wind-gust", "a 1-cosine gust of 3-5 m/s peak, 2 s long, at 12 s (random direction)", gust=(3.0, 5.0)),
-    Case("turbulence", "Dryden turbulence (MIL-F-8785C light, h = 5 m) on a 2-4 m/s mean wind",
-         wind_mean=(2.0, 4.0), turbulence=True),
+    Case(
+        "turbulence",
+        "Dryden turbulence (MIL-F-8785C light, h = 5 m) on a 2-4 m/s mean wind",
+        wind_mean=(2.0, 4.0),
+        turbulence=True,
+    ),
     Case("sensor-noise", "five times the base case's sensor noise", noise_scale=5.0),
     Case("input-delay", "the rotor commands arrive 20 ms late", delay=DELAY),
-    Case("mismatch", "true mass 1.1-1.3 × and inertia 1.2-1.5 × the nominal", mass_scale=(1.1, 1.3),
-         inertia_scale=(1.2, 1.5)),
+    Case(
+        "mismatch",
+        "true mass 1.1-1.3 × and inertia 1.2-1.5 × the nominal",
+        mass_scale=(1.1, 1.3),
+        inertia_scale=(1.2, 1.5),
+    ),
     Case("rotor-limit", "rotor speeds limited to 480 rad/s (1.21 × hover)", omega_max=480.0),
     Case("payload", "a 1 kg payload attached at 15 s", payload=1.0),
 )
@@ -85,8 +93,9 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, pd.
     """The stacked true plants (:class:`._environment.WindQuadrotor`, one per replicate) and the setup
     of case ``case`` (number ``i``), and one row per run describing it (case, replicate, noise seed,
     the drawn values)."""
-    from fuzzyflight.setup import Events
-    from fuzzyflight.sim import stack
+    from fuzzyflight.core.run_setup import Events
+    from fuzzyflight.core.sim import stack
+
     from ._environment import Wind, WindQuadrotor, dryden_samples, mil8785c_low_altitude
 
     base = sc.true_plant()
@@ -104,22 +113,42 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, pd.
         if case.turbulence:  # u along the mean wind, v across it, w up
             uvw = dryden_samples(dry["sigma"], dry["L"], max(V, 0.1), TURB_PERIOD, n_turb, rng)[0]
             turb = np.outer(uvw[:, 0], e) + np.outer(uvw[:, 1], [-e[1], e[0], 0.0]) + np.outer(uvw[:, 2], [0, 0, 1.0])
-        wind = Wind(k_drag=np.asarray(K_DRAG), mean=V * e, gust=gust * e, gust_t0=np.asarray(case.gust_t0),
-                    gust_d=np.asarray(case.gust_d), turb=turb, turb_T=TURB_PERIOD)
+        wind = Wind(
+            k_drag=np.asarray(K_DRAG),
+            mean=V * e,
+            gust=gust * e,
+            gust_t0=np.asarray(case.gust_t0),
+            gust_d=np.asarray(case.gust_d),
+            turb=turb,
+            turb_T=TURB_PERIOD,
+        )
         fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
         fields.update(m=base.m * ms, Ixx=base.Ixx * Is, Iyy=base.Iyy * Is, Izz=base.Izz * Is)
         if case.omega_max is not None:
             fields["omega_max"] = np.asarray(case.omega_max)
         plants.append(WindQuadrotor(**fields, wind=wind))
-        rows.append(dict(scenario=case.name, replicate=r, seed=noise_seed(seed, r), mass_scale=ms,
-                         inertia_scale=Is, payload=case.payload, wind=V, wind_dir=chi, gust=gust, delay=case.delay))
+        rows.append(
+            dict(
+                scenario=case.name,
+                replicate=r,
+                seed=noise_seed(seed, r),
+                mass_scale=ms,
+                inertia_scale=Is,
+                payload=case.payload,
+                wind=V,
+                wind_dir=chi,
+                gust=gust,
+                delay=case.delay,
+            )
+        )
     ev = Events(params=("m",), ops=("add",), t=np.asarray([case.payload_t]), value=np.asarray([case.payload]))
     setup = dataclasses.replace(setup, events=ev, noise_std=np.asarray(setup.noise_std) * case.noise_scale)
     return stack(plants), setup, pd.DataFrame(rows)
 
 
-def cell_runs(controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, scenario=None,
-              progress=None, store=None) -> pd.DataFrame:
+def cell_runs(
+    controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, scenario=None, progress=None, store=None
+) -> pd.DataFrame:
     """One row per run of every controller × case × replicate: the run's description, ``controller``,
     ``status`` (``completed``, ``non_finite``, ``out_of_bounds`` or ``error``), ``error``, ``t_fail``
     and ``metric.<name>`` for every metric of the base scenario (NaN for a run that did not complete).
@@ -129,8 +158,9 @@ def cell_runs(controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, 
 
     Each (controller, case) cell is one vmapped batch of ``runs`` runs; all of a controller's cells
     have one structure and one shape, so the controller's program is compiled once."""
+    from fuzzyflight.core.sim import simulate_batch
     from fuzzyflight.scenarios import load
-    from fuzzyflight.sim import simulate_batch
+
     from ._environment import Delayed
 
     if not (isinstance(runs, int) and runs >= 1):
@@ -157,8 +187,14 @@ def cell_runs(controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, 
             df = desc.copy()
             df.insert(0, "controller", name)
             try:
-                bm = simulate_batch(plants, Delayed.around(ctrl, case.delay, Tc, u0), setup, list(desc["seed"]),
-                                    batched_plant=True, metrics=sc.spec.metrics)
+                bm = simulate_batch(
+                    plants,
+                    Delayed.around(ctrl, case.delay, Tc, u0),
+                    setup,
+                    list(desc["seed"]),
+                    batched_plant=True,
+                    metrics=sc.spec.metrics,
+                )
             except ConfigError as e:  # the controller cannot fly this case: a failed cell
                 df["status"], df["error"], df["t_fail"] = "error", str(e), math.nan
                 for m in metrics:
@@ -190,14 +226,15 @@ class CellStore:
         from pathlib import Path
 
         self.folder, self.sc = Path(folder), sc
-        what = {"scenario": sc.digest(), "cases": [dataclasses.asdict(c) for c in cases], "runs": runs,
-                "seed": seed}
+        what = {"scenario": sc.digest(), "cases": [dataclasses.asdict(c) for c in cases], "runs": runs, "seed": seed}
         digest = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()
         meta = self.folder / "benchmark.json"
         if meta.exists():
             if json.loads(meta.read_text()).get("digest") != digest:
-                raise ConfigError(f"{self.folder} holds the runs of another benchmark (other scenario, cases, runs "
-                                  f"or seed); use another folder")
+                raise ConfigError(
+                    f"{self.folder} holds the runs of another benchmark (other scenario, cases, runs "
+                    f"or seed); use another folder"
+                )
         else:
             self.folder.mkdir(parents=True, exist_ok=True)
             meta.write_text(json.dumps({"digest": digest, **what}, indent=1))
@@ -209,7 +246,10 @@ class CellStore:
 
         ctrl = self.sc.controller(name)
         gains = {k: np.asarray(getattr(ctrl, k)).tolist() for k in ctrl.parameters()}
-        return self.folder / f"{name}-{hashlib.sha256(json.dumps(gains, sort_keys=True).encode()).hexdigest()[:12]}.parquet"
+        return (
+            self.folder
+            / f"{name}-{hashlib.sha256(json.dumps(gains, sort_keys=True).encode()).hexdigest()[:12]}.parquet"
+        )
 
     def has(self, name: str) -> bool:
         return self._path(name).exists()
@@ -226,8 +266,8 @@ class CellStore:
 
 
 def _metric_names(sc) -> list[str]:
-    from fuzzyflight.metrics import MetricPlan
-    from fuzzyflight.sim import signal_table
+    from fuzzyflight.core.metrics import MetricPlan
+    from fuzzyflight.core.run_setup import signal_table
 
     plant = sc.true_plant()
     setup = sc.setup(plant)
@@ -247,15 +287,18 @@ def leaderboard(df: pd.DataFrame, level: float = CVAR_LEVEL) -> tuple[pd.DataFra
     cv = f"cvar{round(level * 100):d}"
     wide = s.pivot_table(index=["scenario", "controller"], columns="metric", values=["p50", cv], sort=False)
     first = s.drop_duplicates(["scenario", "controller"]).set_index(["scenario", "controller"])
-    cells = pd.DataFrame({
-        "scenario": [k[0] for k in first.index], "controller": [k[1] for k in first.index],
-        "failure rate": (first["failed"] / first["runs"]).to_numpy(),
-        f"{RANK_METRIC} p50 [m]": wide[("p50", RANK_METRIC)].reindex(first.index).to_numpy(),
-        f"{RANK_METRIC} CVaR{round(level * 100)} [m]": wide[(cv, RANK_METRIC)].reindex(first.index).to_numpy(),
-        "rotor_ripple p50 [rad/s]": wide[("p50", "rotor_ripple")].reindex(first.index).to_numpy(),
-        "control_energy p50 [rad²/s]": wide[("p50", "control_energy")].reindex(first.index).to_numpy(),
-        "runs": first["runs"].to_numpy(),
-    })
+    cells = pd.DataFrame(
+        {
+            "scenario": [k[0] for k in first.index],
+            "controller": [k[1] for k in first.index],
+            "failure rate": (first["failed"] / first["runs"]).to_numpy(),
+            f"{RANK_METRIC} p50 [m]": wide[("p50", RANK_METRIC)].reindex(first.index).to_numpy(),
+            f"{RANK_METRIC} CVaR{round(level * 100)} [m]": wide[(cv, RANK_METRIC)].reindex(first.index).to_numpy(),
+            "rotor_ripple p50 [rad/s]": wide[("p50", "rotor_ripple")].reindex(first.index).to_numpy(),
+            "control_energy p50 [rad²/s]": wide[("p50", "control_energy")].reindex(first.index).to_numpy(),
+            "runs": first["runs"].to_numpy(),
+        }
+    )
     key = cells["failure rate"] * 1e6 + cells[f"{RANK_METRIC} p50 [m]"].fillna(np.inf).clip(upper=1e5)
     cells["rank"] = key.groupby(cells["scenario"]).rank(method="min").astype(int)
     ov = cells.groupby("controller", sort=False).agg(mean_rank=("rank", "mean"), failure_rate=("failure rate", "mean"))
@@ -317,8 +360,15 @@ def cells_on_dask(controllers: list[str], *, runs: int, seed: int, dask: str, st
     return pd.concat([got[n] if n in got else kept.load(n) for n in controllers], ignore_index=True)
 
 
-def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
-               controllers: list[str] | None = None, dask: str = "", store: str = ""):
+def experiment(
+    *,
+    quick: bool = False,
+    runs: int | None = None,
+    seed: int = 0,
+    controllers: list[str] | None = None,
+    dask: str = "",
+    store: str = "",
+):
     """The benchmark as an experiment report: leaderboard, cells, every run; ``quick`` = 3 runs per
     cell (default 20); ``controllers`` default: the base scenario's list (all of them); ``dask``:
     ``"local"`` or a scheduler address to fly the controllers as tasks of a Dask cluster; ``store``:
@@ -334,8 +384,11 @@ def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
     def progress(name):  # one line per controller on a terminal
         done.append(name)
         if sys.stderr.isatty():
-            print(f"benchmark: {name} done ({len(done)}/{len(names)}, {time.perf_counter() - t0:.0f} s)",
-                  file=sys.stderr, flush=True)
+            print(
+                f"benchmark: {name} done ({len(done)}/{len(names)}, {time.perf_counter() - t0:.0f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     if dask:
         for name in names:  # checked before a cluster starts
@@ -345,17 +398,32 @@ def experiment(*, quick: bool = False, runs: int | None = None, seed: int = 0,
         df = cell_runs(names, runs=n, seed=int(seed), progress=progress, store=store or None)
     cells, overall = leaderboard(df)
     T = sc.timing().duration
-    desc = (f"Every controller × every robustness scenario on the seed-000 quadrotor ({BASE}: the helix for "
-            f"{T:g} s), {n} runs per cell (noise seeds and sampled parameters, the same for every controller). "
-            f"{RANK_METRIC}: 3-D tracking RMSE over [5 s, {T:g} s]; rotor_ripple: high-passed rotor-speed RMS over "
-            f"[5 s, {T:g} s] without [event − 0.25 s, event + 3 s]; control_energy: ∫ΣΩ_i² dt over [0, {T:g} s]. "
-            f"Medians and CVaR{round(CVAR_LEVEL * 100)} over the completed runs; a cell is ranked by its failure "
-            f"rate, then its median RMSE; the overall rank by the mean rank.")
+    desc = (
+        f"Every controller × every robustness scenario on the seed-000 quadrotor ({BASE}: the helix for "
+        f"{T:g} s), {n} runs per cell (noise seeds and sampled parameters, the same for every controller). "
+        f"{RANK_METRIC}: 3-D tracking RMSE over [5 s, {T:g} s]; rotor_ripple: high-passed rotor-speed RMS over "
+        f"[5 s, {T:g} s] without [event − 0.25 s, event + 3 s]; control_energy: ∫ΣΩ_i² dt over [0, {T:g} s]. "
+        f"Medians and CVaR{round(CVAR_LEVEL * 100)} over the completed runs; a cell is ranked by its failure "
+        f"rate, then its median RMSE; the overall rank by the mean rank."
+    )
     return ExperimentReport(
-        title="Quadrotor benchmark leaderboard", description=desc,
+        title="Quadrotor benchmark leaderboard",
+        description=desc,
         tables={"Leaderboard": overall, "Cells": cells},
         figures={"heatmap": (heatmap(cells), "median tracking RMSE per controller and scenario")},
-        data={"runs": df})
+        data={"runs": df},
+    )
 
 
-__all__ = ["BASE", "CASES", "Case", "CellStore", "cell_runs", "cells_on_dask", "experiment", "heatmap", "leaderboard", "runs_of"]
+__all__ = [
+    "BASE",
+    "CASES",
+    "Case",
+    "CellStore",
+    "cell_runs",
+    "cells_on_dask",
+    "experiment",
+    "heatmap",
+    "leaderboard",
+    "runs_of",
+]

@@ -15,9 +15,21 @@ from __future__ import annotations
 import numpy as np
 
 
-def startup_floor(*, m: float = 2.0, g: float = 9.81, b: float = 3.13e-5, omega_max: float = 800.0,
-                  radius: float = 1.0, omega: float = 0.3, z0: float = 1.0, climb_rate: float = 0.05,
-                  horizon: float = 4.0, dt: float = 0.01, duration: float = 60.0, iters: int = 3000) -> dict:
+def startup_floor(
+    *,
+    m: float = 2.0,
+    g: float = 9.81,
+    b: float = 3.13e-5,
+    omega_max: float = 800.0,
+    radius: float = 1.0,
+    omega: float = 0.3,
+    z0: float = 1.0,
+    climb_rate: float = 0.05,
+    horizon: float = 4.0,
+    dt: float = 0.01,
+    duration: float = 60.0,
+    iters: int = 3000,
+) -> dict:
     """``{"ise": ISE_min [m²·s], "rms": √(ISE_min/duration) [m], "a_max": U1_max/m [m/s²]}``."""
     n = int(round(horizon / dt))
     t = dt * np.arange(1, n + 1)

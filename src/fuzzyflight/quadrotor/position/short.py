@@ -21,9 +21,14 @@ def onpath_dict() -> dict:
     return tomllib.loads(f.read_text(encoding="utf-8"))
 
 
-@functools.lru_cache(maxsize=None)
-def short_payload(duration: float = 14.0, noise: bool = True, t_on: float = T_ON, t_off: float = T_OFF,
-                  log_period: float | None = None):
+@functools.cache
+def short_payload(
+    duration: float = 14.0,
+    noise: bool = True,
+    t_on: float = T_ON,
+    t_off: float = T_OFF,
+    log_period: float | None = None,
+):
     """The on-path payload scenario compressed to ``duration`` seconds (payload on [t_on, t_off);
     metric windows moved with the events, ended at ``duration`` at the latest, and the events and
     windows that would start after it left out);
@@ -34,11 +39,20 @@ def short_payload(duration: float = 14.0, noise: bool = True, t_on: float = T_ON
     if log_period is not None:
         d["time"]["log_period"] = log_period
     # an event at or after the end of a shortened run would never act: left out
-    d["events"] = [e for e in (dict(t=t_on, param="m", add=2.0), dict(t=t_off, param="m", add=-2.0)) if e["t"] < duration]
+    d["events"] = [
+        e for e in (dict(t=t_on, param="m", add=2.0), dict(t=t_off, param="m", add=-2.0)) if e["t"] < duration
+    ]
     if not noise:
         d.pop("noise")
-    shift = {30.0: t_on, 40.0: t_off, 39.99: t_off - 0.01, 45.0: min(t_off + 5.0, duration), 10.0: 1.0,
-             20.0: t_on - 1.0, 29.99: t_on - 0.01}
+    shift = {
+        30.0: t_on,
+        40.0: t_off,
+        39.99: t_off - 0.01,
+        45.0: min(t_off + 5.0, duration),
+        10.0: 1.0,
+        20.0: t_on - 1.0,
+        29.99: t_on - 0.01,
+    }
     for m in d["metrics"]:
         for k in ("t_start", "t_end"):
             if k in m:

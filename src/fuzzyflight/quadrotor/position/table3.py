@@ -45,12 +45,15 @@ def table3_cost() -> CostSpec:
     3-D position error for t ≥ 5 s + 0.01·rotor saturation time + 1e-4·Σ rotor ripple
     (``rotor_ripple``, the scenarios' definition); the RMS error (t ≥ 5 s) is a zero-weight term
     (reported, not optimised)."""
-    return CostSpec(terms=(
-        CostTerm("ise", _POS, weight=1.0, t_start=T_COST),
-        CostTerm("saturation_time", _ROTORS_CMD, weight=0.01, t_start=T_COST),
-        CostTerm("rotor_ripple", _ROTORS, weight=1e-4, **RIPPLE),
-        CostTerm("rmse", _POS, weight=0.0, t_start=T_COST),
-    ), divergence_penalty=1.0e3)
+    return CostSpec(
+        terms=(
+            CostTerm("ise", _POS, weight=1.0, t_start=T_COST),
+            CostTerm("saturation_time", _ROTORS_CMD, weight=0.01, t_start=T_COST),
+            CostTerm("rotor_ripple", _ROTORS, weight=1e-4, **RIPPLE),
+            CostTerm("rmse", _POS, weight=0.0, t_start=T_COST),
+        ),
+        divergence_penalty=1.0e3,
+    )
 
 
 def _rms(res: TuneResult, row: int) -> float:
@@ -83,25 +86,37 @@ def table3(
     spec = cost if cost is not None else table3_cost()
     rows, results = [], {}
     for name in controllers:
-        res = tune(name, scenario, method="lahc", budget=budget, chains=chains, history_length=history_length,
-                   seed=seed, cost=spec, progress=progress, out=None if out is None else Path(out) / name)
+        res = tune(
+            name,
+            scenario,
+            method="lahc",
+            budget=budget,
+            chains=chains,
+            history_length=history_length,
+            seed=seed,
+            cost=spec,
+            progress=progress,
+            out=None if out is None else Path(out) / name,
+        )
         results[name] = res
         best_row = int(res.history["cost"].idxmin())
         paper = PAPER.get(name, {})
-        rows.append(dict(
-            controller=name,
-            rms_start_m=_rms(res, 0) if _has_rms(res) else float("nan"),
-            rms_tuned_m=_rms(res, best_row) if _has_rms(res) else float("nan"),
-            rms_paper_m=paper.get("rms", float("nan")),
-            wall_time_s=res.wall_time,
-            time_paper_s=paper.get("time", float("nan")),
-            iters_to_95=res.rounds_to(0.95),
-            iters_paper=paper.get("iters_text", ""),
-            cost_start=res.initial_cost,
-            cost_best=res.best_cost,
-            evaluations=res.n_evaluations,
-            diverged=int(res.history["diverged"].sum()),
-        ))
+        rows.append(
+            dict(
+                controller=name,
+                rms_start_m=_rms(res, 0) if _has_rms(res) else float("nan"),
+                rms_tuned_m=_rms(res, best_row) if _has_rms(res) else float("nan"),
+                rms_paper_m=paper.get("rms", float("nan")),
+                wall_time_s=res.wall_time,
+                time_paper_s=paper.get("time", float("nan")),
+                iters_to_95=res.rounds_to(0.95),
+                iters_paper=paper.get("iters_text", ""),
+                cost_start=res.initial_cost,
+                cost_best=res.best_cost,
+                evaluations=res.n_evaluations,
+                diverged=int(res.history["diverged"].sum()),
+            )
+        )
     table = pd.DataFrame(rows)
     if out is not None:
         out = Path(out)
@@ -111,18 +126,28 @@ def table3(
         write_tuned_gains(out, str(scenario))
         from fuzzyflight.report import html_page
 
-        intro = [f"<p>LAHC on <code>{scenario}</code>: budget {budget}, chains {chains}, L = {history_length}, "
-                 f"seed {seed}; the same cost for every controller. Paper values from seed 000, Table 3.</p>"]
-        figs = {f"{n}: convergence": out / n / "convergence.png" for n in results
-                if (out / n / "convergence.png").is_file()}
-        page = html_page("fuzzyflight — Table 3 (LAHC tuning), ours vs the paper", intro,
-                         {"Table 3": table}, figs)
+        intro = [
+            f"<p>LAHC on <code>{scenario}</code>: budget {budget}, chains {chains}, L = {history_length}, "
+            f"seed {seed}; the same cost for every controller. Paper values from seed 000, Table 3.</p>"
+        ]
+        figs = {
+            f"{n}: convergence": out / n / "convergence.png" for n in results if (out / n / "convergence.png").is_file()
+        }
+        page = html_page("fuzzyflight — Table 3 (LAHC tuning), ours vs the paper", intro, {"Table 3": table}, figs)
         (out / "report.html").write_text(page, encoding="utf-8")
     return table, results
 
 
-def table3_command(scenario: str, controllers: tuple[str, ...], *, budget: int, chains: int, history_length: int,
-                   seed: int, out: str | Path) -> str:
+def table3_command(
+    scenario: str,
+    controllers: tuple[str, ...],
+    *,
+    budget: int,
+    chains: int,
+    history_length: int,
+    seed: int,
+    out: str | Path,
+) -> str:
     """The ``fuzzyflight tune --table3`` command line that reproduces these settings."""
     parts = ["fuzzyflight tune --table3"]
     if tuple(controllers) != DEFAULT_CONTROLLERS:
@@ -138,7 +163,8 @@ def table3_command(scenario: str, controllers: tuple[str, ...], *, budget: int, 
 
 def _term_text(t: dict) -> str:
     window = (f"t >= {t['t_start']:g} s" if "t_start" in t else "whole run") + (
-        f" to {t['t_end']:g} s" if t.get("t_end") is not None else "")
+        f" to {t['t_end']:g} s" if t.get("t_end") is not None else ""
+    )
     return f"{t.get('weight', 1.0):g} x {t['kind']}({window})"
 
 
@@ -157,16 +183,28 @@ def write_tuned_gains(out: str | Path, scenario: str | None = None) -> Path:
     summ = {n: json.loads((out / n / "summary.json").read_text()) for n in names}
     st = summ[names[0]]["settings"]
     scenario = scenario if scenario is not None else summ[names[0]]["scenario"]
-    cmd = table3_command(scenario, names, budget=st["budget"], chains=st["chains"],
-                         history_length=st["history_length"], seed=st["seed"], out=out)
-    lines = ["# LAHC-tuned gains of seed 000 (Table 3 on equal terms; see docs/tuning.md), written by",
-             f"#   {cmd}",
-             f"# on {scenario}; the same budget, seed and cost for every controller; the cost (table3_cost()",
-             "# unless --cost was given; weight x term over its window, signals in summary.json):",
-             "#   " + " + ".join(_term_text(t) for t in summ[names[0]]["cost"]["terms"]),
-             "# Use with: fuzzyflight run quadrotor-payload-onpath --tuned (or --gains THIS_FILE).", ""]
+    cmd = table3_command(
+        scenario,
+        names,
+        budget=st["budget"],
+        chains=st["chains"],
+        history_length=st["history_length"],
+        seed=st["seed"],
+        out=out,
+    )
+    lines = [
+        "# LAHC-tuned gains of seed 000 (Table 3 on equal terms; see docs/tuning.md), written by",
+        f"#   {cmd}",
+        f"# on {scenario}; the same budget, seed and cost for every controller; the cost (table3_cost()",
+        "# unless --cost was given; weight x term over its window, signals in summary.json):",
+        "#   " + " + ".join(_term_text(t) for t in summ[names[0]]["cost"]["terms"]),
+        "# Use with: fuzzyflight run quadrotor-payload-onpath --tuned (or --gains THIS_FILE).",
+        "",
+    ]
     for n, sm in summ.items():
-        lines.append(f"# {n}: cost {sm['initial_cost']:.4g} -> {sm['best_cost']:.4g} in {sm['evaluations']} evaluations")
+        lines.append(
+            f"# {n}: cost {sm['initial_cost']:.4g} -> {sm['best_cost']:.4g} in {sm['evaluations']} evaluations"
+        )
         lines += [tomli_w.dumps({"controller": {n: sm["best_gains"]}}).strip(), ""]
     path = out / "tuned_gains.toml"
     path.write_text("\n".join(lines), encoding="utf-8")
@@ -179,12 +217,15 @@ def _has_rms(res: TuneResult) -> bool:
 
 def to_markdown(table: pd.DataFrame, **settings: Any) -> str:
     """Table 3 as Markdown, ours next to the paper's values."""
-    head = ("| controller | RMS start (m) | RMS tuned (m) | paper RMS (m) | tuning wall time (s) | paper time (s) "
-            "| iterations to 95 % | paper iterations | cost start | cost best | diverged candidates |")
-    lines = [f"LAHC settings: {', '.join(f'{k}={v}' for k, v in settings.items())}", "", head,
-             "|" + "---|" * 11]
+    head = (
+        "| controller | RMS start (m) | RMS tuned (m) | paper RMS (m) | tuning wall time (s) | paper time (s) "
+        "| iterations to 95 % | paper iterations | cost start | cost best | diverged candidates |"
+    )
+    lines = [f"LAHC settings: {', '.join(f'{k}={v}' for k, v in settings.items())}", "", head, "|" + "---|" * 11]
     for r in table.itertuples():
-        lines.append(f"| {r.controller} | {r.rms_start_m:.4f} | {r.rms_tuned_m:.4f} | {r.rms_paper_m:.3f} | "
-                     f"{r.wall_time_s:.1f} | {r.time_paper_s:.1f} | {r.iters_to_95} | {r.iters_paper} | "
-                     f"{r.cost_start:.4g} | {r.cost_best:.4g} | {r.diverged} |")
+        lines.append(
+            f"| {r.controller} | {r.rms_start_m:.4f} | {r.rms_tuned_m:.4f} | {r.rms_paper_m:.3f} | "
+            f"{r.wall_time_s:.1f} | {r.time_paper_s:.1f} | {r.iters_to_95} | {r.iters_paper} | "
+            f"{r.cost_start:.4g} | {r.cost_best:.4g} | {r.diverged} |"
+        )
     return "\n".join(lines) + "\n"
