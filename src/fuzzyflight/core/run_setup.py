@@ -70,6 +70,14 @@ class Timing:
     def duration(self) -> float:
         return self.log_period * self.n_log
 
+    @property
+    def key_block(self) -> int:
+        """Log samples whose controller keys are drawn together
+        (:func:`fuzzyflight.core.closed_loop.controller_keys`): the largest divisor of ``n_log``
+        with at most 1024 control steps (at least one sample)."""
+        most = min(self.n_log, max(1, 1024 // self.n_cpl))
+        return max(c for c in range(1, most + 1) if self.n_log % c == 0)
+
     def check_size(self, n_signals: int, runs: int, *, source: str | None = None) -> None:
         """Raise :class:`~fuzzyflight.core.errors.ConfigError` with the estimate when ``runs`` runs
         logging ``n_signals`` signals would need more than half the memory available: the logs

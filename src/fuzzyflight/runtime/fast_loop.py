@@ -141,7 +141,7 @@ def grouped_closed_loop(
     # controller keys are split for a chunk of C log blocks at once: one PRNG call per chunk
     # (per-call cost dominates for the few keys a control period needs); every controller gets
     # the same keys (a non-stochastic one ignores them)
-    C = max(c for c in range(1, min(T.n_log, max(1, 1024 // T.n_cpl)) + 1) if T.n_log % c == 0)
+    C = T.key_block
 
     def chunk_keys(chunk):
         """Controller keys ``(C, n_cpl)`` for one chunk of log blocks."""
