@@ -161,10 +161,12 @@ def _controller_list(text: str | None) -> list[str] | None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .experiments import check_formats, check_output_folder, load_gains, run_scenario, write_results
+    from .results_io._folder import add_trajectory_formats, split_formats
     from .scenarios import load
 
     ctrls = _controller_list(args.controllers)
-    formats = check_formats(args.formats, args.dpi)
+    figure_formats, trajectory_formats = split_formats(args.formats)
+    formats = check_formats(figure_formats, args.dpi)
     if not 0 <= args.noise_seeds <= 64:
         raise FuzzyflightError(f"--noise-seeds must be in [0, 64], got {args.noise_seeds}")
     if args.seed is not None and not 0 <= args.seed < 2**63:
@@ -220,8 +222,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         figures=not args.no_figures,
         progress=sys.stderr.isatty(),
     )
+    extra = add_trajectory_formats(out, trajectory_formats) if set(trajectory_formats) - {"parquet"} else []
     con.print(
-        f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, figures/)"
+        f"results written to {out}/ (report.html, metrics.csv, trajectories.parquet, "
+        + "".join(f"{p.name}, " for p in extra)
+        + "figures/)"
         + (" — the previous results' files replaced, other files kept" if replaced else ""),
         markup=False,
         highlight=False,
@@ -428,6 +433,36 @@ def _benchmark_parser(sub) -> None:
     s.set_defaults(func="fuzzyflight.benchmark.cli:handler")
 
 
+def _results_parsers(sub) -> None:
+    s = sub.add_parser(
+        "compare",
+        help="metrics of several results folders side by side, with differences (table and figure)",
+        description="Compare the metrics of two or more `fuzzyflight run` folders (tuned against default "
+        "gains, two versions, two scenarios): each folder's value and its difference to the first, "
+        "printed and written as compare.csv/.md/.tex with a bar figure.",
+    )
+    s.add_argument("dirs", nargs="+", metavar="DIR", help="results folders written by `fuzzyflight run`")
+    s.add_argument("--metrics", help="comma-separated metric names (default: all)")
+    s.add_argument("--controllers", help="comma-separated controller names (default: all)")
+    s.add_argument("--out", help="folder for the table and figure (default results/compare)")
+    s.add_argument("--formats", default="png", help="figure formats, comma-separated: png, svg, pdf (default png)")
+    s.add_argument("--dpi", type=int, default=200, help="PNG resolution (default 200)")
+    s.set_defaults(func="fuzzyflight.results_io.cli:cmd_compare")
+    s = sub.add_parser(
+        "plot",
+        help="plot logged signals of a results folder",
+        description="Draw any logged signal of a `fuzzyflight run` folder against time, one panel per "
+        "signal, in the project's figure style (references dashed).",
+    )
+    s.add_argument("dir", help="results folder written by `fuzzyflight run`")
+    s.add_argument("signals", nargs="+", metavar="SIGNAL", help="signal names, short (z) or full (state.z, tel.m_hat)")
+    s.add_argument("--controllers", help="comma-separated controller names (default: all)")
+    s.add_argument("--out", help="figure file (.png/.svg/.pdf) or stem (default DIR/plots/SIGNALS)")
+    s.add_argument("--formats", default="png", help="figure formats without a suffix on --out (default png)")
+    s.add_argument("--dpi", type=int, default=200, help="PNG resolution (default 200)")
+    s.set_defaults(func="fuzzyflight.results_io.cli:cmd_plot")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line (every subcommand), built without importing any of their code."""
     from . import __version__
@@ -475,10 +510,16 @@ def build_parser() -> argparse.ArgumentParser:
         "figure and the seed-000 Table 2 medians (default 7: 8 seeds in all; 0: none; "
         "ignored without noise)",
     )
-    s.add_argument("--formats", default="png", help="figure formats, comma-separated: png, svg, pdf (default png)")
+    s.add_argument(
+        "--formats",
+        default="png",
+        help="comma-separated: figure formats png, svg, pdf (default png) and trajectory formats "
+        "parquet (always), csv, mat (MATLAB/Octave, named signals with units), e.g. png,svg,csv,mat",
+    )
     s.add_argument("--dpi", type=int, default=200, help="PNG resolution (default 200)")
     s.add_argument("--no-figures", action="store_true", help="write no figures")
     s.set_defaults(func=cmd_run)
+    _results_parsers(sub)
     _fis_parser(sub)
     _tune_parser(sub)
     _campaign_parser(sub)

@@ -21,6 +21,10 @@ way, so ``"q"`` is ``state.q``; else an error listing the candidates).
 A :class:`TrajectoryBatch` holds ``B`` runs on one time grid: ``to_pandas()`` gives the long
 format (one row per run and sample, column ``run``), ``save``/``load`` a Parquet file, and
 ``metrics(specs)`` the vmapped metrics (:mod:`fuzzyflight.core.metrics`).
+
+Several trajectories (one per controller) are written together by :func:`save_parquet`, and also
+as CSV (:func:`save_csv`, the same long format, units in a companion table) and as a MATLAB
+``.mat`` file (:func:`save_mat`, one struct per controller with named signals and their units).
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ import pandas as pd
 from .errors import ConfigError
 from .run_setup import RunStatus, SignalTable, log_columns, resolve_signal
 
-__all__ = ["Trajectory", "TrajectoryBatch", "save_parquet", "load_parquet"]
+__all__ = ["Trajectory", "TrajectoryBatch", "save_parquet", "load_parquet", "save_csv", "save_mat", "mat_name"]
 
 
 class _SignalAccess:
@@ -303,13 +307,7 @@ def save_parquet(trajectories: list[Trajectory], path: str | Path) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    frames = []
-    for tr in trajectories:
-        df = tr.to_pandas()
-        df.insert(0, "controller", tr.name)
-        frames.append(df)
-    df = pd.concat(frames, ignore_index=True)
-    table = pa.Table.from_pandas(df, preserve_index=False)
+    table = pa.Table.from_pandas(_long_frame(trajectories), preserve_index=False)
     meta = {tr.name: tr._meta_json() for tr in trajectories}
     table = table.replace_schema_metadata({**(table.schema.metadata or {}), b"fuzzyflight": json.dumps(meta).encode()})
     pq.write_table(table, path)
@@ -341,3 +339,93 @@ def load_parquet(path: str | Path) -> dict[str, Trajectory]:
             meta=m["meta"],
         )
     return out
+
+
+def _long_frame(trajectories: list[Trajectory]) -> pd.DataFrame:
+    """One row per logged sample: ``controller``, ``t``, then the signals (union over runs)."""
+    frames = []
+    for tr in trajectories:
+        df = tr.to_pandas()
+        df.insert(0, "controller", tr.name)
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True)
+
+
+def save_csv(trajectories: list[Trajectory], path: str | Path, units_path: str | Path | None = None) -> None:
+    """Write several trajectories to one CSV file, the long format of :func:`save_parquet`.
+
+    Parameters
+    ----------
+    trajectories
+        The runs (one per controller).
+    path
+        The CSV file: header ``controller,t,<signal>,...`` (full signal names), one row per logged
+        sample, numbers with 17 significant digits (float64 read back exactly).
+    units_path
+        If given, a CSV table ``signal,unit,description`` of every column (``t`` in s).
+    """
+    _long_frame(trajectories).to_csv(path, index=False, float_format="%.17g")
+    if units_path is not None:
+        rows = [("t", "s", "time")]
+        for tr in trajectories:
+            rows += [(k, tr.units[k], tr.descriptions.get(k, "")) for k in tr.signals]
+        table = pd.DataFrame(list(dict.fromkeys(rows)), columns=["signal", "unit", "description"])
+        table.drop_duplicates("signal").to_csv(units_path, index=False)
+
+
+def mat_name(name: str) -> str:
+    """A MATLAB identifier for ``name``: letters, digits and ``_``, starting with a letter, at
+    most 63 characters (``fl-nominal`` → ``fl_nominal``, ``2dof`` → ``x2dof``)."""
+    import re
+
+    ident = re.sub(r"\W", "_", name, flags=re.ASCII)
+    if not ident or not ident[0].isalpha():
+        ident = "x" + ident
+    return ident[:63]
+
+
+def save_mat(trajectories: list[Trajectory], path: str | Path, info: Mapping[str, str] | None = None) -> None:
+    """Write several trajectories to a MATLAB ``.mat`` file (version 5, read by MATLAB and Octave).
+
+    Each run is one struct variable named after it (:func:`mat_name`), with the fields
+
+    - ``name``: the run name as given, ``status``, ``t_fail`` [s] (``NaN`` when completed);
+    - ``t``: the log times [s] as a column vector;
+    - one struct per signal group (``state``, ``meas``, ``cmd``, ``input``, ``ref``, ``tel``,
+      ``param``) with one column vector per signal: ``afflc.state.z``;
+    - ``units`` and ``descriptions``: structs of the same shape holding text (``afflc.units.state.z``
+      is ``'m'``, ``afflc.units.t`` is ``'s'``).
+
+    The variable ``runs`` lists the run names as given (a cell array), ``variables`` the struct
+    variable of each, in the same order; ``info`` (text fields, e.g. scenario and version) is
+    written as the struct ``fuzzyflight``.
+    """
+    from scipy.io import savemat
+
+    out: dict[str, Any] = {}
+    for tr in trajectories:
+        var = mat_name(tr.name)
+        if var in out or var in ("runs", "variables", "fuzzyflight"):
+            raise ConfigError(f"runs {tr.name!r} and another share the MATLAB variable name {var!r}")
+        data: dict[str, Any] = {
+            "name": tr.name,
+            "status": tr.status.name,
+            "t_fail": float(tr.t_fail),
+            "t": np.asarray(tr.t, dtype=float),
+        }
+        units: dict[str, Any] = {"t": "s"}
+        descriptions: dict[str, Any] = {"t": "time"}
+        for key, values in tr.signals.items():
+            group, _, sig = key.partition(".")
+            g, field = mat_name(group), mat_name(sig or group)
+            if field in data.get(g, {}):
+                raise ConfigError(f"signals of {tr.name!r} share the MATLAB field name {g}.{field}")
+            data.setdefault(g, {})[field] = np.asarray(values, dtype=float)
+            units.setdefault(g, {})[field] = tr.units[key]
+            descriptions.setdefault(g, {})[field] = tr.descriptions.get(key, "")
+        out[var] = {**data, "units": units, "descriptions": descriptions}
+    out["runs"] = np.array([tr.name for tr in trajectories], dtype=object)
+    out["variables"] = np.array([mat_name(tr.name) for tr in trajectories], dtype=object)
+    if info:
+        out["fuzzyflight"] = {mat_name(k): str(v) for k, v in info.items()}
+    savemat(path, out, oned_as="column", do_compression=True, long_field_names=True)
