@@ -14,12 +14,10 @@ from typing import Any, ClassVar
 
 import jax.numpy as jnp
 
-from ..runtime.devices import computed_once
-from ..runtime.fastmath import sincos
 from . import params as _params
 from .signals import Signal, index_of
 
-__all__ = ["Plant", "computed_once", "sincos"]
+__all__ = ["Plant"]
 
 
 class Plant(abc.ABC):

@@ -34,9 +34,11 @@ from typing import ClassVar
 import jax.numpy as jnp
 
 from fuzzyflight.core.params import param
-from fuzzyflight.core.plant import Plant, computed_once, sincos
+from fuzzyflight.core.plant import Plant
 from fuzzyflight.core.pytree import pytree_dataclass
 from fuzzyflight.core.signals import Signal
+from fuzzyflight.runtime.devices import computed_once
+from fuzzyflight.runtime.fastmath import sincos
 
 #: Allocation pattern: U = M(b, d) · Ω², rows U1..U4, columns rotors 1..4.
 _SIGN_B = ((1.0, 1.0, 1.0, 1.0), (0.0, -1.0, 0.0, 1.0), (-1.0, 0.0, 1.0, 0.0))
