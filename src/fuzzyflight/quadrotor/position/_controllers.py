@@ -31,6 +31,7 @@ from . import _inner as inner
 from ._gamma import afflc_gamma
 from ._model import Quadrotor6DOF, residual_speed, rotor_speeds
 from ._outer import OuterGains, attitude_references, outer_smc
+from ._smc import sat, sign, sliding_mode
 
 # Sorted by name: jit returns dicts with sorted keys, and the contract compares the order.
 TELEMETRY = tuple(
@@ -182,16 +183,15 @@ class SlidingMode(QuadController):
 
     def altitude_law(self, state, e, de, acc_ref, phi, theta):
         p = self.nominal
-        U1, _ = inner.smc_altitude(
-            self.lam_z, self.k_z, self.eta_in, self.phi_z, e, de, acc_ref, phi, theta, p.m, p.g, switch=self.switch
-        )
+        w, _ = sliding_mode(e, de, p.g + acc_ref, self.lam_z, self.k_z, self.eta_in, self.phi_z, self.switch)
+        U1 = inner.thrust(p.m, w, phi, theta)
         zero = 0.0 * U1
         return U1, p.m + zero, state, zero, zero
 
     def attitude_law(self, e, de, acc):
         lam = jnp.stack([self.lam_att, self.lam_att, self.lam_psi])
         k = jnp.stack([self.k_att, self.k_att, self.k_psi])
-        return inner.smc_attitude_accel(lam, k, self.eta_in, self.phi_att, e, de, acc, switch=self.switch)
+        return sliding_mode(e, de, acc, lam, k, self.eta_in, self.phi_att, self.switch)[0]
 
 
 @pytree_dataclass
@@ -202,7 +202,7 @@ class SMC(SlidingMode, QuadBase, OuterGains, inner.SMCGains):
     description: ClassVar = "sliding mode in all loops, boundary layer sat(s/Φ) (outer x/y SMC), nominal mass"
 
     def switch(self, x):
-        return inner.sat(x)
+        return sat(x)
 
 
 @pytree_dataclass
@@ -227,7 +227,7 @@ class SMCSign(SlidingMode, QuadBase, OuterGains, inner.SMCGains):
     )
 
     def switch(self, x):
-        return inner.sign(x)
+        return sign(x)
 
 
 class AdaptiveFL(QuadController):

@@ -14,7 +14,7 @@ V = EᵀPE + m̃²/(γ m) gives V̇ = −EᵀQE for::
 
     Z = c1 e_z + c2 ė_z,     dm̂/dt = γ(Z) · Z · w − σ γ (m̂ − m_0),   m̂ ∈ [m_min, m_max] (projection)
 
-Sliding mode (Bouabdallah 2005 style, §2.6): s = ė + λ e and
+Sliding mode (Bouabdallah 2005 style, §2.6; the law: :func:`._smc.sliding_mode`): s = ė + λ e and
 U1 = m_0 (g + z̈_d + λ ė_z + k sat(s/Φ) + η s)/(cφcθ), U2 = (φ̈_d + λ ė_φ − a1θ̇ψ̇ − a2θ̇Ω_r +
 k sat(s/Φ) + η s)/b1, and likewise for θ, ψ.
 """
@@ -29,8 +29,6 @@ import numpy as np
 from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.core.params import param
 from fuzzyflight.core.pytree import pytree_dataclass, static
-
-from ._outer import sat
 
 _G = dict(bounds=(0.0, 1e5), tunable=True, scale="log")
 
@@ -125,18 +123,15 @@ def thrust_tilt(phi, theta):
     return jnp.maximum(jnp.cos(phi) * jnp.cos(theta), 0.1)
 
 
+def thrust(m, w, phi, theta):
+    """Total thrust ``U1 = m w/(cφcθ)`` (≥ 0) for the desired vertical acceleration plus gravity ``w``."""
+    return jnp.maximum(m * w / thrust_tilt(phi, theta), 0.0)
+
+
 def fl_altitude(kp, kd, e, de, acc_ref, phi, theta, m_hat, grav):
     """FL thrust ``U1 = m̂ (g + v_z)/(cφcθ)`` (≥ 0) and the regressor ``w = g + v_z``."""
     w = grav + acc_ref + kd * de + kp * e
-    return jnp.maximum(m_hat * w / thrust_tilt(phi, theta), 0.0), w
-
-
-def smc_altitude(lam, k, eta, phi_bl, e, de, acc_ref, phi, theta, m0, grav, switch=sat):
-    """SMC thrust and the sliding variable ``s_z``; ``switch`` is the switching function of s/Φ
-    (:func:`sat`: boundary layer; :func:`sign`: the discontinuous law)."""
-    s = de + lam * e
-    w = grav + acc_ref + lam * de + k * switch(s / phi_bl) + eta * s
-    return jnp.maximum(m0 * w / thrust_tilt(phi, theta), 0.0), s
+    return thrust(m_hat, w, phi, theta), w
 
 
 def attitude_torques(v, rates, om_r, c):
@@ -150,16 +145,6 @@ def attitude_torques(v, rates, om_r, c):
 
 def fl_attitude_accel(kp, kd, e, de, acc_ref):
     return acc_ref + kd * de + kp * e
-
-
-def smc_attitude_accel(lam, k, eta, phi_bl, e, de, acc_ref, switch=sat):
-    s = de + lam * e
-    return acc_ref + lam * de + k * switch(s / phi_bl) + eta * s
-
-
-def sign(x):
-    """The discontinuous switching function sign(x) (true sliding mode; chatters at the control rate)."""
-    return jnp.sign(x)
 
 
 @pytree_dataclass

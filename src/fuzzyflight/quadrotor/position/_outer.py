@@ -1,5 +1,5 @@
 """Outer loop shared by every quadrotor controller: sliding mode on x, y and inverse-sine
-roll/pitch references (reference sheet ``quadrotor.md`` §2.5)::
+roll/pitch references (reference sheet ``quadrotor.md`` §2.5; the law: :func:`._smc.sliding_mode`)::
 
     e = p_d − p,  s = ė + λ e,  u = p̈_d + λ ė + k sat(s/Φ) + η s        (desired ẍ, ÿ)
     ⇒ ṡ = −k sat(s/Φ) − η s,  V = s²/2,  V̇ ≤ 0
@@ -18,6 +18,8 @@ import dataclasses
 import jax.numpy as jnp
 
 from fuzzyflight.core.params import param
+
+from ._smc import sliding_mode
 
 _POS = dict(bounds=(0.0, 1e4), tunable=True, scale="log")
 
@@ -51,21 +53,10 @@ class OuterGains:
     phi_max: jnp.ndarray = param(0.5236, unit="rad", doc="roll/pitch reference limit (30°)", bounds=(0.01, 1.5))
 
 
-def sat(x):
-    """Boundary-layer saturation sat(x) = clip(x, −1, 1)."""
-    return jnp.clip(x, -1.0, 1.0)
-
-
-def smc_axis(e, de, acc_ref, lam, k, eta, phi):
-    """Desired acceleration of one axis and its sliding variable ``s = ė + λe``."""
-    s = de + lam * e
-    return acc_ref + lam * de + k * sat(s / phi) + eta * s, s
-
-
 def outer_smc(g: OuterGains, pos, vel, r):
     """Desired horizontal accelerations ``(u_x, u_y)`` and sliding variables ``(s_x, s_y)``."""
-    ux, sx = smc_axis(r["x"] - pos[0], r["dx"] - vel[0], r["d2x"], g.lam_x, g.k_x, g.eta_xy, g.phi_xy)
-    uy, sy = smc_axis(r["y"] - pos[1], r["dy"] - vel[1], r["d2y"], g.lam_y, g.k_y, g.eta_xy, g.phi_xy)
+    ux, sx = sliding_mode(r["x"] - pos[0], r["dx"] - vel[0], r["d2x"], g.lam_x, g.k_x, g.eta_xy, g.phi_xy)
+    uy, sy = sliding_mode(r["y"] - pos[1], r["dy"] - vel[1], r["d2y"], g.lam_y, g.k_y, g.eta_xy, g.phi_xy)
     return ux, uy, sx, sy
 
 
