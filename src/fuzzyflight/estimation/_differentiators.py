@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.integrators import rk4_step
 from fuzzyflight.core.pytree import pytree_dataclass, static
 
 __all__ = [
@@ -195,20 +196,15 @@ def ft_diff_step(d: FTDifferentiator, x: jax.Array, v, dt, v_prev=None) -> jax.A
     slope = 0.0 if v_prev is None else (v - v_prev) / dt
     start = v if v_prev is None else v_prev
 
-    def rhs(x, s):
+    def rhs(s, x):
         e = x.at[0].add(-(start + slope * s)) * epow
         acc = -(jnp.sum(d.a * _sig(e, d.alphas)) + jnp.sum(d.b * e)) / d.eps**d.n
         return jnp.concatenate([x[1:], acc[None]])
 
-    def rk4(x, i):
-        s = i * h
-        k1 = rhs(x, s)
-        k2 = rhs(x + 0.5 * h * k1, s + 0.5 * h)
-        k3 = rhs(x + 0.5 * h * k2, s + 0.5 * h)
-        k4 = rhs(x + h * k3, s + h)
-        return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4), None
+    def substep(x, i):
+        return rk4_step(rhs, i * h, x, h), None
 
-    return jax.lax.scan(rk4, x, jnp.arange(d.substeps, dtype=jnp.float64))[0]
+    return jax.lax.scan(substep, x, jnp.arange(d.substeps, dtype=jnp.float64))[0]
 
 
 @pytree_dataclass

@@ -49,6 +49,7 @@ from jax.experimental.jet import jet
 from .. import fuzzy
 from ..core.controller import Controller
 from ..core.errors import ConfigError
+from ..core.integrators import rk4_step
 from ..core.params import param
 from ..core.pytree import pytree_dataclass, static
 from ..core.signals import Signal
@@ -160,7 +161,7 @@ class AuxiliarySystems(Compensation):
         chi_V = eV * aux.chi_V + (1.0 - eV) / self.k0 * g_V * dPhi
         k = jnp.stack([self.k1, self.k2, self.k3])
         b = G_h * dde
-        chi = _rk4(lambda c: -k * c + jnp.stack([c[1], c[2], b]), aux.chi, dt)
+        chi = rk4_step(lambda _, c: -k * c + jnp.stack([c[1], c[2], b]), 0.0, aux.chi, dt)
         return AuxState(chi_V=chi_V, chi=chi)
 
 
@@ -288,25 +289,17 @@ def _rigid_rates(p, x, Phi, delta_e):
     )
 
 
-def _rk4(f, x, dt):
-    k1 = f(x)
-    k2 = f(x + 0.5 * dt * k1)
-    k3 = f(x + 0.5 * dt * k2)
-    k4 = f(x + dt * k3)
-    return x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-
 def _prefilter(x, r, wn, zeta, dt):
     """One RK4 step over ``dt`` (``r`` held, ω dt ≪ 1) of the 4th-order pre-filter
     (ω²/(s² + 2ζωs + ω²))²: ẍ_1 = ω²(r − x_1) − 2ζω ẋ_1, ẍ_d = ω²(x_1 − x_d) − 2ζω ẋ_d. The
     command x_d is smooth to its 3rd derivative, as the relative-degree-3 altitude loop needs."""
 
-    def f(z):
+    def f(_, z):
         return jnp.stack(
             [z[1], wn**2 * (r - z[0]) - 2.0 * zeta * wn * z[1], z[3], wn**2 * (z[0] - z[2]) - 2.0 * zeta * wn * z[3]]
         )
 
-    return _rk4(f, x, dt)
+    return rk4_step(f, 0.0, x, dt)
 
 
 class FahvAFC(Controller):

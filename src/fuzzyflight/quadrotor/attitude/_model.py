@@ -25,6 +25,7 @@ from typing import ClassVar
 import jax
 import jax.numpy as jnp
 
+from ...core.integrators import rk4_step
 from ...core.params import param
 from ...core.plant import Plant
 from ...core.pytree import pytree_dataclass
@@ -76,14 +77,10 @@ def rk4_flow(x, tau, J, ts, n_sub: int = 4):
     ``fori_loop`` body: the graph holds one RK4 stage set, not ``n_sub``)."""
     h = ts / n_sub
 
-    def sub(_, x):
-        k1 = attitude_rhs(x, tau, J)
-        k2 = attitude_rhs(x + 0.5 * h * k1, tau, J)
-        k3 = attitude_rhs(x + 0.5 * h * k2, tau, J)
-        k4 = attitude_rhs(x + h * k3, tau, J)
-        return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    def f(_, x):
+        return attitude_rhs(x, tau, J)
 
-    return jax.lax.fori_loop(0, n_sub, sub, x)
+    return jax.lax.fori_loop(0, n_sub, lambda _, x: rk4_step(f, 0.0, x, h), x)
 
 
 @pytree_dataclass
