@@ -125,8 +125,7 @@ DEFAULT_CHUNK_BYTES = 2**30
 
 #: Default runs per host device in one chunk of a metrics-only batch. Every control step runs
 #: the same XLA kernels whatever the batch, so their fixed cost per kernel is shared by the
-#: runs on a device: 1000 payload runs with afflc on 2 cores took 26.0 s on average with
-#: 125–500 runs per device against 29.5 s with 32–50 (docs/performance.md, campaigns).
+#: runs on a device (measured in docs/performance.md).
 DEFAULT_RUNS_PER_DEVICE = 256
 
 
@@ -155,8 +154,8 @@ def _mask(t, t_start=0.0, t_end=None):
 def count(mask):
     """Number of ``True`` in ``mask``, as a float. Masks are counted, and indices found
     (:func:`first_index`), with floating-point reductions: XLA:CPU compiles a ``float64`` sum or
-    min/max in a third of the time of the same reduction over booleans or integers (0.018 against
-    0.05 s each, most of the metric program's compile), and every index below 2⁵³ is exact."""
+    min/max faster than the same reduction over booleans or integers, and every index below 2⁵³
+    is exact."""
     return jnp.sum(jnp.where(mask, 1.0, 0.0))
 
 
@@ -227,7 +226,7 @@ def last_index(mask):
 def cumulative(op, x, *, reverse: bool = False):
     """Inclusive running ``op`` (``jnp.add``, ``jnp.maximum``, ``jnp.minimum``) of a 1-D ``x``,
     from the end if ``reverse``, as a sequential ``lax.scan``. On CPU ``jnp.cumsum``/``cummax``
-    lower to a log-depth associative scan whose unrolled levels were most of the metrics' XLA
+    lower to a log-depth associative scan whose unrolled levels dominate the metrics' XLA
     compile time; the sequential scan is a few kernels, and its cost (one pass) is negligible
     next to the simulation that produced ``x``."""
     x = jnp.asarray(x)

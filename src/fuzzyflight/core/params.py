@@ -47,7 +47,7 @@ class ParamInfo:
         """Raise :class:`ConfigError` unless ``value`` is a number (or an array of the default's
         shape) of this parameter's kind, not NaN, inside ``bounds`` (±inf only where they allow)."""
         what = "a number" if np.ndim(self.default) == 0 else f"an array of shape {np.shape(self.default)}"
-        try:  # numpy: each jnp call here was a small XLA compile at start-up
+        try:  # numpy: a jnp call here would be a small XLA compile at start-up
             arr = np.asarray(value)
         except (TypeError, ValueError):  # strings, ragged lists, tables
             raise ConfigError(f"expected {what} for {self.name!r}, got {value!r}", source=source, key=key) from None

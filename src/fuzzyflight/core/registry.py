@@ -24,7 +24,7 @@ module (and matplotlib) is imported only when a report is drawn or the experimen
 Plants and controllers may be given as ``"module:Class"`` with their name
 (``reg.controller("my_package._ctrl:MyController", name="my-ctrl")``): the module is imported,
 and the class checked, when the name is first looked up, so a run that uses other vehicles does
-not import this one (the in-tree attitude and hypersonic plugins: 0.13 s of every run). A plugin
+not import this one. A plugin
 may also ship tuned gains for a plant (``reg.tuned_gains("my-plant", "my_package:tuned.toml")``,
 what ``fuzzyflight run --tuned`` uses) and named experiments
 (``reg.experiment("my-sweep", "my_package._exp:sweep", "what it shows")``, what

@@ -95,15 +95,12 @@ def configure(devices: int | str = "cores", *, strict: bool = True) -> int:
     return n
 
 
-#: XLA options of every simulation ``jit`` (read only by the CPU compiler; see docs/performance.md,
-#: simulator core). ``xla_cpu_use_fusion_emitters=False`` keeps XLA:CPU's loop emitters for
-#: elementwise fusions: the closed loops compile in two thirds of the time (11.2 against 16.8 s
-#: for the six payload loops) and run as fast. ``xla_cpu_copy_insertion_use_region_analysis``
-#: lets the loops update their carries in place instead of copying them: the do-afsmpc step
-#: 49–50 → 45–46 µs, the six payload loops' compile 9.4 → 8.4 s and run 4.9 → 4.0 s. LLVM's
-#: optimisation level 2 instead of 3 (``xla_backend_optimization_level``) compiles the batched
-#: do-afsmpc closed loop in 3.8–4.2 s instead of 4.7–5.8 s; the payload loops compile as fast as
-#: at 3 and every measured run time is unchanged (level 0 runs 2.4× slower).
+#: XLA options of every simulation ``jit`` (read only by the CPU compiler; measured in
+#: docs/performance.md). ``xla_cpu_use_fusion_emitters=False`` keeps XLA:CPU's loop emitters for
+#: elementwise fusions: the closed loops compile faster and run as fast.
+#: ``xla_cpu_copy_insertion_use_region_analysis`` lets the loops update their carries in place
+#: instead of copying them. LLVM's optimisation level 2 instead of 3
+#: (``xla_backend_optimization_level``) compiles the MPC loops faster with unchanged run times.
 COMPILER_OPTIONS = {
     "xla_cpu_use_fusion_emitters": False,
     "xla_cpu_copy_insertion_use_region_analysis": True,
@@ -137,7 +134,7 @@ def computed_once(values, token):
 
 def to_device(value):
     """A float64 device array of a Python or numpy value, without an XLA compile
-    (``jnp.asarray`` compiles a small program for each new shape: ≈ 30 ms each at start-up)."""
+    (``jnp.asarray`` compiles a small program for each new shape)."""
     import jax
     import numpy as np
 
@@ -154,9 +151,9 @@ def gc_paused():
     """Python's cyclic garbage collector off while JAX traces and compiles a closed loop.
 
     Tracing allocates millions of short-lived objects, and the collector's full passes over the
-    whole heap (JAX, pandas, matplotlib loaded) took 0.3–0.8 s of the 1.0–1.9 s of tracing the
-    batched do-afsmpc loop; its peak memory is unchanged (447 against 449 MiB). Reference
-    counting still frees what it can; nested and concurrent uses (threads) share one pause."""
+    whole heap (JAX, pandas, matplotlib loaded) are a large part of the tracing time, for no
+    saving in peak memory. Reference counting still frees what it can; nested and concurrent uses
+    (threads) share one pause."""
     global _gc_depth, _gc_was_enabled
     with _gc_lock:
         if _gc_depth == 0:

@@ -1,8 +1,8 @@
 """A persistent store of compiled programs, keyed without tracing.
 
 JAX's persistent compilation cache keys a program by its lowered module, so a warm run still
-traces and lowers every closed loop before it can look the executable up: 0.45 s of the 0.6 s a
-warm payload closed loop took to get ready. This store keys an executable by what its trace is
+traces and lowers every closed loop before it can look the executable up, most of a warm run's
+start. This store keys an executable by what its trace is
 a function of instead, all known before tracing:
 
 - the program's name, and the static structure of its arguments: every pytree node type and its

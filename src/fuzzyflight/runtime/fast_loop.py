@@ -54,17 +54,15 @@ def grouped_closed_loop(
 
     Returns one ``dict(logs, x_final, status, t_fail)`` per controller, each what a run of that
     controller alone gives (to round-off: for N > 1 the plant's output and integration are
-    vectorised over the N states, so they are one copy in the program instead of N; the payload
-    scenario's six closed loops compiled 6.4 s apart and 3.7 s together). With one controller
-    the program is that of the controller alone: nothing is stacked.
+    vectorised over the N states, so they are one copy in the program instead of N). With one
+    controller the program is that of the controller alone: nothing is stacked.
 
     ``packed_logs``: each controller's logs as one ``(n_log, F)`` array (:func:`log_layout`
     unpacks it) instead of one array per signal. Each logged signal is stacked by both scans,
-    reshaped and moved by the batching, a kernel every time: packed, the payload scenario's
-    group of three controllers has 322 kernels instead of 496 and compiles in 3.1 s of CPU
-    instead of 3.8, with the same run time. For logs that go to the host (a few runs); a large
-    batch whose metrics read the logs in the same program is faster per signal (1000 payload
-    runs: 12.4 s per signal, 16.3 s packed and unpacked in the program: strided reads).
+    reshaped and moved by the batching, a kernel every time: packed, the program has fewer
+    kernels and compiles faster, with the same run time. For logs that go to the host (a few
+    runs); a large batch whose metrics read the logs in the same program is faster unpacked
+    (strided reads).
 
     ``checkpoint``: each block of ``n_cpl`` control periods (one log sample) is a
     ``jax.checkpoint``: reverse-mode differentiation keeps only the carry at every log sample
@@ -98,10 +96,9 @@ def grouped_closed_loop(
             t = k * Tc + j * dt
             return step(f_at(setup.events.apply(plant, t), t), t, x, dt)
 
-        # a few substeps are unrolled; more run in a rolled loop: the 10 RK4 substeps of the
-        # attitude scenarios, unrolled, were 40 copies of the plant in the program and half its
-        # compile time (batched do-afsmpc closed loop: trace + compile 7.5 → 4.8 s, same run
-        # time); unrolled twice, 24 more kernels than rolled, for no measurable run time
+        # a few substeps are unrolled; more run in a rolled loop: unrolled, ten RK4 substeps are
+        # forty copies of the plant in the program, and most of its compile time, for the same
+        # run time
         if T.n_sub <= 4:
             for j in range(T.n_sub):
                 x = one(j, x)
@@ -119,9 +116,8 @@ def grouped_closed_loop(
         ys = each(lambda x: p.output(x) + setup.d_output(t), xs)
         if setup.has_noise:
             # numbers k·n_y … k·n_y + n_y − 1 of the run's stream, drawn by a kernel of their own:
-            # fused into their consumers, XLA:CPU drew them once per consumer (2× the CPU time per
-            # vehicle-step); drawn for 1000 steps at once, the transposes and copies to the scan's
-            # layout cost 10 % more than this. Every controller sees the same noise.
+            # fused into their consumers, XLA:CPU would draw them once per consumer. Every
+            # controller sees the same noise.
             n_k = computed_once(_noise.standard_normal(seed, k.astype(jnp.uint64) * n_y + channel), t)
             ys = tuple(y + setup.noise_std * n_k for y in ys)
         r = setup.reference(t)
@@ -138,9 +134,9 @@ def grouped_closed_loop(
     templates = [_record_template(plant, c, setup) for c in controllers]
     layouts = [_LogLayout(tp) for tp in templates] if packed_logs else None
 
-    # controller keys are split for a chunk of C log blocks at once: one PRNG call per chunk
-    # (per-call cost dominates for the few keys a control period needs); every controller gets
-    # the same keys (a non-stochastic one ignores them)
+    # controller keys are split for a block of C log samples at once (the definition's key
+    # schedule): one PRNG call per block; every controller gets the same keys (a non-stochastic
+    # one ignores them)
     C = T.key_block
 
     def chunk_keys(chunk):
@@ -158,10 +154,10 @@ def grouped_closed_loop(
         """n_cpl control periods; the run status is checked once, at the end of the block."""
         (xs, cstates, k), statuses, t_fails = carry
 
-        # ONE copy of the control period in the program (tracing the logged period separately
-        # doubled compile time); the first period's record is put into the carry by a
+        # ONE copy of the control period in the program (a separately traced logged period
+        # doubles the compile time); the first period's record is put into the carry by a
         # conditional on the shared step counter, which runs faster than stacking every
-        # period's record as scan outputs or selecting it at every period (payload loop: ≈ 5 %)
+        # period's record as scan outputs or selecting it at every period
         def period(c, k_ctrl):
             inner, rec = c
             inner, new = control(inner, k_ctrl)
@@ -275,8 +271,8 @@ def log_layout(plant: Plant, controller: Controller, setup: Setup) -> _LogLayout
 def _like(tree, anchor):
     """``tree`` unchanged, but batched wherever ``anchor`` is (under ``vmap``). A scan whose
     initial carry is unbatched while its body makes it batched is traced again until the
-    batching settles; for the three nested scans of a run under ``vmap`` that re-traced the
-    control period 8 times and was most of the tracing time."""
+    batching settles; for the three nested scans of a run under ``vmap`` that re-traces the
+    control period several times."""
     same = jnp.all(anchor == anchor)
     return jax.tree.map(lambda a: _select(same, a, a), tree)
 

@@ -1,11 +1,10 @@
 """Elementary functions that XLA:CPU vectorises.
 
 XLA:CPU evaluates float64 ``sin`` and ``cos`` by a scalar libm call per element, so in a batched
-simulation (``vmap`` over hundreds of vehicles) they cost ≈ 9 ns each and cannot use the CPU's
-vector units. :func:`sincos` is written in plain arithmetic, which XLA fuses into one vectorised
-kernel; in the batched quadrotor loop it takes ≈ 10 % off the time per vehicle-step
-(docs/performance.md, campaigns). Where the argument is computed in a kernel of its own (see
-:func:`fuzzyflight.core.plant.computed_once`) the gain is largest; fused into a larger kernel, the
+simulation (``vmap`` over hundreds of vehicles) they cannot use the CPU's vector units.
+:func:`sincos` is written in plain arithmetic, which XLA fuses into one vectorised kernel
+(measured in docs/performance.md). Where the argument is computed in a kernel of its own (see
+:func:`fuzzyflight.runtime.devices.computed_once`) the gain is largest; fused into a larger kernel, the
 same polynomial may not vectorise (an ``asin`` written the same way gained nothing there).
 """
 

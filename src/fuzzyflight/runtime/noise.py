@@ -12,12 +12,10 @@ with ``i = k · n_y + j`` for output ``j`` at control step ``k``; ``v_i · 2^-24
 ``u_i = (⌊b_i / 2^40⌋ + 1/2) · 2^-24``, exact in float32. The inverse is evaluated in single
 precision: within 8e-7 relative of Φ⁻¹(u_i) for |n_i| < 3 and 6e-6 in the tails, which end at
 |n_i| = 5.42 (P = 6e-8). XLA:CPU vectorises the float32 ``erf⁻¹`` and its ``log`` but calls libm
-once per float64 number, so this costs 7–11 instead of 16–18 ns per number, ≈ 15 % of a batched
-quadrotor step (docs/performance.md, campaigns). Each number is a pure function
-of ``(s, i)``, so the noise does not depend on how runs are batched or chunked. The simulator
-draws the ``n_y`` numbers of each control step in a kernel of their own (``fuzzyflight.core.sim``); ``jax.random``'s
-Threefry cost 1.7–2.7× more per number on CPU and added 3–4 s of XLA compile time to every closed
-loop (see docs/performance.md, measurement noise). ``s`` itself comes from the run's
+once per float64 number, hence single precision. Each number is a pure function of ``(s, i)``,
+so the noise does not depend on how runs are batched or chunked; it is cheaper per number than
+``jax.random``'s Threefry normals on CPU and a much smaller program (docs/performance.md).
+``s`` itself comes from the run's
 ``jax.random`` key, so seeds keep their meaning.
 """
 
