@@ -31,8 +31,8 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..core import tomlio as _toml
+from ..core.config import format_validation_error
 from ..core.errors import ConfigError
-from ..scenarios._schema import format_validation_error
 
 __all__ = ["CampaignSpec", "ParamSpec", "ReportSpec", "load_spec", "spec_from_dict"]
 

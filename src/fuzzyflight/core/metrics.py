@@ -533,7 +533,7 @@ def validate_entry(value: Any) -> MetricOptions:
 
 def parse_metric(value: Any, *, source: str | None = None, key: str = "metrics.0") -> MetricOptions:
     """:func:`validate_entry` with a :class:`~fuzzyflight.core.errors.ConfigError` naming ``key``."""
-    from ..scenarios._schema import format_validation_error
+    from .config import format_validation_error
 
     try:
         return validate_entry(value)

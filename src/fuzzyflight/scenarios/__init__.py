@@ -15,21 +15,21 @@ import math
 from pathlib import Path
 from typing import Any
 
-import jax.numpy as jnp
 import numpy as np
 from pydantic import ValidationError
 
 from ..core import registry
 from ..core import tomlio as _toml
+from ..core.config import format_validation_error
 from ..core.controller import Controller
-from ..core.errors import ConfigError, UnknownNameError
+from ..core.errors import ConfigError
 from ..core.plant import Plant
-from ..core.reference import Reference, Setpoint, WaveformReference
+from ..core.reference import Reference
 from ..core.run_setup import Channels, Events, Setup, Timing
 from ..core.signals import names, waveform
 from ..runtime.devices import jit
 from ..runtime.devices import to_device as _device
-from ._schema import MetricSpec, ScenarioSpec, format_validation_error
+from ._schema import MetricSpec, ScenarioSpec
 
 __all__ = ["Scenario", "load", "builtin_names", "from_dict", "disturbance_channels", "MetricSpec", "ScenarioSpec"]
 
@@ -316,67 +316,11 @@ class Scenario:
             )
 
     def reference(self) -> Reference:
-        """The reference generator of ``[reference]``."""
+        """The reference generator of ``[reference]`` (:meth:`Reference.from_config` of its ``kind``)."""
         spec = dict(self.spec.reference)
         kind = spec.pop("kind", "setpoint")
         cls = registry.reference(kind, source=self.source, key="reference.kind")
-        order = spec.pop("order", None)
-        if cls is Setpoint:
-            values = spec.pop("values", {})
-            units = spec.pop("units", {})
-            self._no_extra(spec, "reference")
-            self._table_of(values, "reference.values", number=True)
-            kw = dict(
-                names=tuple(values),
-                units=tuple(units.get(k, "-") for k in values),
-                values=jnp.asarray([float(v) for v in values.values()]),
-            )
-        elif cls is WaveformReference:
-            sigs = spec.pop("signals", {})
-            units = spec.pop("units", {})
-            self._no_extra(spec, "reference")
-            self._table_of(sigs, "reference.signals", number=False)
-            for n, terms in sigs.items():
-                if not (isinstance(terms, list) and all(isinstance(t, dict) for t in terms)):
-                    raise self._err(
-                        "expected a list of waveform terms ({kind = ..., ...} tables)", f"reference.signals.{n}"
-                    )
-            from ._schema import TermSpec
-
-            waves = []
-            for n, terms in sigs.items():
-                try:
-                    waves.append(waveform([TermSpec.model_validate(t).as_dict() for t in terms]))
-                except ValidationError as e:
-                    key, msg = format_validation_error(e, TermSpec)
-                    raise self._err(msg, f"reference.signals.{n}" + (f".{key}" if key else "")) from None
-            kw = dict(names=tuple(sigs), units=tuple(units.get(k, "-") for k in sigs), waves=tuple(waves))
-        else:
-            from ..core.params import resolve
-
-            kw = resolve(cls, spec, what=f"reference {kind!r}", source=self.source, key_prefix="reference.")
-        if order is not None:
-            if not (isinstance(order, int) and 0 <= order <= 6):
-                raise self._err("order must be an integer in 0..6", "reference.order")
-            kw["order"] = order
-        return cls(**kw)
-
-    def _no_extra(self, spec: dict, where: str) -> None:
-        if spec:
-            k = next(iter(spec))
-            raise self._err("unknown key", f"{where}.{k}")
-
-    def _table_of(self, table: Any, where: str, *, number: bool) -> None:
-        """Raise unless ``table`` is a table (of finite numbers when ``number``)."""
-        if not isinstance(table, dict):
-            raise self._err(f"expected a table, got {table!r}", where)
-        units = self.spec.reference.get("units", {})
-        if not isinstance(units, dict) or not all(isinstance(u, str) for u in units.values()):
-            raise self._err("expected a table of unit strings", "reference.units")
-        if number:
-            for k, v in table.items():
-                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                    raise self._err(f"expected a finite number, got {v!r}", f"{where}.{k}")
+        return cls.from_config(spec, source=self.source, key_prefix="reference.")
 
     def disturbance_slot(self, i: int) -> tuple[str, int, int]:
         """Where ``[[disturbances]]`` entry ``i`` lands in :meth:`setup`: the Setup field
