@@ -10,6 +10,7 @@ results folder holds:
 - ``figures/NAME.png``;
 - every table as ``NAME.csv``, ``NAME.md`` and ``NAME.tex`` (:mod:`fuzzyflight.report.tables`);
 - the raw data frames as ``NAME.csv``;
+- the experiment's other files (:attr:`ExperimentReport.files`) at their relative paths;
 - ``manifest.json``: experiment, options as run, command, versions, git commit, files, wall time.
 
 Unlike ``fuzzyflight run`` (whose figures never simulate), an experiment is where sweeps that need
@@ -39,14 +40,16 @@ __all__ = ["ExperimentReport", "experiment_options", "parse_options", "run_exper
 @dataclasses.dataclass(frozen=True)
 class ExperimentReport:
     """What an experiment returns: a title and description, titled tables (written as CSV, Markdown
-    and LaTeX and shown in the report), figures ``{name: (Figure, caption)}`` and raw data
-    ``{name: DataFrame}`` (CSV only)."""
+    and LaTeX and shown in the report), figures ``{name: (Figure, caption)}``, raw data
+    ``{name: DataFrame}`` (CSV only) and other files ``{relative path: content}`` (e.g. a gains
+    file), written as they are."""
 
     title: str
     description: str
     tables: dict[str, pd.DataFrame]
     figures: dict[str, tuple[Any, str]] = dataclasses.field(default_factory=dict)
     data: dict[str, pd.DataFrame] = dataclasses.field(default_factory=dict)
+    files: dict[str, bytes] = dataclasses.field(default_factory=dict)
 
 
 def experiment_options(name: str) -> dict[str, Any]:
@@ -132,6 +135,9 @@ def _write(
         write_table(df, title, out, slug(title))
     for dname, df in rep.data.items():
         df.to_csv(out / f"{dname}.csv", index=False)
+    for rel, content in rep.files.items():
+        (out / rel).parent.mkdir(parents=True, exist_ok=True)
+        (out / rel).write_bytes(content)
     opts = ", ".join(f"<code>{html.escape(k)} = {html.escape(repr(v))}</code>" for k, v in options.items())
     intro = [
         f"<p>{html.escape(rep.description)}</p>",
