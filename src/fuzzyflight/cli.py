@@ -36,7 +36,9 @@ def _enable_compilation_cache() -> None:
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
-def _console():
+def console():
+    """The rich console of the command line (and of the sub-commands' handlers): the terminal's width,
+    or ``COLUMNS``, or 160 columns off a terminal."""
     from rich.console import Console
 
     # off a terminal (pipes, CI logs) rich would assume 80 columns; COLUMNS sets the width
@@ -62,7 +64,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
     from .core import registry
 
-    con = _console()
+    con = console()
     t = Table(title="scenarios")
     t.add_column("name")
     t.add_column("plant")
@@ -110,7 +112,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     from .core.errors import UnknownNameError
     from .scenarios import builtin_names, load
 
-    con = _console()
+    con = console()
     name = args.name
     if name in builtin_names() or name.endswith(".toml"):
         sc = load(name)
@@ -182,7 +184,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         args.gains = str(registry.tuned_gains_file(sc.spec.plant.name))
     gains = load_gains(args.gains) if args.gains else None
-    con = _console()
+    con = console()
     if gains and ctrls is None:
         ctrls = [c for c in sc.spec.controllers if c in gains] or list(gains)
         if ctrls != list(sc.spec.controllers):
@@ -300,7 +302,8 @@ def _tune_parser(sub) -> None:
     s.add_argument(
         "--table3",
         action="store_true",
-        help="reproduce the seed's Table 3 (LAHC on smc, flc, aflc, afflc; payload scenario)",
+        help="reproduce the seed's Table 3 (LAHC on smc, flc, aflc, afflc; payload scenario): "
+        "the alias of `fuzzyflight experiment run table3`",
     )
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func="fuzzyflight.tuning.cli:handler")

@@ -1,5 +1,6 @@
-"""``fuzzyflight tune CONTROLLER --scenario S [...]`` and ``fuzzyflight tune --table3``: the handler
-(the main CLI, :mod:`fuzzyflight.cli`, defines the arguments and imports this module only to run it).
+"""``fuzzyflight tune CONTROLLER --scenario S [...]`` and ``fuzzyflight tune --table3`` (the alias of
+the quadrotor plugin's experiment ``table3``): the handler (the main CLI, :mod:`fuzzyflight.cli`,
+defines the arguments and imports this module only to run it).
 """
 
 from __future__ import annotations
@@ -9,12 +10,6 @@ import sys
 from pathlib import Path
 
 from fuzzyflight.core.errors import FuzzyflightError
-
-
-def _console():
-    from fuzzyflight.cli import _console as console
-
-    return console()
 
 
 def _print_df(con, df, title: str) -> None:
@@ -27,11 +22,35 @@ def _progress() -> bool:
     return sys.stderr.isatty()
 
 
+def _table3(args: argparse.Namespace, con) -> int:
+    """``tune --table3 [CONTROLLERS] [--scenario S] [--budget ...]``: ``fuzzyflight experiment run table3``
+    with these options."""
+    from ..experiments import run_experiment
+
+    options: dict = dict(budget=args.budget, chains=args.chains, history_length=args.history, seed=args.seed)
+    options.update(quiet=args.quiet or not _progress())
+    if args.controller:
+        options["controllers"] = args.controller.split(",")
+    if args.scenario:
+        options["scenario"] = args.scenario
+    if args.cost:
+        options["cost"] = args.cost
+    out, rep = run_experiment(
+        "table3", args.out or Path("results") / "table3", options, argv=["fuzzyflight", *sys.argv[1:]]
+    )
+    for title, df in rep.tables.items():
+        _print_df(con, df, title)
+    con.print(f"written to {out}/ (report.html, table3.csv, tuned_gains.toml, one folder per controller)")
+    return 0
+
+
 def handler(args: argparse.Namespace) -> int:
     """Run ``tune`` (or ``--table3`` / ``--compare``) from parsed arguments."""
     import pandas as pd
 
-    con = _console()
+    from fuzzyflight.cli import console
+
+    con = console()
     for flag, least in (("budget", 1), ("chains", 1), ("history", 1), ("seed", 0)):
         v = getattr(args, flag)
         if v is not None and v < least:
@@ -64,20 +83,7 @@ def handler(args: argparse.Namespace) -> int:
         bounds=args.bounds,
     )
     if args.table3:
-        from fuzzyflight.quadrotor.position.table3 import table3
-
-        ctrls = tuple(args.controller.split(",")) if args.controller else ("smc", "flc", "aflc", "afflc")
-        out = Path(args.out) if args.out else Path("results") / "table3"
-        table, _ = table3(
-            args.scenario or "quadrotor-payload-onpath",
-            ctrls,
-            progress=_progress() and not args.quiet,
-            out=out,
-            **{k: v for k, v in common.items() if k != "bounds"},
-        )
-        _print_df(con, table, "Table 3: LAHC tuning, ours vs the seed paper")
-        con.print(f"written to {out}/ (table3.csv, table3.md, tuned_gains.toml, one folder per controller)")
-        return 0
+        return _table3(args, con)
     if not args.controller:
         raise FuzzyflightError("give a CONTROLLER (or --table3)")
     if not args.scenario:

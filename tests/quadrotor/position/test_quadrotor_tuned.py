@@ -1,5 +1,6 @@
 """The shipped tuned gains (``tuned_gains.toml``): registered for the plant (``run --tuned``), headed
-by the exact command that wrote them, and rebuilt by the same writer ``tune --table3`` uses."""
+by the exact command that wrote them, and rebuilt by the same writer the ``table3`` experiment (and its
+alias ``tune --table3``) uses."""
 
 from __future__ import annotations
 
@@ -9,9 +10,9 @@ import tomllib
 
 import pytest
 
-from fuzzyflight.cli import build_parser
+from fuzzyflight.cli import build_parser, main
 from fuzzyflight.core import registry
-from fuzzyflight.experiments import load_gains
+from fuzzyflight.experiments import load_gains, run_experiment
 from fuzzyflight.quadrotor.position.table3 import DEFAULT_CONTROLLERS, table3
 from fuzzyflight.quadrotor.position.tuned import tuned_gains_path
 
@@ -78,7 +79,7 @@ def test_table3_writes_the_tuned_gains_file_with_its_command(tmp_path):
     )
     text = (out / "tuned_gains.toml").read_text()
     cmd = HEADER.search(text).group(1)
-    assert cmd == f"fuzzyflight tune --table3 pd --scenario {sc} --budget 4 --chains 2 --history 3 --seed 1 --out {out}"
+    assert cmd == f"fuzzyflight tune --table3 pd --scenario {sc} --budget 4 --chains 2 --history 3 --seed 1"
     args = build_parser().parse_args(shlex.split(cmd)[1:])
     assert (args.budget, args.chains, args.history, args.seed, args.scenario) == (4, 2, 3, 1, str(sc))
     assert "1 x ise(whole run)" in text
@@ -88,3 +89,24 @@ def test_table3_writes_the_tuned_gains_file_with_its_command(tmp_path):
     )
     assert load_gains(out / "tuned_gains.toml")["pd"] == results["pd"].best_gains
     assert COUNTS.findall(text) == [("pd", f"{results['pd'].initial_cost:.4g}", f"{results['pd'].best_cost:.4g}", "4")]
+
+
+def test_table3_is_an_experiment_of_the_plugin_and_tune_table3_its_alias(tmp_path, capsys):
+    assert "table3" in registry.experiments()
+    sc = tmp_path / "pd.toml"
+    sc.write_text(PD)
+    cost = tmp_path / "cost.toml"
+    cost.write_text('[cost]\nterms = [{ kind = "ise", signals = ["q"] }]\n')
+    options = dict(scenario=str(sc), controllers=["pd"], budget=4, chains=2, history_length=3, seed=1, cost=str(cost))
+    out, rep = run_experiment("table3", tmp_path / "exp", {**options, "quiet": True})
+    direct, results = table3(str(sc), ("pd",), budget=4, chains=2, history_length=3, seed=1, cost=str(cost))
+    row = rep.tables["table3"].iloc[0]
+    assert (row.controller, row.evaluations, row.cost_best) == ("pd", 4, direct.iloc[0].cost_best)
+    assert load_gains(out / "tuned_gains.toml")["pd"] == results["pd"].best_gains
+    files = {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()}
+    assert {"tuned_gains.toml", "pd/best_gains.toml", "pd/summary.json", "table3.csv", "report.html"} <= files
+    alias = tmp_path / "alias"
+    argv = ["tune", "--table3", "pd", "--scenario", str(sc), "--budget", "4", "--chains", "2", "--history", "3"]
+    assert main([*argv, "--seed", "1", "--cost", str(cost), "--out", str(alias), "--quiet"]) == 0
+    assert (alias / "tuned_gains.toml").read_text() == (out / "tuned_gains.toml").read_text()
+    assert "table3" in capsys.readouterr().out

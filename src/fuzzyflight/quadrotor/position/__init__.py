@@ -6,7 +6,8 @@ the plant ``quadrotor-6dof``, the controllers ``smc``, ``smc-sign``, ``fl-nomina
 ``aflc`` and ``afflc``, the helix
 reference, the scenarios, metric kinds, the γ(Z) fuzzy system, figures (imported only when
 drawing), the Table 2 hook, the shipped tuned gains (``tuned_gains.toml``, for ``run --tuned``)
-and the ``gamma-tradeoff`` experiment (``fuzzyflight experiment run gamma-tradeoff``). Importing the package registers nothing.
+and the experiments ``gamma-tradeoff``, ``table3`` and ``benchmark-quadrotor`` (``fuzzyflight
+experiment run NAME``). Importing the package registers nothing.
 """
 
 from __future__ import annotations
@@ -78,6 +79,12 @@ def register(reg) -> None:
         f"{__name__}.tradeoff:experiment",
         "seed 000: AFLC's constant γ swept against AFFLC's fuzzy γ(Z): payload-window RMS vs the "
         "std of m̂, medians and ranges over noise seeds (shortened on-path payload scenario)",
+    )
+    reg.experiment(
+        "table3",
+        f"{__name__}.table3:experiment",
+        "seed 000's Table 3: LAHC tuning of smc, flc, aflc and afflc on the on-path payload scenario, "
+        "ours vs the paper, and the tuned gains file (fuzzyflight tune --table3)",
     )
     reg.experiment(
         "benchmark-quadrotor",

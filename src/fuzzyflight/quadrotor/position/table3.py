@@ -10,10 +10,15 @@ The paper's columns are RMS error [m], execution time [s] and convergence iterat
   what its execution time measures);
 * ``iters_to_95``: LAHC iterations until the best cost first reached 95 % of its final
   improvement.
+
+Registered as the experiment ``table3`` of the quadrotor plugin (``fuzzyflight experiment run
+table3``; ``fuzzyflight tune --table3`` is its alias): :func:`experiment`.
 """
 
 from __future__ import annotations
 
+import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -138,6 +143,68 @@ def table3(
     return table, results
 
 
+def experiment(
+    *,
+    scenario: str = DEFAULT_SCENARIO,
+    controllers: list[str] | None = None,
+    budget: int = 200,
+    chains: int = 1,
+    history_length: int = 20,
+    seed: int = 0,
+    cost: str = "",
+    quiet: bool = False,
+):
+    """Table 3 as an experiment report: the table (ours vs the paper), and as files the tuned gains
+    (``tuned_gains.toml``) and one tuning folder per controller (``best_gains.toml``,
+    ``history.parquet``, ``summary.json``, ``convergence.png``). ``controllers`` default: ``smc``,
+    ``flc``, ``aflc``, ``afflc``; ``cost``: a cost file (default :func:`table3_cost`); ``quiet``: no
+    progress bar (shown on a terminal otherwise)."""
+    from fuzzyflight.core import registry
+    from fuzzyflight.core.errors import ConfigError
+    from fuzzyflight.experiments import ExperimentReport
+    from fuzzyflight.scenarios import load
+
+    names = tuple(controllers) if controllers else DEFAULT_CONTROLLERS
+    for key, v, least in (("budget", budget, 1), ("chains", chains, 1), ("history_length", history_length, 1)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < least:
+            raise ConfigError(f"{key} must be an integer >= {least}, got {v!r}")
+    if budget < chains:
+        raise ConfigError(f"budget ({budget}) must be at least chains ({chains}): each round evaluates one per chain")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
+    load(scenario)  # an unknown scenario or controller fails before anything is tuned
+    for n in names:
+        registry.controller(n)
+    with tempfile.TemporaryDirectory() as tmp:
+        table, _ = table3(
+            scenario,
+            names,
+            budget=budget,
+            chains=chains,
+            history_length=history_length,
+            seed=seed,
+            cost=cost or None,
+            progress=not quiet and sys.stderr.isatty(),
+            out=tmp,
+        )
+        own = {"report.html", "table3.csv", "table3.md"}  # the experiment writes its own report and table
+        files = {
+            p.relative_to(tmp).as_posix(): p.read_bytes()
+            for p in sorted(Path(tmp).rglob("*"))
+            if p.is_file() and p.relative_to(tmp).as_posix() not in own
+        }
+    return ExperimentReport(
+        title="Table 3 of seed 000: LAHC tuning, ours vs the paper",
+        description=(
+            f"LAHC on {scenario}: budget {budget}, chains {chains}, L = {history_length}, seed {seed}; the same "
+            f"cost for every controller ({'from ' + cost if cost else 'table3_cost()'}). Paper values from "
+            "seed 000, Table 3. tuned_gains.toml holds the best gains (fuzzyflight run --gains)."
+        ),
+        tables={"table3": table},
+        files=files,
+    )
+
+
 def table3_command(
     scenario: str,
     controllers: tuple[str, ...],
@@ -146,9 +213,9 @@ def table3_command(
     chains: int,
     history_length: int,
     seed: int,
-    out: str | Path,
 ) -> str:
-    """The ``fuzzyflight tune --table3`` command line that reproduces these settings."""
+    """The ``fuzzyflight tune --table3`` command line that reproduces these settings (its ``--out``:
+    the folder that holds the file)."""
     parts = ["fuzzyflight tune --table3"]
     if tuple(controllers) != DEFAULT_CONTROLLERS:
         parts.append(",".join(controllers))
@@ -157,7 +224,6 @@ def table3_command(
     parts.append(f"--budget {budget} --chains {chains} --history {history_length}")
     if seed:
         parts.append(f"--seed {seed}")
-    parts.append(f"--out {out}")
     return " ".join(parts)
 
 
@@ -190,7 +256,6 @@ def write_tuned_gains(out: str | Path, scenario: str | None = None) -> Path:
         chains=st["chains"],
         history_length=st["history_length"],
         seed=st["seed"],
-        out=out,
     )
     lines = [
         "# LAHC-tuned gains of seed 000 (Table 3 on equal terms; see docs/tuning.md), written by",
