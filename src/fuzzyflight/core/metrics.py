@@ -115,6 +115,9 @@ __all__ = [
     "control_energy",
     "total_variation",
     "moving_average",
+    "in_window",
+    "count",
+    "cumulative",
     "ripple",
     "peak_to_peak",
     "saturation_time",
@@ -144,7 +147,9 @@ def default_chunk_size(log_bytes_per_run: int, n_devices: int, runs: int | None 
 
 
 # -- the metric functions (pure JAX) -----------------------------------------------------------
-def _mask(t, t_start=0.0, t_end=None):
+def in_window(t, t_start=0.0, t_end=None):
+    """Mask of the log times ``t`` inside the metric window [``t_start``, ``t_end``] (``t_end`` None:
+    to the end of the run), each end with a tolerance of 1e-12 s."""
     m = t >= t_start - 1e-12
     if t_end is not None:
         m = m & (t <= t_end + 1e-12)
@@ -173,7 +178,7 @@ def rmse(t, y, r, *, t_start=0.0, t_end=None):
     t = jnp.asarray(t)
     e = jnp.asarray(y) - jnp.asarray(r)
     sq = e**2 if e.ndim == 1 else jnp.sum(e**2, axis=-1)
-    return jnp.sqrt(_mean(sq, _mask(t, t_start, t_end)))
+    return jnp.sqrt(_mean(sq, in_window(t, t_start, t_end)))
 
 
 def estimation_error(t, estimate, truth, *, t_start=0.0, t_end=None):
@@ -184,20 +189,20 @@ def estimation_error(t, estimate, truth, *, t_start=0.0, t_end=None):
 def ise(t, y, r, *, t_start=0.0, t_end=None):
     """Integral of the squared error ``∫ e² dt``."""
     t = jnp.asarray(t)
-    return jnp.sum(jnp.where(_mask(t, t_start, t_end), (jnp.asarray(y) - jnp.asarray(r)) ** 2, 0.0)) * _dt(t)
+    return jnp.sum(jnp.where(in_window(t, t_start, t_end), (jnp.asarray(y) - jnp.asarray(r)) ** 2, 0.0)) * _dt(t)
 
 
 def iae(t, y, r, *, t_start=0.0, t_end=None):
     """Integral of the absolute error ``∫ |e| dt``."""
     t = jnp.asarray(t)
-    return jnp.sum(jnp.where(_mask(t, t_start, t_end), jnp.abs(jnp.asarray(y) - jnp.asarray(r)), 0.0)) * _dt(t)
+    return jnp.sum(jnp.where(in_window(t, t_start, t_end), jnp.abs(jnp.asarray(y) - jnp.asarray(r)), 0.0)) * _dt(t)
 
 
 def itae(t, y, r, *, t_start=0.0, t_end=None):
     """Integral of the time-weighted absolute error ``∫ (t − t_start) |e| dt``."""
     t = jnp.asarray(t)
     w = (t - t_start) * jnp.abs(jnp.asarray(y) - jnp.asarray(r))
-    return jnp.sum(jnp.where(_mask(t, t_start, t_end), w, 0.0)) * _dt(t)
+    return jnp.sum(jnp.where(in_window(t, t_start, t_end), w, 0.0)) * _dt(t)
 
 
 def _first(mask):
@@ -242,7 +247,7 @@ def settling_time(t, y, r, *, band=0.02, relative=True, t_start=0.0, t_end=None)
     """Time [s] after ``t_start`` from which ``|y − r|`` stays inside the band; ``inf`` if it never does."""
     t, y, r = jnp.asarray(t), jnp.asarray(y), jnp.asarray(r)
     n = t.shape[0]
-    m = _mask(t, t_start, t_end)
+    m = in_window(t, t_start, t_end)
     i0, i1 = first_index(m), last_index(m)
     width = band * jnp.abs(r[i1] - y[i0]) if relative else band
     width = jnp.maximum(width, 1e-15)
@@ -258,7 +263,7 @@ def settling_time(t, y, r, *, band=0.02, relative=True, t_start=0.0, t_end=None)
 def overshoot(t, y, r, *, t_start=0.0, t_end=None):
     """Largest exceedance of the reference in the direction of the initial error (≥ 0)."""
     t, y, r = jnp.asarray(t), jnp.asarray(y), jnp.asarray(r)
-    m = _mask(t, t_start, t_end)
+    m = in_window(t, t_start, t_end)
     i0 = first_index(m)
     s = jnp.sign(r[i0] - y[i0])
     s = jnp.where(s == 0, 1.0, s)
@@ -275,19 +280,19 @@ def steady_state_error(t, y, r, *, window=1.0, t_end=None):
 def control_energy(t, u, *, t_start=0.0, t_end=None):
     """``∫ u² dt`` with the rectangle rule on the (uniform) log grid."""
     t = jnp.asarray(t)
-    return jnp.sum(jnp.where(_mask(t, t_start, t_end), jnp.asarray(u) ** 2, 0.0)) * _dt(t)
+    return jnp.sum(jnp.where(in_window(t, t_start, t_end), jnp.asarray(u) ** 2, 0.0)) * _dt(t)
 
 
 def total_variation(t, u, *, t_start=0.0, t_end=None):
     """``Σ |u[k+1] − u[k]|`` over the window."""
-    m = _mask(jnp.asarray(t), t_start, t_end)
+    m = in_window(jnp.asarray(t), t_start, t_end)
     du = jnp.abs(jnp.diff(jnp.asarray(u)))
     return jnp.sum(jnp.where(m[1:] & m[:-1], du, 0.0))
 
 
 def peak_to_peak(t, u, *, t_start=0.0, t_end=None):
     """``max u − min u`` over the window."""
-    m = _mask(jnp.asarray(t), t_start, t_end)
+    m = in_window(jnp.asarray(t), t_start, t_end)
     u = jnp.asarray(u)
     return jnp.max(jnp.where(m, u, -jnp.inf)) - jnp.min(jnp.where(m, u, jnp.inf))
 
@@ -321,7 +326,7 @@ def saturation_time(t, u_cmd, *, lower=None, upper=None, u_applied=None, t_start
         lo = -jnp.inf if lower is None else lower
         hi = jnp.inf if upper is None else upper
         sat = (u_cmd < lo) | (u_cmd > hi)
-    return jnp.sum(sat & _mask(t, t_start, t_end)) * _dt(t)
+    return jnp.sum(sat & in_window(t, t_start, t_end)) * _dt(t)
 
 
 # -- typed options -------------------------------------------------------------------------------

@@ -32,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 from pydantic import Field
 
-from fuzzyflight.core.metrics import MetricOptions, _mask, count, cumulative, metric_kind, moving_average
+from fuzzyflight.core.metrics import MetricOptions, count, cumulative, in_window, metric_kind, moving_average
 
 _KINDS: dict = {}
 
@@ -81,7 +81,7 @@ def rotor_ripple(t, u, params=(), *, transient=1.0, cutoff_window=0.5, t_start=0
     # the log grid increases, so the latest event time at or before t_k is a running max (−∞: none)
     t_last = cumulative(jnp.maximum, jnp.where(change, t, -jnp.inf))
     t_next = cumulative(jnp.minimum, jnp.where(change, t, jnp.inf), reverse=True)  # next event at or after t_k
-    keep = _mask(t, t_start, t_end) & (t >= t_last + transient - 1e-12) & (t < t_next - 0.5 * cutoff_window - 1e-12)
+    keep = in_window(t, t_start, t_end) & (t >= t_last + transient - 1e-12) & (t < t_next - 0.5 * cutoff_window - 1e-12)
     cnt = count(keep)
     ms = jnp.sum(jnp.where(keep, hp * hp, 0.0)) / jnp.maximum(cnt, 1.0)
     return jnp.where(cnt > 0, jnp.sqrt(ms), jnp.nan)
@@ -96,7 +96,7 @@ def rotor_ripple_ptp(t, u, params=(), *, transient=1.0, t_start=0.0, t_end=None)
     change = _event_changes(t, params) & (t > t_start) & (t < te)  # events that cut the window
     t_last = cumulative(jnp.maximum, jnp.where(change, t, -jnp.inf))  # the latest event at or before t_k
     start = jnp.where(t_last > -jnp.inf, t_last + transient, t_start)
-    m = _mask(t, t_start, t_end) & (t >= start - 1e-12)
+    m = in_window(t, t_start, t_end) & (t >= start - 1e-12)
 
     def segment(c, x):  # running max and min of the kept samples, restarted at each event
         hi, lo = c
@@ -126,7 +126,7 @@ def _rotor_ripple_ptp(t, y, r, extra, o):
 
 def peak_deviation(t, y, r, *, t_start=0.0, t_end=None):
     """``max |y − r|`` over the window. Pure JAX."""
-    m = _mask(jnp.asarray(t), t_start, t_end)
+    m = in_window(jnp.asarray(t), t_start, t_end)
     return jnp.max(jnp.where(m, jnp.abs(jnp.asarray(y) - jnp.asarray(r)), -jnp.inf))
 
 
@@ -137,7 +137,7 @@ def _peak_deviation(t, y, r, extra, o):
 
 def signal_std(t, u, *, t_start=0.0, t_end=None):
     """Standard deviation of ``u`` over the window (population form, 1/N). Pure JAX."""
-    m = _mask(jnp.asarray(t), t_start, t_end)
+    m = in_window(jnp.asarray(t), t_start, t_end)
     u = jnp.asarray(u)
     cnt = jnp.maximum(count(m), 1.0)
     mu = jnp.sum(jnp.where(m, u, 0.0)) / cnt
