@@ -21,7 +21,7 @@ def _names(text: str | None, option: str) -> list[str] | None:
 
 
 def _console():
-    from ..cli import _console as console
+    from ..cli import console
 
     return console()
 
