@@ -163,7 +163,7 @@ def _controller_list(text: str | None) -> list[str] | None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .experiments import check_formats, check_output_folder, load_gains, run_scenario, write_results
-    from .results_io._folder import add_trajectory_formats, split_formats
+    from .results_io import add_trajectory_formats, split_formats
     from .scenarios import load
 
     ctrls = _controller_list(args.controllers)

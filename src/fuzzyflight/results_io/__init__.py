@@ -25,6 +25,7 @@ _LAZY = {
     "load_experiment": ("._folder", "load_experiment"),
     "export_trajectories": ("._folder", "export_trajectories"),
     "add_trajectory_formats": ("._folder", "add_trajectory_formats"),
+    "split_formats": ("._folder", "split_formats"),
     "compare": ("._compare", "compare"),
     "compare_figure": ("._compare", "compare_figure"),
     "plot_folder": ("._compare", "plot_folder"),
