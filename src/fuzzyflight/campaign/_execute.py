@@ -219,10 +219,10 @@ def _pin_worker(devices: int) -> None:
     pinned, against 16–17 s for the local backend (docs/performance.md, campaigns)."""
     from distributed import get_worker
 
-    from ..runtime.devices import _backend_started
+    from ..runtime.devices import backend_started
 
     name = get_worker().name
-    if _backend_started() or not isinstance(name, int) or not hasattr(os, "sched_setaffinity"):
+    if backend_started() or not isinstance(name, int) or not hasattr(os, "sched_setaffinity"):
         return
     cores = sorted(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {cores[(name * devices + j) % len(cores)] for j in range(devices)})

@@ -20,7 +20,7 @@ import threading
 
 from ..core.errors import ConfigError
 
-__all__ = ["configure", "DEVICES_ENV"]
+__all__ = ["configure", "backend_started", "DEVICES_ENV"]
 
 #: Environment variable the CLI reads for :func:`configure` (an integer or ``cores``).
 DEVICES_ENV = "FUZZYFLIGHT_HOST_DEVICES"
@@ -39,7 +39,8 @@ def _count(devices: int | str) -> int:
     return n
 
 
-def _backend_started() -> bool:
+def backend_started() -> bool:
+    """Whether JAX has started its backends in this process (after which the devices are fixed)."""
     if "jax" not in sys.modules:
         return False
     from jax._src import xla_bridge
@@ -76,7 +77,7 @@ def configure(devices: int | str = "cores", *, strict: bool = True) -> int:
         A bad count, or (``strict``) a call after JAX started with a different count.
     """
     n = _count(devices)
-    if _backend_started():
+    if backend_started():
         import jax
 
         have = len(jax.local_devices())
