@@ -25,7 +25,7 @@ import jax
 import numpy as np
 
 from fuzzyflight import scenarios
-from fuzzyflight.core.sim import simulate_batch
+from fuzzyflight.core.sim import Batch, simulate_batch
 from fuzzyflight.optim import mpc_solve_tv, qp_prepare, qp_solve
 from fuzzyflight.quadrotor.attitude import mismatch_plants
 from fuzzyflight.runtime.devices import jit  # the library's jit (its XLA options), as the simulator's
@@ -169,14 +169,16 @@ def batch_time(draws: int, duration: float) -> tuple[float, float, dict[str, flo
     sc = scenarios.from_dict(data)
     ctrl = sc.controller("do-afsmpc")
     plants = mismatch_plants(draws)
+    batch = Batch(seeds=np.arange(draws), plant={k: getattr(plants, k) for k in ("Jxx", "Jyy", "Jzz")})
+    plant = sc.true_plant()
     clock = _CompileClock()
     clock.on = True
     t0 = time.perf_counter()
-    simulate_batch(plants, ctrl, sc.setup(sc.true_plant()), np.arange(draws), batched_plant=True)
+    simulate_batch(plant, ctrl, sc.setup(plant), batch)
     first = time.perf_counter() - t0
     clock.on = False
     t0 = time.perf_counter()
-    simulate_batch(plants, ctrl, sc.setup(sc.true_plant()), np.arange(draws), batched_plant=True)
+    simulate_batch(plant, ctrl, sc.setup(plant), batch)
     return first, time.perf_counter() - t0, clock.s
 
 

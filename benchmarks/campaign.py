@@ -72,7 +72,7 @@ def load_note() -> str:
 
 def goal_local(runs: int, chunk: int | None) -> None:
     from fuzzyflight.core.metrics import default_chunk_size
-    from fuzzyflight.core.sim import simulate_batch
+    from fuzzyflight.core.sim import batch_metrics
 
     if chunk is None:  # the library's default, as `fuzzyflight campaign run` chooses it
         chunk = default_chunk_size(payload_campaign(1, 1).log_bytes_per_run(), jax.local_device_count(), runs)
@@ -87,11 +87,11 @@ def goal_local(runs: int, chunk: int | None) -> None:
     steps = runs * 60_000
     # the simulation alone, same chunk shape, compiled
     sc = camp.scenarios[0]
-    inp = camp.inputs(camp.cases[0], np.arange(chunk))
+    case = camp.cases[0]
+    plant, setup, ctrl = camp.base(case)
+    batch = camp.batch(case, np.arange(chunk))
     t0 = time.perf_counter()
-    simulate_batch(
-        inp["plant"], inp["controller"], inp["setup"], inp["seeds"], metrics=sc.spec.metrics, chunk_size=chunk
-    )
+    batch_metrics(plant, ctrl, setup, batch, sc.spec.metrics, chunk_size=chunk)
     t_sim = (time.perf_counter() - t0) * runs / chunk
     print(f"  warm-up chunk (compile + {chunk} runs): {t_first:.1f} s")
     print(

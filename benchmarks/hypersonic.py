@@ -22,7 +22,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import platform
 import time
@@ -99,15 +98,12 @@ def batch(B, repeats):
     nominal = sc.nominal_plant()  # C0: what the controller knows; each vehicle is C0 (1 + Δ)
     ctrl = sc.controller("fahv-afc")
     rng = np.random.default_rng(0)
-    plants = [
-        dataclasses.replace(nominal, **{k: getattr(nominal, k) * (1.0 + rng.uniform(-0.1, 0.1)) for k in PERTURBED})
-        for _ in range(B)
-    ]
-    stacked = sim.stack(plants)
+    draws = [{k: getattr(nominal, k) * (1.0 + rng.uniform(-0.1, 0.1)) for k in PERTURBED} for _ in range(B)]
+    vehicles = sim.Batch(seeds=B, plant={k: [v[k] for v in draws] for k in PERTURBED})
     setup = sc.setup(nominal)
 
     def run():
-        return sim.simulate_batch(stacked, ctrl, setup, B, batched_plant=True, metrics=d["metrics"], keep_logs=False)
+        return sim.batch_metrics(nominal, ctrl, setup, vehicles, d["metrics"])
 
     t_c, _ = timed(run)
     c0 = time.process_time()
@@ -126,7 +122,7 @@ def batch(B, repeats):
             "mean perturbation (failed − completed):"
         )
         for k in PERTURBED:
-            v = np.array([float(getattr(pl, k)) / float(getattr(nominal, k)) - 1.0 for pl in plants])
+            v = np.array([float(dr[k]) / float(getattr(nominal, k)) - 1.0 for dr in draws])
             print(f"    {k}: {np.mean(v[~ok]) - np.mean(v[ok]):+.3f}")
     for name in out.names:
         v = np.asarray(out.values[name])[ok]

@@ -6,7 +6,7 @@ seeds. Each (mode, N) runs in a fresh subprocess, which reports its peak residen
 logs inside the computation) and its wall time:
 
 * ``full``: ``simulate_batch(...)``, every log kept and copied to the host (then the metrics);
-* ``metrics``: ``simulate_batch(..., metrics=specs)``: chunks of ``--chunk`` runs, each chunk's
+* ``metrics``: ``batch_metrics(..., specs)``: chunks of ``--chunk`` runs, each chunk's
   metrics computed inside the jitted simulation; only ``(N, n_metrics)`` values reach the host.
 
 The metrics-only peak should not grow with ``N`` (one chunk of logs at a time), the full-log
@@ -40,7 +40,7 @@ plant = sc.true_plant(); setup = sc.setup(plant); ctrl = sc.controller(ctrl_name
 rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 t0 = time.perf_counter()
 if mode == "metrics":
-    bm = ff.simulate_batch(plant, ctrl, setup, n, metrics=sc.spec.metrics, chunk_size=chunk)
+    bm = ff.batch_metrics(plant, ctrl, setup, n, sc.spec.metrics, chunk_size=chunk)
     vals = bm.values
 else:
     tb = ff.simulate_batch(plant, ctrl, setup, n)

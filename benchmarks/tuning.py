@@ -40,7 +40,7 @@ import numpy as np
 import fuzzyflight  # noqa: F401
 
 fuzzyflight.configure(devices="cores")  # batches sharded over every core (before JAX starts)
-from fuzzyflight.core.sim import simulate_batch, stack
+from fuzzyflight.core.sim import Batch, simulate_batch
 from fuzzyflight.quadrotor.position.table3 import table3_cost
 from fuzzyflight.scenarios import from_dict, load
 from fuzzyflight.tuning import compare_methods, tune
@@ -70,6 +70,11 @@ def payload_cut(duration: float):
     return from_dict(d)
 
 
+def gains_batch(ctrl, K: int) -> Batch:
+    """``K`` runs (seeds ``0..K-1``) of ``ctrl``'s own gains, each gain batched as in the tuner's program."""
+    return Batch(seeds=K, gains={k: [getattr(ctrl, k)] * K for k in ctrl.parameters()})
+
+
 def goal(controller: str, iterations: int, repeats: int) -> None:
     sc = load("quadrotor-payload")
     print(f"\n== 1. {iterations} LAHC iterations, 1 chain, {controller} on {sc.name} (60 s simulated) ==")
@@ -78,11 +83,12 @@ def goal(controller: str, iterations: int, repeats: int) -> None:
     t_compile = time.perf_counter() - t0 - first.history["wall_s"].diff().iloc[-1]
     plant = sc.true_plant()
     setup = sc.setup(plant)
-    c = stack([sc.controller(controller)])
+    c = sc.controller(controller)
+    one = gains_batch(c, 1)
     ts = []
     for _ in range(repeats):
         t = time.perf_counter()
-        simulate_batch(plant, c, setup, [0], batched_controller=True)
+        simulate_batch(plant, c, setup, one)
         ts.append(time.perf_counter() - t)
     per_sim = min(ts)
     t = time.perf_counter()
@@ -103,12 +109,12 @@ def scaling(controller: str, repeats: int, chains=(1, 2, 4, 8)) -> None:
     rate1 = None
     print(f"{'K':>3} {'s/iteration':>12} {'sims/s':>8} {'speed-up':>9}")
     for K in chains:
-        c = stack([base] * K)
-        simulate_batch(plant, c, setup, list(range(K)), batched_controller=True)  # compile
+        chains = gains_batch(base, K)
+        simulate_batch(plant, base, setup, chains)  # compile
         ts = []
         for _ in range(repeats):
             t = time.perf_counter()
-            simulate_batch(plant, c, setup, list(range(K)), batched_controller=True)
+            simulate_batch(plant, base, setup, chains)
             ts.append(time.perf_counter() - t)
         rate = K / min(ts)
         rate1 = rate1 or rate

@@ -65,7 +65,7 @@ def closed_loop(sugeno, seeds: int, duration: float) -> pd.DataFrame:
     variants = {"Mamdani γ(Z)": base, "Sugeno γ(Z)": dataclasses.replace(base, fis=sugeno, table=gamma_table(sugeno))}
     cols = {}
     for label, ctrl in variants.items():
-        m = ff.simulate_batch(plant, ctrl, sc, seeds=list(range(seeds)), metrics=sc.spec.metrics)
+        m = ff.batch_metrics(plant, ctrl, sc, ff.Batch(seeds=seeds), sc.spec.metrics)
         df = m.to_pandas()
         cols[label] = df
     a, b = (cols[k] for k in variants)

@@ -45,7 +45,7 @@ def test_configured_devices_shard_batches_with_the_same_results():
         import jax
         sc = ff.load_scenario("oscillator-regulation")
         plant, ctrl = sc.true_plant(), sc.controller("state-feedback")
-        bm = ff.simulate_batch(plant, ctrl, sc, [5, 6, 7], metrics=sc.spec.metrics)
+        bm = ff.batch_metrics(plant, ctrl, sc, ff.Batch(seeds=[5, 6, 7]), sc.spec.metrics)
         full = ff.simulate_batch(plant, ctrl, sc, [5, 6, 7])
         single = [ff.simulate(plant, ctrl, sc, s) for s in (5, 6, 7)]
         for i, tr in enumerate(single):

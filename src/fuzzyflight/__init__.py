@@ -8,7 +8,7 @@ The everyday API is available from the top-level package and imported lazily, on
     sc = ff.load_scenario("quadrotor-payload")
     plant = sc.true_plant()
     tr = ff.simulate(plant, sc.controller("afflc"), sc)
-    bm = ff.simulate_batch(plant, sc.controller("afflc"), sc, 100, metrics=sc.spec.metrics)
+    bm = ff.batch_metrics(plant, sc.controller("afflc"), sc, ff.Batch(seeds=100), sc.spec.metrics)
 
 The core computes in float64: JAX's ``jax_enable_x64`` is switched on when fuzzyflight is
 imported (through ``JAX_ENABLE_X64`` if JAX is not imported yet, otherwise directly).
@@ -35,6 +35,8 @@ _LAZY = {
     "Scenario": (".scenarios", "Scenario"),
     "simulate": (".core.sim", "simulate"),
     "simulate_batch": (".core.sim", "simulate_batch"),
+    "batch_metrics": (".core.sim", "batch_metrics"),
+    "Batch": (".core.sim", "Batch"),
     "stack": (".core.sim", "stack"),
     "Setup": (".core.run_setup", "Setup"),
     "Timing": (".core.run_setup", "Timing"),

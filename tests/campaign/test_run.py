@@ -171,7 +171,7 @@ def test_a_diverging_run_keeps_the_others(tmp_path):
 def test_an_exception_in_a_chunk_is_recorded_then_retried(tmp_path, monkeypatch):
     from fuzzyflight.campaign import _execute
 
-    def boom(inputs, specs):
+    def boom(campaign, case, local, specs):
         raise RuntimeError("device lost")
 
     camp = Campaign.from_dict(campaign_dict())

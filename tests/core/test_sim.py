@@ -13,7 +13,7 @@ import pytest
 from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.core.metrics import BatchMetrics
 from fuzzyflight.core.run_setup import RunStatus
-from fuzzyflight.core.sim import simulate, simulate_batch, stack
+from fuzzyflight.core.sim import Batch, batch_metrics, simulate, simulate_batch
 from fuzzyflight.runtime import fast_loop
 
 
@@ -150,10 +150,37 @@ def test_batched_controllers_equal_sequential(make_scenario):
     plant = sc.true_plant()
     gains = [[[1.0, 0.5]], [[4.0, 1.0]], [[9.0, 3.0]]]
     ctrls = [sc.controller("state-feedback", K=k) for k in gains]
-    batch = simulate_batch(plant, stack(ctrls), sc, [0, 0, 0], batched_controller=True)
+    batch = simulate_batch(plant, sc.controller("state-feedback"), sc, Batch(seeds=[0, 0, 0], gains={"K": gains}))
     for i, c in enumerate(ctrls):
         np.testing.assert_allclose(batch.run(i)["state.q"], simulate(plant, c, sc)["state.q"], rtol=0, atol=1e-12)
     assert not np.allclose(batch.run(0)["state.q"], batch.run(2)["state.q"])
+
+
+def test_batched_setup_values_equal_runs_of_the_edited_setups(make_scenario):
+    """Initial states, noise levels (from a noise-free scenario) and a disturbance waveform's
+    amplitude varied per run == single runs of setups with those values written in."""
+    import dataclasses
+
+    sc = make_scenario(disturbances=[{"channel": "input.F", "kind": "step", "value": 0.5, "t0": 1.0}])
+    plant, ctrl = sc.true_plant(), sc.controller("state-feedback")
+    setup = sc.setup(plant)
+    x0 = np.array([[1.0, 0.0], [0.5, -0.2], [0.0, 0.3]])
+    noise = np.array([[0.0, 0.0], [0.05, 0.01], [0.1, 0.0]])
+    wave = setup.d_input.waves[0]
+    amp = np.stack([np.asarray(wave.a) * k for k in (1.0, -2.0, 0.0)])
+    batch = simulate_batch(
+        plant, ctrl, setup, Batch(seeds=[4, 5, 6], setup={"x0": x0, "noise_std": noise, "d_input.waves.0.a": amp})
+    )
+    for i, seed in enumerate([4, 5, 6]):
+        d_input = dataclasses.replace(setup.d_input, waves=(dataclasses.replace(wave, a=jnp.asarray(amp[i])),))
+        one = dataclasses.replace(
+            setup, x0=jnp.asarray(x0[i]), noise_std=jnp.asarray(noise[i]), d_input=d_input, has_noise=True
+        )
+        single = simulate(plant, ctrl, one, seed)
+        for sig in ("state.q", "meas.q", "input.F"):
+            np.testing.assert_allclose(batch.run(i)[sig], single[sig], rtol=0, atol=1e-12)
+    assert np.array_equal(batch.run(0)["meas.q"], batch.run(0)["state.q"])  # zero noise in run 0
+    assert not np.allclose(batch.run(1)["meas.q"], batch.run(1)["state.q"])
 
 
 def test_run_status_detected_and_other_runs_unaffected(make_scenario):
@@ -165,7 +192,9 @@ def test_run_status_detected_and_other_runs_unaffected(make_scenario):
     )
     cls = type(sc.true_plant())
     plants = [cls(a=jnp.asarray(a)) for a in (-1.0, 400.0, 2.0)]
-    batch = simulate_batch(stack(plants), sc.controller("state-feedback"), sc, [0, 0, 0], batched_plant=True)
+    batch = simulate_batch(
+        sc.true_plant(), sc.controller("state-feedback"), sc, Batch(seeds=[0, 0, 0], plant={"a": [-1.0, 400.0, 2.0]})
+    )
     assert batch.status.tolist() == [RunStatus.completed, RunStatus.non_finite, RunStatus.completed]
     # the exploding run stops early and its logs stay finite: RK4 multiplies s by
     # g = 1 + ah + (ah)²/2 + (ah)³/6 + (ah)⁴/24 per step (ah = 4), so s overflows float64 at
@@ -204,7 +233,7 @@ def test_metrics_only_batch_equals_metrics_of_the_full_logs():
     sc = load("oscillator-regulation")  # noisy: every seed differs
     plant, ctrl = sc.true_plant(), sc.controller("state-feedback")
     seeds = [3, 1, 4, 1, 5]
-    bm = simulate_batch(plant, ctrl, sc, seeds, metrics=sc.spec.metrics, chunk_size=2)  # chunks 2 + 2 + 1 (padded)
+    bm = batch_metrics(plant, ctrl, sc, seeds, sc.spec.metrics, chunk_size=2)  # chunks 2 + 2 + 1 (padded)
     assert isinstance(bm, BatchMetrics) and bm.batch is None and len(bm) == 5
     full = simulate_batch(plant, ctrl, sc, seeds)
     for i in range(5):
@@ -216,8 +245,7 @@ def test_metrics_only_batch_equals_metrics_of_the_full_logs():
     assert np.ptp(bm.values["rmse_q"]) > 0 and bm.values["rmse_q"][1] == bm.values["rmse_q"][3]  # same seed
     df = bm.to_pandas()
     assert list(df.columns[:3]) == ["run", "status", "t_fail"] and set(df.status) == {"completed"}
-    kept = simulate_batch(plant, ctrl, sc, seeds, metrics=sc.spec.metrics, keep_logs=True)
-    assert kept.batch is not None and np.array_equal(kept.batch.signals["state.q"], full.signals["state.q"])
+    kept = full.metrics(sc.spec.metrics)  # the same metrics from the kept logs, on the host
     np.testing.assert_allclose(kept.values["ripple_q"], bm.values["ripple_q"], rtol=1e-12)
 
 
@@ -229,11 +257,10 @@ def test_metrics_only_batch_with_batched_plants_reports_status_and_t_fail(make_s
         controller={"state-feedback": {"K": 0.0}},
         metrics=[{"kind": "peak_to_peak", "signals": ["state.s"]}],
     )
-    cls = type(sc.true_plant())
-    plants = stack([cls(a=jnp.asarray(a)) for a in (-1.0, 400.0, -2.0)])
-    ctrl = sc.controller("state-feedback")
-    bm = simulate_batch(plants, ctrl, sc, [0, 0, 0], batched_plant=True, metrics=sc.spec.metrics, chunk_size=2)
-    full = simulate_batch(plants, ctrl, sc, [0, 0, 0], batched_plant=True)
+    plant, ctrl = sc.true_plant(), sc.controller("state-feedback")
+    batch = Batch(seeds=[0, 0, 0], plant={"a": [-1.0, 400.0, -2.0]})
+    bm = batch_metrics(plant, ctrl, sc, batch, sc.spec.metrics, chunk_size=2)
+    full = simulate_batch(plant, ctrl, sc, batch)
     assert (
         bm.status.tolist() == full.status.tolist() == [RunStatus.completed, RunStatus.non_finite, RunStatus.completed]
     )
@@ -246,12 +273,22 @@ def test_metrics_only_batch_with_batched_plants_reports_status_and_t_fail(make_s
 def test_batch_arguments_are_checked(make_scenario):
     sc = make_scenario()
     plant, ctrl = sc.true_plant(), sc.controller("state-feedback")
-    with pytest.raises(ConfigError, match="keep_logs=False needs metrics"):
-        simulate_batch(plant, ctrl, sc, 2, keep_logs=False)
+    with pytest.raises(ConfigError, match="at least one run"):
+        Batch(seeds=[])
+    with pytest.raises(ConfigError, match="leading axis of 2"):
+        Batch(seeds=2, plant={"a": [1.0, 2.0, 3.0]})
+    with pytest.raises(ConfigError, match="unknown parameter 'zz'"):
+        simulate_batch(plant, ctrl, sc, Batch(seeds=2, plant={"zz": [1.0, 2.0]}))
+    with pytest.raises(ConfigError, match="unknown gain 'zz'"):
+        simulate_batch(plant, ctrl, sc, Batch(seeds=2, gains={"zz": [1.0, 2.0]}))
+    with pytest.raises(ConfigError, match="has shape"):
+        simulate_batch(plant, ctrl, sc, Batch(seeds=2, setup={"x0": [1.0, 2.0]}))
+    with pytest.raises(ConfigError, match="'has_noise' is not a leaf"):
+        simulate_batch(plant, ctrl, sc, Batch(seeds=2, setup={"has_noise": [1.0, 2.0]}))
     with pytest.raises(ConfigError, match="chunk_size"):
-        simulate_batch(plant, ctrl, sc, 2, metrics=[{"kind": "peak_to_peak", "signals": ["state.q"]}], chunk_size=0)
+        batch_metrics(plant, ctrl, sc, 2, [{"kind": "peak_to_peak", "signals": ["state.q"]}], chunk_size=0)
     with pytest.raises(ConfigError, match="no signal named 'zz'"):
-        simulate_batch(plant, ctrl, sc, 2, metrics=[{"kind": "peak_to_peak", "signals": ["zz"]}])
+        batch_metrics(plant, ctrl, sc, 2, [{"kind": "peak_to_peak", "signals": ["zz"]}])
 
 
 def test_computed_once_is_a_kernel_boundary_that_keeps_the_values():

@@ -69,9 +69,7 @@ def test_plot_draws_signal_and_reference(runs):
 
 @pytest.fixture(scope="module")
 def batch():
-    import jax.numpy as jnp
-
-    from fuzzyflight.core.sim import simulate_batch, stack
+    from fuzzyflight.core.sim import Batch, simulate_batch
     from fuzzyflight.scenarios import from_dict
 
     sc = from_dict(
@@ -83,9 +81,8 @@ def batch():
             "controller": {"state-feedback": {"K": 0.0}},
         }
     )
-    cls = type(sc.true_plant())
-    plants = stack([cls(a=jnp.asarray(a)) for a in (-1.0, 2000.0, 0.5)])  # the middle one overflows
-    return simulate_batch(plants, sc.controller("state-feedback"), sc, 3, batched_plant=True, name="sweep")
+    plants = Batch(seeds=3, plant={"a": [-1.0, 2000.0, 0.5]})  # the middle one overflows
+    return simulate_batch(sc.true_plant(), sc.controller("state-feedback"), sc, plants, name="sweep")
 
 
 def test_batch_to_pandas_is_long_with_a_run_column(batch):

@@ -32,9 +32,8 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import jax.numpy as jnp
 import numpy as np
 
 from ..core import registry
@@ -44,6 +43,9 @@ from ..core.signals import names
 from ..scenarios import Scenario, disturbance_channels, from_dict, load
 from ._sampling import Design, Distribution, make_distribution
 from ._spec import CampaignSpec, load_spec, spec_from_dict, split_element, unknown_path
+
+if TYPE_CHECKING:
+    from ..core.sim import Batch
 
 __all__ = ["Campaign", "Target", "Case"]
 
@@ -69,12 +71,6 @@ class Case:
     index: int
     scenario: int
     controller: str
-
-
-def _with_element(base: Any, index: tuple[int, ...] | None, value: float) -> jnp.ndarray:
-    if index is None:
-        return jnp.asarray(value, dtype=float)
-    return jnp.asarray(base, dtype=float).at[index].set(value)
 
 
 def _base_value(base: Any, index: tuple[int, ...] | None, path: str, source: str | None) -> float:
@@ -243,8 +239,9 @@ class Campaign:
             for p, v in values.items()
         }
 
-    def _base(self, case: Case) -> tuple:
-        """The nominal plant, setup and controller of ``case``, built once per case (AFFLC builds
+    def base(self, case: Case) -> tuple:
+        """``(plant, setup, controller)`` that every run of ``case`` shares: the true plant, its
+        setup and the controller built from the nominal plant, built once per case (AFFLC builds
         its γ table)."""
         if case.index not in self._bases:
             sc = self.scenarios[case.scenario]
@@ -258,7 +255,7 @@ class Campaign:
         from ..core.run_setup import signal_table
 
         sc = self.scenarios[case.scenario]
-        plant, setup, ctrl = self._base(case)
+        plant, setup, ctrl = self.base(case)
         return MetricPlan(
             sc.spec.metrics, {f"{g}.{s}": u for g, s, u, _ in signal_table(plant, ctrl, setup)}, source=sc.source
         )
@@ -271,113 +268,48 @@ class Campaign:
 
         out = 0
         for case in self.cases:
-            plant, setup, ctrl = self._base(case)
+            plant, setup, ctrl = self.base(case)
             out = max(out, log_bytes(setup, signal_table(plant, ctrl, setup)))
         return out
 
-    def inputs(self, case: Case, local: np.ndarray) -> dict[str, Any]:
-        """Plant, controller and setup of the runs ``local`` of ``case``, stacked where they vary,
-        with the noise seeds and the parameter values ``{path: (n,)}`` (``NaN`` where a path does
-        not apply to this case's controller)."""
-        from ..core.sim import stack
+    def batch(self, case: Case, local: np.ndarray) -> "Batch":
+        """What varies across the runs ``local`` of ``case``: their noise seeds and, per run, the
+        full value of every plant parameter, gain of this case's controller and setup leaf that
+        a path samples (the base value with the sampled elements written in)."""
+        from ..core.sim import Batch
 
-        sc = self.scenarios[case.scenario]
         design = self.designs[case.scenario]
-        targets = self.targets[case.scenario]
         values = design.values(local)
         n = len(local)
-        recorded = self.recorded_values(case, values)
-        plant, setup, ctrl = self._base(case)
-        by_group: dict[str, list[Target]] = {}
-        for t in targets.values():
-            if t.group != "controller" or t.controller == case.controller:
-                by_group.setdefault(t.group, []).append(t)
-        out: dict[str, Any] = dict(
-            plant=plant,
-            controller=ctrl,
-            setup=setup,
-            batched_plant=False,
-            batched_controller=False,
-            batched_setup=False,
-            seeds=design.seeds(local),
-            values=recorded,
-        )
-        if "plant" in by_group:
-            out.update(
-                plant=_vary(plant, by_group["plant"], values, n, lambda p, ch: dataclasses.replace(p, **ch)),
-                batched_plant=True,
-            )
-        if "controller" in by_group:
-            out.update(
-                controller=_vary(ctrl, by_group["controller"], values, n, lambda c, ch: c.with_gains(**ch)),
-                batched_controller=True,
-            )
-        scen = [t for g in ("noise", "initial_state", "event", "event_time") for t in by_group.get(g, [])]
-        if scen:
-            setups = []
-            for i in range(n):
-                noise, x0 = np.array(setup.noise_std), np.array(setup.x0)
-                ev, ev_t = np.array(setup.events.value), np.array(setup.events.t)
-                for t in scen:
-                    {"noise": noise, "initial_state": x0, "event": ev, "event_time": ev_t}[t.group][t.slot] = values[
-                        t.path
-                    ][i]
-                setups.append(
-                    dataclasses.replace(
-                        setup,
-                        noise_std=jnp.asarray(noise),
-                        x0=jnp.asarray(x0),
-                        events=dataclasses.replace(setup.events, value=jnp.asarray(ev), t=jnp.asarray(ev_t)),
-                        has_noise=setup.has_noise or "noise" in by_group,
-                    )
-                )
-            out.update(setup=stack(setups), batched_setup=True)
-        if "disturbance" in by_group:
-            base = out["setup"]
-            out.update(
-                setup=_vary_disturbances(base, by_group["disturbance"], values, n, out["batched_setup"]),
-                batched_setup=True,
-            )
-        return out
+        plant, setup, ctrl = self.base(case)
+        edits: dict[str, dict[str, np.ndarray]] = {"plant": {}, "gains": {}, "setup": {}}
+        for t in self.targets[case.scenario].values():
+            if t.group == "controller" and t.controller != case.controller:
+                continue
+            where, path, base, index = _destination(t, plant, ctrl, setup)
+            group = edits[where]
+            if path not in group:
+                group[path] = np.repeat(np.asarray(base, dtype=float)[None], n, axis=0)
+            group[path][(slice(None), *index)] = values[t.path]
+        return Batch(seeds=design.seeds(local), **edits)
 
 
-def _vary_disturbances(setup, targets, values, n: int, batched: bool):
-    """``setup`` (stacked over ``n`` runs if ``batched``) with the sampled disturbance-term values
-    of ``targets`` written into the waveform leaves of their channels."""
-    from ..core.sim import stack
-
-    changed: dict[tuple[str, int, str], np.ndarray] = {}
-    for t in targets:
+def _destination(t: Target, plant, ctrl, setup) -> tuple[str, str, Any, tuple]:
+    """Where the values of target ``t`` go in a :class:`~fuzzyflight.core.sim.Batch`: the
+    mapping (``plant``, ``gains`` or ``setup``), the path in it, the base value of that leaf and
+    the element the target sets."""
+    if t.group == "plant":
+        return "plant", t.name, getattr(plant, t.name), t.index or ()
+    if t.group == "controller":
+        return "gains", t.name, getattr(ctrl, t.name), t.index or ()
+    if t.group == "disturbance":
         field, w, k = t.term
-        key = (field, w, t.name)
-        if key not in changed:
-            leaf = np.asarray(getattr(getattr(setup, field).waves[w], t.name), dtype=float)
-            changed[key] = leaf.copy() if batched else np.repeat(leaf[None], n, axis=0)
-        changed[key][:, k] = values[t.path]
-    if not batched:
-        setup = stack([setup] * n)
-    for field in {f for f, _, _ in changed}:
-        ch = getattr(setup, field)
-        waves = list(ch.waves)
-        for (f, w, name), leaf in changed.items():
-            if f == field:
-                waves[w] = dataclasses.replace(waves[w], **{name: jnp.asarray(leaf)})
-        setup = dataclasses.replace(setup, **{field: dataclasses.replace(ch, waves=tuple(waves))})
-    return setup
-
-
-def _vary(base, targets, values, n: int, rebuild):
-    """``n`` copies of ``base`` (a plant or controller) with the sampled values of ``targets``
-    written in by ``rebuild(base, changes)``, stacked along a leading batch axis."""
-    from ..core.sim import stack
-
-    copies = []
-    for i in range(n):
-        ch: dict[str, Any] = {}
-        for t in targets:
-            ch[t.name] = _with_element(ch.get(t.name, getattr(base, t.name)), t.index, values[t.path][i])
-        copies.append(rebuild(base, ch))
-    return stack(copies)
+        return "setup", f"{field}.waves.{w}.{t.name}", getattr(getattr(setup, field).waves[w], t.name), (k,)
+    path = {"noise": "noise_std", "initial_state": "x0", "event": "events.value", "event_time": "events.t"}[t.group]
+    obj = setup
+    for part in path.split("."):
+        obj = getattr(obj, part)
+    return "setup", path, obj, (t.slot,)
 
 
 #: numeric fields of a ``[[disturbances]]`` entry -> the Waveform leaf they fill (fuzzyflight.core.signals.waveform)

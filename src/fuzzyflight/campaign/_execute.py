@@ -41,38 +41,19 @@ __all__ = ["LocalBackend", "DaskBackend", "run_campaign", "simulate_runs", "plan
 
 # -- the one place that talks to the simulator ---------------------------------------------
 def _simulate_chunk(
-    inputs: dict[str, Any], metric_specs
+    campaign: Campaign, case, local: np.ndarray, metric_specs
 ) -> tuple[dict[str, np.ndarray], dict[str, str], np.ndarray, np.ndarray]:
-    """Simulate one chunk and return ``(metrics {name: (B,)}, units {name: unit}, status (B,), t_fail (B,))``.
+    """Simulate the runs ``local`` of ``case`` and return ``(metrics {name: (B,)}, units {name:
+    unit}, status (B,), t_fail (B,))``.
 
-    The metrics-only batch of :func:`fuzzyflight.simulate_batch`: the metrics are reduced inside
-    the jitted simulation, so the chunk's logs never reach the host. The chunk is one call
-    (``chunk_size`` = its length), already padded by the caller to the case's chunk shape.
+    One call of :func:`fuzzyflight.batch_metrics` (``chunk_size`` = the chunk's length, already
+    padded by the caller to the case's chunk shape): the metrics are reduced inside the jitted
+    simulation, so the chunk's logs never reach the host.
     """
-    from ..core.sim import simulate_batch
+    from ..core.sim import batch_metrics
 
-    if not metric_specs:  # nothing to reduce: only the statuses are kept
-        tb = simulate_batch(
-            inputs["plant"],
-            inputs["controller"],
-            inputs["setup"],
-            inputs["seeds"],
-            batched_plant=inputs["batched_plant"],
-            batched_controller=inputs["batched_controller"],
-            batched_setup=inputs["batched_setup"],
-        )
-        return {}, {}, np.asarray(tb.status), np.asarray(tb.t_fail, dtype=float)
-    bm = simulate_batch(
-        inputs["plant"],
-        inputs["controller"],
-        inputs["setup"],
-        inputs["seeds"],
-        batched_plant=inputs["batched_plant"],
-        batched_controller=inputs["batched_controller"],
-        batched_setup=inputs["batched_setup"],
-        metrics=metric_specs,
-        chunk_size=len(inputs["seeds"]),
-    )
+    plant, setup, ctrl = campaign.base(case)
+    bm = batch_metrics(plant, ctrl, setup, campaign.batch(case, local), metric_specs, chunk_size=len(local))
     return dict(bm.values), dict(bm.units), np.asarray(bm.status), np.asarray(bm.t_fail, dtype=float)
 
 
@@ -108,7 +89,7 @@ def simulate_runs(campaign: Campaign, runs: np.ndarray, pad_to: int | None = Non
         }
     )
     try:
-        metrics, units, status, t_fail = _simulate_chunk(campaign.inputs(case, padded), sc.spec.metrics)
+        metrics, units, status, t_fail = _simulate_chunk(campaign, case, padded, sc.spec.metrics)
     except Exception as e:  # recorded, never raised: the campaign goes on
         df["status"] = STATUS_ERROR
         df["error"] = f"{type(e).__name__}: {e}"

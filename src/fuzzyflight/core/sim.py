@@ -1,18 +1,22 @@
-"""Simulating closed-loop runs: one run (:func:`simulate`) or a batch (:func:`simulate_batch`).
+"""Simulating closed-loop runs: one run (:func:`simulate`) or a batch (:func:`simulate_batch`,
+:func:`batch_metrics`).
 
 What one run computes is defined in :mod:`fuzzyflight.core.closed_loop`; the program actually
 compiled is the equivalent fast form of :mod:`fuzzyflight.runtime.fast_loop`, batched with
-``vmap`` over a leading axis of seeds (and optionally of plants, controllers or setups) and
-sharded over the local devices (see :func:`fuzzyflight.configure`). With ``metrics=...`` the
-metrics of each run are computed inside the same ``jit``
-(:class:`fuzzyflight.core.metrics.MetricPlan`) and runs are processed ``chunk_size`` at a time:
-only a :class:`~fuzzyflight.core.metrics.BatchMetrics` reaches the host, and at most one chunk of
-logs exists at once.
+``vmap`` over the runs of a :class:`Batch` (what varies from run to run: seeds, plant
+parameters, gains, setup values) and sharded over the local devices (see
+:func:`fuzzyflight.configure`). :func:`simulate_batch` keeps every run's logs;
+:func:`batch_metrics` computes the metrics of each run inside the same ``jit``
+(:class:`fuzzyflight.core.metrics.MetricPlan`), ``chunk_size`` runs at a time: only a
+:class:`~fuzzyflight.core.metrics.BatchMetrics` reaches the host, and at most one chunk of logs
+exists at once.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import types
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -34,7 +38,7 @@ from .trajectory import Trajectory, TrajectoryBatch
 if TYPE_CHECKING:
     from ..scenarios import Scenario
 
-__all__ = ["simulate", "simulate_batch", "stack"]
+__all__ = ["Batch", "simulate", "simulate_batch", "batch_metrics", "stack"]
 
 
 _run = _jit(closed_loop_one)
@@ -68,6 +72,131 @@ def _key(seed: int | jax.Array) -> jax.Array:
     if isinstance(seed, (int, np.integer)):
         return jax.random.key(int(seed))
     return seed
+
+
+def _frozen(values: Mapping[str, Any]) -> Mapping[str, Any]:
+    return types.MappingProxyType(dict(values))
+
+
+@dataclasses.dataclass(frozen=True)
+class Batch:
+    """What varies across the runs of a batch; everything else is the plant, controller and setup
+    the batch is simulated with.
+
+    Every mapping holds one value per run along a leading axis of length :attr:`size`: run ``i``
+    simulates ``values[i]`` in place of the base object's field.
+
+    Attributes
+    ----------
+    seeds
+        Noise seeds: a number of runs ``B`` (seeds ``0..B-1``), a sequence of integer seeds, or
+        a batch of ``jax.random`` keys (:attr:`keys`). Each run is a deterministic function of
+        its seed and of its values.
+    plant
+        ``{parameter: (B, *shape)}``: the simulated (true) plant's parameters, e.g. a model
+        mismatch per run (the controller is still the one given).
+    gains
+        ``{gain: (B, *shape)}``: the controller's gains, applied with
+        :meth:`~fuzzyflight.core.controller.Controller.with_gains` (validated against their
+        declared ranges), e.g. several gain vectors of a tuner.
+    setup
+        ``{path: (B, *shape)}``: leaves of the :class:`~fuzzyflight.core.run_setup.Setup` by
+        dotted path, e.g. ``noise_std``, ``x0``, ``events.value``, ``events.t`` or
+        ``d_input.waves.0.a`` (a field of the first waveform of the input disturbance). Varying
+        ``noise_std`` turns the measurement noise on.
+    """
+
+    seeds: Any
+    plant: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    gains: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    setup: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self):
+        for name in ("plant", "gains", "setup"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+        if self.size < 1:
+            raise ConfigError("a batch needs at least one run")
+        for name in ("plant", "gains", "setup"):
+            for path, v in getattr(self, name).items():
+                shape = np.shape(v)
+                if not shape or shape[0] != self.size:
+                    raise ConfigError(
+                        f"Batch.{name}[{path!r}] has shape {shape}; expected one value per run, "
+                        f"a leading axis of {self.size} (the seeds)"
+                    )
+
+    @functools.cached_property
+    def keys(self) -> jax.Array:
+        """The ``jax.random`` key of each run ``(B,)``."""
+        return _keys(self.seeds)
+
+    @property
+    def size(self) -> int:
+        """Number of runs ``B``."""
+        return int(self.keys.shape[0])
+
+    def apply(
+        self, plant: Plant, controller: Controller, setup: Setup
+    ) -> tuple[tuple[Plant, Controller, Setup], tuple[bool, bool, bool]]:
+        """The plant, controller and setup of the batch, each stacked along a leading axis of
+        :attr:`size` runs where the batch varies it, and whether it is (the ``vmap`` axes)."""
+        B = self.size
+        if self.plant:
+            _check_paths(plant, self.plant, "plant", "parameter")
+            plant = _edited(plant, self.plant, B)
+        if self.gains:
+            controller = stack([controller.with_gains(**{k: v[i] for k, v in self.gains.items()}) for i in range(B)])
+        if self.setup:
+            if "noise_std" in self.setup and not setup.has_noise:
+                setup = dataclasses.replace(setup, has_noise=True)
+            setup = _edited(setup, self.setup, B)
+        return (plant, controller, setup), (bool(self.plant), bool(self.gains), bool(self.setup))
+
+
+def _as_batch(batch: "Batch | int | Sequence[int] | np.ndarray | jax.Array") -> Batch:
+    return batch if isinstance(batch, Batch) else Batch(seeds=batch)
+
+
+def _check_paths(obj, values: Mapping[str, Any], where: str, what: str) -> None:
+    known = [f.name for f in dataclasses.fields(obj) if not f.metadata.get("static", False)]
+    for path in values:
+        if path.split(".")[0] not in known:
+            raise ConfigError(f"Batch.{where}: unknown {what} {path!r}; known: {', '.join(known)}")
+
+
+def _edited(base, values: Mapping[str, Any], B: int):
+    """``base`` with every leaf repeated over ``B`` runs and the leaves at ``values``' dotted
+    paths replaced by their per-run values."""
+    stacked = jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a), (B, *jnp.shape(a))), base)
+    for path, v in values.items():
+        stacked = _replace_path(stacked, path, path.split("."), v)
+    return stacked
+
+
+def _replace_path(obj, path: str, parts: list[str], value):
+    head, rest = parts[0], parts[1:]
+    if isinstance(obj, tuple) and head.isdigit() and int(head) < len(obj):
+        items = list(obj)
+        items[int(head)] = (
+            _replace_path(items[int(head)], path, rest, value) if rest else _leaf(obj[int(head)], path, value)
+        )
+        return tuple(items)
+    fields = {f.name: f for f in dataclasses.fields(obj)} if dataclasses.is_dataclass(obj) else {}
+    if head not in fields or fields[head].metadata.get("static", False):
+        raise ConfigError(f"no batched value at {path!r}: {head!r} is not a leaf or node of {type(obj).__name__}")
+    old = getattr(obj, head)
+    return dataclasses.replace(
+        obj, **{head: _replace_path(old, path, rest, value) if rest else _leaf(old, path, value)}
+    )
+
+
+def _leaf(old, path: str, value):
+    if not isinstance(old, jax.Array):
+        raise ConfigError(f"no batched value at {path!r}: it is not an array leaf")
+    new = jnp.asarray(value, dtype=old.dtype)
+    if new.shape != old.shape:
+        raise ConfigError(f"Batch value at {path!r} has shape {new.shape}; expected {old.shape} (runs first)")
+    return new
 
 
 def simulate(
@@ -104,95 +233,108 @@ def simulate(
     )
 
 
+def _prepared(plant, controller, setup, batch):
+    """The batch, its stacked arguments and ``vmap`` axes, the setup shared by its runs and the
+    signal table of its runs."""
+    batch = _as_batch(batch)
+    setup = _as_setup(setup, plant)
+    table = signal_table(plant, controller, setup)
+    args, flags = batch.apply(plant, controller, setup)
+    return batch, args, flags, setup, table
+
+
+def _check_chunk_size(chunk_size) -> None:
+    if chunk_size is not None and (int(chunk_size) != chunk_size or chunk_size < 1):
+        raise ConfigError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+
+
 def simulate_batch(
     plant: Plant,
     controller: Controller,
     setup: "Setup | Scenario",
-    seeds: int | Sequence[int] | np.ndarray | jax.Array,
+    batch: "Batch | int | Sequence[int] | np.ndarray | jax.Array",
     *,
-    batched_plant: bool = False,
-    batched_controller: bool = False,
-    batched_setup: bool = False,
     name: str | None = None,
-    metrics: Sequence[MetricOptions | Mapping[str, Any]] | MetricPlan | None = None,
-    keep_logs: bool | None = None,
     chunk_size: int | None = None,
-) -> TrajectoryBatch | BatchMetrics:
-    """Simulate a batch of runs with ``vmap`` over a leading batch axis.
+) -> TrajectoryBatch:
+    """Simulate a batch of runs (``vmap`` over its runs) and keep every run's logs.
 
     Parameters
     ----------
-    seeds
-        Number of runs (seeds ``0..B-1``), a sequence of integer seeds, or a batch of keys.
-    batched_plant, batched_controller, batched_setup
-        Whether ``plant``/``controller``/``setup`` carry a leading batch axis on every leaf
-        (e.g. stacked with :func:`stack`), for parameter sweeps, Monte Carlo over
-        parameters, or tuning several gain vectors at once.
-    metrics
-        Metric entries (:class:`~fuzzyflight.core.metrics.MetricOptions`, ``[[metrics]]``-shaped
-        dicts, or a :class:`~fuzzyflight.core.metrics.MetricPlan`): return their values as a
-        :class:`~fuzzyflight.core.metrics.BatchMetrics` instead of the trajectories.
-    keep_logs
-        With ``metrics``: also keep the logs (``BatchMetrics.batch``). Default: ``False`` with
-        ``metrics`` (the logs never reach the host), ``True`` without (which requires it).
+    plant, controller, setup
+        As for :func:`simulate`: what every run of the batch shares.
+    batch
+        A :class:`Batch` (what varies from run to run), or only its seeds (``Batch(seeds=...)``).
+    name
+        Label of the runs (defaults to the controller's name).
     chunk_size
-        Runs simulated per call; at most one chunk of logs exists at a time. Default: the whole
-        batch when the logs are kept, else :func:`fuzzyflight.core.metrics.default_chunk_size`
-        (256 runs per device, fewer where their logs would exceed 1 GiB).
+        Runs simulated per call (the last chunk padded, so that the batch compiles once):
+        batches of any size then share one compiled program. Default: the whole batch.
 
     Returns
     -------
-    TrajectoryBatch, or BatchMetrics when ``metrics`` is given.
+    TrajectoryBatch
+        Its :meth:`~fuzzyflight.core.trajectory.TrajectoryBatch.metrics` computes metrics from
+        the kept logs; :func:`batch_metrics` computes them without keeping the logs.
     """
-    keys = _keys(seeds)
-    B = int(keys.shape[0])
-    if B < 1:
-        raise ConfigError("a batch needs at least one run")
-    first = jax.tree.map(lambda a: a[0], plant) if batched_plant else plant
-    if not batched_setup:
-        setup = _as_setup(setup, first)
-    elif not isinstance(setup, Setup):
-        raise ConfigError("batched_setup=True needs a stacked Setup (fuzzyflight.core.sim.stack of Setup objects)")
-    ctrl0 = jax.tree.map(lambda a: a[0], controller) if batched_controller else controller
-    setup0 = jax.tree.map(lambda a: a[0], setup) if batched_setup else setup
-    table = signal_table(first, ctrl0, setup0)
-    keep = (metrics is None) if keep_logs is None else bool(keep_logs)
-    if keep:  # every run's logs at once; a metrics-only batch holds one chunk of them at a time
-        setup0.timing.check_size(len(table), B)
-    if metrics is None and not keep:
-        raise ConfigError("keep_logs=False needs metrics=... (there would be nothing to return)")
-    if chunk_size is not None and (int(chunk_size) != chunk_size or chunk_size < 1):
-        raise ConfigError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
-    plan = None
-    if metrics is not None:
-        units = {f"{g}.{n}": u for g, n, u, _ in table}
-        plan = metrics if isinstance(metrics, MetricPlan) else MetricPlan(metrics, units)
-        missing = [s for s in plan.needed if s not in units]
-        if missing:
-            raise ConfigError(f"the metric plan reads signals this run does not log: {', '.join(missing)}")
-    axes = (0 if batched_plant else None, 0 if batched_controller else None, 0 if batched_setup else None)
-    flags = (batched_plant, batched_controller, batched_setup, True)
-    args = (plant, controller, setup, keys)
-    meta = {"plant": first.name, "controller": ctrl0.name}
-    if keep:
-        chunk = B if chunk_size is None else int(chunk_size)
-        with gc_paused():
-            out = concat(run_in_chunks(_batched(*axes), args, flags, B, chunk))
-        tb = TrajectoryBatch.from_run(out, table, name=name or ctrl0.name, meta=meta)
-        return tb if plan is None else _batch_metrics(plan, tb.t, tb.signals, tb.status, tb.t_fail, batch=tb)
-    n_dev = len(jax.local_devices())
-    chunk = int(chunk_size) if chunk_size is not None else default_chunk_size(log_bytes(setup0, table), n_dev, B)
+    _check_chunk_size(chunk_size)
+    batch, args, flags, setup, table = _prepared(plant, controller, setup, batch)
+    B = batch.size
+    setup.timing.check_size(len(table), B)  # every run's logs at once
+    chunk = B if chunk_size is None else int(chunk_size)
     with gc_paused():
-        out = concat(run_in_chunks(_batched_metrics(*axes, plan, tuple(table)), args, flags, B, min(chunk, B)))
+        out = concat(run_in_chunks(_batched(*_axes(flags)), (*args, batch.keys), (*flags, True), B, chunk))
+    return TrajectoryBatch.from_run(
+        out, table, name=name or controller.name, meta={"plant": plant.name, "controller": controller.name}
+    )
+
+
+def batch_metrics(
+    plant: Plant,
+    controller: Controller,
+    setup: "Setup | Scenario",
+    batch: "Batch | int | Sequence[int] | np.ndarray | jax.Array",
+    metrics: Sequence[MetricOptions | Mapping[str, Any]] | MetricPlan,
+    *,
+    chunk_size: int | None = None,
+) -> BatchMetrics:
+    """The metrics of each run of a batch, computed inside the batched simulation: the logs
+    never reach the host.
+
+    Parameters
+    ----------
+    plant, controller, setup, batch
+        As for :func:`simulate_batch`.
+    metrics
+        Metric entries (:class:`~fuzzyflight.core.metrics.MetricOptions`, ``[[metrics]]``-shaped
+        dicts, or a :class:`~fuzzyflight.core.metrics.MetricPlan`).
+    chunk_size
+        Runs simulated per call; at most one chunk of logs exists at a time. Default:
+        :func:`fuzzyflight.core.metrics.default_chunk_size` (256 runs per device, fewer where
+        their logs would exceed 1 GiB).
+    """
+    _check_chunk_size(chunk_size)
+    batch, args, flags, setup, table = _prepared(plant, controller, setup, batch)
+    units = {f"{g}.{n}": u for g, n, u, _ in table}
+    plan = metrics if isinstance(metrics, MetricPlan) else MetricPlan(metrics, units)
+    missing = [s for s in plan.needed if s not in units]
+    if missing:
+        raise ConfigError(f"the metric plan reads signals this run does not log: {', '.join(missing)}")
+    B = batch.size
+    if chunk_size is None:
+        chunk = default_chunk_size(log_bytes(setup, table), len(jax.local_devices()), B)
+    else:
+        chunk = int(chunk_size)
+    program = _batched_metrics(*_axes(flags), plan, tuple(table))
+    with gc_paused():
+        out = concat(run_in_chunks(program, (*args, batch.keys), (*flags, True), B, min(chunk, B)))
     return BatchMetrics(
         plan.names, plan.rows(out["values"]), plan.units, np.asarray(out["status"]), np.asarray(out["t_fail"])
     )
 
 
-def _batch_metrics(plan: MetricPlan, t, signals, status, t_fail, batch=None) -> BatchMetrics:
-    return BatchMetrics(
-        plan.names, plan.rows(plan.batch(t, signals)), plan.units, np.asarray(status), np.asarray(t_fail), batch
-    )
+def _axes(flags: tuple[bool, ...]) -> tuple[int | None, ...]:
+    return tuple(0 if f else None for f in flags)
 
 
 def _keys(seeds) -> jax.Array:
@@ -200,7 +342,7 @@ def _keys(seeds) -> jax.Array:
         seeds = np.arange(int(seeds))
     if isinstance(seeds, jax.Array) and jnp.issubdtype(seeds.dtype, jax.dtypes.prng_key):
         return seeds
-    return jax.vmap(jax.random.key)(jnp.asarray(np.asarray(seeds, dtype=np.int64)))
+    return jax.vmap(jax.random.key)(jnp.asarray(np.asarray(seeds, dtype=np.int64).reshape(-1)))
 
 
 def stack(items: list[Any]) -> Any:

@@ -2,8 +2,8 @@
 
 One round = one :meth:`Optimizer.ask`: its candidates (e.g. one per LAHC chain) are split into
 blocks of ``batch`` controllers and each block is simulated in **one** batched simulation
-(:func:`fuzzyflight.core.sim.simulate_batch` with ``batched_controller=True``, × the cost's noise
-seeds) in metrics-only mode: the cost terms are metric kinds computed inside the jitted simulation
+(:func:`fuzzyflight.core.sim.batch_metrics`, the block's gains × the cost's noise seeds as one
+:class:`~fuzzyflight.core.sim.Batch`): the cost terms are metric kinds computed inside the jitted simulation
 (no log reaches the host), then weighted and penalised by :mod:`._cost`. Every block has the same size (the
 last one is padded with copies), so the simulation is compiled once.
 
@@ -27,7 +27,7 @@ import pandas as pd
 
 from ..core.errors import ConfigError
 from ..core.run_setup import signal_table
-from ..core.sim import simulate_batch, stack
+from ..core.sim import Batch, batch_metrics
 from ..scenarios import Scenario, load
 from ._cost import CostSpec, cost_from_dict, cost_plan, default_cost, load_cost, penalised
 from ._grad import GRADIENT_METHODS, ClosedLoopCost, gradient_search
@@ -102,10 +102,10 @@ class Evaluator:
             padded = np.concatenate([rows, np.repeat(rows[-1:], self.batch - k, axis=0)]) if k < self.batch else rows
             per_c, per_t, per_b = [], [], []
             for sc, plant, setup, base, spec, plan in self.runs:
-                ctrls = [self.space.apply(u, base) for u in padded]
-                batch_ctrl = stack(ctrls * S)
+                per_row = [self.space.gains(u) for u in padded]
+                gains = {k: [g[k] for g in per_row] * S for k in per_row[0]}
                 seeds = np.repeat(np.asarray(self.seeds, dtype=np.int64), self.batch)
-                bm = simulate_batch(plant, batch_ctrl, setup, seeds, batched_controller=True, metrics=plan)
+                bm = batch_metrics(plant, base, setup, Batch(seeds=seeds, gains=gains), plan)
                 self.n_sims += len(seeds)
                 vals = np.stack([bm.values[n] for n in plan.names], axis=-1)
                 c, tv = penalised(spec, vals, bm.status, bm.t_fail, setup.timing.duration)

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from ... import scenarios
-from ...core.sim import simulate_batch, stack
+from ...core.sim import Batch, simulate_batch, stack
 
 AXES = ("phi", "theta", "psi")
 CONTROLLERS = ("smpc", "afsmpc", "do-afsmpc")
@@ -58,10 +58,9 @@ def run_batch(scenario: str, controller: str, seeds, *, duration=None, plants=No
     values) then share one compiled closed loop."""
     sc = _scenario(scenario, duration)
     ctrl = sc.controller(controller, **gains)
-    if plants is None:
-        plant = sc.true_plant()
-        return simulate_batch(plant, ctrl, sc.setup(plant), seeds, chunk_size=chunk_size)
-    return simulate_batch(plants, ctrl, sc.setup(sc.true_plant()), seeds, batched_plant=True, chunk_size=chunk_size)
+    plant = sc.true_plant()
+    varied = {} if plants is None else {n: getattr(plants, n) for n in plant.parameters()}
+    return simulate_batch(plant, ctrl, sc.setup(plant), Batch(seeds=seeds, plant=varied), chunk_size=chunk_size)
 
 
 def adaptation(batch) -> dict:
@@ -198,10 +197,10 @@ def sensitivity(
     (controllers with different gains vmapped together). Rows α, columns γ."""
     sc = _scenario(scenario, duration)
     grid = [(a, g) for a in alphas for g in gammas]
-    ctrls = [sc.controller("do-afsmpc", alpha=a, gamma=g) for a, g in grid for _ in range(seeds)]
+    gains = {k: [v for point in grid for v in [point[j]] * seeds] for j, k in enumerate(("alpha", "gamma"))}
     plant = sc.true_plant()
     seed_ids = np.tile(np.arange(seeds), len(grid))
-    batch = simulate_batch(plant, stack(ctrls), sc.setup(plant), seed_ids, batched_controller=True)
+    batch = simulate_batch(plant, sc.controller("do-afsmpc"), sc.setup(plant), Batch(seeds=seed_ids, gains=gains))
     tot = np.linalg.norm(rmse_axes(batch), axis=1).reshape(len(grid), seeds)
     med = np.median(tot, axis=1).reshape(len(alphas), len(gammas))
     return pd.DataFrame(med, index=pd.Index(alphas, name="alpha"), columns=pd.Index(gammas, name="gamma"))

@@ -89,12 +89,12 @@ def noise_seed(seed: int, r: int) -> int:
     return int(np.random.SeedSequence(seed, spawn_key=(r,)).generate_state(1)[0] % (2**31))
 
 
-def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, pd.DataFrame]:
-    """The stacked true plants (:class:`._environment.WindQuadrotor`, one per replicate) and the setup
-    of case ``case`` (number ``i``), and one row per run describing it (case, replicate, noise seed,
-    the drawn values)."""
+def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, dict[str, np.ndarray], pd.DataFrame]:
+    """The true plant (:class:`._environment.WindQuadrotor`) and the setup of case ``case`` (number
+    ``i``), the plant parameters drawn for each replicate (``{path: (runs, ...)}``, a
+    :class:`fuzzyflight.Batch`'s ``plant``), and one row per run describing it (case, replicate,
+    noise seed, the drawn values)."""
     from fuzzyflight.core.run_setup import Events
-    from fuzzyflight.core.sim import stack
 
     from ._environment import Wind, WindQuadrotor, dryden_samples, mil8785c_low_altitude
 
@@ -103,7 +103,8 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, pd.
     T = setup.timing.duration
     n_turb = int(math.ceil(T / TURB_PERIOD)) + 2
     dry = mil8785c_low_altitude(DRYDEN_H, DRYDEN_W20)
-    plants, rows = [], []
+    drawn: dict[str, list] = {k: [] for k in ("m", "Ixx", "Iyy", "Izz", "wind.mean", "wind.gust", "wind.turb")}
+    rows = []
     for r in range(runs):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i, r)))
         ms, Is = _draw(rng, case.mass_scale), _draw(rng, case.inertia_scale)
@@ -113,20 +114,8 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, pd.
         if case.turbulence:  # u along the mean wind, v across it, w up
             uvw = dryden_samples(dry["sigma"], dry["L"], max(V, 0.1), TURB_PERIOD, n_turb, rng)[0]
             turb = np.outer(uvw[:, 0], e) + np.outer(uvw[:, 1], [-e[1], e[0], 0.0]) + np.outer(uvw[:, 2], [0, 0, 1.0])
-        wind = Wind(
-            k_drag=np.asarray(K_DRAG),
-            mean=V * e,
-            gust=gust * e,
-            gust_t0=np.asarray(case.gust_t0),
-            gust_d=np.asarray(case.gust_d),
-            turb=turb,
-            turb_T=TURB_PERIOD,
-        )
-        fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
-        fields.update(m=base.m * ms, Ixx=base.Ixx * Is, Iyy=base.Iyy * Is, Izz=base.Izz * Is)
-        if case.omega_max is not None:
-            fields["omega_max"] = np.asarray(case.omega_max)
-        plants.append(WindQuadrotor(**fields, wind=wind))
+        for k, v in zip(drawn, (base.m * ms, base.Ixx * Is, base.Iyy * Is, base.Izz * Is, V * e, gust * e, turb)):
+            drawn[k].append(np.asarray(v))
         rows.append(
             dict(
                 scenario=case.name,
@@ -141,9 +130,22 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, pd.
                 delay=case.delay,
             )
         )
+    wind = Wind(
+        k_drag=np.asarray(K_DRAG),
+        mean=np.zeros(3),
+        gust=np.zeros(3),
+        gust_t0=np.asarray(case.gust_t0),
+        gust_d=np.asarray(case.gust_d),
+        turb=np.zeros((n_turb, 3)),
+        turb_T=TURB_PERIOD,
+    )
+    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+    if case.omega_max is not None:
+        fields["omega_max"] = np.asarray(case.omega_max)
     ev = Events(params=("m",), ops=("add",), t=np.asarray([case.payload_t]), value=np.asarray([case.payload]))
     setup = dataclasses.replace(setup, events=ev, noise_std=np.asarray(setup.noise_std) * case.noise_scale)
-    return stack(plants), setup, pd.DataFrame(rows)
+    plant = WindQuadrotor(**fields, wind=wind)
+    return plant, setup, {k: np.stack(v) for k, v in drawn.items()}, pd.DataFrame(rows)
 
 
 def cell_runs(
@@ -158,7 +160,7 @@ def cell_runs(
 
     Each (controller, case) cell is one vmapped batch of ``runs`` runs; all of a controller's cells
     have one structure and one shape, so the controller's program is compiled once."""
-    from fuzzyflight.core.sim import simulate_batch
+    from fuzzyflight.core.sim import Batch, batch_metrics
     from fuzzyflight.scenarios import load
 
     from ._environment import Delayed
@@ -183,17 +185,16 @@ def cell_runs(
             continue
         ctrl = sc.controller(name)
         rows = []
-        for case, (plants, setup, desc) in zip(cases, groups):
+        for case, (plant, setup, drawn, desc) in zip(cases, groups):
             df = desc.copy()
             df.insert(0, "controller", name)
             try:
-                bm = simulate_batch(
-                    plants,
+                bm = batch_metrics(
+                    plant,
                     Delayed.around(ctrl, case.delay, Tc, u0),
                     setup,
-                    list(desc["seed"]),
-                    batched_plant=True,
-                    metrics=sc.spec.metrics,
+                    Batch(seeds=list(desc["seed"]), plant=drawn),
+                    sc.spec.metrics,
                 )
             except ConfigError as e:  # the controller cannot fly this case: a failed cell
                 df["status"], df["error"], df["t_fail"] = "error", str(e), math.nan

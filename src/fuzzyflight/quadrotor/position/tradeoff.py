@@ -2,8 +2,8 @@
 
 For each controller configuration the payload-window RMS (3-D, payload on) and the steady-state
 standard deviation of the mass estimate m̂ (before the payload) are computed over several noise
-seeds in ONE metrics-only batch (controllers stacked with :func:`fuzzyflight.core.sim.stack`, vmapped
-together with the seeds; no log reaches the host). The constant-γ points form a trade-off curve;
+seeds in ONE metrics-only batch (:func:`fuzzyflight.core.sim.batch_metrics`, the γ values and the
+seeds vmapped together; no log reaches the host). The constant-γ points form a trade-off curve;
 AFFLC is one more point on the same axes.
 """
 
@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from fuzzyflight.core.sim import simulate_batch, stack
+from fuzzyflight.core.sim import Batch, batch_metrics
 from fuzzyflight.scenarios import Scenario, load
 
 #: Default constant γ values of the sweep (log-spaced around the seed's γ = 1).
@@ -67,10 +67,8 @@ def gamma_tradeoff(
     specs = _metrics(sc, t_on, t_off, std_window)
     seeds = [int(s) for s in seeds]
     base = sc.controller("aflc")
-    ctrls = [base.with_gains(gamma=float(g)) for g in gammas for _ in seeds]
-    bm = simulate_batch(
-        plant, stack(ctrls), setup, [s for _ in gammas for s in seeds], batched_controller=True, metrics=specs
-    )
+    batch = Batch(seeds=[s for _ in gammas for s in seeds], gains={"gamma": [float(g) for g in gammas for _ in seeds]})
+    bm = batch_metrics(plant, base, setup, batch, specs)
     rows = [
         dict(
             controller="aflc",
@@ -85,7 +83,7 @@ def gamma_tradeoff(
     fz = sc.controller("afflc")
     if afflc:
         fz = fz.with_gains(**afflc)
-    bm = simulate_batch(plant, fz, setup, seeds, metrics=specs)
+    bm = batch_metrics(plant, fz, setup, seeds, specs)
     rows += [
         dict(
             controller="afflc",
