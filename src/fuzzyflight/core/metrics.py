@@ -1,7 +1,7 @@
 """Metrics: every metric kind is defined once, as a pure JAX function of the logged time, the
 signals and its own typed options. The same definition serves a :class:`~fuzzyflight.core.trajectory.Trajectory`
 (eagerly), a :class:`~fuzzyflight.core.trajectory.TrajectoryBatch` (``vmap``), the jitted simulation
-(``simulate_batch(..., metrics=...)``) and the tuner's cost terms.
+(:func:`fuzzyflight.batch_metrics`) and the tuner's cost terms.
 
 Definitions (log grid ``t`` uniform with step Δt, ``e = y − r``, window ``[t_start, t_end]``,
 sums use the rectangle rule on the log grid):
@@ -53,8 +53,8 @@ Layers
 
 Metrics-only batches (stable API)
 ---------------------------------
-``fuzzyflight.simulate_batch(plant, controller, setup, seeds, metrics=specs, keep_logs=False,
-chunk_size=None)`` returns a :class:`BatchMetrics` without copying any log to the host: runs are
+``fuzzyflight.batch_metrics(plant, controller, setup, batch, specs, chunk_size=None)`` returns a
+:class:`BatchMetrics` without copying any log to the host: runs are
 simulated ``chunk_size`` at a time (default: :func:`default_chunk_size`, 256 runs per device
 within :data:`DEFAULT_CHUNK_BYTES` of logs) and each chunk's metrics are computed inside the
 same ``jit``, so at most one chunk of logs exists at any time. ``specs`` is a list of :class:`MetricOptions` (e.g. ``scenario.spec.metrics``)
@@ -63,7 +63,6 @@ or of ``[[metrics]]``-shaped dicts. :class:`BatchMetrics` has
 - ``names``: row names, in order; ``values``: ``{name: np.ndarray (B,)}``; ``units``: ``{name: unit}``;
 - ``status``: ``np.ndarray (B,)`` of :class:`~fuzzyflight.core.run_setup.RunStatus` codes; ``t_fail``:
   ``np.ndarray (B,)`` [s], ``nan`` for completed runs;
-- ``batch``: the :class:`~fuzzyflight.core.trajectory.TrajectoryBatch` when ``keep_logs=True``, else ``None``;
 - ``to_pandas()``: one row per run, columns ``run, status, t_fail`` then one per metric
   (units in ``df.attrs["units"]``).
 """
@@ -748,8 +747,6 @@ class BatchMetrics:
         :class:`~fuzzyflight.core.run_setup.RunStatus` codes ``(B,)``.
     t_fail
         Failure times [s] ``(B,)``, ``nan`` for completed runs.
-    batch
-        The :class:`~fuzzyflight.core.trajectory.TrajectoryBatch` if the logs were kept, else ``None``.
     """
 
     names: tuple[str, ...]
@@ -757,7 +754,6 @@ class BatchMetrics:
     units: dict[str, str]
     status: np.ndarray
     t_fail: np.ndarray
-    batch: Any = None
 
     def __len__(self) -> int:
         return int(self.status.shape[0])
