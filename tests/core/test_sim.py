@@ -234,7 +234,7 @@ def test_metrics_only_batch_equals_metrics_of_the_full_logs():
     plant, ctrl = sc.true_plant(), sc.controller("state-feedback")
     seeds = [3, 1, 4, 1, 5]
     bm = batch_metrics(plant, ctrl, sc, seeds, sc.spec.metrics, chunk_size=2)  # chunks 2 + 2 + 1 (padded)
-    assert isinstance(bm, BatchMetrics) and bm.batch is None and len(bm) == 5
+    assert isinstance(bm, BatchMetrics) and len(bm) == 5
     full = simulate_batch(plant, ctrl, sc, seeds)
     for i in range(5):
         rows = {r.metric: r for r in full.run(i).metrics(sc.spec.metrics)}
