@@ -207,8 +207,8 @@ def test_refuses_to_replace_a_folder_that_is_not_a_results_folder(tmp_path, caps
 @pytest.mark.parametrize(
     "argv, expect",
     [
-        (["--formats", "png,gif"], "unknown figure format(s) gif"),
-        (["--formats", ""], "--formats needs"),
+        (["--formats", "png,gif"], "--formats 'png,gif': unknown format(s) 'gif'"),
+        (["--formats", ""], "--formats '': unknown format(s) ''"),
         (["--dpi", "5"], "--dpi must be an integer in [30, 1200]"),
         (["--noise-seeds", "-1"], "--noise-seeds must be in [0, 64]"),
     ],
@@ -237,12 +237,12 @@ def _figure_bytes(folder):
 def test_figures_saved_on_two_cores_equal_the_serial_ones(run, tmp_path, monkeypatch):
     """The figures are shared with a forked child (two cores); the files are the same bytes as
     when one process saves them all (one core: no fork)."""
-    from fuzzyflight.experiments import _run
+    from fuzzyflight.experiments import _figures
 
     sc, gains, out = run
     forks = []
-    real = _run._FigureSaving._fork
-    monkeypatch.setattr(_run._FigureSaving, "_fork", lambda self: forks.append(self.names) or real(self))
+    real = _figures.FigureSaving._fork
+    monkeypatch.setattr(_figures.FigureSaving, "_fork", lambda self: forks.append(self.names) or real(self))
     monkeypatch.setenv("FUZZYFLIGHT_JAX_CACHE", "0")
     argv = [
         "run",
@@ -259,7 +259,7 @@ def test_figures_saved_on_two_cores_equal_the_serial_ones(run, tmp_path, monkeyp
         "3",
     ]
     assert main(argv + ["--out", str(tmp_path / "two")]) == 0
-    monkeypatch.setattr(_run.os, "sched_getaffinity", lambda pid: {0})
+    monkeypatch.setattr(_figures.os, "sched_getaffinity", lambda pid: {0})
     assert main(argv + ["--out", str(tmp_path / "one")]) == 0
     assert len(forks) == 1 and len(forks[0]) >= 3  # only the first run forked
     two, one = _figure_bytes(tmp_path / "two"), _figure_bytes(tmp_path / "one")
@@ -275,7 +275,7 @@ def test_a_failed_figure_child_loses_nothing(tmp_path, monkeypatch):
 
     from matplotlib.figure import Figure
 
-    from fuzzyflight.experiments import _run
+    from fuzzyflight.experiments import _figures
 
     parent = os.getpid()
 
@@ -284,9 +284,9 @@ def test_a_failed_figure_child_loses_nothing(tmp_path, monkeypatch):
             raise RuntimeError("drawing failed")
         (tmp_path / name).write_text(str(os.getpid()))
 
-    monkeypatch.setattr(_run._FigureSaving, "_save", save)
+    monkeypatch.setattr(_figures.FigureSaving, "_save", save)
     made = {n: (Figure(), n) for n in "abcdef"}
-    saving = _run._FigureSaving(made, {n: ({}, n) for n in made}, 100, False)
+    saving = _figures.FigureSaving(made, {n: ({}, n) for n in made}, 100, False)
     assert saving.pid
     # the child takes a, b, then fails on c; wait for b however loaded the machine is (the bound
     # only ends a hang: with a 60-s bound, a child not scheduled in time left a and b to the parent)

@@ -176,7 +176,7 @@ def test_campaign_refuses_a_foreign_folder_before_simulating(tmp_path, capsys):
 #: (parent and figure-saving child) from the child's first figure, as a terminal's Ctrl-C does.
 _INTERRUPT = textwrap.dedent("""
     import gc, os, signal, sys
-    from fuzzyflight.experiments import _run
+    from fuzzyflight.experiments import _figures
     how, parent, armed = sys.argv[1], os.getpid(), [False]
 
     def in_callback(phase, info):
@@ -186,7 +186,7 @@ _INTERRUPT = textwrap.dedent("""
             sum(range(10000))  # the signal is taken here, inside the callback
 
     gc.callbacks.append(in_callback)
-    save = _run._FigureSaving._save
+    save = _figures.FigureSaving._save
 
     def hooked(self, name):
         if how == "gc" and os.getpid() == parent:
@@ -196,7 +196,7 @@ _INTERRUPT = textwrap.dedent("""
             os.killpg(0, signal.SIGINT)
         return save(self, name)
 
-    _run._FigureSaving._save = hooked
+    _figures.FigureSaving._save = hooked
     from fuzzyflight.cli import main
     sys.exit(main(["run", "oscillator-regulation", "--out", sys.argv[2], "--noise-seeds", "0"]))
 """)

@@ -25,14 +25,13 @@ import inspect
 import json
 import sys
 import time
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from ..core.errors import ConfigError
-from ._run import _unknown
+from ._checks import set_value, unknown_name
 
 __all__ = ["ExperimentReport", "experiment_options", "parse_options", "run_experiment"]
 
@@ -62,14 +61,6 @@ def experiment_options(name: str) -> dict[str, Any]:
     }
 
 
-def _value(text: str) -> Any:
-    """A ``--set`` value: a TOML value (``2``, ``0.5``, ``[1, 2]``, ``true``, ``"x"``) or a bare string."""
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
 def parse_options(name: str, seeds: int | None = None, sets: list[str] | tuple[str, ...] = ()) -> dict[str, Any]:
     """``--seeds`` and ``--set KEY=VALUE`` items checked against the experiment's options."""
     known = experiment_options(name)
@@ -84,8 +75,8 @@ def parse_options(name: str, seeds: int | None = None, sets: list[str] | tuple[s
         if not eq or not key:
             raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
         if key not in known:
-            raise ConfigError(_unknown(key, list(known), "option", f" of experiment {name!r}"))
-        options[key] = _value(text.strip())
+            raise ConfigError(unknown_name(key, list(known), "option", f" of experiment {name!r}"))
+        options[key] = set_value(text.strip())
     return options
 
 
@@ -95,13 +86,13 @@ def run_experiment(
     """Run a registered experiment and write its results folder (replacing the files of a previous one)."""
     from ..core import registry
     from ..core.provenance import git_state, versions
-    from ._run import check_output_folder, previous_results
+    from ._checks import check_output_folder, previous_results
 
     options = dict(options or {})
     known = experiment_options(name)
     bad = sorted(set(options) - set(known))
     if bad:
-        raise ConfigError(_unknown(bad[0], list(known), "option", f" of experiment {name!r}"))
+        raise ConfigError(unknown_name(bad[0], list(known), "option", f" of experiment {name!r}"))
     out = check_output_folder(out)
     fn = registry.experiment_hook(name)
     t0 = time.perf_counter()
