@@ -162,7 +162,7 @@ def _controller_list(text: str | None) -> list[str] | None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .experiments import check_formats, check_output_folder, load_gains, run_scenario, write_results
+    from .experiments import check_formats, check_output_folder, load_gains, run_scenario, scenario_with, write_results
     from .results_io import add_trajectory_formats, split_formats
     from .scenarios import load
 
@@ -177,7 +177,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ConfigError(
             "--tuned and --gains exclude each other: --tuned uses the gains file registered for the scenario's plant"
         )
-    sc = load(args.scenario)
+    sc = scenario_with(load(args.scenario), args.set, args.duration)
     out = check_output_folder(args.out if args.out else Path("results") / sc.name)
     if args.tuned:
         from .core import registry
@@ -498,6 +498,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--controllers", help="comma-separated controller names (default: the scenario's)")
     s.add_argument("--out", help="results folder (default results/<scenario>)")
     s.add_argument("--seed", type=int, help="noise seed (default: the scenario's)")
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a scenario key, VALUE as TOML (e.g. --set plant.params.m=1.2, --set controller.afflc.gamma_max=2); "
+        "repeatable",
+    )
+    s.add_argument("--duration", type=float, metavar="SECONDS", help="simulated time (default: the scenario's)")
     s.add_argument("--gains", help="TOML file of [controller.NAME] gains (e.g. written by `fuzzyflight tune`)")
     s.add_argument(
         "--tuned",
