@@ -233,14 +233,14 @@ def simulate(
     )
 
 
-def _prepared(plant, controller, setup, batch):
+def _prepared(plant: Plant, controller: Controller, setup: "Setup | Scenario", batch) -> tuple:
     """The batch, its stacked arguments and ``vmap`` axes, the setup shared by its runs and the
     signal table of its runs."""
-    batch = _as_batch(batch)
-    setup = _as_setup(setup, plant)
-    table = signal_table(plant, controller, setup)
-    args, flags = batch.apply(plant, controller, setup)
-    return batch, args, flags, setup, table
+    runs = _as_batch(batch)
+    shared = _as_setup(setup, plant)
+    table = signal_table(plant, controller, shared)
+    args, flags = runs.apply(plant, controller, shared)
+    return runs, args, flags, shared, table
 
 
 def _check_chunk_size(chunk_size) -> None:
@@ -278,12 +278,12 @@ def simulate_batch(
         the kept logs; :func:`batch_metrics` computes them without keeping the logs.
     """
     _check_chunk_size(chunk_size)
-    batch, args, flags, setup, table = _prepared(plant, controller, setup, batch)
-    B = batch.size
-    setup.timing.check_size(len(table), B)  # every run's logs at once
+    runs, args, flags, shared, table = _prepared(plant, controller, setup, batch)
+    B = runs.size
+    shared.timing.check_size(len(table), B)  # every run's logs at once
     chunk = B if chunk_size is None else int(chunk_size)
     with gc_paused():
-        out = concat(run_in_chunks(_batched(*_axes(flags)), (*args, batch.keys), (*flags, True), B, chunk))
+        out = concat(run_in_chunks(_batched(*_axes(flags)), (*args, runs.keys), (*flags, True), B, chunk))
     return TrajectoryBatch.from_run(
         out, table, name=name or controller.name, meta={"plant": plant.name, "controller": controller.name}
     )
@@ -314,20 +314,20 @@ def batch_metrics(
         their logs would exceed 1 GiB).
     """
     _check_chunk_size(chunk_size)
-    batch, args, flags, setup, table = _prepared(plant, controller, setup, batch)
+    runs, args, flags, shared, table = _prepared(plant, controller, setup, batch)
     units = {f"{g}.{n}": u for g, n, u, _ in table}
     plan = metrics if isinstance(metrics, MetricPlan) else MetricPlan(metrics, units)
     missing = [s for s in plan.needed if s not in units]
     if missing:
         raise ConfigError(f"the metric plan reads signals this run does not log: {', '.join(missing)}")
-    B = batch.size
+    B = runs.size
     if chunk_size is None:
-        chunk = default_chunk_size(log_bytes(setup, table), len(jax.local_devices()), B)
+        chunk = default_chunk_size(log_bytes(shared, table), len(jax.local_devices()), B)
     else:
         chunk = int(chunk_size)
     program = _batched_metrics(*_axes(flags), plan, tuple(table))
     with gc_paused():
-        out = concat(run_in_chunks(program, (*args, batch.keys), (*flags, True), B, min(chunk, B)))
+        out = concat(run_in_chunks(program, (*args, runs.keys), (*flags, True), B, min(chunk, B)))
     return BatchMetrics(
         plan.names, plan.rows(out["values"]), plan.units, np.asarray(out["status"]), np.asarray(out["t_fail"])
     )
