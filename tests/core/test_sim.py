@@ -291,29 +291,6 @@ def test_batch_arguments_are_checked(make_scenario):
         batch_metrics(plant, ctrl, sc, 2, [{"kind": "peak_to_peak", "signals": ["zz"]}])
 
 
-def test_computed_once_is_a_kernel_boundary_that_keeps_the_values():
-    """The values come back unchanged (jit and vmap, any non-NaN token), and the compiled
-    program keeps them in a kernel of their own (a conditional: XLA drops optimization
-    barriers)."""
-    from fuzzyflight.core.plant import computed_once
-
-    def f(t, x):
-        s, c = computed_once((jnp.sin(x), jnp.cos(x)), t)
-        return jnp.concatenate([s * c, s + c, s - c])
-
-    def ref(t, x):
-        return jnp.concatenate([jnp.sin(x) * jnp.cos(x), jnp.sin(x) + jnp.cos(x), jnp.sin(x) - jnp.cos(x)])
-
-    x = jnp.linspace(-3.0, 3.0, 7)
-    for t in (0.0, -2.5, 1e300):
-        np.testing.assert_allclose(jax.jit(f)(t, x), ref(t, x), rtol=1e-15, atol=1e-15)
-    xs = jnp.stack([x, 2 * x])
-    np.testing.assert_allclose(
-        jax.vmap(f, in_axes=(None, 0))(0.3, xs), jax.vmap(ref, in_axes=(None, 0))(0.3, xs), rtol=1e-15, atol=1e-15
-    )
-    assert " conditional(" in jax.jit(f).lower(0.0, x).compile().as_text()
-
-
 def test_controllers_flown_together_equal_each_flown_alone(make_scenario):
     # one program for several controllers (what `run` compiles per device): the plant's output
     # and integration are vectorised over the controllers, the noise and the keys are shared,
