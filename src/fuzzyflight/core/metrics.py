@@ -73,7 +73,7 @@ import dataclasses
 import functools
 import json
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from typing import Any, Literal
+from typing import Any, Literal, NoReturn, cast
 
 import jax
 import jax.numpy as jnp
@@ -518,7 +518,7 @@ def validate_entry(value: Any) -> MetricOptions:
         return value
     kind = value.get("kind") if isinstance(value, Mapping) else None
 
-    def fail(loc, msg):
+    def fail(loc, msg) -> NoReturn:
         raise ValidationError.from_exception_data(
             "metric", [dict(type=PydanticCustomError("value_error", msg), loc=loc, input=value)]
         )
@@ -528,7 +528,7 @@ def validate_entry(value: Any) -> MetricOptions:
     kinds = _registry.metric_kinds()
     if kind not in kinds:
         fail(("kind",), f"unknown metric kind {kind!r}; known: {', '.join(kinds)}")
-    mk = kinds[kind]
+    mk = kinds[str(kind)]
     opts = mk.options.model_validate(dict(value))
     if mk.tracking and opts.references is None:
         fail(("references",), f"metric {kind!r} needs 'references'")
@@ -631,7 +631,7 @@ class MetricPlan:
                     names.append(f"{label}_{_short(s)}")
                     row_units[names[-1]] = kind.unit(units[s])
             if o.aggregate is not None:
-                names.append(o.aggregate_name)
+                names.append(cast(str, o.aggregate_name))  # set with aggregate (options model)
                 row_units[names[-1]] = kind.unit(units[sigs[0]])
             entries.append(_Entry(kind, o, sigs, refs, extra))
         dup = {n for n in names if names.count(n) > 1}

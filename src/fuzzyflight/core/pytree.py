@@ -7,7 +7,7 @@ Fields are pytree leaves (traced under ``jit``/``vmap``) unless declared with
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, TypeVar
+from typing import Any, TypeVar, dataclass_transform
 
 import jax
 
@@ -21,6 +21,7 @@ def static(default: Any = dataclasses.MISSING, **kwargs: Any) -> Any:
     return dataclasses.field(default=default, metadata={"static": True}, **kwargs)
 
 
+@dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field, static))
 def pytree_dataclass(cls: type[T]) -> type[T]:
     """Freeze ``cls`` as a dataclass and register it as a JAX pytree.
 
@@ -28,13 +29,13 @@ def pytree_dataclass(cls: type[T]) -> type[T]:
     attribute key paths (``controller.k_z``). It is registered as a custom node, not with
     ``jax.tree_util.register_dataclass``: jaxlib (0.10) compares the tree structures of two
     registered dataclasses by their static values and leaf counts only, not by their types, so
-    two classes with the same fields (``smc`` and ``smc-sign``) had *equal* structures. A jitted
-    function whose cache met the other class's entry (a hash bucket shared by chance, about one
-    process in thirty for the payload scenario's six controllers) reused its trace and simulated
-    the wrong controller. Custom nodes are compared by their registration, so by type.
+    two classes with the same fields (``smc`` and ``smc-sign``) would have *equal* structures,
+    and a jitted function whose cache met the other class's entry (a hash bucket shared by
+    chance) would reuse its trace for the wrong controller. Custom nodes are compared by their
+    registration, so by type.
     """
     cls = dataclasses.dataclass(frozen=True)(cls)
-    fields = dataclasses.fields(cls)
+    fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     data = tuple(f.name for f in fields if not f.metadata.get("static", False))
     meta = tuple(f.name for f in fields if f.metadata.get("static", False))
     keys = tuple(jax.tree_util.GetAttrKey(n) for n in data)

@@ -95,7 +95,7 @@ class Reference(abc.ABC):
         """The base signals (before differentiation)."""
 
     @abc.abstractmethod
-    def base(self, t: jnp.ndarray) -> jnp.ndarray:
+    def base(self, t: jnp.ndarray | float) -> jnp.ndarray:
         """Base signal values at time ``t`` [s], shape ``(n,)``."""
 
     def signals(self) -> tuple[Signal, ...]:
@@ -107,7 +107,7 @@ class Reference(abc.ABC):
                 out.append(Signal(derivative_name(s.name, k), unit, s.description))
         return tuple(out)
 
-    def derivatives(self, t: jnp.ndarray) -> jnp.ndarray:
+    def derivatives(self, t: jnp.ndarray | float) -> jnp.ndarray:
         """Array ``(order + 1, n)``: the base signals and their derivatives at ``t``.
 
         One nested ``jvp`` gives every order at once: the primals of the ``k``-th level are
@@ -129,7 +129,7 @@ class Reference(abc.ABC):
 
         return jnp.stack(upto(self.order)(t))
 
-    def __call__(self, t: jnp.ndarray) -> dict[str, jnp.ndarray]:
+    def __call__(self, t: jnp.ndarray | float) -> dict[str, jnp.ndarray]:
         d = self.derivatives(t)
         return {
             derivative_name(s.name, k): d[k, i]
@@ -144,10 +144,10 @@ class Setpoint(Reference):
 
     kind: ClassVar[str] = "setpoint"
     description: ClassVar[str] = "constant set-points; values = {signal = value}"
-    names: tuple[str, ...] = static(())
-    units: tuple[str, ...] = static(())
-    values: jnp.ndarray = None
-    order: int = static(2)
+    names: tuple[str, ...] = static(default=())
+    units: tuple[str, ...] = static(default=())
+    values: jnp.ndarray = None  # type: ignore[assignment]  # set by the builder
+    order: int = static(default=2)
 
     @classmethod
     def from_config(
@@ -162,10 +162,10 @@ class Setpoint(Reference):
     def base_signals(self) -> tuple[Signal, ...]:
         return tuple(Signal(n, u) for n, u in zip(self.names, self.units))
 
-    def base(self, t: jnp.ndarray) -> jnp.ndarray:
+    def base(self, t: jnp.ndarray | float) -> jnp.ndarray:
         return self.values + 0.0 * t
 
-    def derivatives(self, t: jnp.ndarray) -> jnp.ndarray:
+    def derivatives(self, t: jnp.ndarray | float) -> jnp.ndarray:
         # constant: skip differentiation (fewer operations inside the simulation loop)
         return jnp.concatenate([self.values[None], jnp.zeros((self.order, self.values.shape[0]))])
 
@@ -176,10 +176,10 @@ class WaveformReference(Reference):
 
     kind: ClassVar[str] = "waveform"
     description: ClassVar[str] = "per-signal sums of constant/step/pulse/ramp/sine terms"
-    names: tuple[str, ...] = static(())
-    units: tuple[str, ...] = static(())
+    names: tuple[str, ...] = static(default=())
+    units: tuple[str, ...] = static(default=())
     waves: tuple[Waveform, ...] = ()
-    order: int = static(2)
+    order: int = static(default=2)
 
     @classmethod
     def from_config(
@@ -211,5 +211,5 @@ class WaveformReference(Reference):
     def base_signals(self) -> tuple[Signal, ...]:
         return tuple(Signal(n, u) for n, u in zip(self.names, self.units))
 
-    def base(self, t: jnp.ndarray) -> jnp.ndarray:
+    def base(self, t: jnp.ndarray | float) -> jnp.ndarray:
         return jnp.stack([w(t) for w in self.waves])

@@ -140,7 +140,7 @@ class Registry:
         ``"module:Class"`` under ``name`` (imported when first looked up)."""
         return self._class(self._controllers, "controller", cls, name)
 
-    def _class(self, table: dict, what: str, cls: type | str, name: str | None) -> type | str:
+    def _class(self, table: dict, what: str, cls: Any, name: str | None) -> Any:
         if isinstance(cls, str):
             mod, colon, attr = cls.partition(":")
             if not (mod and colon and attr) or not isinstance(name, str) or not name:
@@ -163,7 +163,7 @@ class Registry:
         prev, self._current = self._current, entry.origin
         try:
             try:
-                cls = _resolve_hook(entry.target)
+                cls: Any = _resolve_hook(entry.target)
             except Exception as e:
                 raise ConfigError(
                     f"{entry.origin}: {what} {name!r} ({entry.target}) failed to import: {type(e).__name__}: {e}"
@@ -178,7 +178,7 @@ class Registry:
         table[name] = cls
         return cls
 
-    def reference(self, cls: type) -> type:
+    def reference(self, cls: Any) -> Any:
         """Register a :class:`~fuzzyflight.core.reference.Reference` subclass under ``cls.kind``."""
         self._check(cls, "fuzzyflight.core.reference.Reference", "reference", "kind")
         self._put(self._references, "reference kind", cls.kind, cls)

@@ -55,8 +55,8 @@ class Timing:
     n_sub: int = static()
     n_cpl: int = static()
     n_log: int = static()
-    integrator: str = static("rk4")
-    unroll: int = static(1)
+    integrator: str = static(default="rk4")
+    unroll: int = static(default=1)
 
     @property
     def control_period(self) -> float:
@@ -120,12 +120,12 @@ class Events:
     integration step is the plant at the start of that step.
     """
 
-    params: tuple[str, ...] = static(())
-    ops: tuple[str, ...] = static(())
-    t: jnp.ndarray = None
-    value: jnp.ndarray = None
+    params: tuple[str, ...] = static(default=())
+    ops: tuple[str, ...] = static(default=())
+    t: jnp.ndarray = None  # type: ignore[assignment]  # set by the builder
+    value: jnp.ndarray = None  # type: ignore[assignment]  # set by the builder
 
-    def apply(self, plant: Any, t: jnp.ndarray) -> Any:
+    def apply(self, plant: Any, t: jnp.ndarray | float) -> Any:
         """``plant`` with every event up to time ``t`` applied."""
         if not self.params:
             return plant
@@ -143,11 +143,11 @@ class Events:
 class Channels:
     """Additive waveforms on some components of a vector of length ``size``."""
 
-    size: int = static(0)
-    index: tuple[int, ...] = static(())
+    size: int = static(default=0)
+    index: tuple[int, ...] = static(default=())
     waves: tuple[Waveform, ...] = ()
 
-    def __call__(self, t: jnp.ndarray, t_hold: jnp.ndarray | None = None) -> jnp.ndarray:
+    def __call__(self, t: jnp.ndarray | float, t_hold: jnp.ndarray | float | None = None) -> jnp.ndarray:
         out = jnp.zeros(self.size)
         for i, w in zip(self.index, self.waves):
             out = out.at[i].add(w(t, t_hold))
@@ -188,7 +188,7 @@ class Setup:
     noise_std: jnp.ndarray
     lower: jnp.ndarray
     upper: jnp.ndarray
-    has_noise: bool = static(False)
+    has_noise: bool = static(default=False)
 
 
 # -- logged signal names -------------------------------------------------------------------

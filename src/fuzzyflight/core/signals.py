@@ -65,13 +65,13 @@ class Waveform:
     """
 
     kinds: tuple[str, ...] = static()
-    a: jnp.ndarray = None  # (K,) amplitude / value / slope
-    t0: jnp.ndarray = None  # (K,) start time [s]
-    t1: jnp.ndarray = None  # (K,) end time [s] (pulse)
-    f: jnp.ndarray = None  # (K,) frequency [Hz] (sine)
-    phi: jnp.ndarray = None  # (K,) phase [rad] (sine)
+    a: jnp.ndarray = None  # type: ignore[assignment]  # set by the builder; (K,) amplitude / value / slope
+    t0: jnp.ndarray = None  # type: ignore[assignment]  # set by the builder; (K,) start time [s]
+    t1: jnp.ndarray = None  # type: ignore[assignment]  # set by the builder; (K,) end time [s] (pulse)
+    f: jnp.ndarray = None  # type: ignore[assignment]  # set by the builder; (K,) frequency [Hz] (sine)
+    phi: jnp.ndarray = None  # type: ignore[assignment]  # set by the builder; (K,) phase [rad] (sine)
 
-    def __call__(self, t: jnp.ndarray, t_hold: jnp.ndarray | None = None) -> jnp.ndarray:
+    def __call__(self, t: jnp.ndarray | float, t_hold: jnp.ndarray | float | None = None) -> jnp.ndarray:
         """Value at ``t``. Discontinuous terms (step, pulse) are evaluated at ``t_hold`` when given:
         the simulator passes the start of the integration step, so a jump on the step grid
         acts from that step on and never leaks into the previous step's Runge–Kutta stages."""

@@ -61,7 +61,7 @@ class _SignalAccess:
         return "s" if key == "t" else self.units[key]
 
     #: ``metrics.evaluate`` for one run, ``metrics.evaluate_batch`` for a batch (set by each class).
-    _evaluator: str
+    _evaluator: ClassVar[str]
 
     def metrics(self, specs: Sequence[Any]):
         """The metrics of ``specs`` (:class:`~fuzzyflight.core.metrics.MetricOptions` or dicts): a list of

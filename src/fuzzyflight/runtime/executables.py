@@ -389,7 +389,7 @@ def _jax_cache_writes_off():
 
 #: Executables read or stored by this process, ``(key, device id) → executable``: a program run
 #: again (the metrics of each controller, a second run in a notebook) is not read back again.
-_IN_MEMORY: dict[tuple[str, int], Any] = {}
+_IN_MEMORY: dict[tuple[str | None, int], Any] = {}
 _KEPT = 64
 _KEEP_LOCK = threading.Lock()
 
@@ -488,7 +488,7 @@ class Program:
         return done[1]
 
 
-def call(name: str, fn: Callable, *args, device=None):
+def call(name: str, fn: Any, *args, device=None):
     """``fn(*args)`` for a jitted ``fn``, through the store: the executable read back (or kept
     in memory), otherwise traced, compiled and stored. ``args`` are put on ``device``
     (default: the first local device); ``name`` names ``fn`` in the key."""
