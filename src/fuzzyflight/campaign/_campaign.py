@@ -52,16 +52,16 @@ __all__ = ["Campaign", "Target", "Case"]
 
 @dataclasses.dataclass(frozen=True)
 class Target:
-    """Where a path's value goes: ``group`` (plant, controller, noise, initial_state, event),
-    the field name and element index, and (controller paths) the controller it belongs to."""
+    """Where a path's sampled value goes in a :class:`~fuzzyflight.core.sim.Batch`: its mapping
+    ``into`` (``plant``, ``gains`` or ``setup``), the dotted ``leaf`` there (a plant parameter, a
+    gain, a setup leaf such as ``noise_std`` or ``d_input.waves.0.a``), the ``element`` of that
+    leaf it sets (``()``: the whole leaf), and (gains) the controller it belongs to."""
 
     path: str
-    group: str
-    name: str
-    index: tuple[int, ...] | None = None
+    into: str
+    leaf: str
+    element: tuple[int, ...] = ()
     controller: str | None = None
-    slot: int = 0  # position in the Setup's vector (noise, x0, events)
-    term: tuple[str, int, int] | None = None  # disturbances: (Setup field, waveform, term)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -231,11 +231,7 @@ class Campaign:
         """The values of every path as recorded for ``case`` (``NaN`` for another controller's gains)."""
         targets = self.targets[case.scenario]
         return {
-            p: (
-                v
-                if targets[p].group != "controller" or targets[p].controller == case.controller
-                else np.full(len(v), np.nan)
-            )
+            p: (v if targets[p].controller in (None, case.controller) else np.full(len(v), np.nan))
             for p, v in values.items()
         }
 
@@ -282,34 +278,23 @@ class Campaign:
         values = design.values(local)
         n = len(local)
         plant, setup, ctrl = self.base(case)
-        edits: dict[str, dict[str, np.ndarray]] = {"plant": {}, "gains": {}, "setup": {}}
+        base = {"plant": plant, "gains": ctrl, "setup": setup}
+        edits: dict[str, dict[str, np.ndarray]] = {k: {} for k in base}
         for t in self.targets[case.scenario].values():
-            if t.group == "controller" and t.controller != case.controller:
+            if t.controller not in (None, case.controller):
                 continue
-            where, path, base, index = _destination(t, plant, ctrl, setup)
-            group = edits[where]
-            if path not in group:
-                group[path] = np.repeat(np.asarray(base, dtype=float)[None], n, axis=0)
-            group[path][(slice(None), *index)] = values[t.path]
+            leaves = edits[t.into]
+            if t.leaf not in leaves:
+                leaves[t.leaf] = np.repeat(np.asarray(_leaf(base[t.into], t.leaf), dtype=float)[None], n, axis=0)
+            leaves[t.leaf][(slice(None), *t.element)] = values[t.path]
         return Batch(seeds=design.seeds(local), **edits)
 
 
-def _destination(t: Target, plant, ctrl, setup) -> tuple[str, str, Any, tuple]:
-    """Where the values of target ``t`` go in a :class:`~fuzzyflight.core.sim.Batch`: the
-    mapping (``plant``, ``gains`` or ``setup``), the path in it, the base value of that leaf and
-    the element the target sets."""
-    if t.group == "plant":
-        return "plant", t.name, getattr(plant, t.name), t.index or ()
-    if t.group == "controller":
-        return "gains", t.name, getattr(ctrl, t.name), t.index or ()
-    if t.group == "disturbance":
-        field, w, k = t.term
-        return "setup", f"{field}.waves.{w}.{t.name}", getattr(getattr(setup, field).waves[w], t.name), (k,)
-    path = {"noise": "noise_std", "initial_state": "x0", "event": "events.value", "event_time": "events.t"}[t.group]
-    obj = setup
-    for part in path.split("."):
-        obj = getattr(obj, part)
-    return "setup", path, obj, (t.slot,)
+def _leaf(obj: Any, leaf: str) -> Any:
+    """The value at dotted path ``leaf`` of ``obj`` (a number indexes a tuple)."""
+    for part in leaf.split("."):
+        obj = obj[int(part)] if part.isdigit() else getattr(obj, part)
+    return obj
 
 
 #: numeric fields of a ``[[disturbances]]`` entry -> the Waveform leaf they fill (fuzzyflight.core.signals.waveform)
@@ -325,7 +310,8 @@ def _disturbance_target(path: str, sc: Scenario, i: int, field: str):
     bounds = {"frequency": (0.0, math.inf), "t0": (0.0, math.inf), "t1": (0.0, math.inf)}.get(
         field, (-math.inf, math.inf)
     )
-    t = Target(path, "disturbance", _DIST_FIELDS[field], term=sc.disturbance_slot(i))
+    channel, w, k = sc.disturbance_slot(i)
+    t = Target(path, "setup", f"{channel}.waves.{w}.{_DIST_FIELDS[field]}", (k,))
     return t, float(getattr(entry, field)), bounds, unit
 
 
@@ -365,7 +351,7 @@ def _resolve_params(
                 raise unknown_path(path, known, source=where)
             info = pinfo[name]
             base = _base_value(getattr(true, name), idx, path, where)
-            t = Target(path, "plant", name, idx)
+            t = Target(path, "plant", name, idx or ())
             bounds, unit = info.bounds, info.unit
         elif head == "controller":
             cname, _, gain = rest.rpartition(".")
@@ -383,17 +369,17 @@ def _resolve_params(
                 raise unknown_path(path, known, source=where)
             info = cinfo[gname]
             base = _base_value(getattr(sc.controller(cname, nominal), gname), idx, path, where)
-            t = Target(path, "controller", gname, idx, controller=cname)
+            t = Target(path, "gains", gname, idx or (), controller=cname)
             bounds, unit = info.bounds, info.unit
         elif head == "scenario":
             parts = rest.split(".")
             if len(parts) == 2 and parts[0] == "noise" and parts[1] in outputs:
                 slot = outputs.index(parts[1])
-                t = Target(path, "noise", parts[1], slot=slot)
+                t = Target(path, "setup", "noise_std", (slot,))
                 base, bounds, unit = float(setup.noise_std[slot]), (0.0, math.inf), pcls.output_signals[slot].unit
             elif len(parts) == 2 and parts[0] == "initial_state" and parts[1] in states:
                 slot = states.index(parts[1])
-                t = Target(path, "initial_state", parts[1], slot=slot)
+                t = Target(path, "setup", "x0", (slot,))
                 bounds = tuple(sc.spec.bounds.get(parts[1], (-math.inf, math.inf)))
                 base, unit = float(setup.x0[slot]), pcls.state_signals[slot].unit
             elif (
@@ -404,7 +390,7 @@ def _resolve_params(
                 and int(parts[1]) < len(sc.spec.events)
             ):
                 ev = sc.spec.events[int(parts[1])]
-                t = Target(path, "event", ev.param, slot=order.index(int(parts[1])))
+                t = Target(path, "setup", "events.value", (order.index(int(parts[1])),))
                 base = ev.value
                 bounds = pinfo[ev.param].bounds if ev.op == "set" else (-math.inf, math.inf)
                 unit = pinfo[ev.param].unit if ev.op != "scale" else "-"
@@ -416,7 +402,7 @@ def _resolve_params(
                 and int(parts[1]) < len(sc.spec.events)
             ):
                 # the events keep the order of their nominal times (the Setup's static order)
-                t = Target(path, "event_time", sc.spec.events[int(parts[1])].param, slot=order.index(int(parts[1])))
+                t = Target(path, "setup", "events.t", (order.index(int(parts[1])),))
                 base, bounds, unit = sc.spec.events[int(parts[1])].t, (0.0, sc.spec.time.duration), "s"
             elif (
                 len(parts) == 3
