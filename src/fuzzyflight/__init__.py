@@ -56,6 +56,7 @@ _LAZY = {
     "param": (".core.params", "param"),
     "Plant": (".core.plant", "Plant"),
     "Controller": (".core.controller", "Controller"),
+    "Outputs": (".core.controller", "Outputs"),
     "Signal": (".core.signals", "Signal"),
     "Reference": (".core.reference", "Reference"),
     "ConfigError": (".core.errors", "ConfigError"),

@@ -11,10 +11,16 @@ Contract (checked for every registered controller by ``tests/core/test_contracts
     state = controller.init(y0, r0)
     state, u, telemetry = controller.step(state, t, y, r, key)
 
-with ``y`` of shape ``(n_y,)`` (measured outputs of the plant), ``r`` a dict of
-reference signals (see :class:`fuzzyflight.core.reference.Reference`), ``u`` of
-shape ``(n_u,)`` and ``telemetry`` a dict whose keys are exactly
-``telemetry_signals`` and whose values are scalars.
+with ``y`` of shape ``(n_y,)`` (measured outputs of the plant, in the order of its
+``output_signals``), ``r`` a dict of reference signals (see
+:class:`fuzzyflight.core.reference.Reference`), ``u`` of shape ``(n_u,)`` and ``telemetry`` a
+dict whose keys are exactly ``telemetry_signals`` and whose values are scalars.
+
+A controller reads ``r`` by name and ``y`` by name too, through :class:`Outputs`::
+
+    Y = Outputs.of(MyPlant)               # once: names -> static indices
+    z = Y(y, "z")                         # inside step: y[2], nothing computed per step
+    pos = Y.vector(y, "x", "y", "z")      # y[0:3]
 """
 
 from __future__ import annotations
@@ -31,9 +37,62 @@ from .errors import ConfigError
 from .plant import Plant
 from .signals import Signal
 
-__all__ = ["Controller", "Telemetry"]
+__all__ = ["Controller", "Outputs", "Telemetry"]
 
 Telemetry = dict[str, jnp.ndarray]
+
+
+@dataclasses.dataclass(frozen=True)
+class Outputs:
+    """The measured outputs of one plant by name.
+
+    The names resolve to Python integers when the controller is traced, so ``Y(y, "z")`` is
+    ``y[2]`` and a run of consecutive outputs ``Y.vector(y, "x", "y", "z")`` is the slice
+    ``y[0:3]`` (all of them: ``y`` itself): the same program as indexing by position, with the
+    names checked. Hashable, so a controller may keep one as a static field.
+
+    Parameters
+    ----------
+    names
+        The plant's output names, in the order of ``y`` (:meth:`of` reads them).
+    """
+
+    names: tuple[str, ...]
+
+    @classmethod
+    def of(cls, plant: Plant | type[Plant]) -> "Outputs":
+        """The outputs of a plant (class or instance): its ``output_signals``."""
+        return cls(tuple(s.name for s in plant.output_signals))
+
+    def index(self, name: str) -> int:
+        """Position of output ``name`` in ``y``.
+
+        Raises
+        ------
+        ConfigError
+            When the plant measures no output of that name.
+        """
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise ConfigError(f"no measured output {name!r}; the plant measures {', '.join(self.names)}") from None
+
+    def __call__(self, y: jnp.ndarray, name: str) -> jnp.ndarray:
+        """The measured output ``name`` (a scalar)."""
+        return y[self.index(name)]
+
+    def values(self, y: jnp.ndarray, *names: str) -> tuple[jnp.ndarray, ...]:
+        """The measured outputs ``names``, one scalar each."""
+        return tuple(y[self.index(n)] for n in names)
+
+    def vector(self, y: jnp.ndarray, *names: str) -> jnp.ndarray:
+        """The measured outputs ``names`` as one vector ``(len(names),)``."""
+        idx = [self.index(n) for n in names]
+        if idx == list(range(len(self.names))):
+            return y
+        if idx == list(range(idx[0], idx[0] + len(idx))):
+            return y[idx[0] : idx[0] + len(idx)]
+        return jnp.stack([y[i] for i in idx])
 
 
 class Controller(abc.ABC):

@@ -47,7 +47,7 @@ import jax.numpy as jnp
 from jax.experimental.jet import jet
 
 from .. import fuzzy
-from ..core.controller import Controller
+from ..core.controller import Controller, Outputs
 from ..core.errors import ConfigError
 from ..core.integrators import rk4_step
 from ..core.params import param
@@ -56,6 +56,10 @@ from ..core.signals import Signal
 from ..estimation import ft_diff_init, ft_diff_step, ft_differentiator
 from ._model import FAHV
 from ._trim import solve_trim
+
+#: The measurement by name; the rigid-body outputs are the states of the nominal rigid model.
+_Y = Outputs.of(FAHV)
+_RIGID = ("V", "h", "gamma", "theta", "Q")
 
 TELEMETRY = tuple(
     sorted(
@@ -334,7 +338,7 @@ class FahvAFC(Controller):
         """r = b_L/c_M: the elevator's direct lift b_L = q̄ S C_L^δe/(m V) over its pitch effect
         c_M = q̄ S c̄ c_e/I_yy [s], times ``lead_Q``; the output γ − r Q has no δe feed-through."""
         p = self.nominal
-        V, h = y[0], y[1]
+        V, h = _Y.values(y, "V", "h")
         qS = p.qbar(V, h) * p.S
         return self.lead_Q * (qS * p.C_L_de / (p.m * V)) / (qS * p.cbar * p.c_e / p.Iyy)
 
@@ -342,7 +346,7 @@ class FahvAFC(Controller):
         """z⃛1 of z1 = γ − r Q along the nominal rigid model with the inputs held: the third
         Taylor coefficient of the trajectory from two Taylor-mode (``jet``) passes of the rates."""
         f = lambda x: _rigid_rates(self.nominal, x, Phi, delta_e)  # noqa: E731
-        x0 = y[:5]
+        x0 = _Y.vector(y, *_RIGID)
         x1 = f(x0)
         _, (x2,) = jet(f, (x0,), ((x1,),))
         _, (_, x3) = jet(f, (x0,), ((x1, x2),))
@@ -354,29 +358,30 @@ class FahvAFC(Controller):
 
     # -- contract ----------------------------------------------------------------------------------
     def init(self, y0, r0):
-        z = solve_trim(self.nominal, y0[0], y0[1])
+        V, h, gam, Q = _Y.values(y0, "V", "h", "gamma", "Q")
+        z = solve_trim(self.nominal, V, h)
         return AFCState(
-            ref=PrefilterState(h=jnp.stack([y0[1], 0.0, y0[1], 0.0]), V=jnp.stack([y0[0], 0.0, y0[0], 0.0])),
+            ref=PrefilterState(h=jnp.stack([h, 0.0, h, 0.0]), V=jnp.stack([V, 0.0, V, 0.0])),
             aux=AuxState(chi_V=jnp.asarray(0.0), chi=jnp.zeros(3)),
             vartheta_V=jnp.asarray(self.vartheta_V0, dtype=float),
             vartheta_h=jnp.asarray(self.vartheta_h0, dtype=float),
             int_e_h=jnp.asarray(0.0),
-            diff_gamma=ft_diff_init(self.diff, y0[2]),
-            diff_gamma_d=ft_diff_init(self.diff, 0.0 * y0[2]),
-            diff_in=jnp.stack([y0[2] - self._lead(y0) * y0[4], 0.0 * y0[2]]),
+            diff_gamma=ft_diff_init(self.diff, gam),
+            diff_gamma_d=ft_diff_init(self.diff, 0.0 * gam),
+            diff_in=jnp.stack([gam - self._lead(y0) * Q, 0.0 * gam]),
             u_prev=jnp.stack([z[1], z[2]]),
         )
 
     def step(self, state: AFCState, t, y, r, key):
         p, dt, comp = self.nominal, self.dt, self.compensation()
-        V, h, gam, alpha, Q = y[0], y[1], y[2], y[5], y[4]
+        V, h, gam, alpha, Q = _Y.values(y, "V", "h", "gamma", "alpha", "Q")
         h_d, dh_d = state.ref.h[2], state.ref.h[3]
         V_d, dV_d = state.ref.V[2], state.ref.V[3]
         r_lead = self._lead(y)
         g_V = p.thrust_gain(alpha) * jnp.cos(alpha) / p.m
         chi, chi_V = state.aux.chi, state.aux.chi_V
         kV_aux, kh_aux = comp.psi_terms(chi, chi_V)
-        nom = _rigid_rates(p, y, state.u_prev[0], state.u_prev[1])
+        nom = _rigid_rates(p, _Y.vector(y, *_RIGID), state.u_prev[0], state.u_prev[1])
         # velocity subsystem, eq. (10)-(20)
         e_V = V - V_d
         Z_V = e_V - chi_V

@@ -1,9 +1,9 @@
 """A PD(+feed-forward) position controller with scalar tunable gains, for tuning tests.
 
 ``u = u0 + kp (q_ref − q) + kd (v_ref − v)`` on the first input, where ``q`` and ``v`` are the
-first two measured outputs, ``q_ref`` the reference signal named like ``q`` and ``v_ref`` its
-derivative ``d<q>`` (or a reference named like ``v``; zero when absent). Works with the 2-state validation plants (damped oscillator, double
-integrator).
+first two measured outputs (read by name), ``q_ref`` the reference signal named like ``q`` and
+``v_ref`` its derivative ``d<q>`` (or a reference named like ``v``; zero when absent). Works with
+the 2-state validation plants (damped oscillator, double integrator).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from ..core.controller import Controller
+from ..core.controller import Controller, Outputs
 from ..core.errors import ConfigError
 from ..core.params import param
 from ..core.pytree import pytree_dataclass, static
@@ -53,13 +53,14 @@ class PD(Controller):
         tune_bounds=(-5.0, 5.0),
     )
     ref_names: tuple[str, ...] = static(())
+    outputs: Outputs | None = static(None)
 
     @classmethod
     def create(cls, plant, control_period, *, kp, kd, u0):
         outs = tuple(s.name for s in plant.output_signals)
         if len(outs) < 2:
             raise ConfigError(f"pd needs a position and a velocity output, plant {plant.name!r} has {outs}")
-        return cls(kp=kp, kd=kd, u0=u0, ref_names=outs[:2])
+        return cls(kp=kp, kd=kd, u0=u0, ref_names=outs[:2], outputs=Outputs.of(plant))
 
     def init(self, y0, r0):
         return ()
@@ -67,5 +68,6 @@ class PD(Controller):
     def step(self, state, t, y, r, key):
         q_ref = r.get(self.ref_names[0], jnp.zeros(()))
         v_ref = r.get("d" + self.ref_names[0], r.get(self.ref_names[1], jnp.zeros(())))
-        u = self.u0 + self.kp * (q_ref - y[0]) + self.kd * (v_ref - y[1])
+        q, v = self.outputs.values(y, *self.ref_names)
+        u = self.u0 + self.kp * (q_ref - q) + self.kd * (v_ref - v)
         return state, jnp.atleast_1d(u), {}

@@ -39,7 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ...core.controller import Controller
+from ...core.controller import Controller, Outputs
 from ...core.errors import ConfigError
 from ...core.params import param
 from ...core.pytree import pytree_dataclass, static
@@ -51,6 +51,8 @@ from ._model import QuadrotorAttitude, rk4_flow
 from ._ts import TSModel, ts_model
 
 AXES = ("phi", "theta", "psi")
+#: The measured angles, read by name (the plant measures exactly these three).
+_Y = Outputs.of(QuadrotorAttitude)
 REFERENCES = tuple(f"{p}{a}" for a in AXES for p in ("", "d", "d2"))
 TELEMETRY = tuple(
     sorted(
@@ -262,7 +264,7 @@ class AttitudeMPC(Controller):
     # -- contract ------------------------------------------------------------------------
     def init(self, y0, r0):
         est, obs, hor, wgt = self.parts()
-        x0 = jnp.concatenate([y0, jnp.zeros(3)])
+        x0 = jnp.concatenate([_Y.vector(y0, *AXES), jnp.zeros(3)])
         P0 = jnp.diag(jnp.concatenate([jnp.full(3, 10.0 * self.r_meas), jnp.full(3, 0.01)]))
         n = 2 * self.Nc * 3
         warm = MPCSolution(
@@ -288,9 +290,10 @@ class AttitudeMPC(Controller):
 
     def step(self, state, t, y, r, key):
         est, obs, hor, wgt = self.parts()
-        est_s, x_hat, x_pred = est.step(state.est, y, self._fx, self._hx, state.u_prev + state.d_prev)
+        angles = _Y.vector(y, *AXES)
+        est_s, x_hat, x_pred = est.step(state.est, angles, self._fx, self._hx, state.u_prev + state.d_prev)
         d_hat = obs.estimate(state.obs, x_hat, x_pred)
-        e = jnp.stack([r[a] for a in AXES]) - y
+        e = jnp.stack([r[a] for a in AXES]) - angles
         hor_s, Np = hor.step(state.horizon, jnp.linalg.norm(e))
         u_max, du_max = self._limits()
         wgt_s, W = wgt.step(state.weight, e, state.du_prev, key)

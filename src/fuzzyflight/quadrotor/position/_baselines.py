@@ -35,7 +35,7 @@ from fuzzyflight.core.signals import Signal
 
 from . import _inner as inner
 from ._controllers import REFERENCES, QuadBase, QuadrotorController
-from ._model import inverse_allocation, residual_speed, rotor_speeds
+from ._model import OUTPUTS, inverse_allocation, measured, residual_speed, rotor_speeds
 from ._outer import attitude_references
 
 TELEMETRY = tuple(
@@ -83,10 +83,6 @@ class BaselineState:
     omega: jnp.ndarray
 
 
-def _split(y):
-    return y[0:3], y[3:6], y[6:9], y[9:12]
-
-
 def _stack3(r, fmt):
     return jnp.stack([r[fmt.format(a)] for a in ("x", "y", "z")])
 
@@ -116,7 +112,7 @@ class Baseline(QuadrotorController):
         p = self.nominal
         law, U, m_used = self.wrench(state.law, y, r, residual_speed(state.omega))
         omega = rotor_speeds(U, p.b, p.d, p.omega_min, p.omega_max)
-        tel = dict(U1=U[0], U2=U[1], U3=U[2], U4=U[3], e_z=r["z"] - y[2], m_hat=m_used + 0.0 * U[0])
+        tel = dict(U1=U[0], U2=U[1], U3=U[2], U4=U[3], e_z=r["z"] - OUTPUTS(y, "z"), m_hat=m_used + 0.0 * U[0])
         return BaselineState(law=law, omega=omega), omega, tel
 
 
@@ -157,7 +153,7 @@ class Cascaded(Baseline):
 
     def wrench(self, s: CascadeState, y, r, om_r):
         p = self.nominal
-        pos, ang, vel, rates = _split(y)
+        pos, ang, vel, rates = measured(y)
         tilt = inner.thrust_tilt(ang[0], ang[1])
         e, de = _stack3(r, "{}") - pos, _stack3(r, "d{}") - vel
         pos_s, a, m = self.position_law(s.pos, e, de, _stack3(r, "d2{}"), pos, vel, tilt)
@@ -388,7 +384,7 @@ class Geometric(Baseline, QuadBase, Bandwidths):
 
     def wrench(self, state, y, r, om_r):
         p = self.nominal
-        pos, ang, vel, rates = _split(y)
+        pos, ang, vel, rates = measured(y)
         m = p.m
         e3 = jnp.array([0.0, 0.0, 1.0])
         f_vec = (
@@ -580,7 +576,7 @@ class ADRC(Cascaded, QuadBase, Bandwidths, TiltLimit, ADRCGains):
         return jnp.zeros((3, 3)).at[:, 0].set(xi0)
 
     def position_init(self, y0):
-        return self._init(y0[0:3])
+        return self._init(measured(y0)[0])
 
     def position_law(self, s, e, de, acc, pos, vel, tilt):
         s, u = adrc_channel(
@@ -589,7 +585,7 @@ class ADRC(Cascaded, QuadBase, Bandwidths, TiltLimit, ADRCGains):
         return s, u, self.nominal.m
 
     def attitude_init(self, y0):
-        return self._init(y0[3:6])
+        return self._init(measured(y0)[1])
 
     def attitude_law(self, s, e, de, acc, ang, rates):
         return adrc_channel(

@@ -29,7 +29,7 @@ from fuzzyflight.core.signals import Signal
 
 from . import _inner as inner
 from ._gamma import afflc_gamma
-from ._model import Quadrotor6DOF, residual_speed, rotor_speeds
+from ._model import Quadrotor6DOF, measured, residual_speed, rotor_speeds
 from ._outer import OuterGains, attitude_references, outer_smc
 from ._smc import sat, sign, sliding_mode
 
@@ -140,7 +140,7 @@ class QuadController(QuadrotorController):
 
     def step(self, state: QuadState, t, y, r, key):
         p = self.nominal
-        pos, ang, vel, rates = y[0:3], y[3:6], y[6:9], y[9:12]
+        pos, ang, vel, rates = measured(y)
         e_z, de_z = r["z"] - pos[2], r["dz"] - vel[2]
         U1, m_used, alt, gamma, Z = self.altitude_law(state.altitude, e_z, de_z, r["d2z"], ang[0], ang[1])
         ux, uy, sx, sy = outer_smc(self, pos, vel, r)

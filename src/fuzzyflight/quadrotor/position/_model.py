@@ -33,6 +33,7 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
+from fuzzyflight.core.controller import Outputs
 from fuzzyflight.core.params import param
 from fuzzyflight.core.plant import Plant
 from fuzzyflight.core.pytree import pytree_dataclass
@@ -190,3 +191,18 @@ class Quadrotor6DOF(Plant):
         tau = jnp.maximum(self.tau_m, 1e-12)
         dom = jnp.where(self.tau_m > 0, (u - x[12:16]) / tau, 0.0)
         return jnp.concatenate([x[6:12], jnp.stack([ax, ay, az, ddphi, ddtheta, ddpsi]), dom])
+
+
+#: The measurement ``y`` of the 6-DOF quadrotor by name (every position controller reads it so).
+OUTPUTS = Outputs.of(Quadrotor6DOF)
+
+
+def measured(y) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """Position ``(x, y, z)``, attitude ``(φ, θ, ψ)``, velocity and Euler rates of the measurement
+    ``y``, read by name (each (3,); the same slices as by position)."""
+    return (
+        OUTPUTS.vector(y, "x", "y", "z"),
+        OUTPUTS.vector(y, "phi", "theta", "psi"),
+        OUTPUTS.vector(y, "dx", "dy", "dz"),
+        OUTPUTS.vector(y, "dphi", "dtheta", "dpsi"),
+    )
