@@ -42,8 +42,10 @@ def test_tune_writes_outputs_that_run_accepts(pd_path, tmp_path):
     assert "cost" in p.stdout and "kp" in p.stdout
     summary = json.loads((out / "summary.json").read_text())
     assert summary["evaluations"] == 12 and summary["settings"]["chains"] == 2
-    assert summary["best_cost"] <= summary["initial_cost"]
-    assert len(pd.read_parquet(out / "history.parquet")) == 13
+    history = pd.read_parquet(out / "history.parquet")
+    assert len(history) == 13 and summary["initial_cost"] == history["cost"].iloc[0]
+    # the best of the history, and better than the bad start by the margin measured (0.80)
+    assert summary["best_cost"] == history["cost"].min() < 0.9 * summary["initial_cost"]
     assert (out / "convergence.png").stat().st_size > 1000
     r = subprocess.run(
         [

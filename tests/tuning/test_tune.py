@@ -8,8 +8,12 @@ import pandas as pd
 import pytest
 
 from fuzzyflight.core.errors import ConfigError
+from fuzzyflight.core.sim import simulate
 from fuzzyflight.experiments import load_gains, run_scenario
+from fuzzyflight.scenarios import load
 from fuzzyflight.tuning import evaluate_cost, make_optimizer, tune
+
+from .conftest import PD_TOML
 
 
 def test_lahc_improves_a_deliberately_bad_start(pd_scenario):
@@ -41,7 +45,10 @@ def test_every_method_respects_the_bounds_and_is_reproducible(pd_scenario, metho
     assert a.n_evaluations == len(h) - 1 <= 12
     for name, lo, hi in [("kp", 0.5, 20.0), ("kd", 0.01, 100.0), ("u0", -0.1, 0.1)]:
         assert h[f"gain.{name}"].between(lo, hi).all(), name
-    assert a.best_cost <= a.initial_cost
+    # strictly better than the deliberately bad start, by the margin each method reached when this
+    # test was written (best / initial: lahc 0.989, random 0.305, cma 0.708, tpe 0.513)
+    assert a.best_cost < {"lahc": 0.995, "random": 0.35, "cma": 0.8, "tpe": 0.6}[method] * a.initial_cost
+    assert a.best_cost == h["cost"].min()
     b = tune("pd", pd_scenario, method=method, budget=12, chains=3, seed=2, bounds=bounds)
     np.testing.assert_array_equal(a.history["cost"], b.history["cost"])
 
@@ -102,11 +109,24 @@ def test_best_gains_file_round_trips_into_run(pd_path, tmp_path):
     assert run.value("pd", "rmse_q") < run_scenario(str(pd_path), ["pd"]).value("pd", "rmse_q")
 
 
-def test_averaging_over_noise_seeds_and_scenarios(pd_scenario, pd_path):
-    cost = {"terms": [{"kind": "iae", "signals": ["q"]}], "seeds": [0, 1, 2], "scenarios": [str(pd_path)]}
-    res = tune("pd", pd_scenario, budget=4, chains=2, seed=0, cost=cost)
+def test_averaging_over_noise_seeds_and_scenarios(tmp_path):
+    """The cost of the start is the mean over seeds × scenarios of each run's IAE, recomputed here
+    from single simulations by its definition Σ |q| Δt (two starts, noise that differs per seed)."""
+    noisy = PD_TOML + "\n[noise]\nq = 0.05\n"
+    paths = [tmp_path / "a.toml", tmp_path / "b.toml"]
+    paths[0].write_text(noisy)
+    paths[1].write_text(noisy.replace("q = 1.0", "q = 0.5"))
+    cost = {"terms": [{"kind": "iae", "signals": ["state.q"]}], "seeds": [0, 1, 2], "scenarios": [str(paths[1])]}
+    res = tune("pd", paths[0], budget=4, chains=2, seed=0, cost=cost)
     assert res.settings["seeds"] == [0, 1, 2] and len(res.settings["scenarios"]) == 2
-    assert res.best_cost < res.initial_cost or res.best_cost == res.initial_cost
+    runs = []
+    for path in paths:
+        sc = load(path)
+        for seed in (0, 1, 2):
+            tr = simulate(sc.true_plant(), sc.controller("pd"), sc.setup(), seed)
+            runs.append(np.sum(np.abs(tr.signals["state.q"])) * (tr.t[1] - tr.t[0]))
+    assert len(set(np.round(runs, 12))) == 6  # every seed and start is its own run
+    assert res.initial_cost == pytest.approx(np.mean(runs), rel=1e-9)
 
 
 def test_user_errors(pd_scenario):
@@ -137,7 +157,8 @@ def test_table3_plumbing_on_a_validation_controller(pd_path, tmp_path):
     cost = {"terms": [{"kind": "ise", "signals": ["q"]}]}
     table, results = table3(str(pd_path), ("pd",), budget=6, chains=2, seed=0, cost=cost, out=tmp_path / "t3")
     row = table.iloc[0]
-    assert row.controller == "pd" and row.evaluations == 6 and row.cost_best <= row.cost_start
+    assert row.controller == "pd" and row.evaluations == 6
+    assert row.cost_best == results["pd"].history["cost"].min() < 0.85 * row.cost_start  # measured: 0.77
     assert 0 <= row.iters_to_95 <= 3 and np.isnan(row.rms_paper_m)
     assert (tmp_path / "t3" / "table3.md").read_text().count("| pd |") == 1
     assert (tmp_path / "t3" / "pd" / "best_gains.toml").is_file()
