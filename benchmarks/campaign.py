@@ -67,7 +67,8 @@ def timed_campaign(camp, backend=None, chunk=None) -> tuple[float, object]:
 
 
 def load_note() -> str:
-    return "load average %.1f / %.1f / %.1f" % os.getloadavg()
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.1f} / {five:.1f} / {fifteen:.1f}"
 
 
 def goal_local(runs: int, chunk: int | None) -> None:

@@ -249,8 +249,8 @@ def _departure(name, lo, hi, duration, axes, window):
         back = t[(t > t_sat) & ~sat]
         print(
             f"  {ctrl}: {tr.status}{'' if np.isnan(tr.t_fail) else f' at {tr.t_fail:.2f} s'}; δe_c first beyond its "
-            f"limits at {t_sat:.2f} s, {'back inside at %.2f s' % back[0] if back.size else 'never back inside'}; "
-            f"x_u {'leaves the recoverable set at %.2f s' % t_out if out.any() else 'stays in the recoverable set'}"
+            f"limits at {t_sat:.2f} s, {f'back inside at {back[0]:.2f} s' if back.size else 'never back inside'}; "
+            f"x_u {f'leaves the recoverable set at {t_out:.2f} s' if out.any() else 'stays in the recoverable set'}"
         )
         m = (t > t_sat - 1.0) & (t < t_sat + window)
         axes[0].plot(t[m], c[m], style, label=ctrl)

@@ -100,7 +100,8 @@ def main() -> None:
     if len(m) > 1:
         grow = (m[-1]["rss_peak_mb"] - m[0]["rss_peak_mb"]) / (m[-1]["n"] - m[0]["n"])
         print(
-            f"metrics-only: peak RSS grows {grow:.2f} MiB per extra run (logs: {m[0]['log_mb_per_run']:.2f} MiB per run)"
+            f"metrics-only: peak RSS grows {grow:.2f} MiB per extra run "
+            f"(logs: {m[0]['log_mb_per_run']:.2f} MiB per run)"
         )
     f = [r for r in rows if r["mode"] == "full"]
     if len(f) > 1:

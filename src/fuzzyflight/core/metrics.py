@@ -54,11 +54,11 @@ Layers
 Metrics-only batches (stable API)
 ---------------------------------
 ``fuzzyflight.batch_metrics(plant, controller, setup, batch, specs, chunk_size=None)`` returns a
-:class:`BatchMetrics` without copying any log to the host: runs are
-simulated ``chunk_size`` at a time (default: :func:`default_chunk_size`, 256 runs per device
-within :data:`DEFAULT_CHUNK_BYTES` of logs) and each chunk's metrics are computed inside the
-same ``jit``, so at most one chunk of logs exists at any time. ``specs`` is a list of :class:`MetricOptions` (e.g. ``scenario.spec.metrics``)
-or of ``[[metrics]]``-shaped dicts. :class:`BatchMetrics` has
+:class:`BatchMetrics` without copying any log to the host: runs are simulated ``chunk_size`` at a
+time (default: :func:`default_chunk_size`, 256 runs per device within
+:data:`DEFAULT_CHUNK_BYTES` of logs) and each chunk's metrics are computed inside the same
+``jit``, so at most one chunk of logs exists at any time. ``specs`` is a list of
+:class:`MetricOptions` (e.g. ``scenario.spec.metrics``) or of ``[[metrics]]``-shaped dicts. :class:`BatchMetrics` has
 
 - ``names``: row names, in order; ``values``: ``{name: np.ndarray (B,)}``; ``units``: ``{name: unit}``;
 - ``status``: ``np.ndarray (B,)`` of :class:`~fuzzyflight.core.run_setup.RunStatus` codes; ``t_fail``:
