@@ -466,6 +466,27 @@ def _results_parsers(sub) -> None:
     s.set_defaults(func="fuzzyflight.results_io.cli:cmd_plot")
 
 
+def _reproduce_parser(sub) -> None:
+    s = sub.add_parser(
+        "reproduce",
+        help="run every experiment of the seed papers: one report per seed and an index",
+        description="Run the scenarios that carry a seed paper's tables and every experiment its plugin "
+        "registers; write OUT/SEED/report.html (the paper's tables with ours and the difference, the "
+        "headline figures, what is not reproduced), tables as CSV/Markdown/LaTeX, figures as PNG/SVG, "
+        "and OUT/index.html.",
+    )
+    s.add_argument(
+        "seed", nargs="?", default="all", choices=("seed000", "seed001", "seed002", "all"), help="default all"
+    )
+    s.add_argument(
+        "--quick",
+        action="store_true",
+        help="shortened runs and fewer draws, every item kept (tuning replaced by the shipped tuned gains)",
+    )
+    s.add_argument("--out", help="output folder (default results/reproduce)")
+    s.set_defaults(func="fuzzyflight.reproduce._reproduce:cmd_reproduce")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line (every subcommand), built without importing any of their code."""
     from . import __version__
@@ -532,6 +553,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-figures", action="store_true", help="write no figures")
     s.set_defaults(func=cmd_run)
     _results_parsers(sub)
+    _reproduce_parser(sub)
     _fis_parser(sub)
     _tune_parser(sub)
     _campaign_parser(sub)

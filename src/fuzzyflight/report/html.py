@@ -14,7 +14,8 @@ color:#222;padding:0 1em}
 h1{font-size:1.5em}h2{font-size:1.2em;border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}
 table{border-collapse:collapse;font-size:.9em;margin:.6em 0}th,td{border:1px solid #ccc;padding:.25em .6em;
 text-align:right}th{background:#f4f4f4}td:first-child,th:first-child{text-align:left}
-.bad{color:#b00;font-weight:600}.note{font-size:.85em;color:#555;margin:.1em 0}.ok{color:#080}figure{margin:1em 0}figcaption{font-size:.85em;color:#555}
+.bad{color:#b00;font-weight:600}.note{font-size:.85em;color:#555;margin:.1em 0}.ok{color:#080}
+figure{margin:1em 0}figcaption{font-size:.85em;color:#555}details{margin:1.2em 0}summary{cursor:pointer}
 img{max-width:100%}code{background:#f4f4f4;padding:0 .2em}
 """
 
@@ -22,7 +23,8 @@ img{max-width:100%}code{background:#f4f4f4;padding:0 .2em}
 _MIME = {"png": "image/png", "svg": "image/svg+xml"}
 
 
-def _table(df: pd.DataFrame) -> str:
+def table_html(df: pd.DataFrame) -> str:
+    """One table as HTML (empty columns left out, cell notes below it)."""
     from .tables import cells, drop_empty_columns
 
     head, body, foot = cells(drop_empty_columns(df))
@@ -38,7 +40,7 @@ def _table(df: pd.DataFrame) -> str:
     )
 
 
-def _figure(name: str, fig) -> str:
+def figure_html(name: str, fig) -> str:
     """One embedded figure; ``fig`` is a file path or ``({format: path}, caption)``."""
     files, caption = fig if isinstance(fig, tuple) else ({Path(fig).suffix.lstrip(".") or "png": fig}, name)
     fmt = next((f for f in ("png", "svg") if f in files), None)
@@ -54,26 +56,45 @@ def _figure(name: str, fig) -> str:
     )
 
 
-def html_page(title: str, intro: list[str], tables: dict[str, pd.DataFrame], figures: dict) -> str:
-    """A self-contained page: ``intro`` HTML fragments, titled tables, embedded figures.
-
-    ``figures`` maps a name to a PNG/SVG path or to ``({format: path}, caption)``.
-    """
-    parts = [f"<h1>{html.escape(title)}</h1>", *intro]
-    for name, df in tables.items():
-        parts.append(f"<h2>{html.escape(name)}</h2>" + _table(df))
-    if figures:
-        parts.append("<h2>Figures</h2>")
-    parts += [_figure(name, fig) for name, fig in figures.items()]
+def document(title: str, parts: list[str]) -> str:
+    """A self-contained HTML page of ``parts`` (HTML fragments, in order)."""
     return (
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
         f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>"
     )
 
 
+def section_html(tables: dict[str, pd.DataFrame], figures: dict, *, figures_heading: str | None = "Figures") -> str:
+    """Titled tables, then the embedded figures (under ``figures_heading``, if any)."""
+    parts = [f"<h2>{html.escape(name)}</h2>" + table_html(df) for name, df in tables.items()]
+    if figures and figures_heading:
+        parts.append(f"<h2>{html.escape(figures_heading)}</h2>")
+    parts += [figure_html(name, fig) for name, fig in figures.items()]
+    return "".join(parts)
+
+
+def details_html(summary: str, body: str) -> str:
+    """``body`` folded under ``summary`` (opened by a click)."""
+    return f"<details><summary><b>{html.escape(summary)}</b></summary>{body}</details>"
+
+
+def html_page(title: str, intro: list[str], tables: dict[str, pd.DataFrame], figures: dict) -> str:
+    """A self-contained page: ``intro`` HTML fragments, titled tables, embedded figures.
+
+    ``figures`` maps a name to a PNG/SVG path or to ``({format: path}, caption)``.
+    """
+    return document(title, [f"<h1>{html.escape(title)}</h1>", *intro, section_html(tables, figures)])
+
+
+#: Figures a run's report shows right after its own tables (the rest follow the metrics).
+HEADLINE_FIGURES = 2
+
+
 def render_report(result, figure_files: dict, path: Path) -> None:
-    """Write ``report.html`` for a :class:`~fuzzyflight.experiments.RunResult`: runs, metrics (with
-    cell notes), the scenario's own tables, the gains every controller ran with, captioned figures."""
+    """Write ``report.html`` for a :class:`~fuzzyflight.experiments.RunResult`, in the order a reader
+    wants it: failed runs (if any), the scenario's own tables (a paper's table next to ours) and the
+    first figures, then every metric (with cell notes) and the other figures; the run statuses and
+    the gains every controller ran with folded at the end."""
     from .. import __version__
 
     sc = result.scenario
@@ -102,10 +123,17 @@ def render_report(result, figure_files: dict, path: Path) -> None:
         cls = "ok" if tr.completed else "bad"
         tf = "" if tr.completed else f" at t = {tr.t_fail:.3f} s"
         rows.append(f"<tr><td>{html.escape(name)}</td><td class='{cls}'>{tr.status.name}{tf}</td></tr>")
-    intro.append("<h2>Runs</h2><table><tr><th>controller</th><th>status</th></tr>" + "".join(rows) + "</table>")
-    tables = {
-        "Metrics": result.metrics_table(),
-        **result.tables,
-        "Gains and parameters (as run; 'changed': set by the scenario or the gains file)": result.gains_table(),
-    }
-    path.write_text(html_page(f"fuzzyflight — {sc.name}", intro, tables, figure_files), encoding="utf-8")
+    runs = "<table><tr><th>controller</th><th>status</th></tr>" + "".join(rows) + "</table>"
+    names = list(figure_files)
+    head = {n: figure_files[n] for n in names[:HEADLINE_FIGURES]}
+    rest = {n: figure_files[n] for n in names[HEADLINE_FIGURES:]}
+    gains = "Gains and parameters (as run; 'changed': set by the scenario or the gains file)"
+    parts = [
+        f"<h1>fuzzyflight — {html.escape(sc.name)}</h1>",
+        *intro,
+        section_html(result.tables, head),  # read top-down: the vehicle's (paper) tables and figures first
+        section_html({"Metrics": result.metrics_table()}, rest, figures_heading="More figures"),
+        details_html("Runs", runs),
+        details_html(gains, table_html(result.gains_table())),
+    ]
+    path.write_text(document(f"fuzzyflight — {sc.name}", parts), encoding="utf-8")
