@@ -60,9 +60,15 @@ def test_example_plugin_runs_and_tunes_from_the_cli(tmp_path):
         cache=cache,
     )
     summary = json.loads((tune_out / "summary.json").read_text())
-    assert summary["best_cost"] <= summary["initial_cost"]
+    history = pd.read_parquet(tune_out / "history.parquet")
+    # the best of the candidates, below the defaults' cost by the margin measured (1.631 / 1.698 = 0.96)
+    assert summary["best_cost"] == history["cost"].min() < 0.98 * summary["initial_cost"]
     gains = tomllib.loads((tune_out / "best_gains.toml").read_text())["controller"]["fl-pid"]
-    assert {"kp_z", "kd_z", "ki_z"} <= set(gains) and 0.1 <= gains["ki_z"] <= 50.0
+    best = history.loc[history["cost"].idxmin()]
+    assert [gains[k] for k in ("kp_z", "kd_z", "ki_z")] == pytest.approx(
+        [best[f"gain.{k}"] for k in ("kp_z", "kd_z", "ki_z")], rel=1e-12
+    )
+    assert 0.1 <= gains["ki_z"] <= 50.0
 
     cli(
         "run",

@@ -1,12 +1,7 @@
-"""Shared, cached closed-loop runs for the quadrotor tests (compiled once per controller).
-
-The simulator's inner scan is rolled (``unroll = 1``) to keep compile times short in tests;
-results are identical to the default unrolled scan (same arithmetic, same order).
-"""
+"""Shared, cached closed-loop runs for the quadrotor tests (compiled once per controller)."""
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 
 import pytest
@@ -16,16 +11,12 @@ from fuzzyflight.core.sim import simulate
 from fuzzyflight.scenarios import load
 
 
-def rolled(setup):
-    return dataclasses.replace(setup, timing=dataclasses.replace(setup.timing, unroll=1))
-
-
 @functools.cache
 def run(scenario: str, controller: str, seed: int = 0):
     """(trajectory, {metric: value}) of one controller on a built-in scenario."""
     sc = load(scenario)
     plant = sc.true_plant()
-    tr = simulate(plant, sc.controller(controller), rolled(sc.setup(plant)), seed)
+    tr = simulate(plant, sc.controller(controller), sc.setup(plant), seed)
     return tr, {m.metric: m.value for m in fm.evaluate(tr, sc.spec.metrics)}
 
 

@@ -9,7 +9,7 @@ import functools
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from _short import T_OFF, T_ON, rolled, short_payload
+from _short import T_OFF, T_ON, short_payload
 
 from fuzzyflight.core import metrics as fm
 from fuzzyflight.core.sim import simulate
@@ -21,7 +21,7 @@ from fuzzyflight.tuning import evaluate_cost
 def run(controller: str, noise: bool = True, duration: float = 14.0, log_period: float | None = None):
     sc = short_payload(duration=duration, noise=noise, log_period=log_period)
     plant = sc.true_plant()
-    tr = simulate(plant, sc.controller(controller), rolled(sc.setup(plant)), 0)
+    tr = simulate(plant, sc.controller(controller), sc.setup(plant), 0)
     return tr, {m.metric: m.value for m in fm.evaluate(tr, sc.spec.metrics)}
 
 
