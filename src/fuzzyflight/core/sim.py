@@ -94,7 +94,8 @@ class Batch:
         its seed and of its values.
     plant
         ``{parameter: (B, *shape)}``: the simulated (true) plant's parameters, e.g. a model
-        mismatch per run (the controller is still the one given).
+        mismatch per run (the controller is still the one given); a dotted path reaches a leaf
+        of a nested field (``wind.mean``).
     gains
         ``{gain: (B, *shape)}``: the controller's gains, applied with
         :meth:`~fuzzyflight.core.controller.Controller.with_gains` (validated against their
