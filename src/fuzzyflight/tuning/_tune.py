@@ -30,7 +30,7 @@ from ..core.run_setup import signal_table
 from ..core.sim import Batch, batch_metrics
 from ..scenarios import Scenario, load
 from ._cost import CostSpec, cost_from_dict, cost_plan, default_cost, load_cost, penalised
-from ._grad import GRADIENT_METHODS, ClosedLoopCost, gradient_search
+from ._grad import GRADIENT_METHODS, NON_SMOOTH, ClosedLoopCost, gradient_search
 from ._optimizers import METHODS, Optimizer, make_optimizer
 from ._space import SearchSpace
 
@@ -101,7 +101,7 @@ class Evaluator:
             k = rows.shape[0]
             padded = np.concatenate([rows, np.repeat(rows[-1:], self.batch - k, axis=0)]) if k < self.batch else rows
             per_c, per_t, per_b = [], [], []
-            for sc, plant, setup, base, spec, plan in self.runs:
+            for _sc, plant, setup, base, spec, plan in self.runs:
                 per_row = [self.space.gains(u) for u in padded]
                 gains = {k: [g[k] for g in per_row] * S for k in per_row[0]}
                 seeds = np.repeat(np.asarray(self.seeds, dtype=np.int64), self.batch)
@@ -453,6 +453,10 @@ def _gradient_tune(controller, sc, method, space, evaluator, seeds, budget, opts
         space, [r[:5] for r in evaluator.runs], evaluator.cost, seeds, checkpoint=bool(opts.get("checkpoint", True))
     )
     labels = evaluator.cost.labels
+    # what the gradient cannot see, and the smooth kind to use instead (reported, never substituted)
+    settings["non_smooth"] = {
+        term.kind: NON_SMOOTH[term.kind] for term in evaluator.cost.terms if term.kind in NON_SMOOTH
+    }
     rows: list[dict[str, Any]] = []
     best = {"cost": math.inf, "u": None}
     t0 = time.perf_counter()

@@ -134,6 +134,12 @@ def handler(args: argparse.Namespace) -> int:
         f"({res.n_rounds} rounds, {res.wall_time:.1f} s); 95 % of the improvement after "
         f"{res.evaluations_to(0.95)} evaluations"
     )
+    for kind, smooth in res.settings.get("non_smooth", {}).items():
+        con.print(
+            f"[yellow]note[/yellow]: the cost term {kind!r} is piecewise constant in the gains (its gradient is "
+            f"zero almost everywhere), so {args.method} follows only the other terms; {smooth!r} is a smooth "
+            "equivalent (docs/tuning.md), or use a derivative-free --method"
+        )
     status = res.settings.get("status")
     if status not in (None, "completed"):
         con.print(
