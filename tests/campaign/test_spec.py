@@ -144,7 +144,7 @@ def test_shipped_example_specs_validate():
     sizes = {p.stem: Campaign.load(p).n_runs for p in sorted(root.glob("*.toml"))}
     assert sizes == {
         "afflc-sensitivity": 120,
-        "attitude-disturbance-sweep": 180,
+        "attitude-disturbance-sweep": 240,
         "effort-accuracy": 800,
         "payload-mismatch": 400,
     }
