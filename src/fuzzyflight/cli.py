@@ -162,7 +162,15 @@ def _controller_list(text: str | None) -> list[str] | None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .experiments import check_formats, check_output_folder, load_gains, run_scenario, scenario_with, write_results
+    from .experiments import (
+        check_formats,
+        check_output_folder,
+        check_sets_reach,
+        load_gains,
+        run_scenario,
+        scenario_with,
+        write_results,
+    )
     from .results_io import add_trajectory_formats, split_formats
     from .scenarios import load
 
@@ -195,6 +203,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 highlight=False,
                 soft_wrap=True,
             )
+    check_sets_reach(args.set or (), ctrls if ctrls is not None else sc.spec.controllers)
     replaced = (out / "manifest.json").is_file()
     if replaced:
         con.print(

@@ -89,6 +89,7 @@ def no_compile(monkeypatch):
         (["--set", "time.dtt=0.1"], "time.dtt"),
         (["--controllers", "pd", "--set", "controller.pd.kp=-1"], "controller.pd.kp"),
         (["--duration", "0"], "--duration must be a number of seconds > 0"),
+        (["--controllers", "pd", "--set", "controller.state-feedback.u0=[1.0]"], "'state-feedback' is not run here"),
     ],
 )
 def test_bad_overrides_on_the_command_line_exit_2_before_compiling(tmp_path, capsys, no_compile, argv, message):

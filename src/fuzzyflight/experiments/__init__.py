@@ -1,6 +1,6 @@
 """Experiments over the core: run a scenario for several controllers and write a results folder."""
 
-from ._checks import FORMATS, check_formats, check_output_folder, load_gains, scenario_with
+from ._checks import FORMATS, check_formats, check_output_folder, check_sets_reach, load_gains, scenario_with
 from ._experiment import ExperimentReport, run_experiment
 from ._result import RunResult
 from ._results_io import manifest, write_results
@@ -17,5 +17,6 @@ __all__ = [
     "manifest",
     "run_scenario",
     "scenario_with",
+    "check_sets_reach",
     "write_results",
 ]

@@ -164,6 +164,19 @@ def scenario_with(sc: "Scenario", sets: Iterable[str] = (), duration: float | No
     return from_dict(data, source=f"{sc.source} with {' '.join('--set ' + i for i in items)}")
 
 
+def check_sets_reach(sets: Iterable[str], controllers: Iterable[str]) -> None:
+    """Refuse a ``--set controller.NAME....`` for a controller the run does not fly: its value
+    would have no effect."""
+    names = list(controllers)
+    for item in sets:
+        parts = str(item).partition("=")[0].strip().split(".")
+        if len(parts) >= 2 and parts[0] == "controller" and parts[1] not in names:
+            raise ConfigError(
+                f"--set {item!r}: controller {parts[1]!r} is not run here (controllers: {', '.join(names)}), so the "
+                "value would have no effect; add it with --controllers or drop the --set"
+            )
+
+
 def set_value(text: str) -> Any:
     """A ``--set`` value: a TOML value (``2``, ``0.5``, ``[1, 2]``, ``true``, ``"x"``) or a bare string."""
     import tomllib
