@@ -132,8 +132,8 @@ def guarded_cholesky(
     ``P + δI`` with the Gershgorin shift ``δ = max(0, maxᵢ(Σ_{j≠i}|P_ij| − P_ii)) + 10·floor``,
     which makes it strictly diagonally dominant and hence positive definite, and factored
     again; ``fired`` (bool, leading shape) says so. For one matrix the fallback is a
-    ``lax.cond`` branch (run only when needed); under ``vmap`` both factorisations run. No eigendecomposition: a batched 6×6 ``eigh`` costs ≈6.7 µs per matrix on CPU
-    (measured).
+    ``lax.cond`` branch (run only when needed); under ``vmap`` both factorisations run. No
+    eigendecomposition: a batched 6×6 ``eigh`` is far slower on CPU.
 
     ``factor`` (static) chooses the factorisation: ``"unrolled"`` (:func:`chol_unrolled`,
     elementwise formulas: fastest for large ``vmap`` batches on CPU, ≈ 50 small kernels for

@@ -131,7 +131,7 @@ def q_select(table: QTable, state, key: jax.Array) -> jax.Array:
     The draws are ``uniform(k1) < ε``, ``choice(k2, n, p=argmax mask)`` and
     ``randint(k3, (), 0, n)`` with ``(k1, k2, k3) = split(key, 3)``, bit for bit (tested against
     ``jax.random``), by :mod:`fuzzyflight.runtime.threefry`: ``jax.random`` runs each of its four
-    calls as a small rolled loop on CPU, 1.5–2 µs of every do-afsmpc control step."""
+    calls as a small rolled loop on CPU, a noticeable part of a do-afsmpc control step."""
     keys = _threefry.split(key, 3)
     u = _threefry.uniform(keys[:2])
     row = table.Q[state]

@@ -53,8 +53,7 @@ def attitude_rhs(x, tau, J):
 
     Written per component (E(φ, θ)ω and ω × Jω expanded), not as a matrix product and a
     cross product: the whole right-hand side is then elementwise, so XLA fuses an RK4
-    stage into one kernel (a ``dot`` on a 3×3 matrix is a kernel of its own; measured:
-    10 plant RK4 steps compiled to 120 fusions and 40 dots before, docs/performance.md)."""
+    stage into one kernel (a ``dot`` on a 3×3 matrix is a kernel of its own)."""
     phi, theta = x[..., 0], x[..., 1]
     p, q, r = x[..., 3], x[..., 4], x[..., 5]
     s, c, t, ct = jnp.sin(phi), jnp.cos(phi), jnp.tan(theta), jnp.cos(theta)
