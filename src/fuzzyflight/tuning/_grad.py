@@ -44,7 +44,7 @@ import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.run_setup import log_columns, signal_table
-from ..core.sim import _keys
+from ..core.sim import Batch
 from ..runtime.fast_loop import grouped_closed_loop
 from ._cost import CostSpec, cost_plan
 from ._space import SearchSpace
@@ -139,9 +139,9 @@ class ClosedLoopCost:
                 f"derivative-free method (lahc, cma, ...)"
             )
         self.labels = cost.labels
-        keys = _keys(np.asarray(self.seeds, dtype=np.int64))
+        keys = Batch(seeds=np.asarray(self.seeds, dtype=np.int64)).keys
         parts = []
-        for sc, plant, setup, base, spec in runs:
+        for _sc, plant, setup, base, spec in runs:
             table = signal_table(plant, base, setup)
             units = {f"{g}.{n}": u for g, n, u, _ in table}
             plan = cost_plan(spec, units)
