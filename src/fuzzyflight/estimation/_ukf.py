@@ -15,7 +15,8 @@ Conventions follow FilterPy 2.0.0 (R. Labbe, ``filterpy/kalman/UKF.py``,
 
 Guards (not in FilterPy): every covariance is symmetrised; every factorisation
 (P⁻ for the redrawn sigma points, S for the gain, P⁺ after the update) falls back to a
-diagonal jitter (Gershgorin shift, see ``_linalg.guarded_cholesky``) when Cholesky fails; the ``flags`` bit mask of the state says
+diagonal jitter (Gershgorin shift, see ``_linalg.guarded_cholesky``) when Cholesky fails; the
+``flags`` bit mask of the state says
 which guard fired in the last call and ``n_guard`` counts all firings.
 """
 

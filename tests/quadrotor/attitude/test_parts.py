@@ -82,7 +82,7 @@ def test_q_learning_update_matches_hand_computation():
             np.searchsorted([-0.002, 0.002], en - e_prev, side="right")
         )
         if prev is not None:
-            s0, a0, _ = prev
+            s0, a0, _, du_prev = prev
             # volatility: the change of Δu since the last step
             r = (
                 -((en / 0.05) ** 2)
@@ -97,6 +97,6 @@ def test_q_learning_update_matches_hand_computation():
         assert Q[s, a] == Q[s].max()  # ε = 0: greedy
         W = float(np.clip(W + (a - 1) * beta, 0.5, 20.0))
         assert float(W_new) == W
-        prev, du_prev = (s, a, en), du
+        prev = (s, a, en, du)
     np.testing.assert_allclose(np.asarray(st.table.Q), Q, atol=1e-15)
     assert np.count_nonzero(Q) >= 3

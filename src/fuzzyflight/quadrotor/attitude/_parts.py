@@ -133,7 +133,8 @@ class DiscreteObserver(Observer):
     the same torque, so the prediction costs no second integration), not the frozen T-S
     model A x + B u + R: the T-S local models are
     linearised at ω = 0, and at the rates of this task (2 rad/s after one saturated step)
-    their one-step error, lumped into d̂, destabilised the loop (docs/attitude.md). G = B(k) (the disturbance torque enters like the input) and F = ℓ (GᵀG)⁻¹Gᵀ, so
+    their one-step error, lumped into d̂, destabilised the loop (docs/attitude.md). G = B(k) (the
+    disturbance torque enters like the input) and F = ℓ (GᵀG)⁻¹Gᵀ, so
     F G = ℓ I and the error obeys e(k) = (I − ℓ I) e(k−1) + Δd: a constant disturbance is
     recovered as (1 − ℓ)^k. For a constant F this is exactly the z-form of
     :func:`fuzzyflight.estimation.discrete_do_step` (d̂ = F x − z); the residual form keeps that

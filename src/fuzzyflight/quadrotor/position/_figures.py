@@ -2,7 +2,8 @@
 
 Drawn from the run result in memory (never simulating), in the style of
 :mod:`fuzzyflight.report.style`, as figures outside pyplot (:func:`~fuzzyflight.report.style.new_figure`);
-the hook returns before matplotlib is loaded (the figures are drawn when they are saved). A figure is made only when it applies: γ(t) only for
+the hook returns before matplotlib is loaded (the figures are drawn when they are saved). A figure
+is made only when it applies: γ(t) only for
 controllers whose γ changes, the mass estimate only for controllers that estimate it, the γ
 membership/curve/surface plots only for controllers with a fuzzy γ system (``afflc``).
 """

@@ -6,7 +6,8 @@ S, M, B given as fractions of the output range (γ = γ_min + f·(γ_max − γ_
 (``output_sets = "gaussian"``, as the paper's text says) three Gaussians ``gauss`` = rows
 (σ, c) of S, M, B with unequal widths and spacing (the "non-symmetric output sets", which give the
 map its asymmetric slopes: flat near Z = 0, steep at large |Z|); with ``output_sets =
-"piecewise"`` the earlier asymmetric S (trapmf ``small``), M (trimf ``medium``), B (trapmf ``big``). Rule k: input set k → output set
+"piecewise"`` the earlier asymmetric S (trapmf ``small``), M (trimf ``medium``), B (trapmf
+``big``). Rule k: input set k → output set
 ``rule_table[k]`` (0 = S, 1 = M, 2 = B; default NB→B, NS→M, Z→S, PS→M, PB→B); min AND, clipping
 implication, max aggregation, centroid on ``n_points`` points. Inputs outside the range are clipped
 (the normalisation Z_n = clip(Z/Z_max, −1, 1)). The defaults are the normalised system the
