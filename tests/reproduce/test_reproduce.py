@@ -72,6 +72,8 @@ def test_differences_are_ours_minus_the_papers_where_both_are_numbers():
     d = with_differences(t)
     assert list(d.columns) == ["metric", "aflc", "aflc paper", "aflc Δ", "afflc"]
     assert d["aflc Δ"].tolist() == [0.5, ""]
+    medians = pd.DataFrame({"afflc": ["0.0262 [0.025, 0.027]", "inf [inf, inf]"], "afflc paper": [0.023, "< 3"]})
+    assert with_differences(medians)["afflc Δ"].tolist() == [pytest.approx(0.0262 - 0.023, rel=1e-12), ""]
     t4 = pd.DataFrame({"controller": ["smpc"], "axis": ["phi"], "rmse": [0.15], "paper": [0.0412]})
     assert with_differences(t4)["Δ"].iloc[0] == pytest.approx(0.15 - 0.0412, rel=1e-15)
 

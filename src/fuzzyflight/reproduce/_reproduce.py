@@ -21,6 +21,7 @@ import dataclasses
 import html
 import json
 import math
+import re
 import shutil
 import sys
 import time
@@ -230,15 +231,15 @@ def seed_plan(seed: str, quick: bool = False) -> list[Item]:
 
 def with_differences(df: pd.DataFrame) -> pd.DataFrame:
     """A paper table with a difference column after each pair of ours and the paper's: ``X`` and
-    ``X paper`` get ``X Δ`` (ours − paper), ``... rmse, paper`` get ``Δ``; blank where either is
-    not a number (a range, ``< 3``, a missing value)."""
+    ``X paper`` get ``X Δ`` (ours − paper), ``... rmse, paper`` get ``Δ``; a cell ``median [min,
+    max]`` counts as its median; blank where either is not a finite number (``< 3``, ∞, missing)."""
 
     def num(v) -> float:
-        try:
-            x = float(v)
-        except (TypeError, ValueError):
-            return math.nan
-        return x
+        """A number, or the median of a ``median [min, max]`` cell; NaN for text (``< 3``)."""
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return float(v)
+        m = re.match(r"\s*([-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)(\s*\[.*\])?\s*$", str(v))
+        return float(m.group(1)) if m else math.nan
 
     out = df.copy()
     cols = list(df.columns)
@@ -287,17 +288,16 @@ def _write_seed_report(seed: str, quick: bool, done: list[tuple[Item, dict, floa
     s = SEEDS[seed]
     (folder / "tables").mkdir(parents=True, exist_ok=True)
     (folder / "figures").mkdir(parents=True, exist_ok=True)
-    paper: dict[str, pd.DataFrame] = {}
-    other: dict[str, pd.DataFrame] = {}
+    paper: dict[tuple[str, str], pd.DataFrame] = {}  # (item, title) -> table
+    other: dict[tuple[str, str], pd.DataFrame] = {}
     headline: dict = {}
     figures: dict = {}
     for item, out, _ in done:
         for title, df in out["tables"].items():
-            label = f"{title} — {item.name}"
             if _has_paper(df):
-                paper[label] = with_differences(df)
+                paper[item.name, title] = with_differences(df)
             else:
-                other[label] = df
+                other[item.name, title] = df
         ranked = sorted(out["figures"], key=lambda n: n not in HEADLINE)
         for i, fname in enumerate(ranked):
             files = _copy_figure(out["figures"][fname], folder / "figures", slug(item.name), out.get("svg_folder"))
@@ -307,8 +307,10 @@ def _write_seed_report(seed: str, quick: bool, done: list[tuple[Item, dict, floa
             head = i == 0 and len(headline) < MAX_HEADLINE
             (headline if head else figures)[f"{item.name} / {fname}"] = entry
     written = []
-    for title, df in {**paper, **other}.items():
-        written += write_table(df, title, folder / "tables", slug(title)[:80])
+    for (item_name, title), df in {**paper, **other}.items():
+        written += write_table(
+            df, f"{title} — {item_name}", folder / "tables", f"{slug(item_name)}__{slug(title)[:60]}"
+        )
     runs = pd.DataFrame(
         [
             dict(
@@ -342,11 +344,12 @@ def _write_seed_report(seed: str, quick: bool, done: list[tuple[Item, dict, floa
             + "".join(f"<li>{html.escape(f)}</li>" for f in failed)
             + "</ul></div>"
         )
+    titled = lambda tables: {f"{title} — {name}": df for (name, title), df in tables.items()}  # noqa: E731
     parts += [
-        section_html(paper, headline, figures_heading="Headline figures"),
+        section_html(titled(paper), headline, figures_heading="Headline figures"),
         "<h2>Not reproduced</h2><ul>" + "".join(f"<li>{html.escape(t)}</li>" for t in s.not_reproduced) + "</ul>",
         details_html("What was run (each item's own results folder)", section_html({"Runs": runs}, {})),
-        details_html("Every other table and figure", section_html(other, figures, figures_heading=None)),
+        details_html("Every other table and figure", section_html(titled(other), figures, figures_heading=None)),
     ]
     (folder / "report.html").write_text(document(s.title, parts), encoding="utf-8")
     return dict(
