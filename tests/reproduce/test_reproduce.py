@@ -122,5 +122,6 @@ def test_reproduce_quick_writes_every_table_and_figure_its_index_lists(tmp_path)
     text = (out / "seed002" / "report.html").read_text()
     assert "Quick mode" in text and "survive as sentences" in text  # what is not reproduced, said plainly
     # a second run into the same folder removes first the files this one lists, and only those
-    assert _previous_files(out) == man["files"] and "notes.txt" not in man["files"]
+    (out / "notes.txt").write_text("mine")
+    assert _previous_files(out) == man["files"] and "notes.txt" not in _previous_files(out)
     assert math.isfinite(man["wall_s"])
