@@ -428,18 +428,23 @@ def reproduce(
     t0 = time.perf_counter()
     summaries = []
     total = sum(len(p) for p in plans.values())
+    from ..report.tables import slug
+
+    n_done, left = 0, ""
     with progress_bar(total, "reproducing", enabled=progress) as bar:
         for seed, plan in plans.items():
             done = []
             for item in plan:
-                from ..report.tables import slug
-
+                bar.update(status=f"{seed} {item.name}{left}")
                 t = time.perf_counter()
                 result = item.run(out / seed / slug(item.name))
                 done.append((item, result, time.perf_counter() - t))
                 if "matplotlib.pyplot" in sys.modules:  # a plugin's pyplot figures, saved: not kept open
                     sys.modules["matplotlib.pyplot"].close("all")
-                bar.advance(f"{seed} {item.name}")
+                n_done += 1
+                rate = (time.perf_counter() - t0) / n_done  # the estimate: the mean time of an item so far
+                left = f" · ≈ {rate * (total - n_done):.0f} s left"
+                bar.advance(f"{seed} {item.name}{left}")
             summaries.append(_write_seed_report(seed, quick, done, out / seed))
     wall = time.perf_counter() - t0
     _write_index(out, summaries, quick, wall)
