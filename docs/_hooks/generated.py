@@ -24,6 +24,7 @@ API_PACKAGES = (
     ("Results folders (`fuzzyflight.results_io`)", "fuzzyflight.results_io"),
     ("Experiments and `run` (`fuzzyflight.experiments`)", "fuzzyflight.experiments"),
     ("Campaigns (`fuzzyflight.campaign`)", "fuzzyflight.campaign"),
+    ("Reproducing the papers (`fuzzyflight.reproduce`)", "fuzzyflight.reproduce"),
 )
 
 
