@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"round {r} {phase} ({time.perf_counter() - t0:.1f} s): {', '.join(line)}", flush=True)
             shutil.rmtree(cache, ignore_errors=True)
     finally:
-        for v, tree in trees.items():
+        for tree in trees.values():
             if tree != ROOT:
                 subprocess.run(
                     ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], capture_output=True

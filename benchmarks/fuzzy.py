@@ -193,7 +193,7 @@ def main():
         fz.evaluate(fis, x1).block_until_ready()
         n1 = 2000
         t0 = time.perf_counter()
-        for i in range(n1):
+        for _ in range(n1):
             fz.evaluate(fis, x1).block_until_ready()
         t_one = (time.perf_counter() - t0) / n1
         us = lambda t: f"{t * 1e6:8.3f}us"  # noqa: E731

@@ -129,7 +129,8 @@ def test_compare_two_controllers_of_one_folder_each(runs, tmp_path):
     assert np.isfinite(t["Δ other"]).any()
 
 
-def test_compare_command_writes_table_and_figure(runs, tmp_path, capsys):
+def test_compare_command_writes_table_and_figure(runs, tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")  # one line per row: the headers are not wrapped
     (a, _), (b, _) = runs[0], runs[3]
     out = tmp_path / "cmp"
     assert main(["compare", str(a), str(b), "--out", str(out), "--formats", "png,svg"]) == 0

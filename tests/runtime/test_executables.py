@@ -196,7 +196,8 @@ def test_an_entry_serialised_without_its_kernels_is_compiled_again(tmp_path):
         expected = np.sin(np.arange(100.0)) * 2.0 + np.cumsum(np.arange(100.0))
         X._IN_MEMORY.clear()  # as in a new process
         again = X.Program("poisoned", fn, args, dev, lambda: fn.trace(*args))
-        print(p.source, np.allclose(out, expected), again.traced is None, np.allclose(again.run(), expected), again.source)
+        loaded = again.traced is None
+        print(p.source, np.allclose(out, expected), loaded, np.allclose(again.run(), expected), again.source)
     """,
         tmp_path,
     )

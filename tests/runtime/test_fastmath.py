@@ -1,11 +1,11 @@
-"""fuzzyflight.core.plant.sincos (a vectorisable sine and cosine) against numpy's libm."""
+"""fuzzyflight.runtime.fastmath.sincos (a vectorisable sine and cosine) against numpy's libm."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzyflight.core.plant import sincos
+from fuzzyflight.runtime.fastmath import sincos
 
 
 def _ulps(got, ref):

@@ -154,7 +154,8 @@ def evaluate_batch(s, X) -> Array:
 
     Same results as :func:`evaluate` (to rounding, ≤ 1e-12 in the tests).  For the ``discrete``
     convention with the centroid defuzzifier it uses the batch-vectorized formulation of this
-    module (faster than :func:`evaluate` on large batches, see ``docs/performance.md``); other systems are passed to :func:`evaluate`.
+    module (faster than :func:`evaluate` on large batches, see ``docs/performance.md``); other
+    systems are passed to :func:`evaluate`.
     """
     X = jnp.asarray(X, dtype=float)
     if X.ndim == 1 and len(s.inputs) == 1:

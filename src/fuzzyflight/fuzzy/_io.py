@@ -293,7 +293,7 @@ def from_fis(text: str, source: str | None = None):
             d = kv(dict(sections)[sec], sec)
             rng = nums(sval(d, "Range", sec).strip("[]"), f"{sec}.Range")
             terms = []
-            for n, line in d.get("_mfs", []):
+            for _n, line in d.get("_mfs", []):
                 m = _MF.match(line)
                 terms.append((m.group(2), m.group(3), nums(m.group(4), f"{sec}.MF{m.group(1)}")))
             nmf = whole(d, "NumMFs", sec, str(len(terms)))

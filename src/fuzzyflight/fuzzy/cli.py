@@ -105,7 +105,9 @@ def _read_columns(path: str, names: list[str], what: str):
     except ValueError:
         missing = [n for n in names if n not in header]
         if missing:
-            raise ConfigError(f"CSV header lacks {what} column(s) {missing}; header is {header}", source=str(p))
+            raise ConfigError(
+                f"CSV header lacks {what} column(s) {missing}; header is {header}", source=str(p)
+            ) from None
         body, cols = rows[1:], [header.index(n) for n in names]
     try:
         X = np.array([[float(r[c]) for c in cols] for r in body], dtype=float)

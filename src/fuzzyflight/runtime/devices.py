@@ -121,12 +121,11 @@ def computed_once(values, token):
 
     XLA:CPU emits a fusion whose root concatenates scalar expressions (a plant's
     ``ẋ = concatenate([...])``) one output element at a time, and recomputes every shared
-    subexpression once per component that uses it. The quadrotor's ẋ evaluated its three
-    sine–cosine pairs and its thrust up to 8 times per Runge–Kutta stage; computed once, the
-    batched payload loop runs ≈ 20 % faster (results equal to round-off: the kernels differ).
-    ``lax.optimization_barrier`` would say this, but XLA:CPU drops it; a ``lax.cond`` is a boundary it keeps. Its predicate
-    ``token == token`` is true for any ``token`` that is not NaN (pass the time); it is
-    opaque to XLA, which would otherwise fold the branch away."""
+    subexpression once per component that uses it (the quadrotor's ẋ would evaluate its
+    sine–cosine pairs and its thrust several times per Runge–Kutta stage); the values are the
+    same. ``lax.optimization_barrier`` would say this, but XLA:CPU drops it; a ``lax.cond`` is a
+    boundary it keeps. Its predicate ``token == token`` is true for any ``token`` that is not NaN
+    (pass the time); it is opaque to XLA, which would otherwise fold the branch away."""
     import jax
     import jax.numpy as jnp
 

@@ -61,7 +61,7 @@ def _typed(key) -> jax.Array:
 
 def _threefry_key(key) -> bool:
     """A key this module computes like ``jax.random``: Threefry, in its partitionable mode."""
-    return str(jax.random.key_impl(key)) == "threefry2x32" and bool(getattr(jax.config, "jax_threefry_partitionable"))
+    return str(jax.random.key_impl(key)) == "threefry2x32" and bool(jax.config.jax_threefry_partitionable)  # type: ignore[attr-defined]
 
 
 def _words(key):
