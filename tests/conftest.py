@@ -3,11 +3,28 @@
 from __future__ import annotations
 
 import copy
+import os
+import shutil
+import tempfile
+from pathlib import Path
 
 import pytest
 
 import fuzzyflight  # noqa: F401  (enables float64)
 from fuzzyflight.scenarios import from_dict
+
+# One compilation cache for the whole test session, in a temporary folder shared by the xdist
+# workers and the subprocesses they start: the suite never reads or writes the user's cache
+# (~/.cache/fuzzyflight), so every run of it starts as cold as a fresh machine. Tests that need
+# no cache or their own set FUZZYFLIGHT_JAX_CACHE themselves.
+CACHE = Path(tempfile.gettempdir()) / f"fuzzyflight-tests-{os.environ.get('PYTEST_XDIST_TESTRUNUID', os.getpid())}"
+os.environ.setdefault("FUZZYFLIGHT_JAX_CACHE", str(CACHE))
+
+
+def pytest_sessionfinish(session):
+    if not hasattr(session.config, "workerinput"):  # the controller, after every worker is done
+        shutil.rmtree(CACHE, ignore_errors=True)
+
 
 BASE = {
     "name": "test-oscillator",

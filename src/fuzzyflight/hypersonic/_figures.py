@@ -4,17 +4,16 @@ states χ and the adapted parameters ϑ̂ — the seed's Figures 1–11, one cur
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from fuzzyflight.report.style import new_figure
 
 R2D = 180.0 / np.pi
 
 
 def _axes(n, title):
-    fig, ax = plt.subplots(n, 1, figsize=(7.5, 2.1 * n + 0.6), sharex=True, squeeze=False)
+    fig = new_figure(figsize=(7.5, 2.1 * n + 0.6))
+    ax = fig.subplots(n, 1, sharex=True, squeeze=False)
     fig.suptitle(title)
     ax[-1, 0].set_xlabel("t [s]")
     return fig, ax[:, 0]

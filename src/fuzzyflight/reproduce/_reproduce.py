@@ -439,8 +439,6 @@ def reproduce(
                 t = time.perf_counter()
                 result = item.run(out / seed / slug(item.name))
                 done.append((item, result, time.perf_counter() - t))
-                if "matplotlib.pyplot" in sys.modules:  # a plugin's pyplot figures, saved: not kept open
-                    sys.modules["matplotlib.pyplot"].close("all")
                 n_done += 1
                 rate = (time.perf_counter() - t0) / n_done  # the estimate: the mean time of an item so far
                 left = f" · ≈ {rate * (total - n_done):.0f} s left"

@@ -4,8 +4,9 @@ and the UKF estimates against the truth."""
 
 from __future__ import annotations
 
-import matplotlib.pyplot as plt
 import numpy as np
+
+from fuzzyflight.report.style import new_figure
 
 AXES = ("phi", "theta", "psi")
 INPUTS = ("tau_phi", "tau_theta", "tau_psi")
@@ -13,7 +14,8 @@ DIST = ("d_phi", "d_theta", "d_psi")
 
 
 def _grid(trajs, rows, title):
-    fig, axs = plt.subplots(len(rows), 1, sharex=True, figsize=(8, 2.2 * len(rows)))
+    fig = new_figure(figsize=(8, 2.2 * len(rows)))
+    axs = fig.subplots(len(rows), 1, sharex=True)
     axs = np.atleast_1d(axs)
     for ax, (label, draw) in zip(axs, rows):
         for tr in trajs:
@@ -59,7 +61,8 @@ def figures(result) -> dict:
 def sensitivity_heatmap(df):
     """Heatmap of the α × γ sensitivity (:func:`~fuzzyflight.quadrotor.attitude.sensitivity`'s
     DataFrame: rows α, columns γ, median total RMSE [rad]), each cell labelled."""
-    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    fig = new_figure(figsize=(5.5, 4.5))
+    ax = fig.subplots()
     z = df.to_numpy(dtype=float)
     im = ax.imshow(z, origin="lower", cmap="viridis", aspect="auto")
     ax.set_xticks(range(z.shape[1]), [f"{g:g}" for g in df.columns])

@@ -136,9 +136,10 @@ def std_at_equal_rms(summ: pd.DataFrame) -> dict[str, float]:
 def tradeoff_figure(summ: pd.DataFrame, *, title: str = "AFLC constant γ vs AFFLC"):
     """Payload-window RMS against the m̂ std: the constant-γ curve (medians, seed ranges as error
     bars, γ labels) and AFFLC's point. Imports matplotlib only when called."""
-    import matplotlib.pyplot as plt
+    from fuzzyflight.report.style import new_figure
 
-    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    fig = new_figure(figsize=(6.0, 4.2))
+    ax = fig.subplots()
     c = summ[summ.controller == "aflc"].sort_values("gamma")
     ax.errorbar(
         c.rms_median,
