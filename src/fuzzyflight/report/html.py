@@ -17,6 +17,7 @@ text-align:right}th{background:#f4f4f4}td:first-child,th:first-child{text-align:
 .bad{color:#b00;font-weight:600}.note{font-size:.85em;color:#555;margin:.1em 0}.ok{color:#080}
 figure{margin:1em 0}figcaption{font-size:.85em;color:#555}details{margin:1.2em 0}summary{cursor:pointer}
 img{max-width:100%}code{background:#f4f4f4;padding:0 .2em}
+.scroll{overflow-x:auto;max-width:100%}
 """
 
 
@@ -24,18 +25,19 @@ _MIME = {"png": "image/png", "svg": "image/svg+xml"}
 
 
 def table_html(df: pd.DataFrame) -> str:
-    """One table as HTML (empty columns left out, cell notes below it)."""
+    """One table as HTML (empty columns left out, cell notes below it), in a box that scrolls
+    sideways when the table is wider than the page (the page itself never does)."""
     from .tables import cells, drop_empty_columns
 
     head, body, foot = cells(drop_empty_columns(df))
     rows = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in body)
     notes = "".join(f"<p class='note'>{html.escape(f)}</p>" for f in foot)
     return (
-        "<table><thead><tr>"
+        "<div class='scroll'><table><thead><tr>"
         + "".join(f"<th>{html.escape(h)}</th>" for h in head)
         + "</tr></thead><tbody>"
         + rows
-        + "</tbody></table>"
+        + "</tbody></table></div>"
         + notes
     )
 

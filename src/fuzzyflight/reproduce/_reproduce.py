@@ -78,9 +78,9 @@ SEEDS: dict[str, Seed] = {
         not_reproduced=(
             "Table 4: smpc and afsmpc are 2.4–4.6 times the paper's RMSE; the paper's disturbance "
             "injection, units and initial state are not given (docs/attitude.md, 'Readings of the disturbance').",
-            "The ablations, the α × γ sensitivity, the fixed-horizon comparison and the model-mismatch study "
-            "are Python functions of fuzzyflight.quadrotor.attitude, not registered experiments: "
-            "not run here (docs/attitude.md holds their tables).",
+            "The ablations and the α × γ sensitivity (full length) find no ingredient of the adaptive part worth "
+            "more than the spread between seeds, and no optimum of α, γ; with the seed's shrinking horizon "
+            "do-afsmpc loses 11 of 50 inertia draws, where the paper reports it robust (docs/attitude.md).",
         ),
         quick_duration=6.0,
     ),
@@ -111,6 +111,16 @@ SEEDS: dict[str, Seed] = {
 QUICK_OPTIONS: dict[str, dict[str, Any]] = {
     "gamma-tradeoff": dict(seeds=2, gammas=[0.5, 1.0, 2.0], duration=6.0, t_on=2.0, t_off=5.0, std_window=[0.5, 2.0]),
     "benchmark-quadrotor": dict(quick=True, runs=2, controllers=["smc", "afflc"]),
+    # seed 001: every batch of 2 runs of 6 s (the seed's quick length), so that the batches of one
+    # controller share one compiled closed loop: the torque readings, attitude-mismatch, the ablations and
+    # the α × γ cells run on the three programs of attitude-disturbance, the horizons add two (attitude-tracking)
+    "attitude-readings": dict(
+        seeds=2, duration=6.0, names=["attitude-disturbance", "attitude-disturbance-torque-seconds-onref"]
+    ),
+    "attitude-horizon": dict(seeds=2, duration=6.0, horizons=[3, 10]),
+    "attitude-mismatch": dict(draws=2, duration=6.0),
+    "attitude-ablations": dict(seeds=2, duration=6.0),
+    "attitude-sensitivity": dict(seeds=2, duration=6.0, alphas=[0.3, 0.7], gammas=[0.6, 0.9]),
 }
 #: Experiments that tune: under ``--quick`` the plugin's shipped tuned gains are run instead.
 TUNING = ("table3",)

@@ -4,7 +4,9 @@ See ``docs/attitude.md``.
 
 Its plugin hook :func:`register` (entry point ``fuzzyflight.plugins: quadrotor-attitude``)
 registers the plant ``quadrotor-attitude``, the controllers ``smpc``, ``afsmpc`` and
-``do-afsmpc``, the scenarios, the figures and the tables. Importing registers nothing.
+``do-afsmpc``, the scenarios, the figures, the tables and the experiments ``attitude-readings``,
+``attitude-horizon``, ``attitude-mismatch``, ``attitude-ablations`` and ``attitude-sensitivity``
+(``fuzzyflight experiment run NAME``, :mod:`.experiments`). Importing registers nothing.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ _EXPORTS = {
             "READINGS",
             "ablations",
             "adaptation",
+            "failed_runs",
             "horizon_comparison",
             "mismatch_plants",
             "mismatch_summary",
@@ -52,6 +55,42 @@ def register(reg) -> None:
     reg.scenarios(_resources.files(__name__) / "scenarios")
     reg.figures("quadrotor-attitude", "fuzzyflight.quadrotor.attitude._figures:figures")
     reg.tables("quadrotor-attitude", "fuzzyflight.quadrotor.attitude._experiments:tables")
+    for name, hook, doc in _EXPERIMENTS:
+        reg.experiment(name, f"{__name__}.experiments:{hook}", doc)
+
+
+#: The registered experiments: name, hook of :mod:`.experiments`, description.
+_EXPERIMENTS = (
+    (
+        "attitude-readings",
+        "readings",
+        "seed 001's Table 4 (smpc, afsmpc, do-afsmpc) for every reading of the disturbance: median "
+        "per-axis RMSE and range over noise seeds, next to the paper",
+    ),
+    (
+        "attitude-horizon",
+        "horizon",
+        "seed 001: smpc with fixed horizons against afsmpc's adaptive horizon (attitude-tracking), "
+        "median RMSE per axis over noise seeds",
+    ),
+    (
+        "attitude-mismatch",
+        "mismatch",
+        "seed 001: the three controllers on ±20 % inertia draws, median and quartiles of the RMSE over "
+        "the draws, the failed draws counted",
+    ),
+    (
+        "attitude-ablations",
+        "ablations",
+        "seed 001: do-afsmpc with each ingredient of its adaptive part off (horizon, Q-learning, each "
+        "reward term), median RMSE over noise seeds",
+    ),
+    (
+        "attitude-sensitivity",
+        "sensitivity",
+        "seed 001: do-afsmpc over an α × γ grid of its Q-learning, median total RMSE per cell (one batch)",
+    ),
+)
 
 
 __all__ = [
@@ -61,6 +100,7 @@ __all__ = [
     "READINGS",
     "ablations",
     "adaptation",
+    "failed_runs",
     "horizon_comparison",
     "mismatch_plants",
     "mismatch_summary",
