@@ -11,14 +11,17 @@ from pathlib import Path
 import pytest
 
 import fuzzyflight  # noqa: F401  (enables float64)
+from fuzzyflight.cli import _enable_compilation_cache
 from fuzzyflight.scenarios import from_dict
 
 # One compilation cache for the whole test session, in a temporary folder shared by the xdist
 # workers and the subprocesses they start: the suite never reads or writes the user's cache
 # (~/.cache/fuzzyflight), so every run of it starts as cold as a fresh machine. Tests that need
-# no cache or their own set FUZZYFLIGHT_JAX_CACHE themselves.
+# no cache or their own set FUZZYFLIGHT_JAX_CACHE themselves (subprocesses). The tests that call the
+# Python API use it too, as the command line does: a program one worker compiled, the other loads.
 CACHE = Path(tempfile.gettempdir()) / f"fuzzyflight-tests-{os.environ.get('PYTEST_XDIST_TESTRUNUID', os.getpid())}"
 os.environ.setdefault("FUZZYFLIGHT_JAX_CACHE", str(CACHE))
+_enable_compilation_cache()
 
 
 def pytest_sessionfinish(session):

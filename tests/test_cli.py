@@ -13,9 +13,9 @@ import pytest
 
 
 def cli(*args, cwd=None):
-    env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0"}
+    """``fuzzyflight ARGS`` in a fresh interpreter (on the test session's compilation cache)."""
     return subprocess.run(
-        [sys.executable, "-m", "fuzzyflight.cli", *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=900
+        [sys.executable, "-m", "fuzzyflight.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=900
     )
 
 

@@ -7,6 +7,7 @@ example's plugin (examples/quadrotor_pid) included."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 
 import jax
@@ -21,6 +22,7 @@ from fuzzyflight.core.sim import stack
 from fuzzyflight.scenarios import builtin_names, load
 
 
+@functools.cache  # loading every built-in scenario for each of ~25 controllers and 5 tests adds up
 def _scenario_for(controller_cls):
     for n in builtin_names():
         sc = load(n)
@@ -46,20 +48,15 @@ def test_controller_contract(name):
     setup = sc.setup(plant)
     y0 = plant.output(setup.x0)
     r0 = setup.reference(0.0)
-    state = ctrl.init(y0, r0)
-    step = jax.jit(ctrl.step)
-    key = jax.random.key(0)
-    state1, u, tel = step(state, jnp.asarray(0.0), y0, r0, key)
+    state = _init(ctrl, y0, r0)
+    state1, (us, tels) = _steps(ctrl, state, y0, r0, jax.random.key(0))  # steps under jit, in a scan
+    u = us[0]
     assert u.shape == (len(plant.input_signals),) and u.dtype == jnp.float64
-    assert np.all(np.isfinite(u))
-    assert sorted(tel) == sorted(names(cls.telemetry_signals))  # (jit returns dicts with sorted keys)
-    assert all(jnp.shape(v) == () and np.isfinite(v) for v in tel.values())
+    assert np.all(np.isfinite(us))
+    assert sorted(tels) == sorted(names(cls.telemetry_signals))  # (jit returns dicts with sorted keys)
+    assert all(jnp.shape(v) == (len(us),) and np.all(np.isfinite(v)) for v in tels.values())  # a scalar per step
     assert jax.tree.structure(state1) == jax.tree.structure(state)
-    # vmap over a batch of measurements
-    ys = jnp.stack([y0, y0 * 1.01])
-    _, us, _ = jax.vmap(ctrl.step, in_axes=(None, None, 0, None, None))(state, 0.0, ys, r0, key)
-    assert us.shape == (2, len(plant.input_signals))
-    np.testing.assert_allclose(us[0], u, rtol=1e-12, atol=1e-12)
+    # (vmap over measurements, states and gains: test_a_stacked_batch_of_gains_vmaps_like_each_controller)
     # gains are declared parameters; unknown ones are rejected with the accepted list
     with pytest.raises(ConfigError, match="unknown parameter 'no_such_gain'.*accepted"):
         sc.controller(name, no_such_gain=1.0)
@@ -126,26 +123,34 @@ def _run_steps(ctrl, state, y, r, key, n=4):
     return jax.lax.scan(body, state, jax.random.split(key, n))
 
 
+#: One compiled program per controller type (the controller, its state and the key are arguments),
+#: shared by the tests of this module, as the simulator calls them (jitted): a compile of an MPC
+#: step takes seconds, an eager MPC init too.
+_steps = jax.jit(_run_steps)
+_init = jax.jit(lambda c, y, r: c.init(y, r))
+
+
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_state_is_typed_not_a_dict(name):
     sc, y0, r0 = _first_step_inputs(name)
-    state = sc.controller(name).init(y0, r0)
+    state = jax.eval_shape(sc.controller(name).init, y0, r0)  # the state's pytree, nothing computed
     assert state == () or dataclasses.is_dataclass(state), f"{name}: state is a {type(state).__name__}"
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_a_stacked_batch_of_gains_vmaps_like_each_controller(name):
-    """The tuner's path: controllers with different gains stacked on a leading axis and vmapped."""
+    """The tuner's and the simulator's path: controllers with different gains stacked on a leading
+    axis, each with its own state and measurement, vmapped like each one alone."""
     sc, y0, r0 = _first_step_inputs(name)
     c0 = sc.controller(name)
     c1 = c0.with_gains(**_other_gains(c0))
     key = jax.random.key(7)
+    ys = jnp.stack([y0, y0 * 1.01])
     batch = stack([c0, c1])
-    states = jax.vmap(lambda c: c.init(y0, r0))(batch)
-    _, (us, tels) = jax.jit(jax.vmap(lambda c, s: _run_steps(c, s, y0, r0, key)))(batch, states)
-    one = jax.jit(lambda c, s: _run_steps(c, s, y0, r0, key))  # one compilation for both controllers
+    states = jax.jit(jax.vmap(_init.__wrapped__, in_axes=(0, 0, None)))(batch, ys, r0)
+    _, (us, tels) = jax.jit(jax.vmap(_run_steps, in_axes=(0, 0, 0, None, None)))(batch, states, ys, r0, key)
     for i, c in enumerate((c0, c1)):
-        _, (u, tel) = one(c, c.init(y0, r0))
+        _, (u, tel) = _steps(c, _init(c, ys[i], r0), ys[i], r0, key)  # one compilation for both controllers
         np.testing.assert_allclose(us[i], u, rtol=1e-12, atol=1e-12)
         for k in tel:
             np.testing.assert_allclose(tels[k][i], tel[k], rtol=1e-12, atol=1e-12)
@@ -156,9 +161,8 @@ def test_a_stacked_batch_of_gains_vmaps_like_each_controller(name):
 def test_a_non_stochastic_controller_ignores_its_key(name):
     sc, y0, r0 = _first_step_inputs(name)
     c = sc.controller(name)
-    state = c.init(y0, r0)
-    run = jax.jit(lambda s, k: _run_steps(c, s, y0, r0, k))
-    runs = [run(state, jax.random.key(seed)) for seed in (0, 12345)]
+    state = _init(c, y0, r0)
+    runs = [_steps(c, state, y0, r0, jax.random.key(seed)) for seed in (0, 12345)]
     for a, b in zip(jax.tree.leaves(runs[0]), jax.tree.leaves(runs[1])):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 

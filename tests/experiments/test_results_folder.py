@@ -173,9 +173,11 @@ def test_campaign_refuses_a_foreign_folder_before_simulating(tmp_path, capsys):
 #: runs `fuzzyflight run` in a child process with a hook that interrupts it while the figures
 #: are being saved: ``gc`` sends SIGINT from inside a garbage-collector callback (where Python
 #: would print "Exception ignored" and drop it), ``group`` sends it to the whole process group
-#: (parent and figure-saving child) from the child's first figure, as a terminal's Ctrl-C does.
+#: (parent and figure-saving child) from the child's first figure, as a terminal's Ctrl-C does;
+#: the parent waits in its own first figure until the signal comes, so that the child always gets
+#: a figure to save (the two take figures from a shared queue: a fast parent could take them all).
 _INTERRUPT = textwrap.dedent("""
-    import gc, os, signal, sys
+    import gc, os, signal, sys, time
     from fuzzyflight.experiments import _figures
     how, parent, armed = sys.argv[1], os.getpid(), [False]
 
@@ -194,6 +196,8 @@ _INTERRUPT = textwrap.dedent("""
             gc.collect()
         if how == "group" and os.getpid() != parent:
             os.killpg(0, signal.SIGINT)
+        if how == "group" and os.getpid() == parent:
+            time.sleep(120)  # ended by the child's SIGINT (KeyboardInterrupt)
         return save(self, name)
 
     _figures.FigureSaving._save = hooked

@@ -27,11 +27,11 @@ def test_epsilon_greedy_random_ties_and_decay():
     t = q_init(1, 4, epsilon=0.0)
     t = t.__class__(**{**t.__dict__, "Q": jnp.array([[1.0, 5.0, 5.0, 0.0]])})
     keys = jax.random.split(jax.random.PRNGKey(0), 2000)
-    acts = np.asarray(jax.vmap(lambda k: q_select(t, 0, k))(keys))
+    acts = np.asarray(jax.jit(jax.vmap(lambda k: q_select(t, 0, k)))(keys))
     assert set(acts.tolist()) == {1, 2}
     assert abs(np.mean(acts == 1) - 0.5) < 0.05
     te = t.__class__(**{**t.__dict__, "epsilon": jnp.asarray(1.0)})
-    acts = np.asarray(jax.vmap(lambda k: q_select(te, 0, k))(keys))
+    acts = np.asarray(jax.jit(jax.vmap(lambda k: q_select(te, 0, k)))(keys))
     assert np.all(np.bincount(acts, minlength=4) > 400)
     d = q_init(2, 2, epsilon=0.35, eps_decay=0.997, eps_min=0.02)
     for _ in range(952):
@@ -84,7 +84,7 @@ def test_epsilon_greedy_distribution_with_ties():
     t = q_init(1, 4, epsilon=0.4)
     t = t.__class__(**{**t.__dict__, "Q": jnp.array([[0.0, 1.0, 1.0, 0.5]])})
     n = 40000
-    acts = np.asarray(jax.vmap(lambda k: q_select(t, 0, k))(jax.random.split(jax.random.key(3), n)))
+    acts = np.asarray(jax.jit(jax.vmap(lambda k: q_select(t, 0, k)))(jax.random.split(jax.random.key(3), n)))
     p = np.array([0.1, 0.4, 0.4, 0.1])
     freq = np.bincount(acts, minlength=4) / n
     assert np.all(np.abs(freq - p) < 5 * np.sqrt(p * (1 - p) / n))
@@ -104,7 +104,7 @@ def test_q_select_draws_exactly_what_choice_and_randint_draw():
         t = q_init(len(Q), len(Q[0]), epsilon=eps)
         t = t.__class__(**{**t.__dict__, "Q": jnp.array(Q)})
         for s in range(len(Q)):
-            a = np.asarray(jax.vmap(lambda k: q_select(t, s, k))(keys))
-            b = np.asarray(jax.vmap(lambda k: _q_select_reference(t, s, k))(keys))
+            a = np.asarray(jax.jit(jax.vmap(lambda k: q_select(t, s, k)))(keys))
+            b = np.asarray(jax.jit(jax.vmap(lambda k: _q_select_reference(t, s, k)))(keys))
             np.testing.assert_array_equal(a, b)
             assert len(set(a.tolist())) > 1

@@ -46,8 +46,8 @@ def _check_against_jax_random(key):
         np.testing.assert_array_equal(_data(traced), _data(jax.random.fold_in(key, d)))
     keys = jax.random.split(key, (16, 4))
     np.testing.assert_array_equal(
-        tf.bits64(keys), jax.vmap(jax.vmap(lambda k: jax.random.bits(k, (), jnp.uint64)))(keys)
+        tf.bits64(keys), jax.jit(jax.vmap(jax.vmap(lambda k: jax.random.bits(k, (), jnp.uint64))))(keys)
     )
     u = tf.uniform(keys)
-    np.testing.assert_array_equal(u, jax.vmap(jax.vmap(jax.random.uniform))(keys))
+    np.testing.assert_array_equal(u, jax.jit(jax.vmap(jax.vmap(jax.random.uniform)))(keys))
     assert u.dtype == jnp.float64 and np.all((u >= 0) & (u < 1))

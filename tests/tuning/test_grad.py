@@ -153,10 +153,11 @@ def _scenario_of(name):
 #: ≈ 1e-8 for a tracking error that is a small difference of positions of order 1 m).
 FD_STEP, FD_TOLERANCE = 1e-3, 1e-3
 
-#: Reverse mode (pd; afflc: fuzzy, adaptive) and forward mode (afsmpc: its QP solver's while_loop);
+#: Reverse mode (pd; afflc: fuzzy, adaptive) and forward mode (smpc: its QP solver's while_loop;
+#: afsmpc and do-afsmpc add the AUKF and Q-learning around the same QP, and twice the compile time);
 #: every registered controller, fahv-afc included (90 s of compile, too much for the suite):
 #: ``python benchmarks/tuning.py --fd-check``.
-REPRESENTATIVE = ("pd", "afflc", "afsmpc")
+REPRESENTATIVE = ("pd", "afflc", "smpc")
 
 
 def test_every_representative_is_registered_with_tunable_gains():
@@ -175,7 +176,7 @@ def fd_table(name, periods=20):
 def test_gradient_equals_central_differences_per_gain(name):
     table, value, bad, mode = fd_table(name)
     assert not bad and np.isfinite(value) and value > 0
-    assert mode == ("forward" if name == "afsmpc" else "reverse")
+    assert mode == ("forward" if name == "smpc" else "reverse")
     # the gains the cost depends on: derivative at least 1 % of the largest one (weaker ones are
     # below the differences' round-off)
     size = np.maximum(table["grad"].abs(), table["fd"].abs())

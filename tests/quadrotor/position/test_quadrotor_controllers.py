@@ -43,9 +43,11 @@ def test_step_is_finite_under_jit_and_vmap(name):
         .at[:, 2]
         .set(jnp.array([0.999, 0.9995, 1.0]))
     )
-    us, U1 = jax.vmap(
-        lambda yy: (lambda o: (o[1], o[2]["U1"]))(c.step(c.init(yy, ref(0.0)), 0.0, yy, ref(0.0), jax.random.key(0)))
-    )(ys)
+    def first_step(yy):
+        _, u, tel = c.step(c.init(yy, ref(0.0)), 0.0, yy, ref(0.0), jax.random.key(0))
+        return u, tel["U1"]
+
+    us, U1 = jax.jit(jax.vmap(first_step))(ys)
     assert bool(jnp.all(jnp.isfinite(us))) and bool(jnp.all((us >= 0) & (us <= 800.0)))
     # a larger altitude error (lower z) demands more thrust
     assert float(U1[0]) > float(U1[1]) > float(U1[2]) > 0
