@@ -43,6 +43,7 @@ def test_step_is_finite_under_jit_and_vmap(name):
         .at[:, 2]
         .set(jnp.array([0.999, 0.9995, 1.0]))
     )
+
     def first_step(yy):
         _, u, tel = c.step(c.init(yy, ref(0.0)), 0.0, yy, ref(0.0), jax.random.key(0))
         return u, tel["U1"]
