@@ -17,8 +17,7 @@ from fuzzyflight.quadrotor.attitude import QuadrotorAttitude, mismatch_plants, r
 INPUTS = ("tau_phi", "tau_theta", "tau_psi")
 DURATION = 60.0  # s: the seed's duration of Table 4
 SEEDS = 5
-CHUNK = SEEDS  # runs per compiled chunk: shared by every batch below and by the registered
-# experiments' test (test_experiments_registered.py: 5 seeds, 60 s, one batch of 5 runs)
+CHUNK = 10  # runs per compiled chunk (shared by every batch below)
 DU_MAX = np.array([0.709, 0.709, 0.709])  # N·m per sample (seed)
 
 
