@@ -24,6 +24,15 @@ os.environ.setdefault("FUZZYFLIGHT_JAX_CACHE", str(CACHE))
 _enable_compilation_cache()
 
 
+def pytest_collection_modifyitems(config, items):
+    """The files that hold slow-marked tests first (a stable sort, the same in every worker): the
+    suite is distributed by file (``--dist loadfile``, so a module's fixtures and compiled programs
+    are made once), and the two workers then start on the long files and end on the short ones,
+    instead of one of them ending alone on a long file."""
+    slow = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow)
+
+
 def pytest_sessionfinish(session):
     if not hasattr(session.config, "workerinput"):  # the controller, after every worker is done
         shutil.rmtree(CACHE, ignore_errors=True)
