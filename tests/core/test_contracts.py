@@ -126,8 +126,12 @@ def _run_steps(ctrl, state, y, r, key, n=4):
 #: One compiled program per controller type (the controller, its state and the key are arguments),
 #: shared by the tests of this module, as the simulator calls them (jitted): a compile of an MPC
 #: step takes seconds, an eager MPC init too.
+def _init_state(ctrl, y, r):
+    return ctrl.init(y, r)
+
+
 _steps = jax.jit(_run_steps)
-_init = jax.jit(lambda c, y, r: c.init(y, r))
+_init = jax.jit(_init_state)
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
@@ -147,7 +151,7 @@ def test_a_stacked_batch_of_gains_vmaps_like_each_controller(name):
     key = jax.random.key(7)
     ys = jnp.stack([y0, y0 * 1.01])
     batch = stack([c0, c1])
-    states = jax.jit(jax.vmap(_init.__wrapped__, in_axes=(0, 0, None)))(batch, ys, r0)
+    states = jax.jit(jax.vmap(_init_state, in_axes=(0, 0, None)))(batch, ys, r0)
     _, (us, tels) = jax.jit(jax.vmap(_run_steps, in_axes=(0, 0, 0, None, None)))(batch, states, ys, r0, key)
     for i, c in enumerate((c0, c1)):
         _, (u, tel) = _steps(c, _init(c, ys[i], r0), ys[i], r0, key)  # one compilation for both controllers

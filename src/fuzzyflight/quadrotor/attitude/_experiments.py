@@ -354,7 +354,11 @@ def sensitivity(
     """Median total RMSE (‖per-axis RMSE‖) of do-afsmpc over an α × γ grid, one batch
     (controllers with different gains vmapped together, one cell per chunk). Rows α, columns γ
     (the runs that failed per cell: ``fuzzyflight experiment run attitude-sensitivity``)."""
-    cells = _sensitivity(alphas, gammas, seeds, duration, scenario)[0]
+    return _median_grid(_sensitivity(alphas, gammas, seeds, duration, scenario)[0], alphas, gammas)
+
+
+def _median_grid(cells: pd.DataFrame, alphas, gammas) -> pd.DataFrame:
+    """The cells' medians of :func:`_sensitivity` as a grid: rows α, columns γ."""
     med = cells["median"].to_numpy().reshape(len(alphas), len(gammas))
     return pd.DataFrame(med, index=pd.Index(alphas, name="alpha"), columns=pd.Index(gammas, name="gamma"))
 

@@ -340,15 +340,9 @@ def sensitivity(
     duration = _scenarios(exp, duration, [scenario])
 
     cells, runs = _x._sensitivity(alphas, gammas, seeds, duration, scenario)
-    grid = pd.DataFrame(
-        cells["median"].to_numpy().reshape(len(alphas), len(gammas)), columns=[f"γ = {g:g}" for g in gammas]
-    )
+    heat = _x._median_grid(cells, alphas, gammas)
+    grid = pd.DataFrame(heat.to_numpy(), columns=[f"γ = {g:g}" for g in gammas])
     grid.insert(0, "α", alphas)
-    heat = pd.DataFrame(
-        cells["median"].to_numpy().reshape(len(alphas), len(gammas)),
-        index=pd.Index(alphas, name="alpha"),
-        columns=pd.Index(gammas, name="gamma"),
-    )
     t = cells.rename(columns={"alpha": "α", "gamma": "γ"})
     return ExperimentReport(
         title="seed 001 — sensitivity of do-afsmpc to α and γ",
