@@ -9,6 +9,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 import fuzzyflight  # noqa: F401  (enables float64)
 from fuzzyflight.cli import _enable_compilation_cache
@@ -22,6 +23,11 @@ from fuzzyflight.scenarios import from_dict
 CACHE = Path(tempfile.gettempdir()) / f"fuzzyflight-tests-{os.environ.get('PYTEST_XDIST_TESTRUNUID', os.getpid())}"
 os.environ.setdefault("FUZZYFLIGHT_JAX_CACHE", str(CACHE))
 _enable_compilation_cache()
+
+# Property tests draw the same examples in every run (derandomized): the suite gives the same
+# verdict each time, and a failing example found while developing is kept as an explicit case.
+settings.register_profile("fuzzyflight", derandomize=True, database=None, deadline=None)
+settings.load_profile("fuzzyflight")
 
 
 def pytest_collection_modifyitems(config, items):

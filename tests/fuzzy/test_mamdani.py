@@ -111,7 +111,7 @@ def random_system(draw):
         terms = {}
         for k in range(draw(st.integers(2, 5))):
             kind = draw(st.sampled_from(["trimf", "trapmf", "gaussmf", "gbellmf", "sigmf", "gauss2mf"]))
-            u = lambda: draw(st.floats(lo, hi))  # noqa: E731
+            u = lambda: draw(st.floats(lo, hi, allow_subnormal=False))  # noqa: E731
             if kind in ("trimf", "trapmf"):
                 p = sorted(u() for _ in range(3 + (kind == "trapmf")))
             elif kind == "gaussmf":

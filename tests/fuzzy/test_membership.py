@@ -23,7 +23,8 @@ def _sk(kind, p):
 
 
 def _params(kind, draw):
-    u = lambda lo, hi: draw(st.floats(lo, hi, allow_nan=False))  # noqa: E731
+    # no subnormal numbers: XLA on CPU flushes them to zero (b = 1e-308 is b = 0 there), NumPy does not
+    u = lambda lo, hi: draw(st.floats(lo, hi, allow_nan=False, allow_subnormal=False))  # noqa: E731
     if kind in ("trimf", "trapmf", "pimf", "smf", "zmf"):
         n = {"trimf": 3, "trapmf": 4, "pimf": 4, "smf": 2, "zmf": 2}[kind]
         v = sorted(u(-2.5, 2.5) for _ in range(n))
@@ -53,6 +54,12 @@ def test_mf_matches_skfuzzy(kind, data):
     p = _params(kind, data.draw)
     ours = np.asarray(fz.membership(kind, p)(X))
     np.testing.assert_allclose(ours, _sk(kind, p), atol=1e-12, rtol=0)
+
+
+def test_a_triangle_whose_peak_is_a_subnormal_number_peaks_at_zero():
+    # found by the property test above: XLA on CPU flushes subnormal numbers to zero
+    p = [0.0, 1.1125369292536007e-308, 1.0]
+    assert float(fz.membership("trimf", p)(0.0)) == 1.0
 
 
 def test_parameter_order_gauss_and_sigmoid():
