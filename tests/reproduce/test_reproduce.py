@@ -1,53 +1,20 @@
 """`fuzzyflight reproduce`: the plan of each seed (every registered experiment kept under --quick),
-the paper tables with their differences, and one seed reproduced with --quick: its index and
-report parse, every file they name exists, and the report opens on the paper's table or a figure."""
+the paper tables with their differences, and seeds 000 and 002 reproduced end to end with --quick
+(``_reproduced.check_reproduced``: the index and report parse, every file they name exists, the
+report opens on the paper's table or a figure); seed 001's end-to-end run is the fixture of its
+experiment tests (``tests/quadrotor/attitude/test_experiments_registered.py``)."""
 
 from __future__ import annotations
-
-import json
-import math
-from html.parser import HTMLParser
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
+from _reproduced import check_reproduced
 from fuzzyflight.cli import main
 from fuzzyflight.core import registry
 from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.reproduce import SEEDS, seed_plan, with_differences
 from fuzzyflight.reproduce._reproduce import _previous_files, _shortened
-
-
-class _Page(HTMLParser):
-    """Links, image sources and the sequence of headings and figures of a page."""
-
-    def __init__(self):
-        super().__init__()
-        self.links, self.images, self.sequence = [], [], []
-        self._tag = None
-
-    def handle_starttag(self, tag, attrs):
-        a = dict(attrs)
-        if tag == "a" and a.get("href"):
-            self.links.append(a["href"])
-        if tag == "img":
-            self.images.append(a.get("src", ""))
-        if tag in ("figure", "table", "details"):
-            self.sequence.append(tag)
-        self._tag = tag
-
-    def handle_data(self, data):
-        if self._tag == "h2" and data.strip():
-            self.sequence.append(f"h2:{data.strip()}")
-        self._tag = None
-
-
-def _parse(path: Path) -> _Page:
-    p = _Page()
-    p.feed(path.read_text(encoding="utf-8"))
-    p.close()
-    return p
 
 
 def test_every_registered_experiment_of_a_seed_is_in_its_plan_quick_or_not():
@@ -90,38 +57,11 @@ def test_a_shortened_scenario_drops_what_lies_beyond_its_end():
 
 
 @pytest.mark.slow
-def test_reproduce_quick_writes_every_table_and_figure_its_index_lists(tmp_path):
+@pytest.mark.parametrize("seed", ["seed000", "seed002"])  # seed001: test_experiments_registered.py
+def test_reproduce_quick_writes_every_table_and_figure_its_index_lists(seed, tmp_path):
     out = tmp_path / "rep"
-    assert main(["reproduce", "seed002", "--quick", "--out", str(out)]) == 0
-    man = json.loads((out / "manifest.json").read_text())
-    assert man["kind"] == "reproduce" and man["seeds"] == ["seed002"] and man["quick"] is True
-    for f in man["files"]:
-        assert (out / f).is_file(), f
-    index = _parse(out / "index.html")
-    assert index.links == ["seed002/report.html"]
-    for link in index.links:
-        assert (out / link).is_file()
-    summary = man["summaries"][0]
-    assert summary["items"] == len(seed_plan("seed002", quick=True))
-    for t in summary["tables"]:  # every table as CSV, Markdown and LaTeX
-        stem = (out / "seed002" / t).with_suffix("")
-        assert all(stem.with_suffix(x).is_file() for x in (".csv", ".md", ".tex")), t
-    figs = sorted((out / "seed002" / "figures").iterdir())
-    assert len(figs) == 2 * summary["figures"]  # each figure as PNG and SVG
-    assert {p.suffix for p in figs} == {".png", ".svg"}
-    for p in figs:
-        assert p.with_suffix(".svg" if p.suffix == ".png" else ".png").is_file()
-    report = _parse(out / "seed002" / "report.html")
-    assert report.images and all(src.startswith("data:image/") for src in report.images)  # self-contained
-    assert len(report.images) == summary["figures"]
-    # read top-down: the paper's table or the headline figures come first, the details last
-    first = report.sequence[0]
-    assert first in ("table", "h2:Headline figures"), report.sequence[:5]
-    assert report.sequence.index("details") > report.sequence.index("figure")
-    assert "h2:Not reproduced" in report.sequence
-    text = (out / "seed002" / "report.html").read_text()
-    assert "Quick mode" in text and "survive as sentences" in text  # what is not reproduced, said plainly
+    assert main(["reproduce", seed, "--quick", "--out", str(out)]) == 0
+    man = check_reproduced(out, seed)
     # a second run into the same folder removes first the files this one lists, and only those
     (out / "notes.txt").write_text("mine")
     assert _previous_files(out) == man["files"] and "notes.txt" not in _previous_files(out)
-    assert math.isfinite(man["wall_s"])

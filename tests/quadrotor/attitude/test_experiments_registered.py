@@ -1,6 +1,8 @@
-"""Seed 001's registered experiments (``fuzzyflight experiment run attitude-…``), run with the
-options ``reproduce --quick`` gives them (2 seeds, 6 s): the tables are the statistics of the
-runs each report writes, one configuration reached by two experiments gives the same numbers
+"""Seed 001 reproduced end to end (``fuzzyflight reproduce seed001 --quick``: its scenarios and
+its five registered experiments, 2 seeds, 6 s), the folders read back with
+``fuzzyflight.load_results``: the reproduction is complete (``_reproduced.check_reproduced``), the
+tables are the statistics of the runs each experiment writes, one configuration reached by two
+experiments gives the same numbers
 (the ablations' "full" row is Table 4's do-afsmpc, the α × γ cell at the default gains is that
 same controller again), failed runs are counted from the runs' statuses, and every bad option
 is refused before anything is simulated."""
@@ -11,43 +13,57 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import fuzzyflight as ff
+from _reproduced import check_reproduced
+from fuzzyflight.cli import main
 from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.experiments import run_experiment
 from fuzzyflight.quadrotor.attitude import _experiments
+from fuzzyflight.report.tables import slug
 from fuzzyflight.reproduce._reproduce import QUICK_OPTIONS
 
 NAMES = ("attitude-readings", "attitude-horizon", "attitude-mismatch", "attitude-ablations", "attitude-sensitivity")
 
 
 @pytest.fixture(scope="module")
-def reports(tmp_path_factory):
-    out = {}
-    for name in NAMES:
-        folder, rep = run_experiment(name, tmp_path_factory.mktemp(name), dict(QUICK_OPTIONS[name]))
-        out[name] = (folder, rep)
+def reproduced(tmp_path_factory):
+    """The folder of ``fuzzyflight reproduce seed001 --quick``."""
+    out = tmp_path_factory.mktemp("reproduce") / "rep"
+    assert main(["reproduce", "seed001", "--quick", "--out", str(out)]) == 0
     return out
 
 
-def _table(rep, start: str) -> pd.DataFrame:
-    (t,) = [v for k, v in rep.tables.items() if k.startswith(start)]
+@pytest.fixture(scope="module")
+def reports(reproduced):
+    """Each experiment's results folder, read back: ``{name: ExperimentResults}``."""
+    return {name: ff.load_results(reproduced / "seed001" / slug(name)) for name in NAMES}
+
+
+def _table(res, start: str) -> pd.DataFrame:
+    (t,) = [v for k, v in res.tables.items() if k.startswith(slug(start))]
     return t
 
 
+def test_reproduce_seed001_quick_writes_every_table_and_figure_its_index_lists(reproduced):
+    man = check_reproduced(reproduced, "seed001")
+    assert {f"{slug(n)}/report.html" for n in NAMES} <= {f.removeprefix("seed001/") for f in man["files"]}
+
+
 def test_ablations_full_row_is_table4_do_afsmpc(reports):
-    t4 = _table(reports["attitude-readings"][1], "Table 4 per reading")
+    t4 = _table(reports["attitude-readings"], "Table 4 per reading")
     do = t4[(t4.reading == "torque-samples") & (t4.controller == "do-afsmpc")].set_index("axis")["median"]
-    full = _table(reports["attitude-ablations"][1], "Ablations").set_index("variant").loc["full"]
+    full = _table(reports["attitude-ablations"], "Ablations").set_index("variant").loc["full"]
     for axis in ("roll", "pitch", "yaw"):
         assert full[axis] == pytest.approx(do[axis], rel=1e-12, abs=0)
     # and the ablations change something: not every variant is the full controller
-    abl = _table(reports["attitude-ablations"][1], "Ablations")
+    abl = _table(reports["attitude-ablations"], "Ablations")
     assert abl.total.nunique() > 1
 
 
 def test_sensitivity_cell_at_the_default_gains_is_the_full_controller(reports):
-    cells = _table(reports["attitude-sensitivity"][1], "α × γ cells")
-    runs = reports["attitude-sensitivity"][1].data["runs"]
-    abl = reports["attitude-ablations"][1].data["runs"]
+    cells = _table(reports["attitude-sensitivity"], "α × γ cells")
+    runs = reports["attitude-sensitivity"].tables["runs"]
+    abl = reports["attitude-ablations"].tables["runs"]
     full = abl[abl.variant == "full"].sort_values("seed").total.to_numpy()
     at_default = runs[(runs["α"] == 0.3) & (runs["γ"] == 0.6)].sort_values("seed").total.to_numpy()
     np.testing.assert_allclose(at_default, full, rtol=1e-9, atol=0)
@@ -61,29 +77,29 @@ def test_sensitivity_cell_at_the_default_gains_is_the_full_controller(reports):
 
 
 def test_every_table_counts_the_failed_runs_of_its_data(reports):
-    for name, (folder, rep) in reports.items():
-        runs = pd.read_csv(folder / "runs.csv")
+    for name, res in reports.items():
+        runs = res.tables["runs"]
         assert set(runs.status) <= {"completed", "non_finite", "out_of_bounds"}, name
         failed = runs.status != "completed"
         assert runs.t_fail[failed].notna().all() and runs.t_fail[~failed].isna().all(), name
-        main = next(iter(rep.tables.values()))
-        if "failed" in main:
+        for stem, table in res.tables.items():
+            if stem == "runs" or "failed" not in table:
+                continue
             # a per-axis table repeats its group's count on each axis row
-            group = [c for c in ("reading", "controller", "horizon", "variant", "α", "γ") if c in main]
-            counted = main.drop_duplicates(group)["failed"].sum()
-            assert counted == failed.sum(), name
+            group = [c for c in ("reading", "controller", "horizon", "variant", "α", "γ") if c in table]
+            assert table.drop_duplicates(group)["failed"].sum() == failed.sum(), (name, stem)
 
 
 def test_tables_are_medians_of_the_written_runs(reports):
-    t = _table(reports["attitude-horizon"][1], "Fixed and adaptive horizons")
-    runs = reports["attitude-horizon"][1].data["runs"]
+    t = _table(reports["attitude-horizon"], "Fixed and adaptive horizons")
+    runs = reports["attitude-horizon"].tables["runs"]
     for _, row in t.iterrows():
         r = runs[runs.horizon == row.horizon]
         assert len(r) == QUICK_OPTIONS["attitude-horizon"]["seeds"] == row.runs
         assert row.total == pytest.approx(r.total.median(), rel=1e-12)
         assert row.roll == pytest.approx(r.roll.median(), rel=1e-12)
-    m = _table(reports["attitude-mismatch"][1], "Model mismatch")
-    draws = reports["attitude-mismatch"][1].data["runs"]
+    m = _table(reports["attitude-mismatch"], "Model mismatch")
+    draws = reports["attitude-mismatch"].tables["runs"]
     for J in ("Jxx", "Jyy", "Jzz"):
         f = draws[f"{J}_factor"]
         assert f.between(0.8, 1.2).all() and f.nunique() == QUICK_OPTIONS["attitude-mismatch"]["draws"]
@@ -93,11 +109,11 @@ def test_tables_are_medians_of_the_written_runs(reports):
 
 
 def test_reports_write_figures_and_runs(reports):
-    for name, (folder, rep) in reports.items():
-        assert rep.figures, name
-        for fig in rep.figures:
-            assert (folder / "figures" / f"{fig}.png").stat().st_size > 5_000, (name, fig)
-        assert "report.html" in {p.name for p in folder.iterdir()}
+    for name, res in reports.items():
+        assert res.manifest["figures"], name
+        for fig in res.manifest["figures"]:
+            assert (res.path / "figures" / f"{fig}.png").stat().st_size > 5_000, (name, fig)
+        assert "report.html" in {p.name for p in res.path.iterdir()}
 
 
 @pytest.mark.parametrize(
