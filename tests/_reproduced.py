@@ -1,8 +1,9 @@
-"""The checks every ``fuzzyflight reproduce SEED --quick`` folder must pass (used by the test of each
-seed): the index and the seed's report parse, every file the manifest, the index and the report name
-exists, every table is written as CSV, Markdown and LaTeX and every figure as PNG and SVG, and the
-report reads top-down (the paper's table or the headline figures first, the details folded last,
-what is not reproduced said plainly)."""
+"""The checks every seed of a ``fuzzyflight reproduce … --quick`` folder must pass (seed 001's in
+its experiment tests, every seed's in the browser tests of ``reproduce all --quick``): the index
+and the seed's report parse, every file the manifest, the index and the report name exists, every
+table is written as CSV, Markdown and LaTeX and every figure as PNG and SVG, and the report reads
+top-down (the paper's table or the headline figures first, the details folded last, what is not
+reproduced said plainly)."""
 
 from __future__ import annotations
 
@@ -47,17 +48,17 @@ def parse(path: Path) -> Page:
 
 
 def check_reproduced(out: Path, seed: str) -> dict:
-    """Assert that ``out`` holds a complete quick reproduction of ``seed``; returns its manifest."""
+    """Assert that ``out`` holds a complete quick reproduction of ``seed``; returns the manifest."""
     man = json.loads((out / "manifest.json").read_text())
-    assert man["kind"] == "reproduce" and man["seeds"] == [seed] and man["quick"] is True
+    assert man["kind"] == "reproduce" and seed in man["seeds"] and man["quick"] is True
     for f in man["files"]:
         assert (out / f).is_file(), f
     assert math.isfinite(man["wall_s"])
     index = parse(out / "index.html")
-    assert index.links == [f"{seed}/report.html"]
+    assert index.links == [f"{s}/report.html" for s in man["seeds"]]
     for link in index.links:
         assert (out / link).is_file()
-    (summary,) = man["summaries"]
+    (summary,) = [s for s in man["summaries"] if s["seed"] == seed]
     assert summary["items"] == len(seed_plan(seed, quick=True))
     assert summary["tables"] and summary["figures"] > 0
     for t in summary["tables"]:  # every table as CSV, Markdown and LaTeX

@@ -1,8 +1,11 @@
 """Every kind of report, rendered by a headless Chromium at 1280 × 900: the first screen holds
 the main table or figure (at least 200 px of it, or all of it), and nothing is wider than the
 window. The kinds: a run's ``report.html`` (a figure first: the scenario has no table), an
-experiment's (a table first), and ``reproduce``'s index, seed report and its runs' reports
-(seed 002's report opens on its headline figures: its paper lost its tables).
+experiment's (a table first), and ``reproduce all --quick``'s index, each seed's report and the
+report of every item it ran (seed 002's report opens on its headline figures: its paper lost its
+tables). The same ``reproduce all --quick`` folder is checked seed by seed
+(``_reproduced.check_reproduced``: every table and figure its index lists, written and linked):
+the end-to-end test of ``reproduce`` for every seed, run once in CI for both purposes.
 
 These need a browser, which pip cannot install: they carry the ``browser`` mark, the default
 selection leaves them out (``pyproject.toml``), and ``.ci/run`` installs Debian's ``chromium``
@@ -22,7 +25,9 @@ from pathlib import Path
 
 import pytest
 
+from _reproduced import check_reproduced
 from fuzzyflight.cli import main
+from fuzzyflight.reproduce import SEEDS
 
 pytestmark = pytest.mark.browser
 
@@ -90,13 +95,30 @@ def test_an_experiment_report_opens_on_its_table(tmp_path):
     assert_opens_on_main_content(out / "report.html", tmp_path, first="table")
 
 
-def test_reproduce_index_seed_report_and_run_reports_open_on_their_main_content(tmp_path):
-    out = tmp_path / "rep"
-    assert main(["reproduce", "seed002", "--quick", "--out", str(out)]) == 0
-    pages = [out / "index.html", out / "seed002" / "report.html", *sorted(out.glob("seed002/*/report.html"))]
-    assert len(pages) >= 4
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    """The folder of ``fuzzyflight reproduce all --quick``."""
+    out = tmp_path_factory.mktemp("reproduce") / "rep"
+    assert main(["reproduce", "all", "--quick", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.parametrize("seed", list(SEEDS))
+def test_reproduce_all_quick_writes_every_table_and_figure_each_seed_lists(reproduced, seed):
+    check_reproduced(reproduced, seed)
+
+
+@pytest.mark.parametrize("seed", list(SEEDS))
+def test_reproduce_seed_report_and_its_items_reports_open_on_their_main_content(reproduced, seed, tmp_path):
+    pages = [reproduced / seed / "report.html", *sorted(reproduced.glob(f"{seed}/*/report.html"))]
+    (summary,) = [s for s in json.loads((reproduced / "manifest.json").read_text())["summaries"] if s["seed"] == seed]
+    assert len(pages) == 1 + summary["items"]  # every scenario and experiment has its own report
     for page in pages:
         assert_opens_on_main_content(page, tmp_path)
+
+
+def test_reproduce_index_opens_on_its_table_and_seed_002_on_its_figures(reproduced, tmp_path):
+    assert_opens_on_main_content(reproduced / "index.html", tmp_path)
     # seed 002's paper lost its tables (its results survive as sentences): its report opens on the
     # headline figures, above the list of what is not reproduced and the folded details
-    assert first_screen(out / "seed002" / "report.html", tmp_path)["tag"] == "figure"
+    assert first_screen(reproduced / "seed002" / "report.html", tmp_path)["tag"] == "figure"

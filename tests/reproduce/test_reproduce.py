@@ -1,16 +1,17 @@
 """`fuzzyflight reproduce`: the plan of each seed (every registered experiment kept under --quick),
-the paper tables with their differences, and seeds 000 and 002 reproduced end to end with --quick
-(``_reproduced.check_reproduced``: the index and report parse, every file they name exists, the
-report opens on the paper's table or a figure); seed 001's end-to-end run is the fixture of its
-experiment tests (``tests/quadrotor/attitude/test_experiments_registered.py``)."""
+the paper tables with their differences, what a second run into the same folder removes.
+``reproduce --quick`` end to end: seed 001 as the fixture of its experiment tests
+(``tests/quadrotor/attitude/test_experiments_registered.py``), every seed in
+``tests/report/test_render_in_browser.py`` (``reproduce all --quick`` once, each folder checked by
+``_reproduced.check_reproduced`` and each page rendered; the CI's browser step)."""
 
 from __future__ import annotations
+
+import json
 
 import pandas as pd
 import pytest
 
-from _reproduced import check_reproduced
-from fuzzyflight.cli import main
 from fuzzyflight.core import registry
 from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.reproduce import SEEDS, seed_plan, with_differences
@@ -56,12 +57,15 @@ def test_a_shortened_scenario_drops_what_lies_beyond_its_end():
     assert full.spec.time.duration == 60.0
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", ["seed000", "seed002"])  # seed001: test_experiments_registered.py
-def test_reproduce_quick_writes_every_table_and_figure_its_index_lists(seed, tmp_path):
+def test_a_second_reproduce_removes_only_the_files_the_first_listed(tmp_path):
     out = tmp_path / "rep"
-    assert main(["reproduce", seed, "--quick", "--out", str(out)]) == 0
-    man = check_reproduced(out, seed)
-    # a second run into the same folder removes first the files this one lists, and only those
-    (out / "notes.txt").write_text("mine")
-    assert _previous_files(out) == man["files"] and "notes.txt" not in _previous_files(out)
+    (out / "seed002").mkdir(parents=True)
+    files = ["index.html", "seed002/report.html"]
+    for f in files:
+        (out / f).write_text("x")
+    (out / "notes.txt").write_text("mine")  # the user's
+    listed = [*files, "../outside.txt", "/etc/passwd"]  # never outside the folder
+    (out / "manifest.json").write_text(json.dumps({"kind": "reproduce", "files": listed}))
+    assert _previous_files(out) == files
+    (out / "manifest.json").write_text(json.dumps({"experiment": "gamma-tradeoff", "files": files}))
+    assert _previous_files(out) == []  # another command's folder: nothing of it is removed

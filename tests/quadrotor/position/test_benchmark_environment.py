@@ -163,8 +163,10 @@ def test_leaderboard_is_reproducible_and_every_cell_is_filled(tmp_path):
 def test_cells_on_a_dask_cluster_equal_the_local_cells():
     import pandas as pd
 
-    local = bm.cell_runs(["pid"], runs=1, seed=5)
-    remote = bm.cells_on_dask(["pid"], runs=1, seed=5, dask="local")
+    # the leaderboard test's runs and seed: pid's program is compiled already (here, and in the
+    # suite's compilation cache, which the cluster's workers read)
+    local = bm.cell_runs(["pid"], runs=2, seed=3)
+    remote = bm.cells_on_dask(["pid"], runs=2, seed=3, dask="local")
     pd.testing.assert_frame_equal(local, remote)
 
 
