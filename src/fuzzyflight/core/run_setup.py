@@ -13,7 +13,7 @@ import dataclasses
 import enum
 import os
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import Any, Protocol
 
 import jax.numpy as jnp
 import numpy as np
@@ -21,13 +21,14 @@ import numpy as np
 from .errors import ConfigError
 from .pytree import pytree_dataclass, static
 from .reference import Reference
-from .signals import Signal, Waveform
+from .signals import Signal
 
 __all__ = [
     "RunStatus",
     "Timing",
     "Events",
     "Channels",
+    "TimeFunction",
     "Setup",
     "SignalTable",
     "signal_table",
@@ -139,13 +140,22 @@ class Events:
         return dataclasses.replace(plant, **changes)
 
 
+class TimeFunction(Protocol):
+    """A scalar function of time: a :class:`~fuzzyflight.core.signals.Waveform`, or any pytree with
+    this call (a vehicle's wind model, say). ``t_hold`` is the start of the integration step, where
+    a discontinuous term is evaluated (see :meth:`fuzzyflight.core.signals.Waveform.__call__`)."""
+
+    def __call__(self, t: jnp.ndarray | float, t_hold: jnp.ndarray | float | None = None) -> jnp.ndarray: ...
+
+
 @pytree_dataclass
 class Channels:
-    """Additive waveforms on some components of a vector of length ``size``."""
+    """Additive scalar functions of time (``waves``, one per entry of ``index``) on some components
+    of a vector of length ``size``."""
 
     size: int = static(default=0)
     index: tuple[int, ...] = static(default=())
-    waves: tuple[Waveform, ...] = ()
+    waves: tuple[TimeFunction, ...] = ()
 
     def __call__(self, t: jnp.ndarray | float, t_hold: jnp.ndarray | float | None = None) -> jnp.ndarray:
         out = jnp.zeros(self.size)

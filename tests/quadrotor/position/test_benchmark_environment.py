@@ -4,6 +4,7 @@ and the leaderboard: reproducible for a fixed seed, every cell filled, failures 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax
@@ -78,6 +79,39 @@ def test_one_cosine_gust_profile():
     ref = np.where((tau >= 0) & (tau <= 2), 2.0 * (1 - np.cos(np.pi * tau)), 0.0)
     np.testing.assert_allclose(v, ref, atol=1e-12)
     assert v.max() == pytest.approx(4.0) and float(wind.force(jnp.asarray(3.5))[0]) == pytest.approx(1.0)
+
+
+def test_the_wind_force_is_the_runs_disturbance_on_the_plants_force_channels():
+    from fuzzyflight.core.signals import names
+    from fuzzyflight.scenarios import load
+
+    sc = load(bm.BASE)
+    case = next(c for c in bm.CASES if c.name == "turbulence")
+    plant, setup, batch, desc = bm.runs_of(sc, case, bm.CASES.index(case), 2, 0)
+    assert type(plant) is type(sc.true_plant())  # the seed's quadrotor itself, no wind plant
+    idx = [names(plant.disturbance_signals).index(a) for a in ("F_x", "F_y", "F_z")]
+    for r in range(2):  # run r's wind, as its batch sets it, against k_D·v_w(t) computed by hand
+        leaves = {k.split(".")[-1]: v[r] for k, v in batch.setup.items() if k.startswith("d_dynamics.waves.0.")}
+        for j in range(3):  # the three channels read the same drawn wind
+            for k, v in leaves.items():
+                np.testing.assert_array_equal(batch.setup[f"d_dynamics.waves.{j}.wind.{k}"][r], v)
+        d = setup.d_dynamics
+        d = jax.tree_util.tree_map(lambda x: x, d)
+        waves = tuple(
+            env.WindForce(
+                wind=dataclasses.replace(w.wind, **{k: jnp.asarray(v) for k, v in leaves.items()}), axis=w.axis
+            )
+            for w in d.waves
+        )
+        d = dataclasses.replace(d, waves=waves)
+        assert np.linalg.norm(leaves["mean"]) == pytest.approx(desc.wind[r], rel=1e-12)
+        for t in (0.0, 3.3333, 12.5, 29.99):
+            u = t / bm.TURB_PERIOD
+            i = min(int(math.floor(u)), len(leaves["turb"]) - 2)
+            turb = leaves["turb"][i] * (1 - (u - i)) + leaves["turb"][i + 1] * (u - i)
+            want = np.zeros(setup.d_dynamics.size)
+            want[idx] = bm.K_DRAG * (leaves["mean"] + turb)  # no gust in this case
+            np.testing.assert_allclose(np.asarray(d(jnp.asarray(t))), want, rtol=1e-12, atol=1e-15)
 
 
 def test_delay_shifts_the_command_by_exactly_the_configured_periods():

@@ -16,15 +16,16 @@ white noise, in the time domain at the mean wind speed V (Taylor's frozen turbul
 
 each discretised exactly for the sample period T (Van Loan 1978: ``x⁺ = e^{AT} x + w``,
 ``w ~ N(0, ∫₀ᵀ e^{Aτ}BBᵀe^{Aᵀτ} dτ)``), started from its stationary distribution, and linearly
-interpolated between samples. The wind acts on :class:`WindQuadrotor`, the simulated plant of the
-benchmark. Input delay: the controller's command reaches the rotors ``n``
+interpolated between samples. The wind's force is a dynamics disturbance of the run
+(:func:`wind_channels`: the plant's ``F_x``, ``F_y``, ``F_z`` channels), so the simulated plant
+is the seed's quadrotor itself. Input delay: the controller's command reaches the rotors ``n``
 control periods later (:class:`Delayed`).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import jax.numpy as jnp
 import numpy as np
@@ -33,8 +34,8 @@ import scipy.linalg
 from fuzzyflight.core.controller import Controller
 from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.core.pytree import pytree_dataclass, static
-
-from ._model import Quadrotor6DOF
+from fuzzyflight.core.run_setup import Channels
+from fuzzyflight.core.signals import names
 
 FT = 0.3048  # m per ft
 KNOT = 0.514444  # m/s per knot
@@ -139,17 +140,28 @@ class Wind:
 
 
 @pytree_dataclass
-class WindQuadrotor(Quadrotor6DOF):
-    """The seed's quadrotor flying in :class:`Wind` (its force adds to the external force F_x, F_y,
-    F_z). A simulated plant only: the controllers are built from the nominal
-    :class:`~._model.Quadrotor6DOF` and know nothing of the wind."""
+class WindForce:
+    """Component ``axis`` (0: x, 1: y, 2: z) of the force of :class:`Wind` [N], a scalar function
+    of time: a source of the run's dynamics disturbance on the plant's channel ``F_x``, ``F_y`` or
+    ``F_z`` (:func:`wind_channels`), as a ``[[disturbances]]`` waveform is. Continuous in ``t``,
+    so the hold time ``t_hold`` is not used."""
 
-    name: ClassVar[str] = "quadrotor-6dof-wind"
-    description: ClassVar[str] = "the seed-000 quadrotor in a wind field (benchmark plant)"
     wind: Wind = None
+    axis: int = static(0)
 
-    def dynamics(self, t, x, u, d):
-        return super().dynamics(t, x, u, d.at[0:3].add(self.wind.force(t)))
+    def __call__(self, t, t_hold=None):
+        return self.wind.force(t)[self.axis]
+
+
+def wind_channels(plant, wind: Wind) -> Channels:
+    """The dynamics disturbance of ``plant`` (a :class:`~._model.Quadrotor6DOF`) that is the wind's
+    force on its external-force channels ``F_x``, ``F_y``, ``F_z``. The plant stays the seed's
+    quadrotor; the wind is part of the run's setup, like every other disturbance."""
+    n = names(plant.disturbance_signals)
+    axes = ("F_x", "F_y", "F_z")
+    return Channels(
+        size=len(n), index=tuple(n.index(a) for a in axes), waves=tuple(WindForce(wind=wind, axis=j) for j in range(3))
+    )
 
 
 @pytree_dataclass
@@ -221,9 +233,10 @@ __all__ = [
     "Delayed",
     "DelayState",
     "Wind",
-    "WindQuadrotor",
+    "WindForce",
     "discretise_noise",
     "dryden_filter",
     "dryden_samples",
     "mil8785c_low_altitude",
+    "wind_channels",
 ]

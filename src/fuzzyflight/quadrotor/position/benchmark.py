@@ -89,21 +89,23 @@ def noise_seed(seed: int, r: int) -> int:
     return int(np.random.SeedSequence(seed, spawn_key=(r,)).generate_state(1)[0] % (2**31))
 
 
-def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, dict[str, np.ndarray], pd.DataFrame]:
-    """The true plant (:class:`._environment.WindQuadrotor`) and the setup of case ``case`` (number
-    ``i``), the plant parameters drawn for each replicate (``{path: (runs, ...)}``, a
-    :class:`fuzzyflight.Batch`'s ``plant``), and one row per run describing it (case, replicate,
-    noise seed, the drawn values)."""
+def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, Any, pd.DataFrame]:
+    """The true plant (the seed's quadrotor, with the case's rotor limit) and the setup of case
+    ``case`` (number ``i``; the wind is its dynamics disturbance, :func:`._environment.wind_channels`),
+    the :class:`fuzzyflight.Batch` of its ``runs`` replicates (noise seeds, the plant parameters and
+    the wind drawn for each), and one row per run describing it (case, replicate, noise seed, the
+    drawn values)."""
     from fuzzyflight.core.run_setup import Events
+    from fuzzyflight.core.sim import Batch
 
-    from ._environment import Wind, WindQuadrotor, dryden_samples, mil8785c_low_altitude
+    from ._environment import Wind, dryden_samples, mil8785c_low_altitude, wind_channels
 
     base = sc.true_plant()
     setup = sc.setup(base)
     T = setup.timing.duration
     n_turb = int(math.ceil(T / TURB_PERIOD)) + 2
     dry = mil8785c_low_altitude(DRYDEN_H, DRYDEN_W20)
-    drawn: dict[str, list] = {k: [] for k in ("m", "Ixx", "Iyy", "Izz", "wind.mean", "wind.gust", "wind.turb")}
+    drawn: dict[str, list] = {k: [] for k in ("m", "Ixx", "Iyy", "Izz", "mean", "gust", "turb")}
     rows = []
     for r in range(runs):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i, r)))
@@ -139,13 +141,24 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, dic
         turb=np.zeros((n_turb, 3)),
         turb_T=TURB_PERIOD,
     )
-    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
-    if case.omega_max is not None:
-        fields["omega_max"] = np.asarray(case.omega_max)
+    plant = base if case.omega_max is None else dataclasses.replace(base, omega_max=np.asarray(case.omega_max))
     ev = Events(params=("m",), ops=("add",), t=np.asarray([case.payload_t]), value=np.asarray([case.payload]))
-    setup = dataclasses.replace(setup, events=ev, noise_std=np.asarray(setup.noise_std) * case.noise_scale)
-    plant = WindQuadrotor(**fields, wind=wind)
-    return plant, setup, {k: np.stack(v) for k, v in drawn.items()}, pd.DataFrame(rows)
+    setup = dataclasses.replace(
+        setup,
+        events=ev,
+        noise_std=np.asarray(setup.noise_std) * case.noise_scale,
+        d_dynamics=wind_channels(plant, wind),
+    )
+    desc = pd.DataFrame(rows)
+    batch = Batch(
+        seeds=list(desc["seed"]),
+        plant={k: np.stack(drawn[k]) for k in ("m", "Ixx", "Iyy", "Izz")},
+        # the three force components read one wind: each gets the drawn values
+        setup={
+            f"d_dynamics.waves.{j}.wind.{k}": np.stack(drawn[k]) for j in range(3) for k in ("mean", "gust", "turb")
+        },
+    )
+    return plant, setup, batch, desc
 
 
 def cell_runs(
@@ -160,7 +173,7 @@ def cell_runs(
 
     Each (controller, case) cell is one vmapped batch of ``runs`` runs; all of a controller's cells
     have one structure and one shape, so the controller's program is compiled once."""
-    from fuzzyflight.core.sim import Batch, batch_metrics
+    from fuzzyflight.core.sim import batch_metrics
     from fuzzyflight.scenarios import load
 
     from ._environment import Delayed
@@ -185,17 +198,11 @@ def cell_runs(
             continue
         ctrl = sc.controller(name)
         rows = []
-        for case, (plant, setup, drawn, desc) in zip(cases, groups):
+        for case, (plant, setup, batch, desc) in zip(cases, groups):
             df = desc.copy()
             df.insert(0, "controller", name)
             try:
-                bm = batch_metrics(
-                    plant,
-                    Delayed.around(ctrl, case.delay, Tc, u0),
-                    setup,
-                    Batch(seeds=list(desc["seed"]), plant=drawn),
-                    sc.spec.metrics,
-                )
+                bm = batch_metrics(plant, Delayed.around(ctrl, case.delay, Tc, u0), setup, batch, sc.spec.metrics)
             except ConfigError as e:  # the controller cannot fly this case: a failed cell
                 df["status"], df["error"], df["t_fail"] = "error", str(e), math.nan
                 for m in metrics:
