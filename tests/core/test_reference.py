@@ -39,6 +39,24 @@ def test_waveform_derivatives_match_closed_forms(order):
     assert [n for n in out if n.endswith("phi")] == names
 
 
+def test_gust_term_and_its_derivatives_are_the_one_minus_cosine():
+    a, t0, t1 = 3.0, 1.0, 3.0  # peak 3 at t = 2 s
+    ref = WaveformReference(
+        names=("u",), units=("m/s",), waves=(waveform([{"kind": "gust", "value": a, "t0": t0, "t1": t1}]),), order=2
+    )
+    w = 2 * np.pi / (t1 - t0)
+    for t in (0.5, 1.0, 1.4, 2.0, 2.9, 3.0, 3.5):
+        d = np.asarray(jax.jit(ref.derivatives)(jnp.asarray(t)))[:, 0]
+        on = t0 <= t <= t1
+        want = [
+            0.5 * a * (1 - np.cos(w * (t - t0))),
+            0.5 * a * w * np.sin(w * (t - t0)),
+            0.5 * a * w**2 * np.cos(w * (t - t0)),
+        ]
+        np.testing.assert_allclose(d, np.where(on, want, 0.0), rtol=0, atol=1e-12)
+    assert float(ref(jnp.asarray(2.0))["u"]) == pytest.approx(a, rel=1e-15)
+
+
 def test_setpoint_derivatives_are_zero():
     ref = Setpoint(names=("x", "z"), units=("m", "m"), values=jnp.array([1.0, -2.0]), order=3)
     d = np.asarray(ref.derivatives(jnp.asarray(5.0)))

@@ -114,6 +114,13 @@ def test_a_nan_in_a_reference_waveform(tmp_path, capsys):
     assert "reference.signals.phi" in err and "amplitude" in err and "finite" in err
 
 
+def test_a_gust_that_ends_before_it_starts(tmp_path, capsys):
+    d = _builtin("quadrotor-payload")
+    d["disturbances"] = [{"channel": "dynamics.F_x", "kind": "gust", "value": 1.0, "t0": 12.0, "t1": 11.0}]
+    err = _refused(tmp_path, capsys, d)
+    assert "disturbances.0" in err and "a gust needs its end t1 after its start t0 (t0 = 12 s, t1 = 11.0 s)" in err
+
+
 def test_a_switch_given_as_one_half(tmp_path, capsys):
     d = _builtin("quadrotor-payload")
     d["controllers"] = ["afflc"]

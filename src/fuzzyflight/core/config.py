@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 from typing import Any, Literal, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .signals import WAVEFORM_KINDS
 
@@ -37,6 +37,14 @@ class TermSpec(BaseModel):
         if v not in WAVEFORM_KINDS:
             raise ValueError(f"unknown waveform kind {v!r}; expected one of {', '.join(WAVEFORM_KINDS)}")
         return v
+
+    @model_validator(mode="after")
+    def _gust_window(self) -> "TermSpec":
+        if self.kind == "gust" and (self.t1 is None or not self.t1 > (self.t0 or 0.0)):
+            raise ValueError(
+                f"a gust needs its end t1 after its start t0 (t0 = {self.t0 or 0.0:g} s, t1 = {self.t1} s)"
+            )
+        return self
 
     def as_dict(self) -> dict[str, Any]:
         return {k: v for k, v in self.model_dump().items() if v is not None}

@@ -175,7 +175,7 @@ class WaveformReference(Reference):
     """Each named signal is a :class:`~fuzzyflight.core.signals.Waveform` (sum of steps, ramps, sines)."""
 
     kind: ClassVar[str] = "waveform"
-    description: ClassVar[str] = "per-signal sums of constant/step/pulse/ramp/sine terms"
+    description: ClassVar[str] = "per-signal sums of constant/step/pulse/ramp/sine/gust terms"
     names: tuple[str, ...] = static(default=())
     units: tuple[str, ...] = static(default=())
     waves: tuple[Waveform, ...] = ()

@@ -61,7 +61,11 @@ class Waveform:
     ``pulse``    a · [t0 ≤ t < t1]                                        a, t0, t1
     ``ramp``     a · max(t − t0, 0)                                       a (slope), t0
     ``sine``     a · sin(2π f (t − t0) + φ) · [t ≥ t0]                    a, f [Hz], φ [rad], t0
+    ``gust``     a/2 · (1 − cos(2π (t − t0)/(t1 − t0))) · [t0 ≤ t ≤ t1]   a (peak), t0, t1
     ============ ======================================================== ==============
+
+    ``gust`` is the "1 − cosine" discrete gust of MIL-F-8785C §3.7.4 (there in velocity; here in
+    the unit of the channel it acts on), rising from 0 at t0 to its peak a at (t0 + t1)/2 and back.
     """
 
     kinds: tuple[str, ...] = static()
@@ -89,13 +93,18 @@ class Waveform:
                 v = a * jnp.maximum(t - t0, 0.0)
             elif kind == "sine":
                 v = jnp.where(t >= t0, a * jnp.sin(2 * jnp.pi * self.f[k] * (t - t0) + self.phi[k]), 0.0)
+            elif kind == "gust":  # continuous: evaluated at t; an empty window (t1 <= t0) is 0
+                width = self.t1[k] - t0
+                on = (t >= t0) & (t <= self.t1[k])
+                tau = jnp.where(on, (t - t0) / jnp.where(width > 0, width, 1.0), 0.0)
+                v = jnp.where(on, 0.5 * a * (1.0 - jnp.cos(2 * jnp.pi * tau)), 0.0)
             else:  # validated when built
                 raise ValueError(kind)
             total = total + v
         return total
 
 
-WAVEFORM_KINDS = ("constant", "step", "pulse", "ramp", "sine")
+WAVEFORM_KINDS = ("constant", "step", "pulse", "ramp", "sine", "gust")
 
 
 def waveform(terms: list[dict]) -> Waveform:

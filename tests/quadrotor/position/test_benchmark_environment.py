@@ -79,6 +79,11 @@ def test_one_cosine_gust_profile():
     ref = np.where((tau >= 0) & (tau <= 2), 2.0 * (1 - np.cos(np.pi * tau)), 0.0)
     np.testing.assert_allclose(v, ref, atol=1e-12)
     assert v.max() == pytest.approx(4.0) and float(wind.force(jnp.asarray(3.5))[0]) == pytest.approx(1.0)
+    # the scenario format's gust term (a [[disturbances]] entry), written separately, is the same gust
+    from fuzzyflight.core.signals import waveform
+
+    term = waveform([{"kind": "gust", "value": 4.0, "t0": 2.0, "t1": 2.0 + 2 * 1.5}])
+    np.testing.assert_allclose(np.asarray(jax.vmap(term)(jnp.asarray(t))), v, rtol=0, atol=1e-12)
 
 
 def test_the_wind_force_is_the_runs_disturbance_on_the_plants_force_channels():
