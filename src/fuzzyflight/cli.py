@@ -439,8 +439,8 @@ def _benchmark_parser(sub) -> None:
     s.add_argument(
         "--store",
         metavar="DIR",
-        help="keep each finished controller's runs in DIR; the same benchmark run again with DIR "
-        "simulates only what is missing (resumable)",
+        help="keep each finished cell's runs in DIR, a campaign results store; the same benchmark run "
+        "again with DIR simulates only what is missing (resumable)",
     )
     s.set_defaults(func="fuzzyflight.benchmark.cli:handler")
 

@@ -203,6 +203,23 @@ class Campaign:
             h.update(sc.digest().encode())
         return h.hexdigest()
 
+    def manifest(self) -> dict[str, Any]:
+        """What the results store records of this campaign (``campaign.json``, with
+        :meth:`payload` to rebuild it)."""
+        return dict(
+            kind="campaign",
+            name=self.spec.name,
+            n_runs=self.n_runs,
+            per_case=self.per_case,
+            cases=[
+                dict(case=c.index, scenario=self.scenarios[c.scenario].name, controller=c.controller)
+                for c in self.cases
+            ],
+            params=self.paths,
+            grid=[d.path for d in self.designs[0].grid],
+            **self.payload(),
+        )
+
     def payload(self) -> dict[str, Any]:
         """Everything a worker needs to rebuild this campaign (JSON-compatible; scenarios inline)."""
         return dict(

@@ -3,7 +3,8 @@
 Layout::
 
     OUT/
-      campaign.json            spec, scenarios (resolved), digest, run count, columns, units, versions
+      campaign.json            kind, name, digest, run count, what the runs are (a campaign: spec and
+                               scenarios resolved), versions
       runs/part-<first run>-<n runs>.parquet   one file per finished chunk
       report/                  written by ``fuzzyflight campaign report``
 
@@ -52,58 +53,54 @@ class Store:
         return json.loads(self.meta_file.read_text())
 
     @classmethod
-    def open(cls, root: str | Path, campaign) -> "Store":
-        """Create the folder for ``campaign``, or reopen it if it holds the same campaign.
+    def open(cls, root: str | Path, what) -> "Store":
+        """Create the folder for ``what``, or reopen it if it holds the same runs.
+
+        ``what`` is a :class:`~fuzzyflight.campaign.Campaign`, or any description of a set of
+        indexed runs with ``digest()`` (what determines the results) and ``manifest()`` (the
+        JSON metadata written to ``campaign.json``, with ``kind`` and ``name``), such as the
+        quadrotor benchmark's cells.
 
         Raises
         ------
         ConfigError
-            If the folder holds a different campaign (another spec, seed or scenario), is neither
-            empty nor a campaign results folder (files of someone else's), or cannot be created.
+            If the folder holds other runs (another digest: spec, seed or scenario), is neither
+            empty nor a results folder (files of someone else's), or cannot be created.
         """
         store = cls(root)
+        manifest = what.manifest()
+        kind = manifest["kind"]
         if store.root.exists() and not store.root.is_dir():
-            raise ConfigError("exists and is not a folder; give a folder for the campaign results", source=str(root))
+            raise ConfigError(f"exists and is not a folder; give a folder for the {kind} results", source=str(root))
         if store.root.is_dir() and not store.meta_file.is_file() and store._foreign():
             raise ConfigError(
-                "is a non-empty folder that is not a campaign results folder (no campaign.json); "
+                f"is a non-empty folder that is not a {kind} results folder (no campaign.json); "
                 "refusing to write into it, give an empty or new folder as --out",
                 source=str(root),
             )
         try:
             store.runs_dir.mkdir(parents=True, exist_ok=True)
         except OSError as e:
-            raise ConfigError(
-                f"cannot create the campaign results folder: {e.strerror or e}", source=str(root)
-            ) from None
+            raise ConfigError(f"cannot create the {kind} results folder: {e.strerror or e}", source=str(root)) from None
         for f in store.runs_dir.glob(_TMP + "*"):  # leftovers of an interrupted write
             f.unlink()
-        digest = campaign.digest()
+        digest = what.digest()
         if store.meta_file.is_file():
             old = store.meta()
             if old.get("digest") != digest:
                 raise ConfigError(
-                    f"this folder holds another campaign ({old.get('name')!r}, digest "
-                    f"{str(old.get('digest'))[:12]}, not {digest[:12]}); use another --out",
+                    f"this folder holds another {old.get('kind', 'campaign')} ({old.get('name')!r}, digest "
+                    f"{str(old.get('digest'))[:12]}, not {digest[:12]}); use another folder",
                     source=str(store.root),
                 )
             return store
         from ..core.provenance import git_state, versions
 
         meta = dict(
-            name=campaign.spec.name,
-            n_runs=campaign.n_runs,
-            per_case=campaign.per_case,
-            cases=[
-                dict(case=c.index, scenario=campaign.scenarios[c.scenario].name, controller=c.controller)
-                for c in campaign.cases
-            ],
-            params=campaign.paths,
-            grid=[d.path for d in campaign.designs[0].grid],
+            **manifest,
             created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             versions=versions(),
             git=git_state(),
-            **campaign.payload(),
         )
         _atomic_text(store.meta_file, json.dumps(meta, indent=1, default=float))
         return store

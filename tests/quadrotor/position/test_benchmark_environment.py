@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 import scipy.signal
 
+import fuzzyflight as ff
+from fuzzyflight.campaign import Store
 from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.quadrotor.position import _environment as env
 from fuzzyflight.quadrotor.position import benchmark as bm
@@ -172,13 +174,20 @@ def test_leaderboard_is_reproducible_and_every_cell_is_filled(tmp_path):
     a = bm.cell_runs(["pid", "lqr"], runs=2, seed=3, cases=cases, store=tmp_path / "cells")
     b = bm.cell_runs(["pid", "lqr"], runs=2, seed=3, cases=cases)
     pd.testing.assert_frame_equal(a, b)
+    assert a["run"].tolist() == list(range(2 * len(cases) * 2))  # controller, case, replicate
+    # the store is a campaign results folder: one part per cell, read back by the campaign's reader
+    store = Store(tmp_path / "cells")
+    assert store.meta()["kind"] == "benchmark" and len(store.parts()) == 2 * len(cases)
+    pd.testing.assert_frame_equal(ff.load_results(tmp_path / "cells"), a)
     # resumed: what the store holds is read back, not simulated, and is the same
-    stored = sorted(p.name for p in (tmp_path / "cells").iterdir())
-    assert len(stored) == 3 and stored[0] == "benchmark.json" and stored[1].startswith("lqr-")
-    (tmp_path / "cells" / stored[2]).unlink()  # pid's: simulated again, lqr's read
+    lost = store.parts()[:3]  # pid's first three cells
+    kept = {p: p.stat().st_mtime_ns for p in store.parts()[3:]}
+    for p in lost:
+        p.unlink()
     pd.testing.assert_frame_equal(
         bm.cell_runs(["pid", "lqr"], runs=2, seed=3, cases=cases, store=tmp_path / "cells"), a
     )
+    assert all(p.is_file() for p in lost) and {p: p.stat().st_mtime_ns for p in store.parts()[3:]} == kept
     with pytest.raises(ConfigError, match="another benchmark"):
         bm.cell_runs(["pid"], runs=2, seed=4, cases=cases, store=tmp_path / "cells")
     cells, overall = bm.leaderboard(a)
@@ -199,13 +208,17 @@ def test_leaderboard_is_reproducible_and_every_cell_is_filled(tmp_path):
 
 
 @pytest.mark.slow
-def test_cells_on_a_dask_cluster_equal_the_local_cells():
+def test_cells_on_a_dask_cluster_equal_the_local_cells(tmp_path):
     import pandas as pd
 
     # the leaderboard test's runs and seed: pid's program is compiled already (here, and in the
-    # suite's compilation cache, which the cluster's workers read)
-    local = bm.cell_runs(["pid"], runs=2, seed=3)
-    remote = bm.cells_on_dask(["pid"], runs=2, seed=3, dask="local")
+    # suite's compilation cache, which the cluster's workers read); lqr's cells are stored already,
+    # so only pid's are a task, and its rows are indexed after lqr's in the store
+    local = bm.cell_runs(["lqr", "pid"], runs=2, seed=3)
+    bm.cell_runs(["lqr", "pid"], runs=2, seed=3, cases=bm.CASES, store=tmp_path / "cells")
+    for p in Store(tmp_path / "cells").parts()[len(bm.CASES) :]:  # pid's cells lost
+        p.unlink()
+    remote = bm.cells_on_dask(["lqr", "pid"], runs=2, seed=3, dask="local", store=tmp_path / "cells")
     pd.testing.assert_frame_equal(local, remote)
 
 

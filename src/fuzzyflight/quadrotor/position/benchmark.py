@@ -164,43 +164,44 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, Any
 def cell_runs(
     controllers: list[str], *, runs: int, seed: int = 0, cases=CASES, scenario=None, progress=None, store=None
 ) -> pd.DataFrame:
-    """One row per run of every controller × case × replicate: the run's description, ``controller``,
-    ``status`` (``completed``, ``non_finite``, ``out_of_bounds`` or ``error``), ``error``, ``t_fail``
-    and ``metric.<name>`` for every metric of the base scenario (NaN for a run that did not complete).
-    ``scenario``: the base case (default: the built-in ``quadrotor-benchmark``; a variant with another
-    time grid for convergence checks). ``store``: a folder that keeps each controller's rows
-    (:class:`CellStore`) and is read instead of simulating them again.
+    """One row per run of every controller × case × replicate: ``run`` (the index of :class:`Cells`),
+    the run's description, ``controller``, ``status`` (``completed``, ``non_finite``,
+    ``out_of_bounds`` or ``error``), ``error``, ``t_fail`` and ``metric.<name>`` for every metric of
+    the base scenario (NaN for a run that did not complete). ``scenario``: the base case (default:
+    the built-in ``quadrotor-benchmark``; a variant with another time grid for convergence checks).
+    ``store``: a campaign results folder (:class:`fuzzyflight.campaign.Store`) that keeps each
+    finished cell's rows and is read instead of simulating them again.
 
     Each (controller, case) cell is one vmapped batch of ``runs`` runs; all of a controller's cells
     have one structure and one shape, so the controller's program is compiled once."""
+    from fuzzyflight.campaign import Store
     from fuzzyflight.core.sim import batch_metrics
     from fuzzyflight.scenarios import load
 
     from ._environment import Delayed
 
-    if not (isinstance(runs, int) and runs >= 1):
-        raise ConfigError(f"runs must be an integer >= 1, got {runs!r}")
     sc = load(BASE) if scenario is None else scenario
-    for name in controllers:  # every name checked before anything is compiled
-        sc.controller(name)
-    kept = CellStore(store, sc, cases, runs, seed) if store else None
-    todo = [n for n in controllers if kept is None or not kept.has(n)]
-    groups = [runs_of(sc, c, i, runs, seed) for i, c in enumerate(cases)] if todo else []
+    cells = Cells(sc, tuple(controllers), tuple(cases), runs, seed)  # every input checked before compiling
+    kept = Store.open(store, cells) if store else None
+    done = set(kept.done_runs().tolist()) if kept is not None else set()
+    groups: list = []
     Tc = sc.timing().control_period
     u0 = np.full(4, float(sc.nominal_plant().hover_speed()))
     metrics = _metric_names(sc)
     out = []
-    for name in controllers:
-        if name not in todo:
-            out.append(kept.load(name))
-            if progress is not None:
-                progress(name)
-            continue
-        ctrl = sc.controller(name)
-        rows = []
-        for case, (plant, setup, batch, desc) in zip(cases, groups):
+    for ci, name in enumerate(controllers):
+        ctrl = None
+        for i, case in enumerate(cases):
+            index = cells.runs_of(ci, i)
+            if done.issuperset(index.tolist()):
+                continue
+            if not groups:  # the draws of every case, once, when the first cell is simulated
+                groups = [runs_of(sc, c, j, runs, seed) for j, c in enumerate(cases)]
+            plant, setup, batch, desc = groups[i]
+            ctrl = ctrl or sc.controller(name)
             df = desc.copy()
             df.insert(0, "controller", name)
+            df.insert(0, "run", index)
             try:
                 bm = batch_metrics(plant, Delayed.around(ctrl, case.delay, Tc, u0), setup, batch, sc.spec.metrics)
             except ConfigError as e:  # the controller cannot fly this case: a failed cell
@@ -212,65 +213,69 @@ def cell_runs(
                 df["status"], df["error"], df["t_fail"] = status, "", np.asarray(bm.t_fail, dtype=float)
                 for m in metrics:
                     df[f"metric.{m}"] = np.where(status == "completed", np.asarray(bm.values[m], dtype=float), math.nan)
-            rows.append(df)
-        rows = pd.concat(rows, ignore_index=True)
-        if kept is not None:
-            kept.save(name, rows)
-        out.append(rows)
+            if kept is not None:
+                kept.write(df)
+            out.append(df)
         if progress is not None:
             progress(name)
+    if kept is not None:
+        return kept.load()
     return pd.concat(out, ignore_index=True)
 
 
-class CellStore:
-    """A folder of finished controllers' rows (one Parquet file per controller and gains, written
-    atomically) and ``benchmark.json``, the digest of what they answer (base scenario, cases, runs, seed): a
-    benchmark interrupted and run again with the same folder simulates only the controllers not yet
-    stored; a different benchmark is refused."""
+@dataclasses.dataclass(frozen=True)
+class Cells:
+    """The runs of a benchmark, indexed for a campaign results store
+    (:meth:`fuzzyflight.campaign.Store.open`): controller ``c`` (its position in ``controllers``),
+    case ``i``, replicate ``r`` is run ``(c · n_cases + i) · runs + r``. Its digest is that of the
+    base scenario (gains included), the controllers, the cases, ``runs`` and ``seed``: a benchmark
+    interrupted and run again into the same folder simulates only the cells not yet stored, and
+    another benchmark is refused."""
 
-    def __init__(self, folder, sc, cases, runs: int, seed: int):
+    scenario: Any
+    controllers: tuple[str, ...]
+    cases: tuple[Case, ...]
+    runs: int
+    seed: int
+
+    def __post_init__(self):
+        if not (isinstance(self.runs, int) and self.runs >= 1):
+            raise ConfigError(f"runs must be an integer >= 1, got {self.runs!r}")
+        if len(set(self.controllers)) != len(self.controllers) or not self.controllers:
+            raise ConfigError(f"controllers must be a non-empty list without repeats, got {list(self.controllers)}")
+        for name in self.controllers:  # every name checked before anything is compiled
+            self.scenario.controller(name)
+
+    def runs_of(self, c: int, i: int) -> np.ndarray:
+        """The run indices of controller ``c``'s cell of case ``i``."""
+        first = (c * len(self.cases) + i) * self.runs
+        return np.arange(first, first + self.runs, dtype=np.int64)
+
+    def _what(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario.digest(),
+            "controllers": list(self.controllers),
+            "cases": [dataclasses.asdict(c) for c in self.cases],
+            "runs": self.runs,
+            "seed": self.seed,
+        }
+
+    def digest(self) -> str:
         import hashlib
         import json
-        from pathlib import Path
 
-        self.folder, self.sc = Path(folder), sc
-        what = {"scenario": sc.digest(), "cases": [dataclasses.asdict(c) for c in cases], "runs": runs, "seed": seed}
-        digest = hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()
-        meta = self.folder / "benchmark.json"
-        if meta.exists():
-            if json.loads(meta.read_text()).get("digest") != digest:
-                raise ConfigError(
-                    f"{self.folder} holds the runs of another benchmark (other scenario, cases, runs "
-                    f"or seed); use another folder"
-                )
-        else:
-            self.folder.mkdir(parents=True, exist_ok=True)
-            meta.write_text(json.dumps({"digest": digest, **what}, indent=1))
+        return hashlib.sha256(json.dumps(self._what(), sort_keys=True).encode()).hexdigest()
 
-    def _path(self, name: str):
-        """``<name>-<gains digest>.parquet``: a controller whose gains changed is simulated again."""
-        import hashlib
-        import json
-
-        ctrl = self.sc.controller(name)
-        gains = {k: np.asarray(getattr(ctrl, k)).tolist() for k in ctrl.parameters()}
-        return (
-            self.folder
-            / f"{name}-{hashlib.sha256(json.dumps(gains, sort_keys=True).encode()).hexdigest()[:12]}.parquet"
+    def manifest(self) -> dict[str, Any]:
+        return dict(
+            kind="benchmark",
+            name=f"benchmark-quadrotor ({self.scenario.name})",
+            digest=self.digest(),
+            n_runs=len(self.controllers) * len(self.cases) * self.runs,
+            per_case=self.runs,
+            **{k: v for k, v in self._what().items() if k != "scenario"},
+            scenario=dict(source=self.scenario.source, data=self.scenario.resolved()),
         )
-
-    def has(self, name: str) -> bool:
-        return self._path(name).exists()
-
-    def load(self, name: str) -> pd.DataFrame:
-        return pd.read_parquet(self._path(name))
-
-    def save(self, name: str, rows: pd.DataFrame) -> None:
-        import os
-
-        tmp = self.folder / f".{name}.parquet.tmp"  # renamed into place: a stored file is complete
-        rows.to_parquet(tmp, index=False)
-        os.replace(tmp, self._path(name))
 
 
 def _metric_names(sc) -> list[str]:
@@ -349,23 +354,37 @@ def cells_on_dask(controllers: list[str], *, runs: int, seed: int, dask: str, st
     """:func:`cell_runs` with one task per controller on a Dask cluster (the campaign's
     :class:`~fuzzyflight.campaign.DaskBackend`: ``dask = "local"`` starts a LocalCluster, else the
     scheduler's address); the rows are those of a local run (every draw is a function of the seed).
-    With ``store``, controllers already stored are read, the others stored as their tasks finish."""
-    from fuzzyflight.campaign import DaskBackend
+    With ``store`` (a campaign results folder), cells already stored are read, each controller's
+    rows stored as its task finishes."""
+    from fuzzyflight.campaign import DaskBackend, Store
     from fuzzyflight.scenarios import load
 
-    kept = CellStore(store, load(BASE), CASES, runs, seed) if store else None
-    todo = [n for n in controllers if kept is None or not kept.has(n)]
+    cells = Cells(load(BASE), tuple(controllers), CASES, runs, seed)
+    kept = Store.open(store, cells) if store else None
+    done = set(kept.done_runs().tolist()) if kept is not None else set()
+    todo = [
+        (c, name)
+        for c, name in enumerate(controllers)
+        if not all(done.issuperset(cells.runs_of(c, i).tolist()) for i in range(len(CASES)))
+    ]
     got = {}
     if todo:
         from distributed import as_completed
 
         with DaskBackend(None if dask == "local" else dask) as be:
-            futures = {be.client.submit(cell_runs, [name], runs=runs, seed=seed, pure=False): name for name in todo}
+            futures = {
+                be.client.submit(cell_runs, [name], runs=runs, seed=seed, pure=False): (c, name) for c, name in todo
+            }
             for fut in as_completed(futures):
-                got[futures[fut]] = fut.result()
+                c, name = futures[fut]
+                rows = fut.result()
+                rows["run"] += cells.runs_of(c, 0)[0]  # the task's rows are indexed as a benchmark of one
+                got[name] = rows
                 if kept is not None:
-                    kept.save(futures[fut], got[futures[fut]])
-    return pd.concat([got[n] if n in got else kept.load(n) for n in controllers], ignore_index=True)
+                    kept.write(rows[~rows["run"].isin(list(done))])
+    if kept is not None:
+        return kept.load()
+    return pd.concat([got[n] for n in controllers], ignore_index=True)
 
 
 def experiment(
@@ -380,7 +399,7 @@ def experiment(
     """The benchmark as an experiment report: leaderboard, cells, every run; ``quick`` = 3 runs per
     cell (default 20); ``controllers`` default: the base scenario's list (all of them); ``dask``:
     ``"local"`` or a scheduler address to fly the controllers as tasks of a Dask cluster; ``store``:
-    a folder that keeps each finished controller's runs (:class:`CellStore`: resumable)."""
+    a campaign results folder that keeps each finished cell's runs (:class:`Cells`: resumable)."""
     from fuzzyflight.experiments import ExperimentReport
     from fuzzyflight.scenarios import load
 
@@ -427,7 +446,7 @@ __all__ = [
     "BASE",
     "CASES",
     "Case",
-    "CellStore",
+    "Cells",
     "cell_runs",
     "cells_on_dask",
     "experiment",
