@@ -141,8 +141,8 @@ class Events:
 
 
 class TimeFunction(Protocol):
-    """A scalar function of time: a :class:`~fuzzyflight.core.signals.Waveform`, or any pytree with
-    this call (a vehicle's wind model, say). ``t_hold`` is the start of the integration step, where
+    """A function of time: a :class:`~fuzzyflight.core.signals.Waveform` (scalar), or any pytree
+    with this call (a vehicle's wind model, say). ``t_hold`` is the start of the integration step, where
     a discontinuous term is evaluated (see :meth:`fuzzyflight.core.signals.Waveform.__call__`)."""
 
     def __call__(self, t: jnp.ndarray | float, t_hold: jnp.ndarray | float | None = None) -> jnp.ndarray: ...
@@ -150,17 +150,21 @@ class TimeFunction(Protocol):
 
 @pytree_dataclass
 class Channels:
-    """Additive scalar functions of time (``waves``, one per entry of ``index``) on some components
-    of a vector of length ``size``."""
+    """Additive functions of time on some components of a vector of length ``size``: ``waves[k]``
+    adds to component ``index[k]`` (a scalar function, such as a
+    :class:`~fuzzyflight.core.signals.Waveform`), or to the components ``index[k]`` (a tuple) when
+    it returns one value per component (a vehicle's wind force on its three force channels)."""
 
     size: int = static(default=0)
-    index: tuple[int, ...] = static(default=())
+    index: tuple[int | tuple[int, ...], ...] = static(default=())
     waves: tuple[TimeFunction, ...] = ()
 
     def __call__(self, t: jnp.ndarray | float, t_hold: jnp.ndarray | float | None = None) -> jnp.ndarray:
         out = jnp.zeros(self.size)
         for i, w in zip(self.index, self.waves):
-            out = out.at[i].add(w(t, t_hold))
+            v = w(t, t_hold)
+            for j, k in enumerate((i,) if isinstance(i, int) else i):  # static indices: no scatter
+                out = out.at[k].add(v if isinstance(i, int) else v[j])
         return out
 
 

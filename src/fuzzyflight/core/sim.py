@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..runtime.batch import concat, run_in_chunks
+from ..runtime.batch import BatchedLeaves, concat, run_in_chunks
 from ..runtime.devices import gc_paused
 from ..runtime.devices import jit as _jit
 from ..runtime.fast_loop import closed_loop_one
@@ -44,9 +44,15 @@ __all__ = ["Batch", "simulate", "simulate_batch", "batch_metrics", "stack"]
 _run = _jit(closed_loop_one)
 
 
+def _in_axes(axis):
+    """A ``vmap`` axis: 0, None, or the per-leaf axes of :class:`~fuzzyflight.runtime.batch.BatchedLeaves`."""
+    return axis.in_axes() if isinstance(axis, BatchedLeaves) else axis
+
+
 @functools.cache
 def _batched(plant_axis, controller_axis, setup_axis):
-    return _jit(jax.vmap(closed_loop_one, in_axes=(plant_axis, controller_axis, setup_axis, 0)))
+    axes = (plant_axis, controller_axis, _in_axes(setup_axis), 0)
+    return _jit(jax.vmap(closed_loop_one, in_axes=axes))
 
 
 @functools.lru_cache(maxsize=64)
@@ -59,7 +65,7 @@ def _batched_metrics(plant_axis, controller_axis, setup_axis, plan: MetricPlan, 
         cols = log_columns(out["logs"], table, only=plan.needed, xp=jnp)
         return dict(values=plan(out["logs"]["t"], cols), status=out["status"], t_fail=out["t_fail"])
 
-    return _jit(jax.vmap(one, in_axes=(plant_axis, controller_axis, setup_axis, 0)))
+    return _jit(jax.vmap(one, in_axes=(plant_axis, controller_axis, _in_axes(setup_axis), 0)))
 
 
 def log_bytes(setup: Setup, table) -> int:
@@ -138,20 +144,26 @@ class Batch:
 
     def apply(
         self, plant: Plant, controller: Controller, setup: Setup
-    ) -> tuple[tuple[Plant, Controller, Setup], tuple[bool, bool, bool]]:
+    ) -> tuple[tuple[Plant, Controller, Setup], tuple[bool, bool, "bool | BatchedLeaves"]]:
         """The plant, controller and setup of the batch, each stacked along a leading axis of
-        :attr:`size` runs where the batch varies it, and whether it is (the ``vmap`` axes)."""
+        :attr:`size` runs where the batch varies it, and whether it is (the ``vmap`` axes). Of the
+        setup only the leaves the batch sets are stacked (:class:`BatchedLeaves`): the reference,
+        the time grid and every other shared leaf are computed once per batch, not once per run."""
         B = self.size
         if self.plant:
             _check_paths(plant, self.plant, "plant", "parameter")
             plant = _edited(plant, self.plant, B)
         if self.gains:
             controller = stack([controller.with_gains(**{k: v[i] for k, v in self.gains.items()}) for i in range(B)])
+        setup_axes: bool | BatchedLeaves = False
         if self.setup:
             if "noise_std" in self.setup and not setup.has_noise:
                 setup = dataclasses.replace(setup, has_noise=True)
-            setup = _edited(setup, self.setup, B)
-        return (plant, controller, setup), (bool(self.plant), bool(self.gains), bool(self.setup))
+            base = setup
+            for path, v in self.setup.items():
+                setup = _replace_path(setup, path, path.split("."), v, runs=B)
+            setup_axes = BatchedLeaves.of(base, setup)
+        return (plant, controller, setup), (bool(self.plant), bool(self.gains), setup_axes)
 
 
 def _as_batch(batch: "Batch | int | Sequence[int] | np.ndarray | jax.Array") -> Batch:
@@ -174,12 +186,17 @@ def _edited(base, values: Mapping[str, Any], B: int):
     return stacked
 
 
-def _replace_path(obj, path: str, parts: list[str], value):
+def _replace_path(obj, path: str, parts: list[str], value, runs: int | None = None):
+    """``obj`` with the leaf at ``parts`` replaced by ``value``: the leaf's per-run values (its own
+    shape with ``runs`` first) where ``runs`` is given, else a value of the (already stacked) leaf's
+    shape."""
     head, rest = parts[0], parts[1:]
     if isinstance(obj, tuple) and head.isdigit() and int(head) < len(obj):
         items = list(obj)
         items[int(head)] = (
-            _replace_path(items[int(head)], path, rest, value) if rest else _leaf(obj[int(head)], path, value)
+            _replace_path(items[int(head)], path, rest, value, runs)
+            if rest
+            else _leaf(obj[int(head)], path, value, runs)
         )
         return tuple(items)
     fields = {f.name: f for f in dataclasses.fields(obj)} if dataclasses.is_dataclass(obj) else {}
@@ -187,16 +204,17 @@ def _replace_path(obj, path: str, parts: list[str], value):
         raise ConfigError(f"no batched value at {path!r}: {head!r} is not a leaf or node of {type(obj).__name__}")
     old = getattr(obj, head)
     return dataclasses.replace(
-        obj, **{head: _replace_path(old, path, rest, value) if rest else _leaf(old, path, value)}
+        obj, **{head: _replace_path(old, path, rest, value, runs) if rest else _leaf(old, path, value, runs)}
     )
 
 
-def _leaf(old, path: str, value):
-    if not isinstance(old, jax.Array):
+def _leaf(old, path: str, value, runs: int | None = None):
+    if not isinstance(old, (jax.Array, np.ndarray)):
         raise ConfigError(f"no batched value at {path!r}: it is not an array leaf")
     new = jnp.asarray(value, dtype=old.dtype)
-    if new.shape != old.shape:
-        raise ConfigError(f"Batch value at {path!r} has shape {new.shape}; expected {old.shape} (runs first)")
+    shape = old.shape if runs is None else (runs, *old.shape)
+    if new.shape != shape:
+        raise ConfigError(f"Batch value at {path!r} has shape {new.shape}; expected {shape} (runs first)")
     return new
 
 
@@ -334,8 +352,8 @@ def batch_metrics(
     )
 
 
-def _axes(flags: tuple[bool, ...]) -> tuple[int | None, ...]:
-    return tuple(0 if f else None for f in flags)
+def _axes(flags: tuple["bool | BatchedLeaves", ...]) -> tuple["int | None | BatchedLeaves", ...]:
+    return tuple(f if isinstance(f, BatchedLeaves) else 0 if f else None for f in flags)
 
 
 def _keys(seeds) -> jax.Array:

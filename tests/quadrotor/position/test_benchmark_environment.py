@@ -98,19 +98,10 @@ def test_the_wind_force_is_the_runs_disturbance_on_the_plants_force_channels():
     assert type(plant) is type(sc.true_plant())  # the seed's quadrotor itself, no wind plant
     idx = [names(plant.disturbance_signals).index(a) for a in ("F_x", "F_y", "F_z")]
     for r in range(2):  # run r's wind, as its batch sets it, against k_D·v_w(t) computed by hand
-        leaves = {k.split(".")[-1]: v[r] for k, v in batch.setup.items() if k.startswith("d_dynamics.waves.0.")}
-        for j in range(3):  # the three channels read the same drawn wind
-            for k, v in leaves.items():
-                np.testing.assert_array_equal(batch.setup[f"d_dynamics.waves.{j}.wind.{k}"][r], v)
-        d = setup.d_dynamics
-        d = jax.tree_util.tree_map(lambda x: x, d)
-        waves = tuple(
-            env.WindForce(
-                wind=dataclasses.replace(w.wind, **{k: jnp.asarray(v) for k, v in leaves.items()}), axis=w.axis
-            )
-            for w in d.waves
-        )
-        d = dataclasses.replace(d, waves=waves)
+        leaves = {k.split(".")[-1]: v[r] for k, v in batch.setup.items()}
+        assert set(batch.setup) == {f"d_dynamics.waves.0.wind.{k}" for k in ("mean", "gust", "turb")}
+        wind = dataclasses.replace(setup.d_dynamics.waves[0].wind, **{k: jnp.asarray(v) for k, v in leaves.items()})
+        d = dataclasses.replace(setup.d_dynamics, waves=(env.WindForce(wind=wind),))
         assert np.linalg.norm(leaves["mean"]) == pytest.approx(desc.wind[r], rel=1e-12)
         for t in (0.0, 3.3333, 12.5, 29.99):
             u = t / bm.TURB_PERIOD

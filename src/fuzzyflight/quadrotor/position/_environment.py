@@ -141,16 +141,15 @@ class Wind:
 
 @pytree_dataclass
 class WindForce:
-    """Component ``axis`` (0: x, 1: y, 2: z) of the force of :class:`Wind` [N], a scalar function
-    of time: a source of the run's dynamics disturbance on the plant's channel ``F_x``, ``F_y`` or
-    ``F_z`` (:func:`wind_channels`), as a ``[[disturbances]]`` waveform is. Continuous in ``t``,
-    so the hold time ``t_hold`` is not used."""
+    """The force of :class:`Wind` (3,) [N] as a function of time: the source of the run's dynamics
+    disturbance on the plant's channels ``F_x``, ``F_y``, ``F_z`` (:func:`wind_channels`), as a
+    ``[[disturbances]]`` waveform is on one channel. Continuous in ``t``, so the hold time
+    ``t_hold`` is not used."""
 
     wind: Wind = None
-    axis: int = static(0)
 
     def __call__(self, t, t_hold=None):
-        return self.wind.force(t)[self.axis]
+        return self.wind.force(t)
 
 
 def wind_channels(plant, wind: Wind) -> Channels:
@@ -158,10 +157,7 @@ def wind_channels(plant, wind: Wind) -> Channels:
     force on its external-force channels ``F_x``, ``F_y``, ``F_z``. The plant stays the seed's
     quadrotor; the wind is part of the run's setup, like every other disturbance."""
     n = names(plant.disturbance_signals)
-    axes = ("F_x", "F_y", "F_z")
-    return Channels(
-        size=len(n), index=tuple(n.index(a) for a in axes), waves=tuple(WindForce(wind=wind, axis=j) for j in range(3))
-    )
+    return Channels(size=len(n), index=(tuple(n.index(a) for a in ("F_x", "F_y", "F_z")),), waves=(WindForce(wind),))
 
 
 @pytree_dataclass

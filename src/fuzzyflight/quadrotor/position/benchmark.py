@@ -153,10 +153,7 @@ def runs_of(sc, case: Case, i: int, runs: int, seed: int) -> tuple[Any, Any, Any
     batch = Batch(
         seeds=list(desc["seed"]),
         plant={k: np.stack(drawn[k]) for k in ("m", "Ixx", "Iyy", "Izz")},
-        # the three force components read one wind: each gets the drawn values
-        setup={
-            f"d_dynamics.waves.{j}.wind.{k}": np.stack(drawn[k]) for j in range(3) for k in ("mean", "gust", "turb")
-        },
+        setup={f"d_dynamics.waves.0.wind.{k}": np.stack(drawn[k]) for k in ("mean", "gust", "turb")},
     )
     return plant, setup, batch, desc
 
