@@ -181,6 +181,17 @@ def test_batched_setup_values_equal_runs_of_the_edited_setups(make_scenario):
             np.testing.assert_allclose(batch.run(i)[sig], single[sig], rtol=0, atol=1e-12)
     assert np.array_equal(batch.run(0)["meas.q"], batch.run(0)["state.q"])  # zero noise in run 0
     assert not np.allclose(batch.run(1)["meas.q"], batch.run(1)["state.q"])
+    # only the leaves the batch sets carry the run axis; the others (reference, bounds, the
+    # waveform's times) are shared by the runs and computed once
+    from fuzzyflight.runtime.batch import BatchedLeaves
+
+    b = Batch(seeds=[4, 5, 6], setup={"x0": x0, "d_input.waves.0.a": amp})
+    (_, _, edited), (_, _, axes) = b.apply(plant, ctrl, setup)
+    assert isinstance(axes, BatchedLeaves) and sum(axes.mask) == 2
+    assert edited.x0.shape == (3, 2) and edited.d_input.waves[0].a.shape == (3, *wave.a.shape)
+    assert edited.lower is setup.lower and edited.d_input.waves[0].t0 is wave.t0
+    in_axes = axes.in_axes()
+    assert (in_axes.x0, in_axes.d_input.waves[0].a, in_axes.lower, in_axes.d_input.waves[0].t0) == (0, 0, None, None)
 
 
 def test_run_status_detected_and_other_runs_unaffected(make_scenario):

@@ -199,18 +199,24 @@ def test_leaderboard_is_reproducible_and_every_cell_is_filled(tmp_path):
 
 
 @pytest.mark.slow
-def test_cells_on_a_dask_cluster_equal_the_local_cells(tmp_path):
+def test_cells_on_a_dask_cluster_equal_the_local_cells(tmp_path, monkeypatch):
     import pandas as pd
 
     # the leaderboard test's runs and seed: pid's program is compiled already (here, and in the
-    # suite's compilation cache, which the cluster's workers read); lqr's cells are stored already,
-    # so only pid's are a task, and its rows are indexed after lqr's in the store
-    local = bm.cell_runs(["lqr", "pid"], runs=2, seed=3)
-    bm.cell_runs(["lqr", "pid"], runs=2, seed=3, cases=bm.CASES, store=tmp_path / "cells")
-    for p in Store(tmp_path / "cells").parts()[len(bm.CASES) :]:  # pid's cells lost
-        p.unlink()
-    remote = bm.cells_on_dask(["lqr", "pid"], runs=2, seed=3, dask="local", store=tmp_path / "cells")
+    # suite's compilation cache, which the cluster's workers read)
+    local = bm.cell_runs(["pid"], runs=2, seed=3)
+    remote = bm.cells_on_dask(["pid"], runs=2, seed=3, dask="local", store=tmp_path / "cells")
     pd.testing.assert_frame_equal(local, remote)
+    assert len(Store(tmp_path / "cells").parts()) == 1  # the task's rows, stored as it finished
+
+    # all stored: read back, and no cluster is started
+    def no_cluster(*a, **k):
+        raise AssertionError("a cluster was started for cells already stored")
+
+    monkeypatch.setattr("fuzzyflight.campaign.DaskBackend", no_cluster)
+    pd.testing.assert_frame_equal(
+        bm.cells_on_dask(["pid"], runs=2, seed=3, dask="local", store=tmp_path / "cells"), local
+    )
 
 
 @pytest.mark.slow
