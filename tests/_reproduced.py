@@ -1,5 +1,5 @@
-"""The checks every seed of a ``fuzzyflight reproduce … --quick`` folder must pass (seed 001's in
-its experiment tests, every seed's in the browser tests of ``reproduce all --quick``): the index
+"""The checks every seed of a ``fuzzyflight reproduce … --quick`` folder must pass (every seed's,
+in the browser tests of ``reproduce all --quick``): the index
 and the seed's report parse, every file the manifest, the index and the report name exists, every
 table is written as CSV, Markdown and LaTeX and every figure as PNG and SVG, and the report reads
 top-down (the paper's table or the headline figures first, the details folded last, what is not

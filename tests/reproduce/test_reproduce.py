@@ -1,9 +1,8 @@
 """`fuzzyflight reproduce`: the plan of each seed (every registered experiment kept under --quick),
 the paper tables with their differences, what a second run into the same folder removes.
-``reproduce --quick`` end to end: seed 001 as the fixture of its experiment tests
-(``tests/quadrotor/attitude/test_experiments_registered.py``), every seed in
-``tests/report/test_render_in_browser.py`` (``reproduce all --quick`` once, each folder checked by
-``_reproduced.check_reproduced`` and each page rendered; the CI's browser step)."""
+``reproduce --quick`` end to end: every seed in ``tests/report/test_render_in_browser.py``
+(``reproduce all --quick`` once, each folder checked by ``_reproduced.check_reproduced`` and each
+page rendered; the CI's browser step)."""
 
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
-"""Seed 001 reproduced end to end (``fuzzyflight reproduce seed001 --quick``: its scenarios and
-its five registered experiments, 2 seeds, 6 s), the folders read back with
-``fuzzyflight.load_results``: the reproduction is complete (``_reproduced.check_reproduced``), the
-tables are the statistics of the runs each experiment writes, one configuration reached by two
-experiments gives the same numbers
+"""Seed 001's five registered experiments, run with the options ``reproduce --quick`` gives them
+(2 seeds, 6 s) and read back from their folders with ``fuzzyflight.load_results`` (``reproduce
+all --quick`` itself is checked end to end in the browser tests): the tables are the statistics
+of the runs each experiment writes, one configuration reached by two experiments gives the same
+numbers
 (the ablations' "full" row is Table 4's do-afsmpc, the α × γ cell at the default gains is that
 same controller again), failed runs are counted from the runs' statuses, and every bad option
 is refused before anything is simulated."""
@@ -14,8 +14,6 @@ import pandas as pd
 import pytest
 
 import fuzzyflight as ff
-from _reproduced import check_reproduced
-from fuzzyflight.cli import main
 from fuzzyflight.core.errors import ConfigError
 from fuzzyflight.experiments import run_experiment
 from fuzzyflight.quadrotor.attitude import _experiments
@@ -26,27 +24,18 @@ NAMES = ("attitude-readings", "attitude-horizon", "attitude-mismatch", "attitude
 
 
 @pytest.fixture(scope="module")
-def reproduced(tmp_path_factory):
-    """The folder of ``fuzzyflight reproduce seed001 --quick``."""
-    out = tmp_path_factory.mktemp("reproduce") / "rep"
-    assert main(["reproduce", "seed001", "--quick", "--out", str(out)]) == 0
-    return out
-
-
-@pytest.fixture(scope="module")
-def reports(reproduced):
+def reports(tmp_path_factory):
     """Each experiment's results folder, read back: ``{name: ExperimentResults}``."""
-    return {name: ff.load_results(reproduced / "seed001" / slug(name)) for name in NAMES}
+    out = {}
+    for name in NAMES:
+        folder, _ = run_experiment(name, tmp_path_factory.mktemp(slug(name)), dict(QUICK_OPTIONS[name]))
+        out[name] = ff.load_results(folder)
+    return out
 
 
 def _table(res, start: str) -> pd.DataFrame:
     (t,) = [v for k, v in res.tables.items() if k.startswith(slug(start))]
     return t
-
-
-def test_reproduce_seed001_quick_writes_every_table_and_figure_its_index_lists(reproduced):
-    man = check_reproduced(reproduced, "seed001")
-    assert {f"{slug(n)}/report.html" for n in NAMES} <= {f.removeprefix("seed001/") for f in man["files"]}
 
 
 def test_ablations_full_row_is_table4_do_afsmpc(reports):
