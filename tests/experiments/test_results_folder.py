@@ -9,7 +9,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
@@ -217,7 +216,6 @@ def test_ctrl_c_ends_with_one_line_and_leaves_the_folder_as_it_was(tmp_path, how
         (out / "manifest.json").write_text(json.dumps({"files": ["metrics.csv"]}))
     before = _tree(out) if out.exists() else None
     env = {**os.environ, "FUZZYFLIGHT_JAX_CACHE": "0"}
-    t0 = time.perf_counter()
     p = subprocess.run(
         [sys.executable, "-c", _INTERRUPT, how, str(out)],
         capture_output=True,
@@ -226,10 +224,8 @@ def test_ctrl_c_ends_with_one_line_and_leaves_the_folder_as_it_was(tmp_path, how
         start_new_session=True,
         timeout=900,
     )
-    # seen once in CI under load (group): exit 0, nothing on stderr; the time and stdout say whether
-    # the child never took a figure (the parent then sleeps 120 s in each) or the signal came late
-    took = f"after {time.perf_counter() - t0:.1f} s; stdout: {p.stdout[-500:]!r}"
-    assert (p.returncode, p.stderr) == (130, "fuzzyflight: interrupted\n"), took
+    # seen once in CI under load (group): exit 0, nothing on stderr; stdout says how far the run got
+    assert (p.returncode, p.stderr) == (130, "fuzzyflight: interrupted\n"), f"stdout: {p.stdout[-500:]!r}"
     assert (_tree(out) if out.exists() else None) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == (["res"] if before else [])
     if before:

@@ -163,8 +163,11 @@ class Channels:
         out = jnp.zeros(self.size)
         for i, w in zip(self.index, self.waves):
             v = w(t, t_hold)
-            for j, k in enumerate((i,) if isinstance(i, int) else i):  # static indices: no scatter
-                out = out.at[k].add(v if isinstance(i, int) else v[j])
+            if isinstance(i, int):
+                out = out.at[i].add(v)
+            else:  # a vector source: one static update per component (an index array would scatter)
+                for j, k in enumerate(i):
+                    out = out.at[k].add(v[j])
         return out
 
 
